@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.20)
+project(sokudo VERSION 0.1.0 LANGUAGES C CXX)
+
+# Layers (enforced below): formats/ <- tools/ ; formats/ <- player/.
+# formats/ and tools/ never see Vulkan or GLFW, so a cluster node without a GPU stack builds them.
+option(SOKUDO_BUILD_PLAYER "Build sokudo-play (needs Vulkan, glslang, GLFW)" ON)
+option(SOKUDO_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SOKUDO_WITH_MPI "Build the MPI conversion path when OpenMPI is found" ON)
+option(SOKUDO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SOKUDO_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(SOKUDO_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+include(cmake/sokudo_warnings.cmake)
+include(cmake/sokudo_dependencies.cmake)
+
+add_subdirectory(formats)
+add_subdirectory(tools)
+if(SOKUDO_BUILD_PLAYER)
+  add_subdirectory(shaders)
+  add_subdirectory(player)
+endif()
+if(SOKUDO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

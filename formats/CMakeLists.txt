@@ -1,0 +1,45 @@
+# formats/: the .sok archive (reader shared by tools and player; writer used by tools) and every
+# input/output file format. Links no Vulkan and no GLFW: the check below fails the configure step
+# if one of them ever becomes a dependency.
+add_library(sokudo_formats STATIC
+  status.cpp
+  dtype.cpp
+  checksum.cpp
+  brick_codec.cpp
+  archive_reader.cpp
+  archive_writer.cpp
+  atomic_file.cpp
+  archive_copy.cpp
+  mesh_format.cpp
+  volume_writers.cpp
+  volume_reader_registry.cpp
+  raw_reader.cpp
+  hdf5_reader.cpp
+  nifti_reader.cpp
+  tiff_reader.cpp
+  nifti_writer.cpp
+)
+target_include_directories(sokudo_formats PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_formats
+  PUBLIC Threads::Threads
+  PRIVATE sokudo_warnings sokudo_sanitize zstd::libzstd_shared PkgConfig::XXHASH
+          hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB)
+target_link_libraries(sokudo_formats PUBLIC sokudo_sanitize)
+
+# OpenVDB costs ~9 s and ~450 MB per translation unit: its files live in their own library.
+add_library(sokudo_formats_vdb STATIC
+  vdb_reader.cpp
+  vdb_writer.cpp
+)
+target_link_libraries(sokudo_formats_vdb PUBLIC sokudo_formats PRIVATE sokudo_warnings OpenVDB::openvdb)
+target_link_libraries(sokudo_formats PUBLIC sokudo_formats_vdb)
+
+# Layering: formats/ must never reach Vulkan or GLFW.
+foreach(tgt sokudo_formats sokudo_formats_vdb)
+  get_target_property(deps ${tgt} LINK_LIBRARIES)
+  foreach(d IN LISTS deps)
+    if(d MATCHES "Vulkan|glfw|glslang")
+      message(FATAL_ERROR "${tgt} links ${d}: formats/ must not depend on Vulkan or GLFW")
+    endif()
+  endforeach()
+endforeach()

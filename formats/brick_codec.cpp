@@ -1,0 +1,64 @@
+#include "formats/brick_codec.h"
+
+#include <zstd.h>
+
+#include <cstring>
+
+namespace sokudo {
+
+BrickEncoder::BrickEncoder(sok::Codec codec, int zstd_level) : codec_(codec), level_(zstd_level) {
+  if (codec_ == sok::Codec::kZstd) cctx_ = ZSTD_createCCtx();
+}
+
+BrickEncoder::~BrickEncoder() { ZSTD_freeCCtx(static_cast<ZSTD_CCtx*>(cctx_)); }
+
+sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned char>& out) {
+  if (codec_ == sok::Codec::kZstd) {
+    out.resize(ZSTD_compressBound(n));
+    const size_t r = ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), out.data(), out.size(), src, n, level_);
+    if (!ZSTD_isError(r) && r < n) {
+      out.resize(r);
+      return sok::Codec::kZstd;
+    }
+  }
+  out.resize(n);
+  std::memcpy(out.data(), src, n);
+  return sok::Codec::kNone;
+}
+
+Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, void* dst,
+                      size_t expected, const std::string& what) {
+  switch (codec) {
+    case sok::Codec::kNone:
+      if (stored_size != expected) {
+        return error(ErrorCode::kFormat, what + ": raw payload is " + std::to_string(stored_size) +
+                                             " bytes, expected " + std::to_string(expected));
+      }
+      std::memcpy(dst, src, expected);
+      return Status::ok();
+    case sok::Codec::kZstd: {
+      const unsigned long long declared = ZSTD_getFrameContentSize(src, stored_size);
+      if (declared == ZSTD_CONTENTSIZE_ERROR || declared == ZSTD_CONTENTSIZE_UNKNOWN) {
+        return error(ErrorCode::kFormat, what + ": not a zstd frame with a content size");
+      }
+      if (declared != expected) {
+        return error(ErrorCode::kFormat, what + ": zstd frame declares " + std::to_string(declared) +
+                                             " bytes, expected " + std::to_string(expected));
+      }
+      const size_t frame = ZSTD_findFrameCompressedSize(src, stored_size);
+      if (ZSTD_isError(frame) || frame != stored_size) {
+        return error(ErrorCode::kFormat, what + ": zstd frame is truncated or has trailing bytes");
+      }
+      thread_local ZSTD_DCtx* dctx = ZSTD_createDCtx();
+      const size_t r = ZSTD_decompressDCtx(dctx, dst, expected, src, stored_size);
+      if (ZSTD_isError(r) || r != expected) {
+        return error(ErrorCode::kFormat, what + ": zstd: " +
+                                             (ZSTD_isError(r) ? ZSTD_getErrorName(r) : "short output"));
+      }
+      return Status::ok();
+    }
+  }
+  return error(ErrorCode::kUnsupported, what + ": unknown codec " + std::to_string(int(codec)));
+}
+
+}  // namespace sokudo

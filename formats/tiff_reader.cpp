@@ -1,0 +1,12 @@
+// TIFF volume reader (being written).
+#include "formats/volume_readers_builtin.h"
+
+namespace sokudo {
+
+bool probe_tiff(const unsigned char*, size_t) { return false; }
+
+Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, const ReaderOptions&) {
+  return error(ErrorCode::kUnsupported, (paths.empty() ? std::string("input") : paths[0]) + ": TIFF input is not built yet");
+}
+
+}  // namespace sokudo

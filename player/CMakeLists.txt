@@ -1,0 +1,1 @@
+# player (being written)

@@ -1,0 +1,1 @@
+# Shaders (built into SPIR-V by CMake)

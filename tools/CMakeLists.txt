@@ -1,0 +1,35 @@
+# tools/: conversion algorithms (sokudo_tools) and the `sokudo` CLI. Uses formats/ only; never
+# Vulkan or GLFW, so it builds and runs on cluster nodes without a GPU stack.
+add_library(sokudo_tools STATIC
+  value_mapping.cpp
+  value_histogram.cpp
+  brick_classifier.cpp
+  lod_pyramid.cpp
+  volume_converter.cpp
+  archive_summary.cpp
+  archive_verify.cpp
+  mesh_summary.cpp
+  mesh_verify.cpp
+  progress.cpp
+)
+target_include_directories(sokudo_tools PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_tools PUBLIC sokudo_formats TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings)
+
+add_executable(sokudo
+  cli_main.cpp
+  cmd_volume.cpp
+  cmd_info.cpp
+  cmd_verify.cpp
+  cmd_extract.cpp
+  cmd_mesh.cpp
+  mesh_extract.cpp
+)
+target_compile_definitions(sokudo PRIVATE SOKUDO_VERSION="${PROJECT_VERSION}")
+target_link_libraries(sokudo PRIVATE sokudo_tools CLI11::CLI11 sokudo_warnings)
+
+get_target_property(tool_deps sokudo_tools LINK_LIBRARIES)
+foreach(d IN LISTS tool_deps)
+  if(d MATCHES "Vulkan|glfw|glslang")
+    message(FATAL_ERROR "sokudo_tools links ${d}: tools/ must not depend on Vulkan or GLFW")
+  endif()
+endforeach()

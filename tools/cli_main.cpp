@@ -1,0 +1,121 @@
+// sokudo: the command line. Parsing only (CLI11 is confined to this file); each subcommand's
+// work lives in its cmd_*.cpp (see tools/commands.h).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "tools/commands.h"
+#include "tools/mesh_command.h"
+
+using namespace sokudo;
+
+namespace {
+
+std::array<uint64_t, 4> parse_dims(const std::string& s) {
+  std::array<uint64_t, 4> d{0, 0, 0, 1};
+  size_t i = 0, pos = 0;
+  while (pos <= s.size() && i < 4) {
+    const size_t comma = s.find(',', pos);
+    const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T] positive integers, got '" + s + "'");
+    d[i++] = std::stoull(part);
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  if (i < 3) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T], got '" + s + "'");
+  return d;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
+  app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format 1.0)");
+  app.require_subcommand(1);
+
+  // volume
+  VolumeCommand vol;
+  std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd";
+  auto* v = app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
+  v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")->required();
+  v->add_option("-o,--output", vol.output, "Output archive (.sok)")->required();
+  v->add_flag("--append", vol.append, "Add to an existing archive (rewritten atomically)");
+  v->add_option("--name", vol.name, "Object name (default: 'volume', or the file stem with several inputs)");
+  v->add_option("--format", vol.reader.format, "Force the reader: raw, hdf5, nifti, tiff, vdb");
+  v->add_option("--dims", dims, "raw: X,Y,Z[,T]");
+  v->add_option("--dtype", dtype, "raw: u8|i8|u16|i16|u32|i32|u64|i64|f32|f64");
+  v->add_option("--endian", endian, "raw: little|big")->check(CLI::IsMember({"little", "big"}));
+  v->add_option("--offset", vol.reader.raw_offset, "raw: header bytes to skip");
+  v->add_option("--dataset", vol.reader.dataset, "HDF5: dataset path (default /exchange/data, else the only 3D/4D dataset)");
+  v->add_option("--grid", vol.reader.grid, "OpenVDB: grid name (default: the only float grid, else the first)");
+  v->add_option("--store", vol.store, "Stored type: native (lossless), u8, u16, f16, f32")->capture_default_str();
+  v->add_option("--window", vol.window, "u8/u16: source window LO:HI, or auto (0.1/99.9 percentiles)");
+  v->add_option("--empty-below", vol.empty_below, "Bricks with every voxel <= V are empty");
+  v->add_option("--empty-band", vol.empty_band, "Bricks with every voxel in LO:HI are empty");
+  v->add_option("--empty", vol.empty, "auto: Otsu threshold on the global histogram; none")->check(CLI::IsMember({"auto", "none"}));
+  v->add_option("--lod-filter", lod, "mean or max (keeps thin bright structures)")->check(CLI::IsMember({"mean", "max"}))->capture_default_str();
+  v->add_option("--codec", codec, "none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
+  v->add_option("--zstd-level", vol.convert.zstd_level, "zstd level (1..22)")->check(CLI::Range(1, 22))->capture_default_str();
+  v->add_option("--levels", vol.convert.max_levels, "At most this many LOD levels (default: down to one brick)");
+  v->add_option("--threads", vol.threads, "Worker threads (default: all cores); output is identical for any value");
+  v->add_flag("-q,--quiet", vol.quiet, "No progress bar and no summary");
+
+  InfoCommand info;
+  auto* i = app.add_subcommand("info", "Describe an archive");
+  i->add_option("archive", info.archive, "Archive (.sok)")->required();
+  i->add_flag("--json", info.json, "Print JSON");
+
+  VerifyCommand ver;
+  auto* vf = app.add_subcommand("verify", "Check every checksum and decode every brick; exit 3 listing damage");
+  vf->add_option("archive", ver.archive, "Archive (.sok)")->required();
+  vf->add_flag("-q,--quiet", ver.quiet, "Print nothing when clean");
+
+  ExtractCommand ex;
+  std::string region;
+  auto* e = app.add_subcommand("extract", "Write an object back: volumes to .raw/.nii/.nii.gz/.vdb, meshes to .ply/.obj");
+  e->add_option("archive", ex.archive, "Archive (.sok)")->required();
+  e->add_option("-o,--output", ex.output, "Output file; its extension picks the format")->required();
+  e->add_option("--object", ex.object, "Object name (default: the only one of the kind)");
+  e->add_option("--level", ex.level, "LOD level")->capture_default_str();
+  e->add_option("--time", ex.time, "Time step (default: all for .nii and .raw, 0 for .vdb)");
+  e->add_option("--region", region, "x0,y0,z0,x1,y1,z1 in level voxels, half-open");
+
+  MeshCommand mesh;
+  add_mesh_subcommand(app, mesh);
+
+  try {
+    app.parse(argc, argv);
+    if (!dims.empty()) vol.reader.raw_dims = parse_dims(dims);
+    if (!dtype.empty()) {
+      auto t = dtype_from_name(dtype);
+      if (!t || *t == DType::kF16) throw CLI::ValidationError("--dtype", "unknown type '" + dtype + "'");
+      vol.reader.raw_dtype = *t;
+    }
+    if (!region.empty()) {
+      std::array<uint64_t, 6> r{};
+      size_t n = 0, pos = 0;
+      while (n < 6) {
+        const size_t comma = region.find(',', pos);
+        const std::string part = region.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+        if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) break;
+        r[n++] = std::stoull(part);
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+      }
+      if (n != 6) throw CLI::ValidationError("--region", "expects x0,y0,z0,x1,y1,z1");
+      ex.region = r;
+    }
+  } catch (const CLI::ParseError& err) {
+    return app.exit(err) == 0 ? kExitOk : kExitUsage;
+  }
+  vol.reader.raw_big_endian = endian == "big";
+  vol.convert.lod_filter = lod == "max" ? sok::LodFilter::kMax : sok::LodFilter::kMean;
+  vol.convert.codec = codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
+
+  if (*v) return run_volume(vol);
+  if (*i) return run_info(info);
+  if (*vf) return run_verify(ver);
+  if (*e) return run_extract(ex);
+  if (mesh_subcommand_parsed(app)) return run_mesh(mesh);
+  return kExitUsage;
+}

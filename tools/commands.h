@@ -1,0 +1,68 @@
+// The `sokudo` CLI, table of contents. cli_main.cpp parses the command line (CLI11 lives only
+// there) and calls one of these; each returns the process exit code:
+//   cmd_volume.cpp   sokudo volume   input volume(s) -> .sok      (volume_converter.h)
+//   cmd_info.cpp     sokudo info     summary of an archive, text or --json
+//   cmd_verify.cpp   sokudo verify   every checksum, every brick decoded
+//   cmd_extract.cpp  sokudo extract  voxels back to .raw/.nii/.vdb (meshes to .ply/.obj)
+//   cmd_mesh.cpp     sokudo mesh     OBJ/PLY/STL -> meshlets in .sok (mesh_converter.h)
+//   progress.cpp     the progress bar and summary helpers
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formats/status.h"
+#include "formats/volume_reader.h"
+#include "tools/volume_converter.h"
+
+namespace sokudo {
+
+// Exit codes (documented in README.md).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitUsage = 1,       // bad command line
+  kExitInput = 2,       // an input could not be read: missing, malformed, unsupported
+  kExitDamaged = 3,     // verify found damage (checksums, undecodable bricks, bad tables)
+  kExitOutput = 4,      // the output could not be written; nothing was published
+  kExitInternal = 5,
+};
+int exit_code_for(const Status& s, bool writing);
+// Prints "sokudo: <message>" to stderr.
+void print_error(const Status& s);
+
+struct VolumeCommand {
+  std::vector<std::string> inputs;
+  std::string output;
+  bool append = false;
+  ReaderOptions reader;
+  VolumeConvertOptions convert;
+  std::string store = "native", window, empty, empty_band;
+  std::optional<double> empty_below;
+  int threads = 0;
+  bool quiet = false;
+  std::string name;
+};
+int run_volume(VolumeCommand& cmd);
+
+struct InfoCommand { std::string archive; bool json = false; };
+int run_info(const InfoCommand& cmd);
+
+struct VerifyCommand { std::string archive; bool quiet = false; };
+int run_verify(const VerifyCommand& cmd);
+
+struct ExtractCommand {
+  std::string archive, output, object;
+  uint32_t level = 0;
+  std::optional<uint32_t> time;
+  std::optional<std::array<uint64_t, 6>> region;
+};
+int run_extract(const ExtractCommand& cmd);
+
+// Peak resident set size of this process, bytes.
+uint64_t peak_rss_bytes();
+std::string human_bytes(double bytes);
+
+}  // namespace sokudo

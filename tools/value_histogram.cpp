@@ -1,0 +1,101 @@
+#include "tools/value_histogram.h"
+
+#include <cmath>
+
+namespace sokudo {
+
+double ValueHistogram::percentile(double p) const {
+  if (total == 0) return lo;
+  const double target = p * double(total);
+  double acc = 0;
+  for (size_t i = 0; i < bins.size(); ++i) {
+    const double next = acc + double(bins[i]);
+    if (next >= target && bins[i] > 0) {
+      const double f = (target - acc) / double(bins[i]);
+      return lo + (double(i) + std::clamp(f, 0.0, 1.0)) * bin_width();
+    }
+    acc = next;
+  }
+  return hi;
+}
+
+double ValueHistogram::otsu_threshold() const {
+  if (total == 0) return lo;
+  double sum_all = 0;
+  for (size_t i = 0; i < bins.size(); ++i) sum_all += double(i) * double(bins[i]);
+  double w0 = 0, sum0 = 0, best = -1;
+  size_t best_i = 0;
+  for (size_t i = 0; i + 1 < bins.size(); ++i) {
+    w0 += double(bins[i]);
+    sum0 += double(i) * double(bins[i]);
+    const double w1 = double(total) - w0;
+    if (w0 == 0) continue;
+    if (w1 == 0) break;
+    const double m0 = sum0 / w0, m1 = (sum_all - sum0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) {
+      best = between;
+      best_i = i;
+    }
+  }
+  return lo + double(best_i + 1) * bin_width();  // upper edge of the last background bin
+}
+
+namespace {
+
+template <typename F>
+Status for_each_slab(VolumeReader& r, uint64_t depth, std::vector<unsigned char>& buf, F&& f) {
+  const auto& info = r.info();
+  const size_t es = dtype_size(info.dtype);
+  const uint64_t slice = info.dims[0] * info.dims[1];
+  buf.resize(size_t(slice * depth * es));
+  for (uint32_t t = 0; t < info.timesteps; ++t)
+    for (uint64_t z = 0; z < info.dims[2]; z += depth) {
+      const uint64_t nz = std::min(depth, info.dims[2] - z);
+      SOKUDO_TRY(r.read_slab(t, z, nz, buf.data()));
+      f(buf.data(), size_t(slice * nz));
+    }
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& m, uint64_t depth) {
+  ValueHistogram h;
+  std::vector<unsigned char> buf;
+  const DType t = reader.info().dtype;
+  const bool small_int = !dtype_is_float(t) && dtype_size(t) <= 2;
+  if (small_int) {
+    const double a = m.physical_from_file(dtype_lowest(t)), b = m.physical_from_file(dtype_highest(t));
+    h.lo = std::min(a, b);
+    h.hi = std::max(a, b) + std::fabs(m.file_scale);  // one bin per file value
+    h.bins.assign(size_t(dtype_highest(t) - dtype_lowest(t) + 1), 0);
+  } else {
+    double lo = INFINITY, hi = -INFINITY;
+    SOKUDO_TRY(for_each_slab(reader, depth, buf, [&](const void* p, size_t n) {
+      for (size_t i = 0; i < n; ++i) {
+        const double v = m.physical_from_file(load_as_double(t, p, i));
+        if (!std::isfinite(v)) continue;
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+    }));
+    if (!(lo <= hi)) return h;  // no finite value
+    h.lo = lo;
+    h.hi = hi > lo ? hi : lo + 1;
+    h.bins.assign(65536, 0);
+  }
+  const double inv = double(h.bins.size()) / (h.hi - h.lo);
+  SOKUDO_TRY(for_each_slab(reader, depth, buf, [&](const void* p, size_t n) {
+    for (size_t i = 0; i < n; ++i) {
+      const double v = m.physical_from_file(load_as_double(t, p, i));
+      if (!std::isfinite(v)) continue;
+      const size_t b = std::min(h.bins.size() - 1, size_t(std::max(0.0, (v - h.lo) * inv)));
+      ++h.bins[b];
+      ++h.total;
+    }
+  }));
+  return h;
+}
+
+}  // namespace sokudo

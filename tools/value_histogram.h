@@ -1,0 +1,31 @@
+// A pre-pass over the input for the automatic choices: the global histogram of physical values,
+// its percentiles (--window auto) and Otsu's threshold (--empty auto; N. Otsu, "A threshold
+// selection method from gray-level histograms", IEEE SMC 1979). Runs only when one of them is
+// asked for: it reads the input once more (twice for float and 32/64-bit inputs: range, then
+// bins).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "formats/volume_reader.h"
+#include "tools/value_mapping.h"
+
+namespace sokudo {
+
+struct ValueHistogram {
+  double lo = 0, hi = 0;         // physical range covered by the bins
+  std::vector<uint64_t> bins;    // equal width
+  uint64_t total = 0;            // finite values counted
+  double bin_width() const { return (hi - lo) / double(bins.size()); }
+  double bin_center(size_t i) const { return lo + (double(i) + 0.5) * bin_width(); }
+  // Value below which fraction p (0..1) of the values lie (bin edge, interpolated).
+  double percentile(double p) const;
+  // Otsu's threshold: the value separating the two classes with the largest between-class
+  // variance; voxels <= it form the background class.
+  double otsu_threshold() const;
+};
+
+Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& mapping, uint64_t slab_depth);
+
+}  // namespace sokudo

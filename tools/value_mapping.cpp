@@ -1,0 +1,158 @@
+#include "tools/value_mapping.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace sokudo {
+
+ValueMapping ValueMapping::make(DType file_dtype, double file_scale, double file_offset, StoreMode mode,
+                                double window_lo, double window_hi) {
+  ValueMapping m;
+  m.file_dtype = file_dtype;
+  m.file_scale = file_scale;
+  m.file_offset = file_offset;
+  m.mode = mode;
+  m.source_dtype = file_dtype;
+  if (m.file_is_scaled()) m.source_dtype = file_dtype == DType::kF64 ? DType::kF64 : DType::kF32;
+  switch (mode) {
+    case StoreMode::kNative:
+      m.stored_dtype = file_dtype;
+      m.scale = file_scale;
+      m.offset = file_offset;
+      break;
+    case StoreMode::kU8:
+    case StoreMode::kU16: {
+      m.stored_dtype = mode == StoreMode::kU8 ? DType::kU8 : DType::kU16;
+      const double levels = mode == StoreMode::kU8 ? 255.0 : 65535.0;
+      m.window_lo = window_lo;
+      m.window_hi = window_hi > window_lo ? window_hi : window_lo + 1.0;
+      m.scale = (m.window_hi - m.window_lo) / levels;
+      m.offset = m.window_lo;
+      break;
+    }
+    case StoreMode::kF16: m.stored_dtype = DType::kF16; break;
+    case StoreMode::kF32: m.stored_dtype = DType::kF32; break;
+  }
+  return m;
+}
+
+double ValueMapping::extracted_from_stored(double s) const {
+  unsigned char buf[8];
+  store_from_double(source_dtype, buf, 0, physical_from_stored(s));
+  return load_as_double(source_dtype, buf, 0);
+}
+
+void MappingStats::merge(const MappingStats& o) {
+  if (o.any_finite) {
+    value_min = any_finite ? std::min(value_min, o.value_min) : o.value_min;
+    value_max = any_finite ? std::max(value_max, o.value_max) : o.value_max;
+    any_finite = true;
+  }
+  max_error = std::max(max_error, o.max_error);
+  nonfinite += o.nonfinite;
+  clamped += o.clamped;
+}
+
+namespace {
+
+template <typename F>
+void range_stats(const F* v, size_t n, MappingStats& st) {
+  double lo = st.any_finite ? st.value_min : INFINITY, hi = st.any_finite ? st.value_max : -INFINITY;
+  uint64_t nonfinite = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double x = double(v[i]);
+    if constexpr (std::is_floating_point_v<F>) {
+      if (!std::isfinite(x)) { ++nonfinite; continue; }
+    }
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  st.nonfinite += nonfinite;
+  if (lo <= hi) {
+    st.value_min = lo;
+    st.value_max = hi;
+    st.any_finite = true;
+  }
+}
+
+template <typename F>
+void native_unscaled(const void* src, void* dst, size_t n, MappingStats& st) {
+  std::memcpy(dst, src, n * sizeof(F));
+  range_stats(static_cast<const F*>(src), n, st);
+}
+
+}  // namespace
+
+void map_values(const ValueMapping& m, const void* src, void* dst, size_t n, MappingStats& st) {
+  if (m.mode == StoreMode::kNative && !m.file_is_scaled()) {
+    switch (m.file_dtype) {
+      case DType::kU8: return native_unscaled<uint8_t>(src, dst, n, st);
+      case DType::kI8: return native_unscaled<int8_t>(src, dst, n, st);
+      case DType::kU16: return native_unscaled<uint16_t>(src, dst, n, st);
+      case DType::kI16: return native_unscaled<int16_t>(src, dst, n, st);
+      case DType::kU32: return native_unscaled<uint32_t>(src, dst, n, st);
+      case DType::kI32: return native_unscaled<int32_t>(src, dst, n, st);
+      case DType::kU64: return native_unscaled<uint64_t>(src, dst, n, st);
+      case DType::kI64: return native_unscaled<int64_t>(src, dst, n, st);
+      case DType::kF32: return native_unscaled<float>(src, dst, n, st);
+      case DType::kF64: return native_unscaled<double>(src, dst, n, st);
+      case DType::kF16: break;
+    }
+  }
+  // General path, in double. Native with a file scaling: stored = file value (copied), the
+  // physical value is what is measured.
+  MappingStats local = st;
+  double lo = local.any_finite ? local.value_min : INFINITY, hi = local.any_finite ? local.value_max : -INFINITY;
+  const double inv_scale = (m.mode == StoreMode::kU8 || m.mode == StoreMode::kU16) ? 1.0 / m.scale : 0.0;
+  const double qmax = m.mode == StoreMode::kU8 ? 255.0 : 65535.0;
+  for (size_t i = 0; i < n; ++i) {
+    const double fv = load_as_double(m.file_dtype, src, i);
+    const double phys = m.physical_from_file(fv);
+    const bool finite = std::isfinite(phys);
+    double stored;
+    switch (m.mode) {
+      case StoreMode::kNative: stored = fv; break;
+      case StoreMode::kU8:
+      case StoreMode::kU16:
+        if (std::isnan(phys)) {
+          stored = 0;
+        } else {
+          stored = std::nearbyint((phys - m.window_lo) * inv_scale);
+          if (stored < 0 || stored > qmax) {
+            ++local.clamped;
+            stored = std::clamp(stored, 0.0, qmax);
+          }
+        }
+        break;
+      default: stored = phys; break;
+    }
+    if (m.mode == StoreMode::kNative) {
+      std::memcpy(static_cast<unsigned char*>(dst) + i * dtype_size(m.stored_dtype),
+                  static_cast<const unsigned char*>(src) + i * dtype_size(m.file_dtype), dtype_size(m.stored_dtype));
+    } else {
+      store_from_double(m.stored_dtype, dst, i, stored);
+    }
+    if (!finite) {
+      ++local.nonfinite;
+      continue;
+    }
+    lo = std::min(lo, phys);
+    hi = std::max(hi, phys);
+    // The error is measured on exactly what extract will write.
+    const double s = load_as_double(m.stored_dtype, dst, i);
+    unsigned char sb[8];
+    store_from_double(m.source_dtype, sb, 0, phys);
+    const double source = load_as_double(m.source_dtype, sb, 0);
+    const double err = std::fabs(m.extracted_from_stored(s) - source);
+    if (err > local.max_error) local.max_error = err;
+  }
+  if (lo <= hi) {
+    local.value_min = lo;
+    local.value_max = hi;
+    local.any_finite = true;
+  }
+  st = local;
+}
+
+}  // namespace sokudo

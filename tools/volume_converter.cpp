@@ -1,0 +1,407 @@
+#include "tools/volume_converter.h"
+
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include "formats/archive_reader.h"
+#include "formats/brick_codec.h"
+#include "formats/checksum.h"
+#include "tools/lod_pyramid.h"
+#include "tools/value_histogram.h"
+
+namespace sokudo {
+
+namespace {
+
+// Reads slabs one ahead of the consumer on its own thread, reusing two buffers.
+class SlabStream {
+ public:
+  SlabStream(VolumeReader& r, uint32_t t, uint64_t depth) : r_(r), t_(t), depth_(depth) {
+    const auto& info = r.info();
+    const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
+    for (auto& b : buf_) b.resize(bytes);
+    thread_ = std::thread([this] { run(); });
+  }
+  ~SlabStream() {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // Next slab: (z0, nz, data) or nz = 0 at the end. The data stays valid until the next call.
+  Status next(uint64_t& z0, uint64_t& nz, const void*& data) {
+    std::unique_lock<std::mutex> l(m_);
+    if (consumed_ > 0) {  // release the previous slab
+      --ready_;
+      cv_.notify_all();
+    }
+    cv_.wait(l, [&] { return ready_ > 0 || done_; });
+    if (ready_ == 0) {
+      nz = 0;
+      return status_;
+    }
+    const uint64_t i = consumed_++;
+    z0 = i * depth_;
+    nz = std::min(depth_, r_.info().dims[2] - z0);
+    data = buf_[i % 2].data();
+    return Status::ok();
+  }
+  uint64_t bytes_held() const { return buf_[0].size() * 2; }
+
+ private:
+  void run() {
+    const uint64_t dz = r_.info().dims[2];
+    for (uint64_t i = 0; i * depth_ < dz; ++i) {
+      {
+        std::unique_lock<std::mutex> l(m_);
+        cv_.wait(l, [&] { return ready_ < 2 || stop_; });  // a buffer is free
+        if (stop_) return;
+      }
+      const uint64_t z0 = i * depth_;
+      const Status s = r_.read_slab(t_, z0, std::min(depth_, dz - z0), buf_[i % 2].data());
+      std::lock_guard<std::mutex> l(m_);
+      if (!s.is_ok()) {
+        status_ = s;
+        done_ = true;
+        cv_.notify_all();
+        return;
+      }
+      ++ready_;
+      cv_.notify_all();
+    }
+    std::lock_guard<std::mutex> l(m_);
+    done_ = true;
+    cv_.notify_all();
+  }
+
+  VolumeReader& r_;
+  uint32_t t_;
+  uint64_t depth_;
+  std::vector<unsigned char> buf_[2];
+  std::thread thread_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  int ready_ = 0;  // filled buffers not yet released (the one being consumed included)
+  uint64_t consumed_ = 0;
+  bool done_ = false, stop_ = false;
+  Status status_;
+};
+
+struct BrickSlot {
+  std::vector<unsigned char> raw, payload;
+  sok::BrickEntry entry{};
+  double fill_sum = 0;
+  uint64_t fill_count = 0;
+};
+
+class Converter {
+ public:
+  Converter(VolumeReader& r, const VolumeConvertOptions& o, ArchiveWriter& w) : r_(r), o_(o), w_(w) {}
+  Result<VolumeConvertSummary> run();
+
+ private:
+  Status process_layer(uint32_t t, uint32_t level, uint64_t z0, uint32_t depth, const void* data);
+
+  VolumeReader& r_;
+  const VolumeConvertOptions& o_;
+  ArchiveWriter& w_;
+  ValueMapping map_;
+  EmptyBand band_;
+  uint64_t dims0_[3] = {};
+  uint32_t levels_ = 1;
+  std::vector<std::vector<sok::BrickEntry>> dirs_;  // [t * levels + level]
+  std::vector<BrickSlot> slots_;
+  double fill_sum_ = 0;
+  uint64_t fill_count_ = 0;
+  VolumeConvertSummary sum_;
+  Status deferred_;  // first write error inside the cascade callback
+};
+
+Status Converter::process_layer(uint32_t t, uint32_t level, uint64_t z0, uint32_t depth, const void* data) {
+  uint64_t dims[3];
+  level_dims(dims0_, level, dims);
+  const uint64_t gx = (dims[0] + sok::kBrickX - 1) / sok::kBrickX;
+  const uint64_t gy = (dims[1] + sok::kBrickY - 1) / sok::kBrickY;
+  const uint64_t bz = z0 / sok::kBrickZ;
+  assert(z0 % sok::kBrickZ == 0);
+  const LayerView layer{data, map_.stored_dtype, dims[0], dims[1], depth};
+  auto& dir = dirs_[size_t(t) * levels_ + level];
+  const uint64_t count = gx * gy;
+  const size_t es = dtype_size(map_.stored_dtype);
+  for (uint64_t first = 0; first < count; first += kBatchBricks) {
+    const size_t n = size_t(std::min<uint64_t>(kBatchBricks, count - first));
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+      thread_local std::unique_ptr<BrickEncoder> enc;
+      thread_local std::pair<int, int> enc_key{-1, -1};
+      if (!enc || enc_key != std::pair<int, int>(int(o_.codec), o_.zstd_level)) {
+        enc = std::make_unique<BrickEncoder>(o_.codec, o_.zstd_level);
+        enc_key = {int(o_.codec), o_.zstd_level};
+      }
+      BrickSlot& s = slots_[i];
+      s.raw.resize(sok::kBrickVoxels * es);
+      const uint64_t b = first + i;
+      sok::BrickEntry e{};
+      cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
+      const BrickStats st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
+      e.state = uint8_t(st.state);
+      e.min = st.min;
+      e.max = st.max;
+      e.mean = st.mean;
+      e.occupied = st.occupied;
+      e.constant_bits = st.constant_bits;
+      s.fill_sum = st.state == sok::BrickState::kEmpty && level == 0 ? st.sum_for_fill : 0;
+      s.fill_count = st.state == sok::BrickState::kEmpty && level == 0 ? st.count_for_fill : 0;
+      if (st.state == sok::BrickState::kStored) {
+        e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
+        e.stored_size = uint32_t(s.payload.size());
+        e.checksum = checksum64(s.payload.data(), s.payload.size());
+      }
+      s.entry = e;
+    });
+    auto& ls = sum_.per_level[level];
+    for (size_t i = 0; i < n; ++i) {
+      BrickSlot& s = slots_[i];
+      if (s.entry.state == uint8_t(sok::BrickState::kStored)) {
+        auto off = w_.append_payload(s.payload.data(), s.payload.size());
+        if (!off) return off.status();
+        s.entry.offset = *off;
+        ls.stored_bytes += s.entry.stored_size;
+        ++ls.stored;
+      } else if (s.entry.state == uint8_t(sok::BrickState::kEmpty)) {
+        ++ls.empty;
+      } else {
+        ++ls.constant;
+      }
+      ++ls.total;
+      fill_sum_ += s.fill_sum;
+      fill_count_ += s.fill_count;
+      dir[size_t(bz * count + first + i)] = s.entry;
+    }
+  }
+  return Status::ok();
+}
+
+Result<VolumeConvertSummary> Converter::run() {
+  const auto t_start = std::chrono::steady_clock::now();
+  const VolumeInfo& info = r_.info();
+  for (int a = 0; a < 3; ++a) {
+    dims0_[a] = info.dims[a];
+    if (dims0_[a] == 0) return error(ErrorCode::kFormat, info.description + ": a dimension is zero");
+  }
+  const uint64_t bx = (dims0_[0] + sok::kBrickX - 1) / sok::kBrickX, by = (dims0_[1] + sok::kBrickY - 1) / sok::kBrickY;
+  if (bx > UINT32_MAX || by > UINT32_MAX || (dims0_[2] + sok::kBrickZ - 1) / sok::kBrickZ > UINT32_MAX) {
+    return error(ErrorCode::kOutOfRange, "volume too large: brick grid exceeds 2^32 per axis");
+  }
+  levels_ = level_count(dims0_);
+  if (o_.max_levels) levels_ = std::min(levels_, o_.max_levels);
+
+  // Slab depth: the reader's preference rounded up to whole layers, at most 8 layers.
+  uint64_t depth = std::max<uint64_t>(r_.preferred_slab_depth(), sok::kBrickZ);
+  depth = std::min<uint64_t>((depth + sok::kBrickZ - 1) / sok::kBrickZ * sok::kBrickZ, 8 * sok::kBrickZ);
+  r_.set_slab_depth(depth);
+
+  // Value mapping, with the automatic choices from a pre-pass where asked for.
+  const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
+  ValueMapping probe = ValueMapping::make(info.dtype, info.value_scale, info.value_offset, StoreMode::kNative, 0, 1);
+  std::array<double, 2> window{0, 1};
+  std::optional<ValueHistogram> hist;
+  if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
+    auto h = scan_histogram(r_, probe, depth);
+    if (!h) return h.status();
+    hist = std::move(*h);
+  }
+  if (quantized) {
+    if (o_.window) {
+      window = *o_.window;
+    } else {
+      window = {hist->percentile(0.001), hist->percentile(0.999)};
+      sum_.window = window;
+      if (o_.note) {
+        char b[160];
+        std::snprintf(b, sizeof b, "window auto: [%.6g, %.6g] (0.1%% and 99.9%% percentiles)", window[0], window[1]);
+        o_.note(b);
+      }
+    }
+    if (!(window[1] > window[0])) {
+      return error(ErrorCode::kInvalidArgument, "--window: HI must be greater than LO");
+    }
+    sum_.window = window;
+  }
+  map_ = ValueMapping::make(info.dtype, info.value_scale, info.value_offset, o_.store, window[0], window[1]);
+  switch (o_.empty) {
+    case VolumeConvertOptions::Empty::kNone:
+      if (info.background) band_ = {true, *info.background, *info.background};
+      break;
+    case VolumeConvertOptions::Empty::kBelow: band_ = {true, -INFINITY, o_.empty_hi}; break;
+    case VolumeConvertOptions::Empty::kBand: band_ = {true, o_.empty_lo, o_.empty_hi}; break;
+    case VolumeConvertOptions::Empty::kAuto: {
+      const double th = hist->otsu_threshold();
+      band_ = {true, -INFINITY, th};
+      sum_.auto_threshold = th;
+      if (o_.note) {
+        char b[160];
+        std::snprintf(b, sizeof b, "empty auto: bricks with every voxel <= %.6g are empty (Otsu threshold)", th);
+        o_.note(b);
+      }
+      break;
+    }
+  }
+
+  dirs_.resize(size_t(info.timesteps) * levels_);
+  for (uint32_t t = 0; t < info.timesteps; ++t)
+    for (uint32_t l = 0; l < levels_; ++l) {
+      uint64_t d[3];
+      level_dims(dims0_, l, d);
+      dirs_[size_t(t) * levels_ + l].resize(size_t(((d[0] + 63) / 64) * ((d[1] + 31) / 32) * ((d[2] + 31) / 32)));
+    }
+  sum_.per_level.resize(levels_);
+  slots_.resize(kBatchBricks);
+
+  const size_t file_es = dtype_size(info.dtype), stored_es = dtype_size(map_.stored_dtype);
+  const uint64_t slice = dims0_[0] * dims0_[1];
+  std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
+  MappingStats mstats;
+  const uint64_t total_voxels = slice * dims0_[2] * info.timesteps;
+  uint64_t done_voxels = 0;
+  uint64_t peak = 0;
+
+  for (uint32_t t = 0; t < info.timesteps; ++t) {
+    LodCascade cascade(map_.stored_dtype, o_.lod_filter, dims0_, levels_,
+                       [&](uint32_t level, uint64_t z0, uint32_t d, const void* data) {
+                         if (!deferred_.is_ok()) return;
+                         Status s = process_layer(t, level, z0, d, data);
+                         if (!s.is_ok()) deferred_ = s;
+                       });
+    SlabStream stream(r_, t, depth);
+    for (;;) {
+      uint64_t z0 = 0, nz = 0;
+      const void* slab = nullptr;
+      SOKUDO_TRY(stream.next(z0, nz, slab));
+      if (nz == 0) break;
+      for (uint64_t lz = 0; lz < nz; lz += sok::kBrickZ) {
+        const uint32_t d = uint32_t(std::min<uint64_t>(sok::kBrickZ, nz - lz));
+        const auto* src = static_cast<const unsigned char*>(slab) + lz * slice * file_es;
+        // Map values in parallel over rows; per-row stats merge order-independently.
+        const uint64_t rows = uint64_t(d) * dims0_[1];
+        std::vector<MappingStats> row_stats(size_t(std::min<uint64_t>(rows, 1024)));
+        const uint64_t per = (rows + row_stats.size() - 1) / row_stats.size();
+        tbb::parallel_for(size_t(0), row_stats.size(), [&](size_t c) {
+          const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
+          if (r0 >= r1) return;
+          map_values(map_, src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
+                     size_t((r1 - r0) * dims0_[0]), row_stats[c]);
+        });
+        for (const auto& s : row_stats) mstats.merge(s);
+        SOKUDO_TRY(process_layer(t, 0, z0 + lz, d, layer.data()));
+        cascade.push(0, z0 + lz, d, layer.data());
+        SOKUDO_TRY(deferred_);
+        done_voxels += uint64_t(d) * slice;
+        if (o_.progress) o_.progress(done_voxels, total_voxels);
+      }
+      peak = std::max(peak, stream.bytes_held() + layer.capacity() + cascade.bytes_held() +
+                                kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
+    }
+  }
+
+  // Metadata and tables.
+  sok::VolumeParams p{};
+  for (int a = 0; a < 3; ++a) {
+    p.dims[a] = dims0_[a];
+    p.spacing[a] = info.spacing[a];
+    p.origin[a] = info.origin[a];
+  }
+  p.timesteps = info.timesteps;
+  p.levels = levels_;
+  p.brick[0] = sok::kBrickX;
+  p.brick[1] = sok::kBrickY;
+  p.brick[2] = sok::kBrickZ;
+  p.source_dtype = uint8_t(map_.source_dtype);
+  p.stored_dtype = uint8_t(map_.stored_dtype);
+  p.lod_filter = uint8_t(o_.lod_filter);
+  p.empty_rule = uint8_t(band_.enabled ? sok::EmptyRule::kBand : sok::EmptyRule::kNone);
+  p.time_step = info.time_step;
+  p.scale = map_.scale;
+  p.offset = map_.offset;
+  p.value_min = mstats.any_finite ? mstats.value_min : 0;
+  p.value_max = mstats.any_finite ? mstats.value_max : 0;
+  p.error_bound = mstats.max_error;
+  p.empty_lo = band_.lo;
+  p.empty_hi = band_.hi;
+  // Empty bricks read back as the mean of the voxels they replaced, snapped to a stored value.
+  double fill = fill_count_ ? fill_sum_ / double(fill_count_) : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
+  {
+    unsigned char b[8];
+    fill_stored(map_.stored_dtype, map_.scale, map_.offset, fill, b, 1);
+    p.empty_fill = map_.physical_from_stored(load_as_double(map_.stored_dtype, b, 0));
+  }
+  p.nonfinite_count = mstats.nonfinite;
+  p.clamped_count = mstats.clamped;
+  std::strncpy(p.units, info.units.c_str(), sizeof p.units - 1);
+
+  auto obj = w_.add_object(o_.object_name, sok::ObjectKind::kVolume, &p, sizeof p);
+  if (!obj) return obj.status();
+  std::vector<sok::LevelRecord> table(size_t(info.timesteps) * levels_);
+  // Directory sections follow the object; the level table is the last section.
+  for (uint32_t t = 0; t < info.timesteps; ++t)
+    for (uint32_t l = 0; l < levels_; ++l) {
+      auto& dir = dirs_[size_t(t) * levels_ + l];
+      auto sec = w_.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
+      if (!sec) return sec.status();
+      sok::LevelRecord& L = table[size_t(t) * levels_ + l];
+      L.time = t;
+      L.level = l;
+      level_dims(dims0_, l, L.dims);
+      L.grid[0] = uint32_t((L.dims[0] + 63) / 64);
+      L.grid[1] = uint32_t((L.dims[1] + 31) / 32);
+      L.grid[2] = uint32_t((L.dims[2] + 31) / 32);
+      L.directory_section = *sec;
+      L.brick_count = dir.size();
+      for (const auto& e : dir) {
+        if (e.state == uint8_t(sok::BrickState::kEmpty)) ++L.empty_count;
+        else if (e.state == uint8_t(sok::BrickState::kConstant)) ++L.constant_count;
+        else { ++L.stored_count; L.stored_bytes += e.stored_size; }
+      }
+    }
+  auto sec = w_.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
+  if (!sec) return sec.status();
+
+  sum_.object_name = o_.object_name;
+  sum_.input_description = info.description;
+  sum_.reader = r_.format_name();
+  sum_.dims = {dims0_[0], dims0_[1], dims0_[2]};
+  sum_.timesteps = info.timesteps;
+  sum_.levels = levels_;
+  sum_.source_dtype = map_.source_dtype;
+  sum_.stored_dtype = map_.stored_dtype;
+  sum_.scale = map_.scale;
+  sum_.offset = map_.offset;
+  sum_.error_bound = mstats.max_error;
+  sum_.step_error = quantized ? map_.scale / 2 : 0;
+  sum_.value_min = p.value_min;
+  sum_.value_max = p.value_max;
+  sum_.nonfinite = mstats.nonfinite;
+  sum_.clamped = mstats.clamped;
+  sum_.input_bytes = total_voxels * file_es;
+  for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
+  sum_.peak_buffer_bytes = peak;
+  sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return sum_;
+}
+
+}  // namespace
+
+Result<VolumeConvertSummary> convert_volume(VolumeReader& reader, const VolumeConvertOptions& options,
+                                            ArchiveWriter& writer) {
+  Converter c(reader, options, writer);
+  return c.run();
+}
+
+}  // namespace sokudo

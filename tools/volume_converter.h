@@ -1,0 +1,69 @@
+// VolumeConverter: input reader -> slab stream -> value mapping -> bricker / classifier ->
+// LOD cascade -> zstd -> ArchiveWriter, in one pass over the input.
+//
+// Memory bound (documented in docs/architecture.md): two input slabs (read-ahead), one stored
+// layer of 32 slices, one layer per coarser level (< 1/3 of a layer in all), and the payload
+// buffers of one batch of bricks (kBatchBricks); independent of the volume's depth.
+// Output is byte-identical for any thread count: bricks are classified and compressed in
+// parallel but written in directory order, and every reduction is order-independent.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formats/archive_format.h"
+#include "formats/archive_writer.h"
+#include "formats/volume_reader.h"
+#include "tools/brick_classifier.h"
+#include "tools/value_mapping.h"
+
+namespace sokudo {
+
+struct VolumeConvertOptions {
+  std::string object_name = "volume";
+  StoreMode store = StoreMode::kNative;
+  std::optional<std::array<double, 2>> window;  // quantized modes; absent: auto
+  enum class Empty { kNone, kBelow, kBand, kAuto } empty = Empty::kNone;
+  double empty_lo = 0, empty_hi = 0;  // kBelow: hi = V (lo = -inf); kBand: [lo, hi]
+  sok::LodFilter lod_filter = sok::LodFilter::kMean;
+  sok::Codec codec = sok::Codec::kZstd;
+  int zstd_level = 1;
+  uint32_t max_levels = 0;  // 0: down to one brick
+  // Progress: voxels of level 0 done, voxels in all.
+  std::function<void(uint64_t done, uint64_t total)> progress;
+  // Notes for the user (automatic choices), one line each.
+  std::function<void(const std::string&)> note;
+};
+
+struct LevelSummary {
+  uint64_t total = 0, empty = 0, constant = 0, stored = 0, stored_bytes = 0;
+};
+
+struct VolumeConvertSummary {
+  std::string object_name, input_description, reader;
+  std::array<uint64_t, 3> dims{};
+  uint32_t timesteps = 1, levels = 0;
+  DType source_dtype = DType::kU8, stored_dtype = DType::kU8;
+  double scale = 1, offset = 0, error_bound = 0, step_error = 0;
+  double value_min = 0, value_max = 0;
+  std::optional<double> auto_threshold;
+  std::optional<std::array<double, 2>> window;
+  uint64_t nonfinite = 0, clamped = 0;
+  std::vector<LevelSummary> per_level;  // summed over time steps
+  uint64_t input_bytes = 0, payload_bytes = 0;
+  uint64_t peak_buffer_bytes = 0;       // bytes held by the converter's own buffers
+  double seconds = 0;
+};
+
+// Converts every time step of `reader` into one volume object of `writer`.
+Result<VolumeConvertSummary> convert_volume(VolumeReader& reader, const VolumeConvertOptions& options,
+                                            ArchiveWriter& writer);
+
+// Bricks per parallel batch: bounds payload buffer memory.
+inline constexpr size_t kBatchBricks = 256;
+
+}  // namespace sokudo
