@@ -1,1 +1,36 @@
-# tests
+# Tests mirror the tree: tests/formats, tests/tools, tests/player. GoogleTest suites run by ctest.
+# Environment every test sees:
+#   SOKUDO_BIN          the built `sokudo` CLI (tool tests run the binary)
+#   SOKUDO_SHARED_DATA  ../shared/data beside the checkout (tests skip with a message without it)
+#   SOKUDO_PYTHON       Debian's python3 with h5py, nibabel and numpy (independent references)
+#   SOKUDO_TEST_SCRIPTS tests/scripts (Python helpers that write inputs and compute references)
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+get_filename_component(SOKUDO_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(SOKUDO_TEST_ENV
+  "SOKUDO_BIN=$<TARGET_FILE:sokudo>"
+  "SOKUDO_SHARED_DATA=${SOKUDO_SHARED_DATA}"
+  "SOKUDO_PYTHON=${SOKUDO_PYTHON}"
+  "SOKUDO_TEST_SCRIPTS=${CMAKE_CURRENT_SOURCE_DIR}/scripts")
+
+add_library(sokudo_test_support STATIC support/test_support.cpp)
+target_include_directories(sokudo_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_test_support PUBLIC sokudo_formats GTest::gtest PRIVATE sokudo_warnings)
+
+# sokudo_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
+function(sokudo_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE sokudo_test_support GTest::gtest_main sokudo_warnings ${T_LIBS})
+  add_dependencies(${name} sokudo)
+  gtest_discover_tests(${name} PROPERTIES ENVIRONMENT "${SOKUDO_TEST_ENV}" LABELS "${T_LABELS}"
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+sokudo_add_test(test_formats_archive SOURCES formats/test_archive.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
+
+# Layering: formats/ and tools/ never include Vulkan or GLFW.
+add_test(NAME layering_formats_tools_have_no_gpu_includes
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})

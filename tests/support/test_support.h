@@ -1,0 +1,46 @@
+// Helpers shared by the test suites: temporary directories, running the CLI, the Python
+// reference scripts, and reading environment paths.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace sokudo::test {
+
+// A fresh directory under $TMPDIR, removed with its contents at destruction.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;  // stdout, stderr
+};
+
+// Runs a shell command line; captures stdout and stderr.
+RunResult run_command(const std::string& command_line);
+// Runs the sokudo CLI ($SOKUDO_BIN) with the given arguments (shell-quoted here).
+RunResult run_sokudo(const std::vector<std::string>& args);
+// Runs tests/scripts/<script> with Debian's python3 ($SOKUDO_PYTHON).
+RunResult run_python(const std::string& script, const std::vector<std::string>& args);
+std::string shell_quote(const std::string& s);
+
+// $SOKUDO_SHARED_DATA/<relative>, or "" when the folder is missing (callers GTEST_SKIP).
+std::string shared_data(const std::string& relative);
+std::string env_or(const char* name, const std::string& fallback);
+
+std::vector<unsigned char> read_file(const std::string& path);
+void write_file(const std::string& path, const void* data, size_t size);
+bool file_exists(const std::string& path);
+// Names in a directory (no . and ..).
+std::vector<std::string> list_dir(const std::string& path);
+
+}  // namespace sokudo::test
