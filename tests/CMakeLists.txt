@@ -17,6 +17,12 @@ set(SOKUDO_TEST_ENV
 add_library(sokudo_test_support STATIC support/test_support.cpp)
 target_include_directories(sokudo_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_test_support PUBLIC sokudo_formats GTest::gtest PRIVATE sokudo_warnings)
+# The same paths as defaults, so a test binary also runs on its own outside ctest.
+target_compile_definitions(sokudo_test_support PRIVATE
+  SOKUDO_DEFAULT_BIN="$<TARGET_FILE:sokudo>"
+  SOKUDO_DEFAULT_SHARED_DATA="${SOKUDO_SHARED_DATA}"
+  SOKUDO_DEFAULT_PYTHON="${SOKUDO_PYTHON}"
+  SOKUDO_DEFAULT_TEST_SCRIPTS="${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 
 # sokudo_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
 function(sokudo_add_test name)
@@ -30,6 +36,7 @@ endfunction()
 
 sokudo_add_test(test_formats_archive SOURCES formats/test_archive.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)
 
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes

@@ -59,20 +59,20 @@ RunResult run_command(const std::string& cmd) {
 }
 
 RunResult run_sokudo(const std::vector<std::string>& args) {
-  std::string cmd = shell_quote(env_or("SOKUDO_BIN", "sokudo"));
+  std::string cmd = shell_quote(env_or("SOKUDO_BIN", SOKUDO_DEFAULT_BIN));
   for (const auto& a : args) cmd += " " + shell_quote(a);
   return run_command(cmd);
 }
 
 RunResult run_python(const std::string& script, const std::vector<std::string>& args) {
-  std::string cmd = shell_quote(env_or("SOKUDO_PYTHON", "/usr/bin/python3")) + " " +
-                    shell_quote(env_or("SOKUDO_TEST_SCRIPTS", "tests/scripts") + "/" + script);
+  std::string cmd = shell_quote(env_or("SOKUDO_PYTHON", SOKUDO_DEFAULT_PYTHON)) + " " +
+                    shell_quote(env_or("SOKUDO_TEST_SCRIPTS", SOKUDO_DEFAULT_TEST_SCRIPTS) + "/" + script);
   for (const auto& a : args) cmd += " " + shell_quote(a);
   return run_command(cmd);
 }
 
 std::string shared_data(const std::string& relative) {
-  const std::string root = env_or("SOKUDO_SHARED_DATA", "");
+  const std::string root = env_or("SOKUDO_SHARED_DATA", SOKUDO_DEFAULT_SHARED_DATA);
   if (root.empty()) return "";
   const std::string p = root + "/" + relative;
   return file_exists(p) ? p : "";
