@@ -2,6 +2,7 @@
 
 #include <zstd.h>
 
+#include <algorithm>
 #include <cstring>
 
 namespace sokudo {
@@ -14,15 +15,17 @@ BrickEncoder::~BrickEncoder() { ZSTD_freeCCtx(static_cast<ZSTD_CCtx*>(cctx_)); }
 
 sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned char>& out) {
   if (codec_ == sok::Codec::kZstd) {
-    out.resize(ZSTD_compressBound(n));
-    const size_t r = ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), out.data(), out.size(), src, n, level_);
+    // Compress into a scratch buffer of the bound, then copy the result: resizing `out` up to the
+    // bound each time would zero-fill it.
+    scratch_.resize(std::max(scratch_.size(), ZSTD_compressBound(n)));
+    const size_t r = ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), scratch_.data(), scratch_.size(), src, n, level_);
     if (!ZSTD_isError(r) && r < n) {
-      out.resize(r);
+      out.assign(scratch_.data(), scratch_.data() + r);
       return sok::Codec::kZstd;
     }
   }
-  out.resize(n);
-  std::memcpy(out.data(), src, n);
+  const auto* p = static_cast<const unsigned char*>(src);
+  out.assign(p, p + n);
   return sok::Codec::kNone;
 }
 

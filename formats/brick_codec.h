@@ -24,6 +24,7 @@ class BrickEncoder {
   sok::Codec codec_;
   int level_;
   void* cctx_ = nullptr;
+  std::vector<unsigned char> scratch_;
 };
 
 // Decodes a payload into dst of exactly `expected` bytes. A frame that declares another content

@@ -4,6 +4,8 @@
 #include <cassert>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 namespace sokudo {
 
@@ -38,11 +40,69 @@ void cut_brick(const LayerView& L, uint64_t bx, uint64_t by, void* dst, uint16_t
 
 namespace {
 
+// Integer stored types: statistics in the native type, the band test on min and max only
+// (physical = s * scale + offset is monotonic in s), occupied counted against thresholds found
+// exactly in the stored domain.
 template <typename T>
-BrickStats classify_typed(const T* v, const uint16_t ext[3], double scale, double offset, const EmptyBand& band,
-                          DType stored) {
+BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, double offset, const EmptyBand& band) {
   BrickStats st;
-  // Constant test on bits over the whole payload (padding repeats edge voxels).
+  bool constant = true;
+  for (size_t i = 1; i < sok::kBrickVoxels; ++i) {
+    if (v[i] != v[0]) { constant = false; break; }
+  }
+  T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+  double sum = 0;
+  for (uint32_t z = 0; z < ext[2]; ++z)
+    for (uint32_t y = 0; y < ext[1]; ++y) {
+      const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
+      // Row sums in 64-bit integers are exact (64 values), then accumulated in double.
+      using Acc = std::conditional_t<std::is_signed_v<T>, int64_t, uint64_t>;
+      Acc rs = 0;
+      for (uint32_t x = 0; x < ext[0]; ++x) {
+        lo = std::min(lo, row[x]);
+        hi = std::max(hi, row[x]);
+        if constexpr (sizeof(T) < 8) rs += Acc(row[x]);
+        else sum += double(row[x]);
+      }
+      if constexpr (sizeof(T) < 8) sum += double(rs);
+    }
+  const uint64_t count = uint64_t(ext[0]) * ext[1] * ext[2];
+  const double pa = double(lo) * scale + offset, pb = double(hi) * scale + offset;
+  st.min = std::min(pa, pb);
+  st.max = std::max(pa, pb);
+  st.mean = (sum / double(count)) * scale + offset;
+  st.sum_for_fill = st.mean * double(count);
+  st.count_for_fill = count;
+  const auto in_band = [&](T s) {
+    const double p = double(s) * scale + offset;
+    return p >= band.lo && p <= band.hi;
+  };
+  if (!band.enabled) {
+    st.occupied = uint32_t(count);
+  } else if (in_band(lo) && in_band(hi)) {
+    st.occupied = 0;
+    st.state = sok::BrickState::kEmpty;
+    return st;
+  } else {
+    uint32_t occ = 0;
+    for (uint32_t z = 0; z < ext[2]; ++z)
+      for (uint32_t y = 0; y < ext[1]; ++y) {
+        const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
+        for (uint32_t x = 0; x < ext[0]; ++x) occ += in_band(row[x]) ? 0u : 1u;
+      }
+    st.occupied = occ;
+  }
+  if (constant) {
+    st.state = sok::BrickState::kConstant;
+    std::memcpy(&st.constant_bits, &v[0], sizeof(T));
+  }
+  return st;
+}
+
+// Float stored types (f16 included): in double, NaN and Inf excluded from the statistics.
+template <typename T, bool kHalf>
+BrickStats classify_float(const T* v, const uint16_t ext[3], double scale, double offset, const EmptyBand& band) {
+  BrickStats st;
   bool constant = true;
   for (size_t i = 1; i < sok::kBrickVoxels && constant; ++i) constant = std::memcmp(&v[i], &v[0], sizeof(T)) == 0;
   double lo = INFINITY, hi = -INFINITY, sum = 0;
@@ -54,15 +114,11 @@ BrickStats classify_typed(const T* v, const uint16_t ext[3], double scale, doubl
       const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
       for (uint32_t x = 0; x < ext[0]; ++x) {
         double p;
-        if constexpr (std::is_same_v<T, uint16_t>) {
-          p = stored == DType::kF16 ? double(half_to_float(row[x])) : double(row[x]);
-        } else {
-          p = double(row[x]);
-        }
+        if constexpr (kHalf) p = double(half_to_float(row[x]));
+        else p = double(row[x]);
         p = p * scale + offset;
         if (band.enabled) {
-          const bool in = p >= band.lo && p <= band.hi;  // NaN is never in the band
-          if (!in) {
+          if (!(p >= band.lo && p <= band.hi)) {  // NaN is never in the band
             ++occupied;
             all_in_band = false;
           }
@@ -100,17 +156,17 @@ BrickStats classify_typed(const T* v, const uint16_t ext[3], double scale, doubl
 BrickStats classify_brick(const void* brick, DType stored, const uint16_t extent[3], double scale, double offset,
                           const EmptyBand& band) {
   switch (stored) {
-    case DType::kU8: return classify_typed(static_cast<const uint8_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kI8: return classify_typed(static_cast<const int8_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kU16:
-    case DType::kF16: return classify_typed(static_cast<const uint16_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kI16: return classify_typed(static_cast<const int16_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kU32: return classify_typed(static_cast<const uint32_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kI32: return classify_typed(static_cast<const int32_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kU64: return classify_typed(static_cast<const uint64_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kI64: return classify_typed(static_cast<const int64_t*>(brick), extent, scale, offset, band, stored);
-    case DType::kF32: return classify_typed(static_cast<const float*>(brick), extent, scale, offset, band, stored);
-    case DType::kF64: return classify_typed(static_cast<const double*>(brick), extent, scale, offset, band, stored);
+    case DType::kU8: return classify_integer(static_cast<const uint8_t*>(brick), extent, scale, offset, band);
+    case DType::kI8: return classify_integer(static_cast<const int8_t*>(brick), extent, scale, offset, band);
+    case DType::kU16: return classify_integer(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
+    case DType::kI16: return classify_integer(static_cast<const int16_t*>(brick), extent, scale, offset, band);
+    case DType::kU32: return classify_integer(static_cast<const uint32_t*>(brick), extent, scale, offset, band);
+    case DType::kI32: return classify_integer(static_cast<const int32_t*>(brick), extent, scale, offset, band);
+    case DType::kU64: return classify_integer(static_cast<const uint64_t*>(brick), extent, scale, offset, band);
+    case DType::kI64: return classify_integer(static_cast<const int64_t*>(brick), extent, scale, offset, band);
+    case DType::kF16: return classify_float<uint16_t, true>(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
+    case DType::kF32: return classify_float<float, false>(static_cast<const float*>(brick), extent, scale, offset, band);
+    case DType::kF64: return classify_float<double, false>(static_cast<const double*>(brick), extent, scale, offset, band);
   }
   return {};
 }

@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
   v->add_option("--levels", vol.convert.max_levels, "At most this many LOD levels (default: down to one brick)");
   v->add_option("--threads", vol.threads, "Worker threads (default: all cores); output is identical for any value");
   v->add_flag("-q,--quiet", vol.quiet, "No progress bar and no summary");
+  v->add_option("--summary-json", vol.summary_json, "Also write the summary as JSON to this file");
 
   InfoCommand info;
   auto* i = app.add_subcommand("info", "Describe an archive");

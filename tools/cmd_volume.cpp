@@ -3,8 +3,11 @@
 
 #include <tbb/global_control.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 
 #include "formats/archive_copy.h"
@@ -73,6 +76,36 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
                 (unsigned long long)L.empty, (unsigned long long)L.constant, (unsigned long long)L.stored,
                 human_bytes(double(L.stored_bytes)).c_str());
   }
+}
+
+nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
+  nlohmann::ordered_json j;
+  j["name"] = s.object_name;
+  j["input"] = s.input_description;
+  j["reader"] = s.reader;
+  j["dims"] = s.dims;
+  j["timesteps"] = s.timesteps;
+  j["levels"] = s.levels;
+  j["source_dtype"] = dtype_name(s.source_dtype);
+  j["stored_dtype"] = dtype_name(s.stored_dtype);
+  j["scale"] = s.scale;
+  j["offset"] = s.offset;
+  j["error_bound"] = s.error_bound;
+  if (s.window) j["window"] = *s.window;
+  if (s.auto_threshold) j["empty_threshold"] = *s.auto_threshold;
+  j["nonfinite"] = s.nonfinite;
+  j["clamped"] = s.clamped;
+  nlohmann::ordered_json levels = nlohmann::ordered_json::array();
+  for (const auto& l : s.per_level) {
+    levels.push_back({{"total", l.total}, {"empty", l.empty}, {"constant", l.constant}, {"stored", l.stored},
+                      {"bytes_stored", l.stored_bytes}});
+  }
+  j["per_level"] = levels;
+  j["input_bytes"] = s.input_bytes;
+  j["payload_bytes"] = s.payload_bytes;
+  j["buffer_bytes_peak"] = s.peak_buffer_bytes;
+  j["seconds"] = s.seconds;
+  return j;
 }
 
 }  // namespace
@@ -162,6 +195,7 @@ int run_volume(VolumeCommand& cmd) {
 
   const auto t0 = std::chrono::steady_clock::now();
   uint64_t input_bytes = 0;
+  nlohmann::ordered_json objects = nlohmann::ordered_json::array();
   for (size_t i = 0; i < readers.size(); ++i) {
     auto& r = *readers[i];
     VolumeConvertOptions opt = o;
@@ -176,6 +210,7 @@ int run_volume(VolumeCommand& cmd) {
     bar.finish();
     if (!sum) { print_error(sum.status()); return exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo); }
     input_bytes += sum->input_bytes;
+    objects.push_back(summary_json(*sum));
     if (!cmd.quiet) print_summary(*sum, groups[i].size() == 1 ? groups[i][0] : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
   }
   Status s = writer.publish();
@@ -185,6 +220,21 @@ int run_volume(VolumeCommand& cmd) {
     std::printf("archive %s: %s, %.2f s, %s/s of input, peak memory %s\n", cmd.output.c_str(),
                 human_bytes(double(writer.bytes_written())).c_str(), secs,
                 human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(), human_bytes(double(peak_rss_bytes())).c_str());
+  }
+  if (!cmd.summary_json.empty()) {
+    nlohmann::ordered_json j;
+    j["archive"] = cmd.output;
+    j["archive_bytes"] = writer.bytes_written();
+    j["seconds"] = secs;
+    j["input_bytes"] = input_bytes;
+    j["peak_rss_bytes"] = peak_rss_bytes();
+    j["objects"] = objects;
+    std::ofstream f(cmd.summary_json);
+    f << j.dump(2) << "\n";
+    if (!f) {
+      print_error(error(ErrorCode::kIo, cmd.summary_json + ": cannot write the summary"));
+      return kExitOutput;
+    }
   }
   return kExitOk;
 }

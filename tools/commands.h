@@ -44,6 +44,7 @@ struct VolumeCommand {
   int threads = 0;
   bool quiet = false;
   std::string name;
+  std::string summary_json;  // write the summary as JSON here
 };
 int run_volume(VolumeCommand& cmd);
 

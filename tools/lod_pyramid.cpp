@@ -4,6 +4,7 @@
 
 #include <cassert>
 #include <cmath>
+#include <limits>
 #include <cstring>
 
 namespace sokudo {
@@ -34,27 +35,66 @@ inline double ld(const T* p, uint64_t i) {
   else return double(p[i]);
 }
 
+// Stores v with the stored type's rounding (half to even, saturating) without a per-voxel switch.
 template <typename T, bool kHalf>
-void reduce_typed(DType t, sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, uint32_t nz, T* out) {
+inline T to_stored(double v) {
+  if constexpr (kHalf) {
+    return float_to_half(float(v));
+  } else if constexpr (std::is_floating_point_v<T>) {
+    return T(v);
+  } else {
+    if (std::isnan(v)) return T(0);
+    v = std::nearbyint(v);
+    if (v <= double(std::numeric_limits<T>::lowest())) return std::numeric_limits<T>::lowest();
+    if (v >= double(std::numeric_limits<T>::max())) return std::numeric_limits<T>::max();
+    return T(v);
+  }
+}
+
+template <typename T, bool kHalf>
+void reduce_typed(sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, uint32_t nz, T* out) {
   const uint64_t ox = (nx + 1) / 2, oy = (ny + 1) / 2, oz = (nz + 1) / 2;
+  constexpr bool kCanBeNan = kHalf || std::is_floating_point_v<T>;
+  const bool is_max = filter == sok::LodFilter::kMax;
   tbb::parallel_for(tbb::blocked_range<uint64_t>(0, oz * oy), [&](const tbb::blocked_range<uint64_t>& r) {
     for (uint64_t row = r.begin(); row != r.end(); ++row) {
       const uint64_t z = row / oy, y = row % oy;
       T* dst = out + row * ox;
-      for (uint64_t x = 0; x < ox; ++x) {
-        double acc = filter == sok::LodFilter::kMax ? -INFINITY : 0.0;
+      const uint64_t z1 = std::min<uint64_t>(2 * z + 2, nz), y1 = std::min<uint64_t>(2 * y + 2, ny);
+      const bool full_zy = z1 - 2 * z == 2 && y1 - 2 * y == 2;
+      const T* r00 = in + ((2 * z) * ny + 2 * y) * nx;
+      const uint64_t full_x = nx / 2;  // output columns whose two x children exist
+      uint64_t x = 0;
+      if (full_zy && !kCanBeNan) {
+        // Interior: all eight children exist and none is NaN.
+        const T* r01 = r00 + nx;
+        const T* r10 = r00 + ny * nx;
+        const T* r11 = r10 + nx;
+        for (; x < full_x; ++x) {
+          const uint64_t i = 2 * x;
+          if (is_max) {
+            T m = std::max({r00[i], r00[i + 1], r01[i], r01[i + 1], r10[i], r10[i + 1], r11[i], r11[i + 1]});
+            dst[x] = m;
+          } else {
+            const double sum = double(r00[i]) + double(r00[i + 1]) + double(r01[i]) + double(r01[i + 1]) +
+                               double(r10[i]) + double(r10[i + 1]) + double(r11[i]) + double(r11[i + 1]);
+            dst[x] = to_stored<T, kHalf>(sum / 8.0);
+          }
+        }
+      }
+      for (; x < ox; ++x) {
+        double acc = is_max ? -INFINITY : 0.0;
         uint32_t n = 0;
-        for (uint64_t dz = 2 * z; dz < std::min<uint64_t>(2 * z + 2, nz); ++dz)
-          for (uint64_t dy = 2 * y; dy < std::min<uint64_t>(2 * y + 2, ny); ++dy)
+        for (uint64_t dz = 2 * z; dz < z1; ++dz)
+          for (uint64_t dy = 2 * y; dy < y1; ++dy)
             for (uint64_t dx = 2 * x; dx < std::min<uint64_t>(2 * x + 2, nx); ++dx) {
               const double v = ld<T, kHalf>(in, (dz * ny + dy) * nx + dx);
-              if (std::isnan(v)) continue;
-              if (filter == sok::LodFilter::kMax) acc = std::max(acc, v);
+              if (kCanBeNan && std::isnan(v)) continue;
+              if (is_max) acc = std::max(acc, v);
               else acc += v;
               ++n;
             }
-        double result = n == 0 ? NAN : (filter == sok::LodFilter::kMax ? acc : acc / n);
-        store_from_double(t, dst, x, result);
+        dst[x] = to_stored<T, kHalf>(n == 0 ? NAN : (is_max ? acc : acc / n));
       }
     }
   });
@@ -64,17 +104,17 @@ void reduce_typed(DType t, sok::LodFilter filter, const T* in, uint64_t nx, uint
 
 void reduce_slices(DType t, sok::LodFilter f, const void* in, uint64_t nx, uint64_t ny, uint32_t nz, void* out) {
   switch (t) {
-    case DType::kU8: return reduce_typed<uint8_t, false>(t, f, static_cast<const uint8_t*>(in), nx, ny, nz, static_cast<uint8_t*>(out));
-    case DType::kI8: return reduce_typed<int8_t, false>(t, f, static_cast<const int8_t*>(in), nx, ny, nz, static_cast<int8_t*>(out));
-    case DType::kU16: return reduce_typed<uint16_t, false>(t, f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
-    case DType::kF16: return reduce_typed<uint16_t, true>(t, f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
-    case DType::kI16: return reduce_typed<int16_t, false>(t, f, static_cast<const int16_t*>(in), nx, ny, nz, static_cast<int16_t*>(out));
-    case DType::kU32: return reduce_typed<uint32_t, false>(t, f, static_cast<const uint32_t*>(in), nx, ny, nz, static_cast<uint32_t*>(out));
-    case DType::kI32: return reduce_typed<int32_t, false>(t, f, static_cast<const int32_t*>(in), nx, ny, nz, static_cast<int32_t*>(out));
-    case DType::kU64: return reduce_typed<uint64_t, false>(t, f, static_cast<const uint64_t*>(in), nx, ny, nz, static_cast<uint64_t*>(out));
-    case DType::kI64: return reduce_typed<int64_t, false>(t, f, static_cast<const int64_t*>(in), nx, ny, nz, static_cast<int64_t*>(out));
-    case DType::kF32: return reduce_typed<float, false>(t, f, static_cast<const float*>(in), nx, ny, nz, static_cast<float*>(out));
-    case DType::kF64: return reduce_typed<double, false>(t, f, static_cast<const double*>(in), nx, ny, nz, static_cast<double*>(out));
+    case DType::kU8: return reduce_typed<uint8_t, false>(f, static_cast<const uint8_t*>(in), nx, ny, nz, static_cast<uint8_t*>(out));
+    case DType::kI8: return reduce_typed<int8_t, false>(f, static_cast<const int8_t*>(in), nx, ny, nz, static_cast<int8_t*>(out));
+    case DType::kU16: return reduce_typed<uint16_t, false>(f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
+    case DType::kF16: return reduce_typed<uint16_t, true>(f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
+    case DType::kI16: return reduce_typed<int16_t, false>(f, static_cast<const int16_t*>(in), nx, ny, nz, static_cast<int16_t*>(out));
+    case DType::kU32: return reduce_typed<uint32_t, false>(f, static_cast<const uint32_t*>(in), nx, ny, nz, static_cast<uint32_t*>(out));
+    case DType::kI32: return reduce_typed<int32_t, false>(f, static_cast<const int32_t*>(in), nx, ny, nz, static_cast<int32_t*>(out));
+    case DType::kU64: return reduce_typed<uint64_t, false>(f, static_cast<const uint64_t*>(in), nx, ny, nz, static_cast<uint64_t*>(out));
+    case DType::kI64: return reduce_typed<int64_t, false>(f, static_cast<const int64_t*>(in), nx, ny, nz, static_cast<int64_t*>(out));
+    case DType::kF32: return reduce_typed<float, false>(f, static_cast<const float*>(in), nx, ny, nz, static_cast<float*>(out));
+    case DType::kF64: return reduce_typed<double, false>(f, static_cast<const double*>(in), nx, ny, nz, static_cast<double*>(out));
   }
 }
 

@@ -58,8 +58,10 @@ RunResult run_command(const std::string& cmd) {
   return r;
 }
 
+std::string sokudo_bin() { return env_or("SOKUDO_BIN", SOKUDO_DEFAULT_BIN); }
+
 RunResult run_sokudo(const std::vector<std::string>& args) {
-  std::string cmd = shell_quote(env_or("SOKUDO_BIN", SOKUDO_DEFAULT_BIN));
+  std::string cmd = shell_quote(sokudo_bin());
   for (const auto& a : args) cmd += " " + shell_quote(a);
   return run_command(cmd);
 }

@@ -36,6 +36,8 @@ std::string shell_quote(const std::string& s);
 // $SOKUDO_SHARED_DATA/<relative>, or "" when the folder is missing (callers GTEST_SKIP).
 std::string shared_data(const std::string& relative);
 std::string env_or(const char* name, const std::string& fallback);
+// The sokudo binary under test.
+std::string sokudo_bin();
 
 std::vector<unsigned char> read_file(const std::string& path);
 void write_file(const std::string& path, const void* data, size_t size);
