@@ -42,3 +42,4 @@ sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp 
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
+add_subdirectory(bench)
