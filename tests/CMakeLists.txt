@@ -38,6 +38,7 @@ sokudo_add_test(test_formats_archive SOURCES formats/test_archive.cpp LIBS sokud
 sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
 
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes

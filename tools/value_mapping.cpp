@@ -125,7 +125,18 @@ void map_values(const ValueMapping& m, const void* src, void* dst, size_t n, Map
           }
         }
         break;
-      default: stored = phys; break;
+      case StoreMode::kF16:
+      case StoreMode::kF32: {
+        // Finite values beyond the type's range saturate to its largest finite value (counted as
+        // clamped) instead of becoming Inf.
+        const double lim = dtype_highest(m.stored_dtype);
+        stored = phys;
+        if (finite && std::fabs(phys) > lim) {
+          stored = std::copysign(lim, phys);
+          ++local.clamped;
+        }
+        break;
+      }
     }
     if (m.mode == StoreMode::kNative) {
       std::memcpy(static_cast<unsigned char*>(dst) + i * dtype_size(m.stored_dtype),

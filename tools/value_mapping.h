@@ -6,9 +6,10 @@
 //   physical' = stored * scale + offset                       (recorded in the archive)
 //   extracted = physical' converted to the source dtype (round half to even, saturate)
 //
-// Non-finite physical values (float sources): native keeps their bits; quantized stores map NaN
-// to stored 0 and +-Inf to the window ends; all are counted and excluded from statistics and
-// from the error bound.
+// Non-finite physical values (float sources): native, f16 and f32 stores keep them (NaN stays
+// NaN, +-Inf stays +-Inf); u8/u16 stores map NaN to stored 0 and +-Inf to the window ends; all
+// are counted and excluded from statistics and from the error bound. Finite values beyond the
+// f16/f32 range saturate to the largest finite value and are counted as clamped.
 #pragma once
 
 #include <cstddef>
