@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Writes an HDF5 volume with h5py (the way synchrotron and imaging software does) and, with
+--ref, the same voxels as raw bytes in host byte order, x fastest (numpy C order of (z, y, x) or
+(t, z, y, x)): the reference sokudo's extracted output must equal.
+
+  write_hdf5_volume.py OUT.h5 --shape 33,129,257 --dtype u2 [--dataset /exchange/data]
+      [--chunks 16,32,32] [--gzip 1] [--shuffle] [--szip] [--ref REF.raw] [--seed N]
+      [--extra PATH:SHAPE:DTYPE ...] [--compound PATH] [--string PATH] [--no-main]
+      [--raw-shape 2,1024,1024,1024 (a huge chunked dataset, never written)]
+"""
+import argparse
+
+import h5py
+import numpy as np
+
+
+def volume(shape, dtype, seed):
+    rng = np.random.default_rng(seed)
+    dt = np.dtype(dtype)
+    if dt.kind == "f":
+        a = rng.normal(0, 1000, size=shape)
+    else:
+        info = np.iinfo(dt)
+        a = rng.integers(info.min, info.max, size=shape, endpoint=True, dtype=dt.newbyteorder("="))
+    a = a.astype(dt)
+    flat = a.reshape(-1)
+    flat[: min(flat.size, 70000)] = flat[0]  # a constant region, so some bricks classify as constant
+    return a
+
+
+def create(f, path, data=None, shape=None, dtype=None, chunks=None, gzip=None, shuffle=False, szip=False):
+    kw = {}
+    if chunks:
+        kw["chunks"] = chunks
+    if gzip is not None:
+        kw["compression"] = "gzip"
+        kw["compression_opts"] = gzip
+    if szip:
+        kw["compression"] = "szip"
+    if shuffle:
+        kw["shuffle"] = True
+    if data is not None:
+        return f.create_dataset(path, data=data, **kw)
+    return f.create_dataset(path, shape=shape, dtype=dtype, **kw)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("out")
+    p.add_argument("--shape", default="")
+    p.add_argument("--dtype", default="u2")
+    p.add_argument("--dataset", default="/exchange/data")
+    p.add_argument("--chunks", default="")
+    p.add_argument("--gzip", type=int)
+    p.add_argument("--shuffle", action="store_true")
+    p.add_argument("--szip", action="store_true")
+    p.add_argument("--ref")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--extra", action="append", default=[])
+    p.add_argument("--compound", action="append", default=[])
+    p.add_argument("--string", action="append", default=[])
+    p.add_argument("--no-main", action="store_true")
+    p.add_argument("--unwritten", action="store_true", help="create the main dataset without writing data")
+    a = p.parse_args()
+    chunks = tuple(int(c) for c in a.chunks.split(",")) if a.chunks else None
+    with h5py.File(a.out, "w") as f:
+        if not a.no_main:
+            shape = tuple(int(s) for s in a.shape.split(","))
+            if a.unwritten:
+                create(f, a.dataset, shape=shape, dtype=a.dtype, chunks=chunks, gzip=a.gzip)
+            else:
+                data = volume(shape, a.dtype, a.seed)
+                create(f, a.dataset, data=data, chunks=chunks, gzip=a.gzip, shuffle=a.shuffle, szip=a.szip)
+                if a.ref:
+                    data.astype(data.dtype.newbyteorder("=")).tofile(a.ref)
+        for i, e in enumerate(a.extra):
+            path, shape, dtype = e.split(":")
+            shape = tuple(int(s) for s in shape.split(","))
+            f.create_dataset(path, data=volume(shape, dtype, a.seed + 100 + i))
+        for path in a.compound:
+            ct = np.dtype([("a", "<i4"), ("b", "<f8")])
+            f.create_dataset(path, data=np.zeros((4, 5, 6), dtype=ct))
+        for path in a.string:
+            f.create_dataset(path, data=np.array([[[b"ab"] * 3] * 3] * 3, dtype="S2"))
+
+
+if __name__ == "__main__":
+    main()
