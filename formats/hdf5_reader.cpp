@@ -72,9 +72,7 @@ std::string h5_error_text() {
         auto& v = *static_cast<std::vector<std::string>*>(data);
         std::string d = e->desc ? e->desc : "";
         char minor[128] = {};
-        if (H5Eget_msg(e->min_num, nullptr, minor, sizeof minor) > 0 && d.find(minor) == std::string::npos) {
-          d += d.empty() ? minor : std::string(" (") + minor + ")";
-        }
+        if (d.empty() && H5Eget_msg(e->min_num, nullptr, minor, sizeof minor) > 0) d = minor;
         v.push_back(std::move(d));
         return 0;
       },

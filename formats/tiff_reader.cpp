@@ -29,6 +29,7 @@ namespace {
 
 // libtiff's messages for one open file, collected instead of printed to stderr.
 struct TiffMessages {
+  std::string path;  // libtiff names the file as the "module" of open errors: not repeated
   std::string errors, warnings;
   std::string text() const {
     if (!errors.empty()) return errors;
@@ -36,21 +37,23 @@ struct TiffMessages {
   }
 };
 
-int collect(std::string& into, const char* module, const char* fmt, va_list ap) {
+int collect(const TiffMessages& m, std::string& into, const char* module, const char* fmt, va_list ap) {
   char buf[512];
   std::vsnprintf(buf, sizeof buf, fmt, ap);
   if (!into.empty()) into += "; ";
-  if (module && *module) into += std::string(module) + ": ";
+  if (module && *module && m.path != module) into += std::string(module) + ": ";
   into += buf;
   return 1;  // handled: libtiff skips its global (stderr) handler
 }
 
 int on_error(TIFF*, void* user, const char* module, const char* fmt, va_list ap) {
-  return collect(static_cast<TiffMessages*>(user)->errors, module, fmt, ap);
+  auto* m = static_cast<TiffMessages*>(user);
+  return collect(*m, m->errors, module, fmt, ap);
 }
 
 int on_warning(TIFF*, void* user, const char* module, const char* fmt, va_list ap) {
-  return collect(static_cast<TiffMessages*>(user)->warnings, module, fmt, ap);
+  auto* m = static_cast<TiffMessages*>(user);
+  return collect(*m, m->warnings, module, fmt, ap);
 }
 
 struct TiffCloser {
@@ -65,6 +68,7 @@ TiffPtr open_tiff(const std::string& path, TiffMessages* m) {
     TIFFSetErrorHandler(nullptr);
     TIFFSetWarningHandler(nullptr);
   });
+  m->path = path;
   TIFFOpenOptions* opts = TIFFOpenOptionsAlloc();
   TIFFOpenOptionsSetErrorHandlerExtR(opts, on_error, m);
   TIFFOpenOptionsSetWarningHandlerExtR(opts, on_warning, m);
@@ -209,7 +213,8 @@ class TiffReader final : public VolumeReader {
     TiffPtr slice_file;
     TiffMessages slice_msgs;
     TiffMessages& msgs = multipage_ ? msgs_ : slice_msgs;
-    msgs = {};
+    msgs.errors.clear();
+    msgs.warnings.clear();
     if (multipage_) {
       if (!TIFFSetSubDirectory(multi_.get(), pages_[z])) {
         return error(ErrorCode::kFormat, where(z) + ": cannot read its directory: " + msgs.text());
@@ -342,7 +347,6 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
     if (!first_msgs.errors.empty()) {
       return error(ErrorCode::kFormat, fl[0] + ": page " + std::to_string(r->pages_.size()) + " cannot be read: " + first_msgs.errors);
     }
-    r->msgs_ = {};
     // The handle reports into first_msgs; reopen it reporting into the reader's own.
     first.reset();
     r->multi_ = open_tiff(fl[0], &r->msgs_);

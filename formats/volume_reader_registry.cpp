@@ -1,4 +1,6 @@
 // The table of built-in volume readers and the picking rule (forced name, magic, extension).
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -45,7 +47,10 @@ Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>
   const std::string& first = paths[0];
   std::vector<std::string> expanded;
   // A directory (TIFF stack) or a glob goes to the TIFF reader, which expands it.
-  if (paths.size() > 1 || first.find_first_of("*?[") != std::string::npos || is_directory(first)) {
+  // A name with glob characters that exists as a file is that file.
+  struct stat st{};
+  const bool pattern = first.find_first_of("*?[") != std::string::npos && stat(first.c_str(), &st) != 0;
+  if (paths.size() > 1 || pattern || is_directory(first)) {
     return open_tiff_volume(paths, options);
   }
   unsigned char head[512] = {};

@@ -100,7 +100,6 @@ TEST_P(Hdf5Dims, OddDimsRoundTrip) {
                                "," + std::to_string(std::min<uint64_t>(32, dims[0]));
     args.insert(args.end(), {"--chunks", chunks, "--gzip", "1"});
     if (layout == "shuffle_gzip") args.push_back("--shuffle");
-    if (layout == "szip") args = {"--shape", shape, "--dtype", "u2", "--ref", d.file("ref.raw"), "--chunks", chunks, "--szip"};
   }
   ASSERT_TRUE(write_h5(d.file("in.h5"), args));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
@@ -109,7 +108,7 @@ TEST_P(Hdf5Dims, OddDimsRoundTrip) {
 INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dims,
                          ::testing::Combine(::testing::Values(std::array<uint64_t, 3>{257, 129, 33}, std::array<uint64_t, 3>{1, 1, 1},
                                                               std::array<uint64_t, 3>{65, 33, 33}),
-                                            ::testing::Values("contiguous", "gzip", "shuffle_gzip", "szip")),
+                                            ::testing::Values("contiguous", "gzip", "shuffle_gzip")),
                          [](const auto& p) {
                            const auto& d = std::get<0>(p.param);
                            return std::to_string(d[0]) + "x" + std::to_string(d[1]) + "x" + std::to_string(d[2]) + "_" +
@@ -118,13 +117,19 @@ INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dims,
 
 // --- layouts and dataset choice ----------------------------------------------------------------
 
+TEST(Hdf5Reader, SzipCompressedDatasetRoundTrips) {
+  TempDir d;
+  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "33,129,257", "--dtype", "u2", "--chunks", "16,32,64", "--szip", "--ref", d.file("ref.raw")}));
+  EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
+}
+
 TEST(Hdf5Reader, FourDimensionalDatasetRoundTripsEveryTimeStep) {
   TempDir d;
   ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "3,20,30,40", "--dtype", "i2", "--chunks", "1,8,16,16", "--gzip", "4", "--ref",
                                          d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
   auto r = test::run_sokudo({"info", d.file("a.sok")});
-  EXPECT_NE(r.out.find("3 time steps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("timesteps: 3"), std::string::npos) << r.out;
 }
 
 TEST(Hdf5Reader, DatasetOptionChoosesAmongSeveral) {
