@@ -244,9 +244,10 @@ uint64_t next_prime(uint64_t n) {
   return n;
 }
 
-uint64_t power2_up(uint64_t v) {
+// The smallest power of two >= v, or cap if that is larger.
+uint64_t power2_up(uint64_t v, uint64_t cap) {
   uint64_t p = 1;
-  while (p < v) p <<= 1;
+  while (p < v && p < cap) p <<= 1;
   return p;
 }
 
@@ -264,35 +265,40 @@ class Hdf5Reader final : public VolumeReader {
   void set_slab_depth(uint64_t depth) override {
     silence_hdf5();
     if (!chunked_ || depth == 0) return;
-    // Chunks one slab touches: a full layer in x and y, and up to ceil(depth / cz) + 1 layers in
-    // z (a slab need not start on a chunk boundary); a 4D chunk may also span time steps, which
-    // only makes it larger, not more numerous.
+    // Chunks one slab touches: a full layer in x and y, times the chunk layers in z that one of
+    // the slabs [i * depth, (i + 1) * depth) meets: depth / cz where chunks tile the slab, 1
+    // where a slab lies inside one chunk layer, else at most ceil(depth / cz) + 1. A 4D chunk
+    // may also span time steps, which makes it larger, not more numerous.
     const uint64_t cx = chunk_[rank_ - 1], cy = chunk_[rank_ - 2], cz = chunk_[rank_ - 3];
     const uint64_t nx = (info_.dims[0] + cx - 1) / cx, ny = (info_.dims[1] + cy - 1) / cy;
-    const uint64_t nz = std::min<uint64_t>((depth + cz - 1) / cz + 1, (info_.dims[2] + cz - 1) / cz);
+    const uint64_t layers = (info_.dims[2] + cz - 1) / cz;
+    const uint64_t nz = std::min(layers, depth % cz == 0 ? depth / cz : cz % depth == 0 ? 1 : depth / cz + 2);
+    // No overflow: nx * ny * nz <= x * y * z elements, which checked_volume_bytes bounded.
     const uint64_t chunks = nx * ny * nz;
-    uint64_t chunk_bytes = elem_size_;
+    uint64_t chunk_bytes = elem_size_;  // HDF5 keeps a chunk under 4 GiB: no overflow either
     for (int i = 0; i < rank_; ++i) chunk_bytes *= chunk_[i];
-    // Saturate rather than overflow: HDF5 takes size_t, and a cache that large only means
-    // "keep everything".
     const uint64_t bytes = chunks > UINT64_MAX / chunk_bytes ? UINT64_MAX : chunks * chunk_bytes;
     // The hash of a chunk packs its (t, z, y, x) chunk coordinates into power-of-two fields; one
     // slab covers nz * 2^by * 2^bx consecutive hash values, all distinct modulo nslots when
-    // nslots is at least that span.
-    const uint64_t span = nz * power2_up(ny) * power2_up(nx);
-    const uint64_t slots = next_prime(std::min<uint64_t>(std::max<uint64_t>({span + 1, 10 * chunks, 521}), 1ull << 24));
+    // nslots is at least that span. Past 2^24 slots (128 MiB of table) collisions are accepted.
+    const uint64_t cap = 1ull << 24;
+    const uint64_t layer_span = power2_up(ny, cap) * power2_up(nx, cap);  // <= 2^48
+    const uint64_t span = layer_span >= cap ? cap : std::min(cap, layer_span * std::min(nz, cap));
+    const uint64_t slots = next_prime(std::min(cap, std::max<uint64_t>({span + 1, std::min(cap, chunks) * 10, 521})));
     H5Id dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
     // w0 = 1: chunks read in full are evicted first; those straddling two slabs stay.
     if (!dapl.valid() || H5Pset_chunk_cache(dapl.get(), size_t(slots), size_t(std::min<uint64_t>(bytes, SIZE_MAX)), 1.0) < 0) {
       H5Eclear2(H5E_DEFAULT);
       return;
     }
-    H5Id d(H5Dopen2(file_.get(), dataset_.c_str(), dapl.get()), H5Dclose);
-    if (!d.valid()) {  // keep the dataset opened with the default cache; reads still work
+    // Close first: opening a dataset that is already open shares its cache and ignores dapl.
+    dset_.reset();
+    dset_ = H5Id(H5Dopen2(file_.get(), dataset_.c_str(), dapl.get()), H5Dclose);
+    if (!dset_.valid()) {  // fall back to the default cache; reads still work, slower
       H5Eclear2(H5E_DEFAULT);
+      dset_ = H5Id(H5Dopen2(file_.get(), dataset_.c_str(), H5P_DEFAULT), H5Dclose);
       return;
     }
-    dset_ = std::move(d);
     cache_bytes_ = bytes;
   }
 
@@ -312,7 +318,9 @@ class Hdf5Reader final : public VolumeReader {
     count[a++] = info_.dims[1];
     count[a++] = info_.dims[0];
     const hsize_t n = hsize_t(nz * info_.dims[1] * info_.dims[0]);
-    H5Id mspace(H5Screate_simple(1, &n, nullptr), H5Sclose);
+    // The memory space has the selection's own shape: with any other shape (a flat 1D one, say)
+    // HDF5 maps chunks to memory element by element, ~100x slower on chunked datasets.
+    H5Id mspace(H5Screate_simple(rank_, count, nullptr), H5Sclose);
     if (!fspace.valid() || !mspace.valid() ||
         H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
         H5Dread(dset_.get(), memtype_, mspace.get(), fspace.get(), H5P_DEFAULT, dst) < 0) {
