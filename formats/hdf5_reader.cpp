@@ -85,8 +85,9 @@ std::string h5_error_text() {
 
 struct ElementType {
   DType dtype;
-  hid_t memtype;  // a library-owned native type, never closed
+  hid_t memtype;  // a library-owned native type, or `owned`
   bool big_endian;
+  H5Id owned;     // the memory type where it is not a library constant (enums)
 };
 
 const char* class_name(H5T_class_t c) {
@@ -115,27 +116,40 @@ Result<ElementType> element_type(hid_t type) {
   if (c == H5T_INTEGER) {
     const bool sign = H5Tget_sign(type) == H5T_SGN_2;
     switch (size) {
-      case 1: return ElementType{sign ? DType::kI8 : DType::kU8, sign ? H5T_NATIVE_INT8 : H5T_NATIVE_UINT8, be};
-      case 2: return ElementType{sign ? DType::kI16 : DType::kU16, sign ? H5T_NATIVE_INT16 : H5T_NATIVE_UINT16, be};
-      case 4: return ElementType{sign ? DType::kI32 : DType::kU32, sign ? H5T_NATIVE_INT32 : H5T_NATIVE_UINT32, be};
-      case 8: return ElementType{sign ? DType::kI64 : DType::kU64, sign ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64, be};
+      case 1: return ElementType{sign ? DType::kI8 : DType::kU8, sign ? H5T_NATIVE_INT8 : H5T_NATIVE_UINT8, be, {}};
+      case 2: return ElementType{sign ? DType::kI16 : DType::kU16, sign ? H5T_NATIVE_INT16 : H5T_NATIVE_UINT16, be, {}};
+      case 4: return ElementType{sign ? DType::kI32 : DType::kU32, sign ? H5T_NATIVE_INT32 : H5T_NATIVE_UINT32, be, {}};
+      case 8: return ElementType{sign ? DType::kI64 : DType::kU64, sign ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64, be, {}};
       default: break;
     }
     return error(ErrorCode::kUnsupported, std::to_string(size) + "-byte integers are not supported");
   }
   if (c == H5T_FLOAT) {
-    if (size == 4) return ElementType{DType::kF32, H5T_NATIVE_FLOAT, be};
-    if (size == 8) return ElementType{DType::kF64, H5T_NATIVE_DOUBLE, be};
+    if (size == 4) return ElementType{DType::kF32, H5T_NATIVE_FLOAT, be, {}};
+    if (size == 8) return ElementType{DType::kF64, H5T_NATIVE_DOUBLE, be, {}};
     return error(ErrorCode::kUnsupported, std::to_string(size) + "-byte floats are not supported (only 32 and 64 bit)");
+  }
+  if (c == H5T_ENUM) {
+    // An enum of integers (h5py writes numpy bool this way) delivers its integer values. HDF5
+    // converts enums only to enums, matching members by name, so the memory type is the native
+    // form of the same enum.
+    H5Id base(H5Tget_super(type), H5Tclose);
+    if (base.valid() && H5Tget_class(base.get()) == H5T_INTEGER) {
+      auto b = element_type(base.get());
+      H5Id native(H5Tget_native_type(type, H5T_DIR_ASCEND), H5Tclose);
+      if (b && native.valid()) {
+        const hid_t m = native.get();
+        return ElementType{b->dtype, m, b->big_endian, std::move(native)};
+      }
+    }
+    H5Eclear2(H5E_DEFAULT);
+    return error(ErrorCode::kUnsupported, "element type is an enum whose base is not a 1 to 8 byte integer");
   }
   return error(ErrorCode::kUnsupported, std::string("element type is ") + class_name(c) +
                                             ", not a number (integer or float of 8 to 64 bits)");
 }
 
-bool is_numeric(hid_t type) {
-  const H5T_class_t c = H5Tget_class(type);
-  return c == H5T_INTEGER || c == H5T_FLOAT;
-}
+bool is_numeric(hid_t type) { return bool(element_type(type)); }
 
 // "3D (20, 30, 40) u16" in HDF5's own (C) order, as h5dump and h5py show it.
 std::string describe_dataset(hid_t dset) {
@@ -339,6 +353,7 @@ class Hdf5Reader final : public VolumeReader {
   bool chunked_ = false;
   hsize_t chunk_[4] = {1, 1, 1, 1};
   hid_t memtype_ = H5I_INVALID_HID;
+  H5Id owned_memtype_;
   size_t elem_size_ = 1;
   uint64_t bytes_read_ = 0;
   uint64_t cache_bytes_ = 0;
@@ -462,6 +477,7 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
   if (!et) return error(et.status().code(), where + ": " + et.status().message());
   r->info_.dtype = et->dtype;
   r->memtype_ = et->memtype;
+  r->owned_memtype_ = std::move(et->owned);
   r->elem_size_ = dtype_size(et->dtype);
   auto bytes = checked_volume_bytes(r->info_.dims, r->info_.dims[2], r->elem_size_, where);
   if (!bytes) return bytes.status();

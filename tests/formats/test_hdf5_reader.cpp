@@ -81,7 +81,7 @@ TEST_P(Hdf5Dtypes, NativeStoreExtractsTheH5pyArray) {
 
 INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dtypes,
                          ::testing::Combine(::testing::Values("u1", "u2", "i2", "u4", "i4", "f4", "f8", "u8", "i1", "i8",
-                                                              ">u2", ">i4", ">f8"),
+                                                              ">u2", ">i4", ">f8", "bool"),
                                             ::testing::Values("contiguous", "gzip")),
                          [](const auto& p) {
                            return param_name(std::get<0>(p.param)) + "_" + std::get<1>(p.param);

@@ -19,6 +19,8 @@ def volume(shape, dtype, seed):
     dt = np.dtype(dtype)
     if dt.kind == "f":
         a = rng.normal(0, 1000, size=shape)
+    elif dt.kind == "b":  # h5py stores numpy bool as an HDF5 enum {FALSE, TRUE} of int8
+        a = rng.integers(0, 1, size=shape, endpoint=True)
     else:
         info = np.iinfo(dt)
         a = rng.integers(info.min, info.max, size=shape, endpoint=True, dtype=dt.newbyteorder("="))
