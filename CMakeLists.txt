@@ -23,9 +23,19 @@ include(cmake/sokudo_dependencies.cmake)
 
 add_subdirectory(formats)
 add_subdirectory(tools)
+# The player is optional at configure time: without Vulkan (and glslangValidator), GLFW or libpng
+# it is skipped with a message and formats/ and tools/ still build.
 if(SOKUDO_BUILD_PLAYER)
-  add_subdirectory(shaders)
-  add_subdirectory(player)
+  find_package(Vulkan COMPONENTS glslangValidator)
+  find_package(glfw3 CONFIG QUIET)
+  find_package(glm CONFIG QUIET)
+  if(Vulkan_FOUND AND TARGET Vulkan::glslangValidator AND TARGET glfw AND TARGET glm::glm AND TARGET PNG::PNG)
+    add_subdirectory(shaders)
+    add_subdirectory(player)
+  else()
+    message(STATUS "sokudo-play skipped: needs Vulkan + glslangValidator, GLFW 3, GLM and libpng "
+                   "(found Vulkan=${Vulkan_FOUND} glfw3=${glfw3_FOUND} glm=${glm_FOUND} PNG=${PNG_FOUND})")
+  endif()
 endif()
 if(SOKUDO_BUILD_TESTS)
   enable_testing()

@@ -1,1 +1,51 @@
-# player (being written)
+# player/: sokudo-play, the Vulkan streaming ray marcher. Table of contents (data path order):
+#   vk_check.h            VK_CHECK: always-on, names call/file/line
+#   vk_device.*           instance, physical device choice (with reasons), device, queue
+#   vk_resources.*        buffers, images, memory (all tracked for the budget), command helpers
+#   vk_shaders.*          shader modules and per-mode specialised compute pipelines
+#   vk_swapchain.*        swapchain (SUBOPTIMAL / OUT_OF_DATE handled by the caller)
+#   brick_streamer.*      worker threads: decode bricks from the mapped archive, build apron slots
+#   brick_visibility.*    per-brick dilated ranges, skip flags, frustum / LOD selection
+#   brick_cache.*         slot <-> brick bookkeeping with LRU eviction
+#   residency.h           the residency interface
+#   residency_atlas.*     portable: page table + 3D atlas with apron
+#   residency_sparse.*    hardware: sparse 3D image per level, batched binds (sparse_page_map.*)
+#   renderer_registry.*   backends with requirements and priority; --list-renderers
+#   volume_renderer.*     ray-march dispatch, page table / feedback / LUT / output image
+#   camera.*, transfer_function.*, png_writer.*
+#   player_session.*      one archive streamed and rendered frame by frame
+#   presenter_headless.*  --headless: frames, complete-frame wait, PNG + stats
+#   presenter_window.*    GLFW window, mouse camera, keys
+#   play_cli.cpp          the command line (CLI11 only here), play_main.cpp the entry point
+find_package(Threads REQUIRED)
+add_library(sokudo_player_core STATIC
+  sparse_page_map.cpp
+  brick_cache.cpp
+)
+target_include_directories(sokudo_player_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_player_core PUBLIC Vulkan::Vulkan PRIVATE sokudo_warnings)
+
+add_library(sokudo_player STATIC
+  vk_device.cpp
+  vk_resources.cpp
+  vk_shaders.cpp
+  vk_swapchain.cpp
+  brick_streamer.cpp
+  brick_visibility.cpp
+  residency_atlas.cpp
+  residency_sparse.cpp
+  renderer_registry.cpp
+  volume_renderer.cpp
+  camera.cpp
+  transfer_function.cpp
+  png_writer.cpp
+  player_session.cpp
+  presenter_headless.cpp
+)
+target_include_directories(sokudo_player PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_player
+  PUBLIC sokudo_formats sokudo_player_core Vulkan::Vulkan glm::glm Threads::Threads
+  PRIVATE sokudo_shader_blobs PNG::PNG nlohmann_json::nlohmann_json sokudo_warnings)
+
+add_executable(sokudo-play play_main.cpp play_cli.cpp presenter_window.cpp)
+target_link_libraries(sokudo-play PRIVATE sokudo_player glfw CLI11::CLI11 sokudo_warnings)

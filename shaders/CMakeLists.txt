@@ -1,1 +1,24 @@
-# Shaders (built into SPIR-V by CMake)
+# Shaders: GLSL compiled to SPIR-V at build time by glslangValidator, embedded as C arrays.
+# Nothing generated is committed. config.h is shared by the shaders and the C++ side.
+#   raymarch.comp.glsl  the ray marcher; modes dvr/mip/iso are specialization constants, so each
+#                       mode is its own specialised pipeline. Built twice: atlas (page table +
+#                       brick atlas, the portable path) and sparse (one sparse image per level).
+set(SOKUDO_SHADER_OUT ${CMAKE_CURRENT_BINARY_DIR}/generated)
+file(MAKE_DIRECTORY ${SOKUDO_SHADER_OUT})
+set(sokudo_shader_headers)
+function(sokudo_shader src variant defines)
+  set(out ${SOKUDO_SHADER_OUT}/${variant}.spv.h)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND Vulkan::glslangValidator -V --target-env vulkan1.1 -S comp ${defines}
+            -I${CMAKE_CURRENT_SOURCE_DIR} --vn ${variant}_spv -o ${out} ${CMAKE_CURRENT_SOURCE_DIR}/${src}
+    DEPENDS ${src} config.h
+    COMMENT "SPIR-V ${variant}" VERBATIM)
+  set(sokudo_shader_headers ${sokudo_shader_headers} ${out} PARENT_SCOPE)
+endfunction()
+sokudo_shader(raymarch.comp.glsl raymarch_atlas "-DSOKUDO_SPARSE=0")
+sokudo_shader(raymarch.comp.glsl raymarch_sparse "-DSOKUDO_SPARSE=1")
+add_custom_target(sokudo_shaders DEPENDS ${sokudo_shader_headers})
+add_library(sokudo_shader_blobs INTERFACE)
+target_include_directories(sokudo_shader_blobs INTERFACE ${SOKUDO_SHADER_OUT} ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(sokudo_shader_blobs sokudo_shaders)

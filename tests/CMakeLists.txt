@@ -46,3 +46,18 @@ sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cp
 add_test(NAME layering_formats_tools_have_no_gpu_includes
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
 add_subdirectory(bench)
+
+# Player tests: only where the player was configured (Vulkan, GLFW, glslang found).
+# CMake 3.25's gtest_discover_tests passes only the first entry of a list-valued ENVIRONMENT, so
+# the player tests also receive their environment as a compile definition (player_test_env.h).
+if(TARGET sokudo-play)
+  set(player_env ${SOKUDO_TEST_ENV} "SOKUDO_PLAY=$<TARGET_FILE:sokudo-play>" "XDG_RUNTIME_DIR=/tmp")
+  list(JOIN player_env "|" player_env_joined)
+  sokudo_add_test(test_player_bookkeeping SOURCES player/test_sparse_page_map.cpp player/test_brick_cache.cpp
+                  LIBS sokudo_player_core)
+  foreach(t test_player_render test_player_window)
+    sokudo_add_test(${t} SOURCES player/${t}.cpp LABELS player)
+    add_dependencies(${t} sokudo-play)
+    target_compile_definitions(${t} PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
+  endforeach()
+endif()

@@ -1,0 +1,198 @@
+#include "player/brick_streamer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "formats/dtype.h"
+#include "shaders/config.h"
+
+namespace sokudo {
+
+uint16_t ValueRange::to_unorm(double v) const {
+  if (!(hi > lo)) return 0;
+  double n = (v - lo) / (hi - lo);
+  if (!(n > 0)) n = 0;  // NaN reads as the low end
+  if (n > 1) n = 1;
+  return uint16_t(std::lround(n * 65535.0));
+}
+
+ValueRange value_range_of(const VolumeView& v) {
+  const auto& p = v.params();
+  ValueRange r;
+  r.lo = std::min(p.value_min, p.empty_fill);
+  r.hi = std::max(p.value_max, p.empty_fill);
+  if (!(r.hi > r.lo)) r.hi = r.lo + 1;
+  return r;
+}
+
+BrickStreamer::BrickStreamer(const VolumeView& view, ValueRange range, int threads, size_t cache_bricks)
+    : view_(view), range_(range), cache_cap_(cache_bricks) {
+  threads = std::max(1, threads);
+  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { worker(); });
+}
+
+BrickStreamer::~BrickStreamer() {
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : threads_) t.join();
+}
+
+void BrickStreamer::want(const std::vector<BrickKey>& keys) {
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    for (const auto& k : queue_) in_flight_.erase(k);
+    queue_.clear();
+    for (const auto& k : keys)
+      if (in_flight_.insert(k).second) queue_.push_back(k);
+  }
+  cv_.notify_all();
+}
+
+std::vector<StreamedBrick> BrickStreamer::take(size_t max) {
+  std::lock_guard<std::mutex> l(mu_);
+  std::vector<StreamedBrick> out;
+  size_t n = std::min(max, done_.size());
+  out.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    in_flight_.erase(done_[i].key);
+    out.push_back(std::move(done_[i]));
+  }
+  done_.erase(done_.begin(), done_.begin() + long(n));
+  return out;
+}
+
+void BrickStreamer::wait_ready(int ms) {
+  std::unique_lock<std::mutex> l(mu_);
+  ready_cv_.wait_for(l, std::chrono::milliseconds(ms), [&] { return !done_.empty(); });
+}
+
+size_t BrickStreamer::busy() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return in_flight_.size();
+}
+
+void BrickStreamer::worker() {
+  for (;;) {
+    BrickKey k;
+    {
+      std::unique_lock<std::mutex> l(mu_);
+      cv_.wait(l, [&] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      k = queue_.front();
+      queue_.pop_front();
+    }
+    StreamedBrick b = assemble(k);
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      done_.push_back(std::move(b));
+    }
+    ready_cv_.notify_all();
+  }
+}
+
+std::shared_ptr<const std::vector<uint16_t>> BrickStreamer::decoded(const BrickKey& key, std::string* err) {
+  {
+    std::lock_guard<std::mutex> l(cache_mu_);
+    auto it = cache_.find(key);
+    if (it != cache_.end()) {
+      lru_.splice(lru_.begin(), lru_, it->second.second);
+      return it->second.first;
+    }
+  }
+  const auto& e = view_.bricks(key.t, key.level)[key.index];
+  auto out = std::make_shared<std::vector<uint16_t>>(sok::kBrickVoxels);
+  if (e.state != uint8_t(sok::BrickState::kStored)) {
+    const double v = e.state == uint8_t(sok::BrickState::kConstant) ? e.min : view_.params().empty_fill;
+    std::fill(out->begin(), out->end(), range_.to_unorm(v));
+  } else {
+    std::vector<unsigned char> raw(view_.brick_bytes());
+    Status s = view_.decode_brick(key.t, key.level, key.index, raw.data());
+    if (!s) {
+      *err = s.to_string();
+      return nullptr;
+    }
+    bytes_ += e.stored_size;
+    ++decoded_;
+    const DType t = view_.stored_dtype();
+    const auto& p = view_.params();
+    if (t == DType::kU8 || t == DType::kU16) {
+      // Common lossless case: a lookup table of all stored values.
+      const size_t n = t == DType::kU8 ? 256 : 65536;
+      std::vector<uint16_t> lut(n);
+      for (size_t i = 0; i < n; ++i) lut[i] = range_.to_unorm(double(i) * p.scale + p.offset);
+      if (t == DType::kU8)
+        for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[raw[i]];
+      else
+        for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[reinterpret_cast<const uint16_t*>(raw.data())[i]];
+    } else {
+      for (size_t i = 0; i < out->size(); ++i)
+        (*out)[i] = range_.to_unorm(load_as_double(t, raw.data(), i) * p.scale + p.offset);
+    }
+  }
+  std::lock_guard<std::mutex> l(cache_mu_);
+  if (!cache_.count(key)) {
+    lru_.push_front(key);
+    cache_[key] = {out, lru_.begin()};
+    while (cache_.size() > cache_cap_) {
+      cache_.erase(lru_.back());
+      lru_.pop_back();
+    }
+  }
+  return out;
+}
+
+StreamedBrick BrickStreamer::assemble(const BrickKey& key) {
+  StreamedBrick sb;
+  sb.key = key;
+  const auto& lr = view_.level(key.t, key.level);
+  const uint32_t gx = lr.grid[0], gy = lr.grid[1], gz = lr.grid[2];
+  const int64_t bx = int64_t(key.index % gx), by = int64_t((key.index / gx) % gy), bz = int64_t(key.index / (uint64_t(gx) * gy));
+  const int64_t B[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
+  const int64_t dims[3] = {int64_t(lr.dims[0]), int64_t(lr.dims[1]), int64_t(lr.dims[2])};
+  // The 3x3x3 neighbourhood; a neighbour outside the grid is never read (coordinates clamp).
+  std::shared_ptr<const std::vector<uint16_t>> nb[27];
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        int64_t x = bx + dx, y = by + dy, z = bz + dz;
+        if (x < 0 || y < 0 || z < 0 || x >= gx || y >= gy || z >= gz) continue;
+        // Only neighbours that hold voxels inside the volume are needed.
+        if (x * B[0] >= dims[0] || y * B[1] >= dims[1] || z * B[2] >= dims[2]) continue;
+        BrickKey k{key.t, key.level, uint64_t(x + gx * (y + int64_t(gy) * z))};
+        std::string err;
+        nb[(dz + 1) * 9 + (dy + 1) * 3 + (dx + 1)] = decoded(k, &err);
+        if (!nb[(dz + 1) * 9 + (dy + 1) * 3 + (dx + 1)]) {
+          sb.failed = true;
+          sb.error = err;
+          return sb;
+        }
+      }
+  sb.voxels.resize(size_t(SOKUDO_SLOT_X) * SOKUDO_SLOT_Y * SOKUDO_SLOT_Z);
+  const int64_t base[3] = {bx * B[0], by * B[1], bz * B[2]};
+  // Global coordinate -> (neighbour, local), clamped to the volume (clamp-to-edge filtering).
+  auto split = [&](int axis, int64_t local, int& which, int64_t& l) {
+    int64_t g = std::clamp<int64_t>(base[axis] + local, 0, dims[axis] - 1);
+    int64_t b = g / B[axis];
+    which = int(b - (base[axis] / B[axis]));  // -1, 0, 1
+    l = g - b * B[axis];
+  };
+  std::vector<int> wx(SOKUDO_SLOT_X), wy(SOKUDO_SLOT_Y), wz(SOKUDO_SLOT_Z);
+  std::vector<int64_t> lx(SOKUDO_SLOT_X), ly(SOKUDO_SLOT_Y), lz(SOKUDO_SLOT_Z);
+  for (int i = 0; i < SOKUDO_SLOT_X; ++i) split(0, i - SOKUDO_APRON, wx[i], lx[i]);
+  for (int i = 0; i < SOKUDO_SLOT_Y; ++i) split(1, i - SOKUDO_APRON, wy[i], ly[i]);
+  for (int i = 0; i < SOKUDO_SLOT_Z; ++i) split(2, i - SOKUDO_APRON, wz[i], lz[i]);
+  uint16_t* o = sb.voxels.data();
+  for (int z = 0; z < SOKUDO_SLOT_Z; ++z)
+    for (int y = 0; y < SOKUDO_SLOT_Y; ++y)
+      for (int x = 0; x < SOKUDO_SLOT_X; ++x) {
+        const auto& src = nb[(wz[z] + 1) * 9 + (wy[y] + 1) * 3 + (wx[x] + 1)];
+        *o++ = (*src)[size_t(lx[x] + B[0] * (ly[y] + B[1] * lz[z]))];
+      }
+  return sb;
+}
+
+}  // namespace sokudo

@@ -1,0 +1,81 @@
+// BrickStreamer: worker threads that read bricks from the memory-mapped archive, decompress
+// them, convert them to 16-bit unorm of the volume's value range, and assemble apron-sized slot
+// blocks from each brick and its 26 neighbours (decoded neighbours are kept in a small LRU cache,
+// so a region costs about one decode per brick). The frame loop only posts wishes and takes
+// finished blocks; it never waits on I/O.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "formats/archive_reader.h"
+#include "player/residency.h"
+
+namespace sokudo {
+
+struct ValueRange {
+  double lo = 0, hi = 1;  // physical values mapped to unorm 0 and 1
+  uint16_t to_unorm(double v) const;
+};
+ValueRange value_range_of(const VolumeView& v);
+
+struct StreamedBrick {
+  BrickKey key;
+  std::vector<uint16_t> voxels;  // SOKUDO_SLOT_X * _Y * _Z, x fastest
+  bool failed = false;
+  std::string error;
+};
+
+class BrickStreamer {
+ public:
+  BrickStreamer(const VolumeView& view, ValueRange range, int threads, size_t cache_bricks = 256);
+  ~BrickStreamer();
+
+  // Replaces the queue of wanted bricks (highest priority first). Bricks already in flight or
+  // finished but not taken are not queued again.
+  void want(const std::vector<BrickKey>& keys);
+  // Finished blocks, at most max, without blocking.
+  std::vector<StreamedBrick> take(size_t max);
+  // Waits up to ms for a finished block (headless idle only; the window loop never calls it).
+  void wait_ready(int ms);
+  size_t busy() const;  // queued + in flight + finished not taken
+  uint64_t bytes_streamed() const { return bytes_.load(); }
+  uint64_t bricks_decoded() const { return decoded_.load(); }
+
+  // Assembles the slot block of one brick synchronously (used by the workers and by tests).
+  StreamedBrick assemble(const BrickKey& key);
+
+ private:
+  void worker();
+  std::shared_ptr<const std::vector<uint16_t>> decoded(const BrickKey& key, std::string* err);
+
+  const VolumeView& view_;
+  ValueRange range_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_, ready_cv_;
+  std::deque<BrickKey> queue_;
+  std::unordered_set<BrickKey, BrickKeyHash> in_flight_;  // queued or being decoded or finished
+  std::vector<StreamedBrick> done_;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+  std::atomic<uint64_t> bytes_{0}, decoded_{0};
+
+  std::mutex cache_mu_;
+  size_t cache_cap_;
+  std::list<BrickKey> lru_;
+  std::unordered_map<BrickKey, std::pair<std::shared_ptr<const std::vector<uint16_t>>, std::list<BrickKey>::iterator>,
+                     BrickKeyHash>
+      cache_;
+};
+
+}  // namespace sokudo

@@ -1,0 +1,197 @@
+#include "player/brick_visibility.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "shaders/config.h"
+
+namespace sokudo {
+
+BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
+  uint32_t first = 0;
+  const uint32_t nl = std::min<uint32_t>(v.levels(), SOKUDO_MAX_LEVELS);
+  for (uint32_t l = 0; l < nl; ++l) {
+    const auto& lr = v.level(t, l);
+    LevelLayout L{{lr.grid[0], lr.grid[1], lr.grid[2]}, {lr.dims[0], lr.dims[1], lr.dims[2]}, first};
+    levels_.push_back(L);
+    first += uint32_t(lr.brick_count);
+  }
+  info_.resize(first);
+  const double fill = v.params().empty_fill;
+  for (uint32_t l = 0; l < nl; ++l) {
+    const auto& L = levels_[l];
+    auto bricks = v.bricks(t, l);
+    auto own = [&](int64_t i, double& mn, double& mx, bool& constant) {
+      const auto& e = bricks[size_t(i)];
+      if (e.state == uint8_t(sok::BrickState::kEmpty)) mn = mx = fill, constant = true;
+      else mn = e.min, mx = e.max, constant = e.state == uint8_t(sok::BrickState::kConstant) || e.min == e.max;
+    };
+    const int64_t gx = L.grid[0], gy = L.grid[1], gz = L.grid[2];
+    for (int64_t z = 0; z < gz; ++z)
+      for (int64_t y = 0; y < gy; ++y)
+        for (int64_t x = 0; x < gx; ++x) {
+          const int64_t i = x + gx * (y + gy * z);
+          double mn, mx;
+          bool constant;
+          own(i, mn, mx, constant);
+          const double value = mn;
+          bool uniform = constant;
+          for (int64_t dz = -1; dz <= 1; ++dz)
+            for (int64_t dy = -1; dy <= 1; ++dy)
+              for (int64_t dx = -1; dx <= 1; ++dx) {
+                const int64_t X = x + dx, Y = y + dy, Z = z + dz;
+                if ((dx | dy | dz) == 0 || X < 0 || Y < 0 || Z < 0 || X >= gx || Y >= gy || Z >= gz) continue;
+                double a, b;
+                bool c;
+                own(X + gx * (Y + gy * Z), a, b, c);
+                mn = std::min(mn, a), mx = std::max(mx, b);
+                if (!c || a != value) uniform = false;
+              }
+          info_[L.first + uint32_t(i)] = BrickInfo{float(mn), float(mx), float(value), uniform};
+        }
+  }
+}
+
+BrickKey BrickTable::key(uint32_t entry) const {
+  uint32_t l = 0;
+  while (l + 1 < levels_.size() && levels_[l + 1].first <= entry) ++l;
+  return BrickKey{t_, l, entry - levels_[l].first};
+}
+
+void BrickTable::brick_coords(uint32_t entry, uint32_t out[3]) const {
+  const BrickKey k = key(entry);
+  const auto& L = levels_[k.level];
+  out[0] = uint32_t(k.index % L.grid[0]);
+  out[1] = uint32_t((k.index / L.grid[0]) % L.grid[1]);
+  out[2] = uint32_t(k.index / (uint64_t(L.grid[0]) * L.grid[1]));
+}
+
+std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& r) {
+  std::vector<uint8_t> out(table.entries(), 0);
+  if (!r.enabled) return out;
+  const double span = r.hi > r.lo ? r.hi - r.lo : 1;
+  for (uint32_t e = 0; e < table.entries(); ++e) {
+    const auto& b = table.info(e);
+    bool skip = false;
+    if (r.mode == SOKUDO_MODE_MIP) skip = b.dmax <= r.lo;
+    else if (r.mode == SOKUDO_MODE_ISO) skip = b.dmax < r.iso || b.dmin > r.iso;
+    else skip = r.tf->max_alpha((b.dmin - r.lo) / span, (b.dmax - r.lo) / span) <= 0.0f;
+    out[e] = skip;
+  }
+  return out;
+}
+
+int lod_at(const ViewQuery& q, double t, int levels) {
+  const double fp = q.rays.ortho ? q.rays.footprint : q.rays.footprint * std::max(t, 1e-3);
+  const int l = int(std::floor(std::log2(std::max(fp, 1.0)) + q.lod_bias));
+  return std::clamp(l, 0, levels - 1);
+}
+
+namespace {
+
+struct Plane {
+  glm::dvec3 n;
+  double d;  // inside: dot(n, p) + d >= 0
+};
+
+std::vector<Plane> frustum(const ViewQuery& q) {
+  const auto& r = q.rays;
+  const glm::dvec3 c00 = r.corner, c10 = r.corner + r.du * double(q.width), c01 = r.corner + r.dv * double(q.height);
+  const glm::dvec3 c11 = c10 + r.dv * double(q.height);
+  std::vector<Plane> p;
+  if (r.ortho) {
+    const glm::dvec3 ru = glm::normalize(r.du), rv = glm::normalize(r.dv);
+    p.push_back({ru, -glm::dot(ru, c00)});
+    p.push_back({-ru, glm::dot(ru, c10)});
+    p.push_back({rv, -glm::dot(rv, c00)});
+    p.push_back({-rv, glm::dot(rv, c01)});
+    p.push_back({r.forward, -glm::dot(r.forward, r.eye)});
+  } else {
+    // Corner directions (unit distance); planes through the eye.
+    auto add = [&](glm::dvec3 a, glm::dvec3 b, glm::dvec3 inside) {
+      glm::dvec3 n = glm::normalize(glm::cross(a, b));
+      if (glm::dot(n, inside) < 0) n = -n;
+      p.push_back({n, -glm::dot(n, r.eye)});
+    };
+    const glm::dvec3 mid = r.corner + r.du * (q.width * 0.5) + r.dv * (q.height * 0.5);
+    add(c00, c01, mid);
+    add(c10, c11, mid);
+    add(c00, c10, mid);
+    add(c01, c11, mid);
+  }
+  return p;
+}
+
+bool box_in(const std::vector<Plane>& planes, const glm::dvec3& lo, const glm::dvec3& hi) {
+  for (const auto& pl : planes) {
+    const glm::dvec3 v(pl.n.x >= 0 ? hi.x : lo.x, pl.n.y >= 0 ? hi.y : lo.y, pl.n.z >= 0 ? hi.z : lo.z);
+    if (glm::dot(pl.n, v) + pl.d < 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<uint8_t>& skip, const ViewQuery& q) {
+  const auto& levels = table.levels();
+  const int nl = int(levels.size());
+  const auto planes = frustum(q);
+  const glm::dvec3 B(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+  const glm::dvec3 dims0(double(levels[0].dims[0]), double(levels[0].dims[1]), double(levels[0].dims[2]));
+  const glm::dvec3 clo = glm::max(glm::dvec3(q.clip_lo[0], q.clip_lo[1], q.clip_lo[2]), glm::dvec3(0));
+  const glm::dvec3 chi = glm::min(glm::dvec3(q.clip_hi[0], q.clip_hi[1], q.clip_hi[2]), dims0);
+  struct Hit {
+    uint32_t entry;
+    int level;
+    double dist;
+  };
+  std::vector<Hit> hits;
+  struct Node {
+    int level;
+    uint32_t b[3];
+  };
+  std::vector<Node> stack;
+  const auto& top = levels[size_t(nl - 1)];
+  for (uint32_t z = 0; z < top.grid[2]; ++z)
+    for (uint32_t y = 0; y < top.grid[1]; ++y)
+      for (uint32_t x = 0; x < top.grid[0]; ++x) stack.push_back({nl - 1, {x, y, z}});
+  while (!stack.empty()) {
+    Node n = stack.back();
+    stack.pop_back();
+    const auto& L = levels[size_t(n.level)];
+    if (n.b[0] >= L.grid[0] || n.b[1] >= L.grid[1] || n.b[2] >= L.grid[2]) continue;
+    const double scale = std::ldexp(1.0, n.level);
+    glm::dvec3 lo = glm::dvec3(n.b[0], n.b[1], n.b[2]) * B * scale, hi = lo + B * scale;
+    lo = glm::max(lo, clo), hi = glm::min(hi, chi);
+    if (lo.x >= hi.x || lo.y >= hi.y || lo.z >= hi.z) continue;
+    // Trilinear samples near the faces read one voxel beyond: widen by one voxel of the level.
+    if (!box_in(planes, lo - scale, hi + scale)) continue;
+    double dmin, dmax;
+    if (q.rays.ortho) {
+      dmin = dmax = 0;
+    } else {
+      const glm::dvec3 e = q.rays.eye;
+      const glm::dvec3 nearest = glm::clamp(e, lo, hi);
+      dmin = glm::length(nearest - e);
+      const glm::dvec3 far(e.x < (lo.x + hi.x) / 2 ? hi.x : lo.x, e.y < (lo.y + hi.y) / 2 ? hi.y : lo.y,
+                           e.z < (lo.z + hi.z) / 2 ? hi.z : lo.z);
+      dmax = glm::length(far - e);
+    }
+    const int lmin = lod_at(q, dmin, nl), lmax = lod_at(q, dmax, nl);
+    const uint32_t entry = L.first + n.b[0] + L.grid[0] * (n.b[1] + L.grid[1] * n.b[2]);
+    if (lmin <= n.level && n.level <= lmax && !skip[entry] && !table.info(entry).uniform)
+      hits.push_back({entry, n.level, dmin});
+    if (lmin < n.level)
+      for (uint32_t c = 0; c < 8; ++c)
+        stack.push_back({n.level - 1, {n.b[0] * 2 + (c & 1), n.b[1] * 2 + ((c >> 1) & 1), n.b[2] * 2 + (c >> 2)}});
+  }
+  std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
+    return a.level != b.level ? a.level > b.level : a.dist < b.dist;
+  });
+  std::vector<uint32_t> out;
+  out.reserve(hits.size());
+  for (const auto& h : hits) out.push_back(h.entry);
+  return out;
+}
+
+}  // namespace sokudo

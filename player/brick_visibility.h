@@ -1,0 +1,71 @@
+// Per-brick visibility: which bricks the current view needs, and which the ray marcher may skip.
+//  - BrickTable: per (time step, level) brick the directory's min/max dilated by the 26
+//    neighbours (the values trilinear samples inside the brick can reach) and whether the
+//    brick is uniform (constant, and so are all neighbours, with the same value): uniform bricks
+//    live in the page table, never in a slot.
+//  - skip flags: transparent under the transfer function over the dilated range (dvr), dilated
+//    max at or below the window's LO (mip), iso value outside the dilated range (iso).
+//  - select(): frustum (the image's ray bundle), clip box and LOD by projected voxel size in
+//    pixels, traversing coarse to fine; the result is ordered coarse first, then near first.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "formats/archive_reader.h"
+#include "player/camera.h"
+#include "player/residency.h"
+#include "player/transfer_function.h"
+
+namespace sokudo {
+
+struct LevelLayout {
+  uint32_t grid[3];
+  uint64_t dims[3];
+  uint32_t first;  // first page-table entry of the level
+};
+
+struct BrickInfo {
+  float dmin, dmax;  // physical, dilated by the neighbours
+  float value;       // physical, constant bricks
+  bool uniform;      // constant with equal neighbours: no slot needed
+};
+
+class BrickTable {
+ public:
+  BrickTable(const VolumeView& v, uint32_t t);
+  uint32_t time() const { return t_; }
+  const std::vector<LevelLayout>& levels() const { return levels_; }
+  uint32_t entries() const { return uint32_t(info_.size()); }
+  const BrickInfo& info(uint32_t entry) const { return info_[entry]; }
+  BrickKey key(uint32_t entry) const;
+  void brick_coords(uint32_t entry, uint32_t out[3]) const;
+
+ private:
+  uint32_t t_;
+  std::vector<LevelLayout> levels_;
+  std::vector<BrickInfo> info_;
+};
+
+struct SkipRule {
+  int mode = 0;             // SOKUDO_MODE_*
+  double lo = 0, hi = 1;    // window, physical
+  double iso = 0.5;         // physical
+  const TransferFunction* tf = nullptr;
+  bool enabled = true;
+};
+// One flag per entry: 1 when no sample inside the brick can contribute.
+std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& rule);
+
+struct ViewQuery {
+  RaySetup rays;
+  uint32_t width = 1, height = 1;
+  double clip_lo[3] = {0, 0, 0}, clip_hi[3] = {1e30, 1e30, 1e30};
+  double lod_bias = 0;
+};
+// Level the ray marcher uses at distance t along a ray (same formula as lod_at in the shader).
+int lod_at(const ViewQuery& q, double t, int levels);
+// Entries the view needs resident (not uniform, not skipped), coarse first then near first.
+std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<uint8_t>& skip, const ViewQuery& q);
+
+}  // namespace sokudo

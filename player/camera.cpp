@@ -1,0 +1,86 @@
+#include "player/camera.h"
+
+#include <cmath>
+
+namespace sokudo {
+
+Result<Camera> make_camera(const std::string& view, const double dims[3], bool ortho, double zoom) {
+  Camera c;
+  const glm::dvec3 d(dims[0], dims[1], dims[2]);
+  c.target = d * 0.5;
+  c.radius = glm::length(d) * 0.5;
+  c.ortho = ortho;
+  c.zoom = zoom > 0 ? zoom : 1;
+  const glm::dvec3 X(1, 0, 0), Y(0, 1, 0), Z(0, 0, 1);
+  bool axis = true;
+  if (view == "+z") c.forward = Z, c.right = X, c.down = Y;
+  else if (view == "-z") c.forward = -Z, c.right = -X, c.down = Y;
+  else if (view == "+x") c.forward = X, c.right = Y, c.down = Z;
+  else if (view == "-x") c.forward = -X, c.right = -Y, c.down = Z;
+  else if (view == "+y") c.forward = Y, c.right = -X, c.down = Z;
+  else if (view == "-y") c.forward = -Y, c.right = X, c.down = Z;
+  else if (view == "iso") {
+    axis = false;
+    c.forward = glm::normalize(glm::dvec3(-1, -1, -1));
+    c.down = glm::normalize(glm::dvec3(0, 0, 1) - c.forward * glm::dot(glm::dvec3(0, 0, 1), c.forward));
+    c.right = glm::cross(c.down, c.forward);
+  } else {
+    return error(ErrorCode::kInvalidArgument, "--view: expected +x, -x, +y, -y, +z, -z or iso, got '" + view + "'");
+  }
+  if (axis) {
+    c.fit_w = std::abs(glm::dot(d, c.right)) * 0.5;
+    c.fit_h = std::abs(glm::dot(d, c.down)) * 0.5;
+  }
+  return c;
+}
+
+static glm::dvec3 rotate(const glm::dvec3& v, const glm::dvec3& axis, double rad) {
+  // Rodrigues' rotation formula.
+  const double cs = std::cos(rad), sn = std::sin(rad);
+  return v * cs + glm::cross(axis, v) * sn + axis * glm::dot(axis, v) * (1 - cs);
+}
+
+void orbit(Camera& c, double yaw_deg, double pitch_deg) {
+  const double kRad = 3.14159265358979323846 / 180.0;
+  if (yaw_deg != 0) {
+    c.forward = glm::normalize(rotate(c.forward, c.down, yaw_deg * kRad));
+    c.right = glm::normalize(rotate(c.right, c.down, yaw_deg * kRad));
+  }
+  if (pitch_deg != 0) {
+    c.forward = glm::normalize(rotate(c.forward, c.right, pitch_deg * kRad));
+    c.down = glm::normalize(rotate(c.down, c.right, pitch_deg * kRad));
+  }
+}
+
+void pan(Camera& c, double r, double d) { c.target += c.right * r + c.down * d; }
+
+RaySetup ray_setup(const Camera& c, uint32_t w, uint32_t h) {
+  RaySetup s;
+  s.ortho = c.ortho;
+  s.forward = c.forward;
+  const double aspect = double(w) / double(h);
+  if (c.ortho) {
+    double hw = c.fit_w, hh = c.fit_h;
+    if (hw <= 0 || hh <= 0) hh = c.radius, hw = c.radius * aspect;
+    hw /= c.zoom, hh /= c.zoom;
+    // Rays start on a plane outside the bounding sphere, at an integer distance, so an
+    // axis-aligned view enters the volume at exactly 0.
+    const double back = std::ceil(c.radius) + 1;
+    s.eye = c.target - c.forward * back;
+    s.corner = s.eye - c.right * hw - c.down * hh;
+    s.du = c.right * (2 * hw / w);
+    s.dv = c.down * (2 * hh / h);
+    s.footprint = std::max(2 * hw / w, 2 * hh / h);
+  } else {
+    const double t = std::tan(c.fov_y * 0.5);
+    const double dist = c.radius / std::sin(c.fov_y * 0.5) / c.zoom;
+    s.eye = c.target - c.forward * dist;
+    s.corner = c.forward - c.right * (t * aspect) - c.down * t;
+    s.du = c.right * (2 * t * aspect / w);
+    s.dv = c.down * (2 * t / h);
+    s.footprint = 2 * t / h;
+  }
+  return s;
+}
+
+}  // namespace sokudo

@@ -1,0 +1,36 @@
+// Camera in level-0 voxel space (voxel i spans [i, i+1)). Axis views (+x..-z) look along the
+// axis; with --ortho they map the volume's two visible extents exactly onto the image
+// (+z: column = +x, row 0 = y 0). iso looks from the (+x,+y,+z) corner. Orbit turns about the
+// image's vertical axis through the target (a turntable); pan moves the target; zoom scales.
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include <string>
+
+#include "formats/status.h"
+
+namespace sokudo {
+
+struct Camera {
+  glm::dvec3 target{0}, forward{0, 0, 1}, right{1, 0, 0}, down{0, 1, 0};
+  double radius = 1;             // bounding-sphere radius of the volume
+  double zoom = 1;
+  bool ortho = false;
+  double fit_w = 0, fit_h = 0;   // ortho half extents at zoom 1 (axis views); 0: fit the sphere
+  double fov_y = 0.5235987755982988;  // 30 degrees
+};
+
+Result<Camera> make_camera(const std::string& view, const double dims[3], bool ortho, double zoom);
+void orbit(Camera& c, double yaw_deg, double pitch_deg);
+void pan(Camera& c, double right_voxels, double down_voxels);
+
+// The per-pixel ray setup the shader reads (see FrameParams in shaders/raymarch.comp.glsl).
+struct RaySetup {
+  glm::dvec3 eye{0}, corner{0}, du{0}, dv{0}, forward{0};
+  bool ortho = false;
+  double footprint = 1;  // ortho: voxels per pixel; perspective: per unit distance
+};
+RaySetup ray_setup(const Camera& c, uint32_t width, uint32_t height);
+
+}  // namespace sokudo

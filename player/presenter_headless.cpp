@@ -1,0 +1,55 @@
+#include "player/presenter_headless.h"
+
+#include <cstdio>
+#include <fstream>
+
+#include "player/png_writer.h"
+
+namespace sokudo {
+
+int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSession::Clock::time_point start) {
+  auto ps = PlayerSession::create(s, vk::DeviceOptions{}, start);
+  if (!ps) {
+    std::fprintf(stderr, "sokudo-play: %s\n", ps.status().to_string().c_str());
+    return ps.status().code() == ErrorCode::kUnsupported ? 3 : 2;
+  }
+  PlayerSession& p = *ps.value();
+  bool complete = false;
+  uint32_t n = 0;
+  for (; n < h.max_frames; ++n) {
+    if (n > 0 && n < h.frames) orbit(p.camera(), s.orbit_deg, 0);
+    const bool last_view = n + 1 >= h.frames;
+    auto r = p.frame(last_view && !h.out.empty());
+    if (last_view && r.complete) {
+      complete = true;
+      ++n;
+      break;
+    }
+    // The view is fixed now and incomplete: give the workers a moment instead of re-rendering
+    // an unchanged picture.
+    if (last_view && p.streaming() > 0) p.wait_for_bricks(50);
+  }
+  int rc = 0;
+  if (!complete) {
+    std::fprintf(stderr, "sokudo-play: no complete frame within --max-frames %u; writing the last one\n", h.max_frames);
+    rc = 6;
+  }
+  if (!h.out.empty()) {
+    Status st = write_png_rgba(h.out, p.renderer().readback(), p.renderer().width(), p.renderer().height());
+    if (!st) {
+      std::fprintf(stderr, "sokudo-play: %s\n", st.to_string().c_str());
+      return 4;
+    }
+  }
+  if (!h.stats.empty()) {
+    std::ofstream f(h.stats);
+    f << p.stats_json() << "\n";
+    if (!f) {
+      std::fprintf(stderr, "sokudo-play: %s: cannot write stats\n", h.stats.c_str());
+      return 4;
+    }
+  }
+  return rc;
+}
+
+}  // namespace sokudo

@@ -1,0 +1,21 @@
+// Headless presenter: renders without any window system (GLFW is never initialised).
+// Renders `frames` frames (turning the camera by orbit_deg per frame), then keeps rendering the
+// last view until a frame is complete (no requested brick missing), at most max_frames in all,
+// and writes that frame as PNG and the stats as JSON.
+#pragma once
+
+#include <string>
+
+#include "player/player_session.h"
+
+namespace sokudo {
+
+struct HeadlessOptions {
+  uint32_t frames = 1, max_frames = 2000;
+  std::string out, stats;
+};
+
+// Returns the process exit code (0, or 6 when no complete frame was reached within max_frames).
+int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSession::Clock::time_point start);
+
+}  // namespace sokudo

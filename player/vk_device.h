@@ -1,0 +1,37 @@
+// The Vulkan instance, physical device choice, logical device and queue.
+// create_device() returns every rejected physical device with its reason on failure.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <string>
+#include <vector>
+
+#include "formats/status.h"
+
+namespace sokudo::vk {
+
+struct DeviceOptions {
+  std::vector<const char*> instance_extensions;  // e.g. what GLFW needs for a surface
+  bool swapchain = false;                        // enable VK_KHR_swapchain
+  bool sparse = false;                           // enable sparse binding/residency where supported
+  bool validation = false;                       // VK_LAYER_KHRONOS_validation when present
+};
+
+struct Device {
+  VkInstance instance = VK_NULL_HANDLE;
+  VkPhysicalDevice physical = VK_NULL_HANDLE;
+  VkDevice device = VK_NULL_HANDLE;
+  VkQueue queue = VK_NULL_HANDLE;  // graphics + compute (+ sparse binding when enabled)
+  uint32_t queue_family = 0;
+  bool queue_sparse = false;       // the queue family supports sparse binding
+  VkPhysicalDeviceProperties props{};
+  VkPhysicalDeviceFeatures features{};  // as supported
+  VkPhysicalDeviceMemoryProperties memory{};
+  bool sparse_enabled = false;
+};
+
+Result<Device> create_device(const DeviceOptions& options);
+void destroy_device(Device& d);
+
+}  // namespace sokudo::vk

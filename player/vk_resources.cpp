@@ -1,0 +1,157 @@
+#include "player/vk_resources.h"
+
+#include "player/vk_check.h"
+
+namespace sokudo::vk {
+
+uint32_t find_memory_type(const Device& d, uint32_t bits, VkMemoryPropertyFlags want) {
+  for (uint32_t i = 0; i < d.memory.memoryTypeCount; ++i)
+    if ((bits & (1u << i)) && (d.memory.memoryTypes[i].propertyFlags & want) == want) return i;
+  fail("find_memory_type", VK_ERROR_OUT_OF_DEVICE_MEMORY, __FILE__, __LINE__);
+}
+
+Buffer create_host_buffer(const Device& d, MemoryTracker& t, VkDeviceSize size, VkBufferUsageFlags usage) {
+  Buffer b;
+  b.size = size;
+  VkBufferCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  ci.size = size;
+  ci.usage = usage;
+  ci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  VK_CHECK(vkCreateBuffer(d.device, &ci, nullptr, &b.buffer));
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(d.device, b.buffer, &req);
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex =
+      find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+  VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &b.memory));
+  b.allocated = req.size;
+  t.add(req.size);
+  VK_CHECK(vkBindBufferMemory(d.device, b.buffer, b.memory, 0));
+  VK_CHECK(vkMapMemory(d.device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
+  return b;
+}
+
+void destroy_buffer(const Device& d, MemoryTracker& t, Buffer& b) {
+  if (b.buffer) vkDestroyBuffer(d.device, b.buffer, nullptr);
+  if (b.memory) {
+    vkFreeMemory(d.device, b.memory, nullptr);
+    t.sub(b.allocated);
+  }
+  b = Buffer{};
+}
+
+VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkFormat format) {
+  VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+  vi.image = image;
+  vi.viewType = type == VK_IMAGE_TYPE_1D ? VK_IMAGE_VIEW_TYPE_1D
+                : type == VK_IMAGE_TYPE_2D ? VK_IMAGE_VIEW_TYPE_2D : VK_IMAGE_VIEW_TYPE_3D;
+  vi.format = format;
+  vi.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  VkImageView v;
+  VK_CHECK(vkCreateImageView(d.device, &vi, nullptr, &v));
+  return v;
+}
+
+Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat format, VkExtent3D extent,
+                   VkImageUsageFlags usage) {
+  Image img;
+  img.format = format;
+  img.extent = extent;
+  VkImageCreateInfo ci{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+  ci.imageType = type;
+  ci.format = format;
+  ci.extent = extent;
+  ci.mipLevels = 1;
+  ci.arrayLayers = 1;
+  ci.samples = VK_SAMPLE_COUNT_1_BIT;
+  ci.tiling = VK_IMAGE_TILING_OPTIMAL;
+  ci.usage = usage;
+  ci.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  VK_CHECK(vkCreateImage(d.device, &ci, nullptr, &img.image));
+  VkMemoryRequirements req;
+  vkGetImageMemoryRequirements(d.device, img.image, &req);
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex = find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &img.memory));
+  img.allocated = req.size;
+  t.add(req.size);
+  VK_CHECK(vkBindImageMemory(d.device, img.image, img.memory, 0));
+  img.view = create_view(d, img.image, type, format);
+  return img;
+}
+
+void destroy_image(const Device& d, MemoryTracker& t, Image& img) {
+  if (img.view) vkDestroyImageView(d.device, img.view, nullptr);
+  if (img.image) vkDestroyImage(d.device, img.image, nullptr);
+  if (img.memory) {
+    vkFreeMemory(d.device, img.memory, nullptr);
+    t.sub(img.allocated);
+  }
+  img = Image{};
+}
+
+void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayout to, VkAccessFlags src_access,
+                   VkAccessFlags dst_access, VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage) {
+  VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+  b.srcAccessMask = src_access;
+  b.dstAccessMask = dst_access;
+  b.oldLayout = from;
+  b.newLayout = to;
+  b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+  b.image = image;
+  b.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  vkCmdPipelineBarrier(cmd, src_stage, dst_stage, 0, 0, nullptr, 0, nullptr, 1, &b);
+}
+
+Commands create_commands(const Device& d) {
+  Commands c;
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pi.queueFamilyIndex = d.queue_family;
+  VK_CHECK(vkCreateCommandPool(d.device, &pi, nullptr, &c.pool));
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = c.pool;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  VK_CHECK(vkAllocateCommandBuffers(d.device, &ai, &c.cmd));
+  VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+  VK_CHECK(vkCreateFence(d.device, &fi, nullptr, &c.fence));
+  return c;
+}
+
+void destroy_commands(const Device& d, Commands& c) {
+  if (c.fence) vkDestroyFence(d.device, c.fence, nullptr);
+  if (c.pool) vkDestroyCommandPool(d.device, c.pool, nullptr);
+  c = Commands{};
+}
+
+void begin(const Device&, Commands& c) {
+  VK_CHECK(vkResetCommandBuffer(c.cmd, 0));
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  VK_CHECK(vkBeginCommandBuffer(c.cmd, &bi));
+}
+
+void submit_and_wait(const Device& d, Commands& c, VkSemaphore wait, VkPipelineStageFlags wait_stage,
+                     VkSemaphore signal) {
+  VK_CHECK(vkEndCommandBuffer(c.cmd));
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &c.cmd;
+  if (wait) {
+    si.waitSemaphoreCount = 1;
+    si.pWaitSemaphores = &wait;
+    si.pWaitDstStageMask = &wait_stage;
+  }
+  if (signal) {
+    si.signalSemaphoreCount = 1;
+    si.pSignalSemaphores = &signal;
+  }
+  VK_CHECK(vkQueueSubmit(d.queue, 1, &si, c.fence));
+  VK_CHECK(vkWaitForFences(d.device, 1, &c.fence, VK_TRUE, UINT64_MAX));
+  VK_CHECK(vkResetFences(d.device, 1, &c.fence));
+}
+
+}  // namespace sokudo::vk

@@ -1,0 +1,31 @@
+#include "player/vk_shaders.h"
+
+#include "player/vk_check.h"
+
+namespace sokudo::vk {
+
+VkShaderModule create_shader_module(const Device& d, const uint32_t* code, size_t bytes) {
+  VkShaderModuleCreateInfo ci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  ci.codeSize = bytes;
+  ci.pCode = code;
+  VkShaderModule m;
+  VK_CHECK(vkCreateShaderModule(d.device, &ci, nullptr, &m));
+  return m;
+}
+
+VkPipeline create_compute_pipeline(const Device& d, VkPipelineLayout layout, VkShaderModule module, int32_t mode) {
+  VkSpecializationMapEntry entry{0, 0, sizeof(int32_t)};
+  VkSpecializationInfo spec{1, &entry, sizeof(int32_t), &mode};
+  VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  ci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+  ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+  ci.stage.module = module;
+  ci.stage.pName = "main";
+  ci.stage.pSpecializationInfo = &spec;
+  ci.layout = layout;
+  VkPipeline p;
+  VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
+  return p;
+}
+
+}  // namespace sokudo::vk

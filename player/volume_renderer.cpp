@@ -1,0 +1,198 @@
+#include "player/volume_renderer.h"
+
+#include <cstring>
+
+#include "player/vk_check.h"
+#include "player/vk_shaders.h"
+#include "raymarch_atlas.spv.h"
+#include "raymarch_sparse.spv.h"
+#include "shaders/config.h"
+
+namespace sokudo {
+
+namespace {
+
+// std140 mirror of FrameParams in raymarch.comp.glsl.
+struct alignas(16) FrameParamsStd140 {
+  float eye[4], corner[4], du[4], dv[4], forward[4], dims[4], clip_lo[4], clip_hi[4], atlas_inv[4];
+  uint32_t atlas_slots[4];
+  float value_map[4];
+  uint32_t level_grid[SOKUDO_MAX_LEVELS][4];
+  float level_scale[SOKUDO_MAX_LEVELS][4];
+};
+
+void put(float* d, const glm::dvec3& v, double w) {
+  d[0] = float(v.x), d[1] = float(v.y), d[2] = float(v.z), d[3] = float(w);
+}
+
+}  // namespace
+
+uint64_t VolumeRenderer::fixed_bytes(uint32_t entries, uint32_t w, uint32_t h) {
+  // Output image + readback + page table + feedback + uniforms + LUT and its staging, with
+  // allowance for alignment.
+  return uint64_t(w) * h * 4 * 2 + uint64_t(entries) * 4 * 2 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
+         6 * 65536;
+}
+
+VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,
+                               uint32_t entries, uint32_t w, uint32_t h)
+    : device_(d), tracker_(t), residency_(residency), width_(w), height_(h), entries_(entries) {
+  volume_descriptors_ = sparse_shader ? SOKUDO_MAX_LEVELS : 1;
+  VkDescriptorSetLayoutBinding b[6] = {
+      {SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_LUT, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, volume_descriptors_, VK_SHADER_STAGE_COMPUTE_BIT,
+       nullptr},
+  };
+  VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  li.bindingCount = 6;
+  li.pBindings = b;
+  VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
+  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  pli.setLayoutCount = 1;
+  pli.pSetLayouts = &set_layout_;
+  VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &layout_));
+  module_ = sparse_shader ? vk::create_shader_module(d, raymarch_sparse_spv, sizeof(raymarch_sparse_spv))
+                          : vk::create_shader_module(d, raymarch_atlas_spv, sizeof(raymarch_atlas_spv));
+  for (int m = 0; m < 3; ++m) pipelines_[m] = vk::create_compute_pipeline(d, layout_, module_, m);
+
+  VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+  si.magFilter = si.minFilter = VK_FILTER_LINEAR;
+  si.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+  si.addressModeU = si.addressModeV = si.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+  si.maxLod = 0;
+  VK_CHECK(vkCreateSampler(d.device, &si, nullptr, &volume_sampler_));
+  VK_CHECK(vkCreateSampler(d.device, &si, nullptr, &lut_sampler_));
+
+  uniforms_ = vk::create_host_buffer(d, t, sizeof(FrameParamsStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  pages_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  std::memset(pages_.mapped, 0, entries * 4ull);
+  clear_feedback();
+  lut_staging_ = vk::create_host_buffer(d, t, 256 * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  lut_ = vk::create_image(d, t, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {256, 1, 1},
+                          VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+  output_ = vk::create_image(d, t, VK_IMAGE_TYPE_2D, VK_FORMAT_R8G8B8A8_UNORM, {w, h, 1},
+                             VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+  readback_ = vk::create_host_buffer(d, t, uint64_t(w) * h * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+
+  VkDescriptorPoolSize sizes[4] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
+                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2},
+                                   {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1 + volume_descriptors_},
+                                   {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1}};
+  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  pi.maxSets = 1;
+  pi.poolSizeCount = 4;
+  pi.pPoolSizes = sizes;
+  VK_CHECK(vkCreateDescriptorPool(d.device, &pi, nullptr, &pool_));
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = pool_;
+  ai.descriptorSetCount = 1;
+  ai.pSetLayouts = &set_layout_;
+  VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &set_));
+
+  VkDescriptorBufferInfo ub{uniforms_.buffer, 0, VK_WHOLE_SIZE}, pb{pages_.buffer, 0, VK_WHOLE_SIZE},
+      fb{feedback_.buffer, 0, VK_WHOLE_SIZE};
+  VkDescriptorImageInfo lutinfo{lut_sampler_, lut_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+  VkDescriptorImageInfo outinfo{VK_NULL_HANDLE, output_.view, VK_IMAGE_LAYOUT_GENERAL};
+  auto vol = residency_.descriptors(volume_sampler_);
+  VkWriteDescriptorSet w6[6] = {};
+  for (auto& x : w6) x.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, x.dstSet = set_, x.descriptorCount = 1;
+  w6[0].dstBinding = SOKUDO_BIND_FRAME, w6[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, w6[0].pBufferInfo = &ub;
+  w6[1].dstBinding = SOKUDO_BIND_PAGES, w6[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[1].pBufferInfo = &pb;
+  w6[2].dstBinding = SOKUDO_BIND_FEEDBACK, w6[2].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[2].pBufferInfo = &fb;
+  w6[3].dstBinding = SOKUDO_BIND_LUT, w6[3].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+  w6[3].pImageInfo = &lutinfo;
+  w6[4].dstBinding = SOKUDO_BIND_OUTPUT, w6[4].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, w6[4].pImageInfo = &outinfo;
+  w6[5].dstBinding = SOKUDO_BIND_VOLUME, w6[5].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+  w6[5].descriptorCount = uint32_t(vol.size()), w6[5].pImageInfo = vol.data();
+  vkUpdateDescriptorSets(d.device, 6, w6, 0, nullptr);
+}
+
+VolumeRenderer::~VolumeRenderer() {
+  VkDevice dev = device_.device;
+  vkDeviceWaitIdle(dev);
+  for (auto p : pipelines_) vkDestroyPipeline(dev, p, nullptr);
+  vkDestroyShaderModule(dev, module_, nullptr);
+  vkDestroyPipelineLayout(dev, layout_, nullptr);
+  vkDestroyDescriptorPool(dev, pool_, nullptr);
+  vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+  vkDestroySampler(dev, volume_sampler_, nullptr);
+  vkDestroySampler(dev, lut_sampler_, nullptr);
+  for (auto* b : {&uniforms_, &pages_, &feedback_, &lut_staging_, &readback_}) vk::destroy_buffer(device_, tracker_, *b);
+  vk::destroy_image(device_, tracker_, lut_);
+  vk::destroy_image(device_, tracker_, output_);
+}
+
+void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }
+
+void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
+  std::memcpy(lut_staging_.mapped, tf.rgba.data(), 256 * 16);
+  lut_dirty_ = true;
+}
+
+void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u) {
+  if (!initialised_) {
+    vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
+                      VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+    initialised_ = true;
+  }
+  if (lut_dirty_) {
+    vk::image_barrier(cmd, lut_.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                      VK_ACCESS_SHADER_READ_BIT, VK_ACCESS_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                      VK_PIPELINE_STAGE_TRANSFER_BIT);
+    VkBufferImageCopy c{};
+    c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    c.imageExtent = {256, 1, 1};
+    vkCmdCopyBufferToImage(cmd, lut_staging_.buffer, lut_.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
+    vk::image_barrier(cmd, lut_.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+                      VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+    lut_dirty_ = false;
+  }
+  FrameParamsStd140 p{};
+  put(p.eye, r.eye, r.ortho ? 1 : 0);
+  put(p.corner, r.corner, 0);
+  put(p.du, r.du, r.footprint);
+  put(p.dv, r.dv, u.lod_bias);
+  put(p.forward, r.forward, u.step);
+  put(p.dims, glm::dvec3(u.dims[0], u.dims[1], u.dims[2]), u.levels);
+  put(p.clip_lo, u.clip_lo, u.jitter ? 1 : 0);
+  put(p.clip_hi, glm::min(u.clip_hi, glm::dvec3(1e30)), u.iso_window);
+  float inv[3];
+  residency_.atlas_geometry(p.atlas_slots, inv);
+  put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), u.empty_unorm);
+  p.atlas_slots[2] = u.frame;
+  p.atlas_slots[3] = width_;
+  p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
+  for (size_t l = 0; l < u.level_grid.size() && l < SOKUDO_MAX_LEVELS; ++l) {
+    std::memcpy(p.level_grid[l], u.level_grid[l].data(), 16);
+    std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
+  }
+  std::memcpy(uniforms_.mapped, &p, sizeof(p));
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode]);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+  vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y, 1);
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                       VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+}
+
+void VolumeRenderer::record_readback(VkCommandBuffer cmd) {
+  VkBufferImageCopy c{};
+  c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+  c.imageExtent = {width_, height_, 1};
+  vkCmdCopyImageToBuffer(cmd, output_.image, VK_IMAGE_LAYOUT_GENERAL, readback_.buffer, 1, &c);
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
+                       nullptr);
+}
+
+}  // namespace sokudo

@@ -1,0 +1,73 @@
+// VolumeRenderer: the ray-march dispatch. Owns the three mode pipelines (dvr / mip / iso, one
+// specialised pipeline each), the frame uniforms, the page table and feedback buffers, the
+// transfer-function LUT and the output image; the volume texture(s) come from the Residency.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "player/camera.h"
+#include "player/residency.h"
+#include "player/transfer_function.h"
+#include "player/vk_resources.h"
+
+namespace sokudo {
+
+struct FrameUniforms {
+  glm::dvec3 clip_lo{0}, clip_hi{1e30};
+  double dims[3] = {1, 1, 1};
+  uint32_t levels = 1;
+  double step = 1;
+  bool jitter = true;
+  double iso_window = 0.5;          // iso value in window units
+  double window_scale = 1, window_offset = 0;  // window units = unorm * scale + offset
+  double empty_unorm = 0;
+  double lod_bias = 0;
+  uint32_t frame = 0;
+  std::vector<std::array<uint32_t, 4>> level_grid;  // grid xyz, first entry
+  std::vector<std::array<float, 4>> level_scale;    // level dims xyz, 2^-L
+};
+
+class VolumeRenderer {
+ public:
+  VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,
+                 uint32_t page_entries, uint32_t width, uint32_t height);
+  ~VolumeRenderer();
+
+  static uint64_t fixed_bytes(uint32_t page_entries, uint32_t width, uint32_t height);
+
+  void set_transfer_function(const TransferFunction& tf);
+  uint32_t* page_table() { return static_cast<uint32_t*>(pages_.mapped); }
+  // [0] = count of missing lookups in the last frame, then one flag per entry.
+  uint32_t* feedback() { return static_cast<uint32_t*>(feedback_.mapped); }
+  void clear_feedback();
+  // Records LUT upload (when changed), then the dispatch writing the output image (left in GENERAL).
+  void record(VkCommandBuffer cmd, int mode, const RaySetup& rays, const FrameUniforms& u);
+  // Copies the output image into the readback buffer (headless); call after record.
+  void record_readback(VkCommandBuffer cmd);
+  const uint8_t* readback() const { return static_cast<const uint8_t*>(readback_.mapped); }
+  VkImage output_image() const { return output_.image; }
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+
+ private:
+  const vk::Device& device_;
+  vk::MemoryTracker& tracker_;
+  Residency& residency_;
+  uint32_t width_, height_, entries_;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkShaderModule module_ = VK_NULL_HANDLE;
+  VkPipeline pipelines_[3] = {};
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  VkDescriptorSet set_ = VK_NULL_HANDLE;
+  VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
+  vk::Buffer uniforms_, pages_, feedback_, lut_staging_, readback_;
+  vk::Image lut_, output_;
+  bool lut_dirty_ = true, initialised_ = false;
+  uint32_t volume_descriptors_ = 1;
+};
+
+}  // namespace sokudo

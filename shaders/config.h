@@ -1,0 +1,45 @@
+// Constants shared by the C++ player and the GLSL shaders (both include this file), so the page
+// table encoding, the atlas slot layout and the workgroup size can never disagree.
+#ifndef SOKUDO_SHADER_CONFIG_H
+#define SOKUDO_SHADER_CONFIG_H
+
+// Brick dims (must match formats/archive_format.h kBrickX/Y/Z) and the apron of neighbour voxels
+// around each brick in an atlas slot, which makes hardware trilinear filtering seamless.
+#define SOKUDO_BRICK_X 64
+#define SOKUDO_BRICK_Y 32
+#define SOKUDO_BRICK_Z 32
+#define SOKUDO_APRON 1
+#define SOKUDO_SLOT_X (SOKUDO_BRICK_X + 2 * SOKUDO_APRON)
+#define SOKUDO_SLOT_Y (SOKUDO_BRICK_Y + 2 * SOKUDO_APRON)
+#define SOKUDO_SLOT_Z (SOKUDO_BRICK_Z + 2 * SOKUDO_APRON)
+
+#define SOKUDO_MAX_LEVELS 12
+#define SOKUDO_LOCAL_X 8
+#define SOKUDO_LOCAL_Y 8
+#define SOKUDO_LUT_SIZE 256
+
+// Page table entry (one uint per brick of every level of the current time step):
+//   bits 0-1  state: missing (not resident), resident (in a slot / bound pages), constant
+//   bit  2    skip: transparent under the current transfer function, including its neighbours
+//   resident: bits 8-31 slot index; constant: bits 16-31 value as 16-bit unorm of the value range
+#define SOKUDO_PT_MISSING 0u
+#define SOKUDO_PT_RESIDENT 1u
+#define SOKUDO_PT_CONSTANT 2u
+#define SOKUDO_PT_STATE_MASK 3u
+#define SOKUDO_PT_SKIP 4u
+#define SOKUDO_PT_SLOT_SHIFT 8u
+#define SOKUDO_PT_VALUE_SHIFT 16u
+
+#define SOKUDO_MODE_DVR 0
+#define SOKUDO_MODE_MIP 1
+#define SOKUDO_MODE_ISO 2
+
+// Descriptor bindings of the ray-march pipeline.
+#define SOKUDO_BIND_FRAME 0       // uniform FrameParams
+#define SOKUDO_BIND_PAGES 1       // storage: page table
+#define SOKUDO_BIND_FEEDBACK 2    // storage: [0] missing count, then one flag per page entry
+#define SOKUDO_BIND_LUT 3         // sampler1D transfer function (RGBA)
+#define SOKUDO_BIND_OUTPUT 4      // storage image rgba8
+#define SOKUDO_BIND_VOLUME 5      // atlas: one sampler3D; sparse: SOKUDO_MAX_LEVELS sampler3D
+
+#endif

@@ -1,0 +1,224 @@
+#version 450
+// Ray marcher for bricked volumes: one invocation per pixel.
+//
+// Space: level-0 voxel coordinates, voxel i spans [i, i+1) with its value at i + 0.5. A level-L
+// position is p * 2^-L. Samples lie on the lattice t0 + k*step along each ray, so skipping a
+// brick (jumping k) never moves the samples that remain: images with and without skipping agree.
+// Empty-space skipping: a page entry with SOKUDO_PT_SKIP is transparent under the current
+// transfer function over the brick and its 26 neighbours (set on the CPU from the directory's
+// min/max), so no sample that touches it can contribute. Missing bricks fall back to the
+// nearest coarser resident level and are reported in the feedback buffer.
+// MODE (specialization constant 0) picks dvr / mip / iso; the compiler removes the other paths,
+// so each mode is its own pipeline. Sources: Engel et al., Real-Time Volume Graphics (2006),
+// ch. 7-8 (opacity correction, early termination, empty-space skipping); Hadwiger et al.,
+// "Interactive volume exploration of petascale microscopy data streams" (2012) for the page
+// table with ray-reported misses.
+#extension GL_GOOGLE_include_directive : require
+#include "config.h"
+
+layout(local_size_x = SOKUDO_LOCAL_X, local_size_y = SOKUDO_LOCAL_Y) in;
+layout(constant_id = 0) const int MODE = SOKUDO_MODE_DVR;
+
+layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
+  vec4 eye;           // xyz perspective origin; w 1 = orthographic
+  vec4 corner;        // ortho: position of pixel (0,0)'s corner; persp: its direction
+  vec4 du;            // per column (position or direction); w = pixel footprint in voxels (ortho) or per unit distance
+  vec4 dv;            // per row; w = lod bias
+  vec4 forward;       // ortho ray direction; w = step in voxels
+  vec4 dims;          // level-0 dims; w = level count
+  vec4 clip_lo;       // w = jitter (1 on)
+  vec4 clip_hi;       // w = iso value (window units)
+  vec4 atlas_inv;     // 1 / atlas texels; w = empty value (unorm of value range)
+  uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
+  vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent)
+  uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
+  vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
+} F;
+
+layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]; };
+layout(std430, binding = SOKUDO_BIND_FEEDBACK) buffer Feedback { uint missing_count; uint requested[]; };
+layout(binding = SOKUDO_BIND_LUT) uniform sampler1D lut;
+layout(binding = SOKUDO_BIND_OUTPUT, rgba8) uniform writeonly image2D out_image;
+#if SOKUDO_SPARSE
+layout(binding = SOKUDO_BIND_VOLUME) uniform sampler3D level_images[SOKUDO_MAX_LEVELS];
+#else
+layout(binding = SOKUDO_BIND_VOLUME) uniform sampler3D atlas;
+#endif
+
+const vec3 kBrick = vec3(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+
+uint page_index(vec3 p0, int L, out uvec3 b) {
+  vec3 pl = p0 * F.level_scale[L].w;
+  uvec3 g = F.level_grid[L].xyz;
+  b = min(uvec3(max(floor(pl / kBrick), vec3(0))), g - 1u);
+  return F.level_grid[L].w + b.x + g.x * (b.y + g.y * b.z);
+}
+
+float fetch_resident(vec3 p0, int L, uvec3 b, uint entry) {
+  vec3 pl = p0 * F.level_scale[L].w;
+#if SOKUDO_SPARSE
+  vec3 uv = pl / F.level_scale[L].xyz;
+  // No descriptor indexing on the portable baseline: constant indices only.
+  switch (L) {
+    case 0: return texture(level_images[0], uv).r;
+    case 1: return texture(level_images[1], uv).r;
+    case 2: return texture(level_images[2], uv).r;
+    case 3: return texture(level_images[3], uv).r;
+    case 4: return texture(level_images[4], uv).r;
+    case 5: return texture(level_images[5], uv).r;
+    case 6: return texture(level_images[6], uv).r;
+    case 7: return texture(level_images[7], uv).r;
+    case 8: return texture(level_images[8], uv).r;
+    case 9: return texture(level_images[9], uv).r;
+    case 10: return texture(level_images[10], uv).r;
+    default: return texture(level_images[11], uv).r;
+  }
+#else
+  uint slot = entry >> SOKUDO_PT_SLOT_SHIFT;
+  uvec3 s = uvec3(slot % F.atlas_slots.x, (slot / F.atlas_slots.x) % F.atlas_slots.y,
+                  slot / (F.atlas_slots.x * F.atlas_slots.y));
+  vec3 local = clamp(pl - vec3(b) * kBrick, vec3(0), kBrick);
+  vec3 texel = vec3(s) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON) + local;
+  return texture(atlas, texel * F.atlas_inv.xyz).r;
+#endif
+}
+
+// Value (unorm of the archive's value range) at p0, wanted at level L. Reports a miss of level L.
+float sample_volume(vec3 p0, int L) {
+  int levels = int(F.dims.w);
+  for (int l = L; l < levels; ++l) {
+    uvec3 b;
+    uint idx = page_index(p0, l, b);
+    uint e = pages[idx];
+    uint state = e & SOKUDO_PT_STATE_MASK;
+    if (state == SOKUDO_PT_MISSING) {
+      if (l == L && requested[idx] == 0u) {
+        requested[idx] = 1u;
+        atomicAdd(missing_count, 1u);
+      }
+      continue;
+    }
+    if (state == SOKUDO_PT_CONSTANT) return float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0;
+    return fetch_resident(p0, l, b, e);
+  }
+  return F.atlas_inv.w;
+}
+
+int lod_at(float t) {
+  float footprint = F.eye.w > 0.5 ? F.du.w : F.du.w * max(t, 1e-3);
+  float lod = floor(log2(max(footprint, 1.0)) + F.dv.w);
+  return clamp(int(lod), 0, int(F.dims.w) - 1);
+}
+
+float window_of(float unorm) { return unorm * F.value_map.x + F.value_map.y; }
+
+vec4 tf(float w) {
+  float n = float(SOKUDO_LUT_SIZE);
+  return texture(lut, (clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / n);
+}
+
+// Hash for jittered starts: fixed per pixel, so a repeated view renders the same image.
+float hash12(uvec2 p) {
+  uint h = p.x * 1664525u + p.y * 1013904223u;
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return float(h & 0xffffffu) / 16777216.0;
+}
+
+bool slab(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
+  vec3 inv = 1.0 / d;
+  vec3 a = (lo - o) * inv, c = (hi - o) * inv;
+  vec3 mn = min(a, c), mx = max(a, c);
+  t0 = max(max(mn.x, mn.y), max(mn.z, 0.0));
+  t1 = min(min(mx.x, mx.y), mx.z);
+  return t1 > t0;
+}
+
+void main() {
+  uvec2 size = uvec2(imageSize(out_image));
+  uvec2 px = gl_GlobalInvocationID.xy;
+  if (px.x >= size.x || px.y >= size.y) return;
+  vec2 c = vec2(px) + 0.5;
+  vec3 o, d;
+  if (F.eye.w > 0.5) {
+    o = F.corner.xyz + c.x * F.du.xyz + c.y * F.dv.xyz;
+    d = F.forward.xyz;
+  } else {
+    o = F.eye.xyz;
+    d = normalize(F.corner.xyz + c.x * F.du.xyz + c.y * F.dv.xyz);
+  }
+  // Avoid division by exact zero in the slab test while keeping axis-aligned rays exact.
+  vec3 dd = vec3(abs(d.x) < 1e-12 ? 1e-12 : d.x, abs(d.y) < 1e-12 ? 1e-12 : d.y, abs(d.z) < 1e-12 ? 1e-12 : d.z);
+  vec3 lo = max(F.clip_lo.xyz, vec3(0)), hi = min(F.clip_hi.xyz, F.dims.xyz);
+  float tn, tf_;
+  vec4 result = vec4(0);
+  if (MODE == SOKUDO_MODE_MIP) result = vec4(0, 0, 0, 1);
+  if (slab(o, dd, lo, hi, tn, tf_)) {
+    float dt = F.forward.w;
+    vec3 po = o + tn * d;  // entry point
+    float start = F.clip_lo.w > 0.5 ? hash12(px) * dt : 0.5;
+    float span = tf_ - tn;
+    vec3 acc = vec3(0);
+    float alpha = 0.0;
+    float mx = -1e30;
+    float prev = 0.0;
+    bool have_prev = false;
+    float iso = F.clip_hi.w;
+    int max_steps = int(span / dt) + 2;
+    for (int k = 0; k < max_steps; ++k) {
+      float s = start + float(k) * dt;
+      if (s > span) break;
+      vec3 p = po + s * d;
+      float t = tn + s;
+      int L = lod_at(t);
+      uvec3 b;
+      uint e = pages[page_index(p, L, b)];
+      if ((e & SOKUDO_PT_SKIP) != 0u) {
+        // Jump to the first lattice sample beyond this brick at level L.
+        float inv = 1.0 / F.level_scale[L].w;
+        vec3 blo = vec3(b) * kBrick * inv, bhi = blo + kBrick * inv;
+        vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
+        float exit_s = min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
+        int next = int(ceil((exit_s - start) / dt));
+        k = max(k, next - 1);
+        have_prev = false;
+        continue;
+      }
+      float w = window_of(sample_volume(p, L));
+      if (MODE == SOKUDO_MODE_MIP) {
+        mx = max(mx, w);
+      } else if (MODE == SOKUDO_MODE_DVR) {
+        vec4 cs = tf(w);
+        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), F.value_map.z);
+        acc += (1.0 - alpha) * a * cs.rgb;
+        alpha += (1.0 - alpha) * a;
+        if (alpha >= 0.99) break;  // early ray termination
+      } else {
+        if (have_prev && (prev < iso) != (w < iso)) {
+          float f = clamp((iso - prev) / (w - prev), 0.0, 1.0);
+          vec3 ph = po + (s - dt + f * dt) * d;
+          float h = 1.0 / F.level_scale[L].w;
+          vec3 g = vec3(sample_volume(ph + vec3(h, 0, 0), L) - sample_volume(ph - vec3(h, 0, 0), L),
+                        sample_volume(ph + vec3(0, h, 0), L) - sample_volume(ph - vec3(0, h, 0), L),
+                        sample_volume(ph + vec3(0, 0, h), L) - sample_volume(ph - vec3(0, 0, h), L));
+          vec3 n = length(g) > 0.0 ? -normalize(g) : -d;
+          if (dot(n, -d) < 0.0) n = -n;
+          float diff = max(dot(n, -d), 0.0);
+          float spec = pow(diff, 32.0);
+          vec3 base = tf(iso).rgb;
+          acc = base * (0.25 + 0.75 * diff) + vec3(0.25 * spec);
+          alpha = 1.0;
+          break;
+        }
+        prev = w;
+        have_prev = true;
+      }
+    }
+    if (MODE == SOKUDO_MODE_MIP) {
+      float g = round(255.0 * clamp(mx, 0.0, 1.0)) / 255.0;
+      result = vec4(g, g, g, 1.0);
+    } else {
+      result = vec4(clamp(acc, 0.0, 1.0), alpha);
+    }
+  }
+  imageStore(out_image, ivec2(px), result);
+}

@@ -1,0 +1,26 @@
+// Sets the player tests' environment (SOKUDO_PLAY, SOKUDO_PYTHON, SOKUDO_TEST_SCRIPTS, ...) from
+// the compile definition SOKUDO_PLAYER_TEST_ENV ("A=x|B=y") where ctest did not set it.
+#pragma once
+
+#include <cstdlib>
+#include <string>
+
+namespace sokudo::test {
+
+inline bool apply_player_test_env() {
+#ifdef SOKUDO_PLAYER_TEST_ENV
+  std::string all = SOKUDO_PLAYER_TEST_ENV;
+  size_t pos = 0;
+  while (pos <= all.size()) {
+    size_t end = all.find('|', pos);
+    if (end == std::string::npos) end = all.size();
+    const std::string kv = all.substr(pos, end - pos);
+    if (auto eq = kv.find('='); eq != std::string::npos) setenv(kv.substr(0, eq).c_str(), kv.substr(eq + 1).c_str(), 0);
+    pos = end + 1;
+  }
+#endif
+  return true;
+}
+inline const bool kPlayerTestEnvApplied = apply_player_test_env();
+
+}  // namespace sokudo::test

@@ -1,0 +1,253 @@
+// sokudo-play --headless through the built binary on lavapipe, checked against independent numpy
+// references (tests/scripts/player_images.py). Images are small: lavapipe ray-marches on the CPU.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "tests/player/player_test_env.h"
+#include "tests/support/test_support.h"
+
+using sokudo::test::RunResult;
+using sokudo::test::TempDir;
+
+namespace {
+
+RunResult play(const std::vector<std::string>& args) {
+  std::string cmd = sokudo::test::shell_quote(sokudo::test::env_or("SOKUDO_PLAY", "sokudo-play"));
+  for (const auto& a : args) cmd += " " + sokudo::test::shell_quote(a);
+  return sokudo::test::run_command(cmd);
+}
+
+RunResult images(const std::vector<std::string>& args) { return sokudo::test::run_python("player_images.py", args); }
+
+std::string dims(int x, int y, int z) { return std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z); }
+
+// Generates a u8 volume with numpy and converts it losslessly (extra converter flags appended).
+std::string make_archive(const TempDir& d, const std::string& kind, int x, int y, int z,
+                         const std::vector<std::string>& extra = {}) {
+  const std::string raw = d.file(kind + ".raw"), sok = d.file(kind + ".sok");
+  auto r = images({"volume", kind, std::to_string(x), std::to_string(y), std::to_string(z), raw});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  std::vector<std::string> args = {"volume", raw, "--dims", dims(x, y, z), "--dtype", "u8", "-o", sok, "-q"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  r = sokudo::test::run_sokudo(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return sok;
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+void expect_same(const std::string& a, const std::string& b, int tol) {
+  auto r = images({"diff", a, b, std::to_string(tol)});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+const std::vector<std::string> kMipTopDown = {"--headless", "--view", "+z", "--ortho", "--mode", "mip",
+                                              "--step", "1", "--no-jitter"};
+
+}  // namespace
+
+TEST(PlayerMip, MatchesMaxOverZAtVoxelCentres) {
+  TempDir d;
+  const std::string sok = make_archive(d, "random", 150, 80, 70);  // 3x3x3 bricks, partial edges
+  auto args = kMipTopDown;
+  args.insert(args.end(), {sok, "--size", "150x80", "--window", "0:255", "--out", d.file("m.png")});
+  auto r = play(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = images({"mip", d.file("random.raw"), "150", "80", "70", d.file("m.png"), "0", "255", "1", "1"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+TEST(PlayerMip, IsSeamlessBetweenVoxelsAndAcrossBrickBorders) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 200, 100, 90);
+  auto args = kMipTopDown;
+  args.insert(args.end(), {sok, "--size", "400x200", "--window", "20:230", "--out", d.file("m.png")});
+  auto r = play(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = images({"mip", d.file("smooth.raw"), "200", "100", "90", d.file("m.png"), "20", "230", "2", "2"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+TEST(PlayerMip, MatchesRealNiftiVolume) {
+  const std::string nii = sokudo::test::shared_data("volumes/itk_KmeansTest_T1.nii.gz");
+  if (nii.empty() || !sokudo::test::file_exists(nii)) GTEST_SKIP() << "../shared/data missing";
+  TempDir d;
+  auto r = sokudo::test::run_sokudo({"volume", nii, "-o", d.file("k.sok"), "-q"});
+  if (r.exit_code != 0) GTEST_SKIP() << "the NIfTI reader cannot convert it yet: " << r.err;
+  r = images({"nifti-raw", nii, d.file("k.f32")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int x, y, z;
+  double lo, hi;
+  ASSERT_EQ(std::sscanf(r.out.c_str(), "%d %d %d %lf %lf", &x, &y, &z, &lo, &hi), 5);
+  const std::string win = std::to_string(lo) + ":" + std::to_string(hi);
+  for (int scale : {1, 2}) {
+    auto args = kMipTopDown;
+    const std::string size = std::to_string(x * scale) + "x" + std::to_string(y * scale);
+    args.insert(args.end(), {d.file("k.sok"), "--size", size, "--window", win, "--out", d.file("k.png")});
+    r = play(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = images({"mip", d.file("k.f32"), std::to_string(x), std::to_string(y), std::to_string(z), d.file("k.png"),
+                std::to_string(lo), std::to_string(hi), std::to_string(scale), scale == 1 ? "1" : "2"});
+    EXPECT_EQ(r.exit_code, 0) << "scale " << scale << ": " << r.out << r.err;
+  }
+}
+
+TEST(PlayerMip, PlaysTheRequestedTimeStepOf4DArchive) {
+  TempDir d;
+  // Two time steps: t=0 from one generated volume, t=1 from another.
+  ASSERT_EQ(images({"volume", "random", "70", "40", "33", d.file("t0.raw")}).exit_code, 0);
+  ASSERT_EQ(images({"volume", "smooth", "70", "40", "33", d.file("t1.raw")}).exit_code, 0);
+  auto a = sokudo::test::read_file(d.file("t0.raw")), b = sokudo::test::read_file(d.file("t1.raw"));
+  a.insert(a.end(), b.begin(), b.end());
+  sokudo::test::write_file(d.file("4d.raw"), a.data(), a.size());
+  auto r = sokudo::test::run_sokudo(
+      {"volume", d.file("4d.raw"), "--dims", "70,40,33,2", "--dtype", "u8", "-o", d.file("4d.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto args = kMipTopDown;
+  args.insert(args.end(), {d.file("4d.sok"), "--time", "1", "--size", "70x40", "--window", "0:255", "--out", d.file("m.png")});
+  r = play(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = images({"mip", d.file("t1.raw"), "70", "40", "33", d.file("m.png"), "0", "255", "1", "1"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+class PlayerSkip : public ::testing::TestWithParam<std::vector<std::string>> {};
+
+TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
+  TempDir d;
+  const std::string sok = make_archive(d, "sphere", 192, 96, 96, {"--empty-below", "0"});
+  std::vector<std::string> base = {"--headless", sok, "--size", "96x96"};
+  base.insert(base.end(), GetParam().begin(), GetParam().end());
+  auto with = base, without = base;
+  with.insert(with.end(), {"--out", d.file("skip.png"), "--stats", d.file("skip.json")});
+  without.insert(without.end(), {"--no-skip", "--out", d.file("noskip.png")});
+  auto r = play(with);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = play(without);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same(d.file("skip.png"), d.file("noskip.png"), 1);
+  auto nonblank = images({"nonblank", d.file("skip.png")});
+  EXPECT_EQ(nonblank.exit_code, 0) << nonblank.out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, PlayerSkip,
+                         ::testing::Values(std::vector<std::string>{"--mode", "dvr", "--tf", "bone", "--window", "0:255"},
+                                           std::vector<std::string>{"--mode", "mip", "--window", "60:255"},
+                                           std::vector<std::string>{"--mode", "iso", "--iso", "120", "--window", "0:255"},
+                                           std::vector<std::string>{"--mode", "dvr", "--tf", "hot", "--view", "+x",
+                                                                    "--ortho", "--no-jitter", "--window", "0:255"}),
+                         [](const auto& p) { return p.param[1] + std::to_string(p.index); });
+
+TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 256, 128, 128);
+  // A close orbit under a small budget evicts and re-streams bricks along the path.
+  std::vector<std::string> path = {"--headless", sok, "--size", "64x64", "--zoom", "2.5", "--frames", "24",
+                                   "--orbit", "15", "--mode", "dvr", "--tf", "cool-warm"};
+  auto small = path, big = path;
+  small.insert(small.end(), {"--budget", "11", "--evict-after", "2", "--out", d.file("small.png"), "--stats", d.file("small.json")});
+  big.insert(big.end(), {"--budget", "256", "--out", d.file("big.png"), "--stats", d.file("big.json")});
+  auto r = play(small);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = play(big);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_same(d.file("small.png"), d.file("big.png"), 1);
+  auto s = read_json(d.file("small.json")), b = read_json(d.file("big.json"));
+  EXPECT_LE(s["gpu_bytes_peak"].get<uint64_t>(), s["budget_bytes"].get<uint64_t>());
+  // The small budget had to upload bricks again after evicting them.
+  EXPECT_GT(s["bricks_uploaded"].get<uint64_t>(), b["bricks_uploaded"].get<uint64_t>()) << s.dump() << b.dump();
+}
+
+TEST(PlayerBudget, PeakStaysWithinEveryBudgetOverAnOrbit) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 256, 128, 128);
+  for (const char* mib : {"4", "8", "32"}) {
+    auto r = play({"--headless", sok, "--size", "48x48", "--frames", "60", "--orbit", "6", "--budget", mib, "--stats",
+                   d.file("s.json"), "--mode", "mip"});
+    ASSERT_EQ(r.exit_code, 0) << mib << " MiB: " << r.err;
+    auto j = read_json(d.file("s.json"));
+    EXPECT_EQ(j["frames"].get<int>() >= 60, true);
+    EXPECT_LE(j["gpu_bytes_peak"].get<uint64_t>(), j["budget_bytes"].get<uint64_t>()) << mib << " MiB";
+  }
+}
+
+TEST(PlayerBudget, RendersAnArchiveTenTimesLargerThanTheBudget) {
+  TempDir d;
+  const std::string sok = make_archive(d, "random", 512, 256, 256);  // 32 MiB of incompressible voxels
+  auto r = play({"--headless", sok, "--size", "64x64", "--budget", "3", "--mode", "mip", "--out", d.file("m.png"),
+                 "--stats", d.file("s.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = read_json(d.file("s.json"));
+  EXPECT_GE(sokudo::test::read_file(sok).size(), 10 * j["budget_bytes"].get<uint64_t>());
+  EXPECT_LE(j["gpu_bytes_peak"].get<uint64_t>(), j["budget_bytes"].get<uint64_t>());
+  EXPECT_GE(j["first_complete_frame_ms"].get<double>(), 0.0);
+  EXPECT_EQ(images({"nonblank", d.file("m.png")}).exit_code, 0);
+}
+
+TEST(PlayerStats, JsonHasEveryField) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 100, 60, 40);
+  auto r = play({"--headless", sok, "--size", "32x32", "--frames", "3", "--stats", d.file("s.json")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = read_json(d.file("s.json"));
+  for (const char* k : {"renderer", "residency", "frames", "frame_ms_p50", "frame_ms_p95", "first_complete_frame_ms",
+                        "bricks_visible", "bricks_resident", "bricks_uploaded", "bytes_streamed", "gpu_bytes_peak",
+                        "budget_bytes"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_GE(j["frames"].get<int>(), 3);
+  EXPECT_GT(j["bytes_streamed"].get<uint64_t>(), 0u);
+  EXPECT_EQ(j["renderer"], j["residency"]);
+}
+
+TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
+  auto r = play({"--list-renderers"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("atlas  priority 10  supported: yes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sparse  priority 20  supported: "), std::string::npos) << r.out;
+}
+
+TEST(PlayerRenderers, ForcedSparseFailsCleanlyWhereUnsupported) {
+  auto list = play({"--list-renderers"});
+  if (list.out.find("sparse  priority 20  supported: yes") != std::string::npos)
+    GTEST_SKIP() << "this device supports sparse residency";
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  auto r = play({"--headless", sok, "--renderer", "sparse", "--size", "16x16"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("not supported"), std::string::npos) << r.err;
+}
+
+TEST(PlayerCli, RejectsBadArgumentsAndMissingArchives) {
+  TempDir d;
+  auto r = play({"--headless", d.file("missing.sok")});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("missing.sok"), std::string::npos) << r.err;
+  r = play({"--headless", d.file("missing.sok"), "--size", "12by3"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  r = play({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("Window controls"), std::string::npos);
+  sokudo::test::write_file(d.file("bad.lut"), "1 0 0\n", 6);
+  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  r = play({"--headless", sok, "--lut", d.file("bad.lut")});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("bad.lut:1"), std::string::npos) << r.err;
+}
+
+TEST(PlayerTransfer, LutFileDrivesTheColours) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  const std::string lut = "# red ramp\n0 0 0 0\n255 0 0 128\n";
+  sokudo::test::write_file(d.file("red.lut"), lut.data(), lut.size());
+  auto r = play({"--headless", sok, "--size", "32x32", "--lut", d.file("red.lut"), "--out", d.file("r.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(images({"nonblank", d.file("r.png")}).exit_code, 0);
+}
