@@ -47,9 +47,31 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
                 mn = std::min(mn, a), mx = std::max(mx, b);
                 if (!c || a != value) uniform = false;
               }
-          info_[L.first + uint32_t(i)] = BrickInfo{float(mn), float(mx), float(value), uniform};
+          info_[L.first + uint32_t(i)] = BrickInfo{float(mn), float(mx), float(value), uniform, uniform};
         }
   }
+  std::vector<uint32_t> nb;
+  for (uint32_t e = 0; e < info_.size(); ++e) {
+    if (!info_[e].uniform) continue;
+    neighbours(e, nb);
+    for (uint32_t n : nb)
+      if (!info_[n].uniform) info_[e].uniform2 = false;
+  }
+}
+
+void BrickTable::neighbours(uint32_t entry, std::vector<uint32_t>& out) const {
+  out.clear();
+  const BrickKey k = key(entry);
+  const auto& L = levels_[k.level];
+  uint32_t b[3];
+  brick_coords(entry, b);
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int64_t x = int64_t(b[0]) + dx, y = int64_t(b[1]) + dy, z = int64_t(b[2]) + dz;
+        if ((dx | dy | dz) == 0 || x < 0 || y < 0 || z < 0 || x >= L.grid[0] || y >= L.grid[1] || z >= L.grid[2]) continue;
+        out.push_back(L.first + uint32_t(x + int64_t(L.grid[0]) * (y + int64_t(L.grid[1]) * z)));
+      }
 }
 
 BrickKey BrickTable::key(uint32_t entry) const {

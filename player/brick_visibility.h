@@ -28,7 +28,8 @@ struct LevelLayout {
 struct BrickInfo {
   float dmin, dmax;  // physical, dilated by the neighbours
   float value;       // physical, constant bricks
-  bool uniform;      // constant with equal neighbours: no slot needed
+  bool uniform;      // constant with equal neighbours: no slot needed (atlas)
+  bool uniform2;     // uniform, and so are all neighbours: no pages needed (sparse)
 };
 
 class BrickTable {
@@ -40,6 +41,8 @@ class BrickTable {
   const BrickInfo& info(uint32_t entry) const { return info_[entry]; }
   BrickKey key(uint32_t entry) const;
   void brick_coords(uint32_t entry, uint32_t out[3]) const;
+  // Entries of the (up to 26) neighbours of an entry within its level.
+  void neighbours(uint32_t entry, std::vector<uint32_t>& out) const;
 
  private:
   uint32_t t_;

@@ -173,11 +173,11 @@ void PlayerSession::write_page_table() {
   for (uint32_t e = 0; e < tab.entries(); ++e) {
     const auto& inf = tab.info(e);
     uint32_t v;
-    if (inf.uniform || failed_[e]) {
+    if (slot_of_[e] >= 0) {
+      v = SOKUDO_PT_RESIDENT | (uint32_t(slot_of_[e]) << SOKUDO_PT_SLOT_SHIFT);
+    } else if (inf.uniform || failed_[e]) {
       const double val = failed_[e] ? view_->params().empty_fill : inf.value;
       v = SOKUDO_PT_CONSTANT | (uint32_t(range_.to_unorm(val)) << SOKUDO_PT_VALUE_SHIFT);
-    } else if (slot_of_[e] >= 0) {
-      v = SOKUDO_PT_RESIDENT | (uint32_t(slot_of_[e]) << SOKUDO_PT_SLOT_SHIFT);
     } else {
       v = SOKUDO_PT_MISSING;
     }
@@ -220,8 +220,10 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
   // Ray-reported misses of the last frame come after the visible set.
   std::vector<BrickKey> wanted;
   std::vector<uint8_t> listed(tab.entries(), 0);
+  const bool contiguous = residency_->contiguous();
+  auto needs_slot = [&](uint32_t e) { return contiguous ? !tab.info(e).uniform2 : !tab.info(e).uniform; };
   auto want = [&](uint32_t e) {
-    if (listed[e] || tab.info(e).uniform || failed_[e]) return;
+    if (listed[e] || !needs_slot(e) || failed_[e]) return;
     listed[e] = 1;
     if (slot_of_[e] >= 0) cache_->touch(uint32_t(slot_of_[e]), frame_);
     else wanted.push_back(tab.key(e));
@@ -231,6 +233,16 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
     if (!skip_[e]) want(e);
   for (uint32_t e : needed) want(e);
   for (uint32_t e : requested_) want(e);
+  if (contiguous) {
+    // Filtering near a face reads the neighbour's texels from the same image: bind them too.
+    std::vector<uint32_t> nb;
+    const size_t n = needed.size();
+    for (size_t i = 0; i < n; ++i) {
+      tab.neighbours(needed[i], nb);
+      for (uint32_t e : nb)
+        if (!listed[e] && needs_slot(e)) want(e), needed.push_back(e);
+    }
+  }
 
   // Unseen bricks leave (LRU age), then the finished bricks come in.
   for (auto& [s, k] : cache_->evict_unseen(frame_, settings_.evict_after)) {
@@ -281,7 +293,7 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
     const uint32_t tn = (time_ + 1) % view_->timesteps();
     const BrickTable& nt = table(tn);
     for (uint32_t e : needed)
-      if (!nt.info(e).uniform && !cache_->find(nt.key(e))) wanted.push_back(nt.key(e));
+      if (!nt.info(e).uniform && !failed_[e] && !cache_->find(nt.key(e))) wanted.push_back(nt.key(e));
   }
   streamer_->want(wanted);
 

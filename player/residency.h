@@ -53,6 +53,9 @@ class Residency {
   virtual void atlas_geometry(uint32_t slots_xy[2], float inv_texels[3]) const = 0;
   // Whether bricks of several time steps can be resident at once (sparse images hold one).
   virtual bool multi_time() const = 0;
+  // Whether filtering reads neighbouring bricks' texels from the same image (sparse), so the
+  // neighbours of a sampled brick must be resident too; atlas slots carry their own apron.
+  virtual bool contiguous() const = 0;
 };
 
 }  // namespace sokudo

@@ -29,6 +29,7 @@ class AtlasResidency final : public Residency {
   std::vector<VkDescriptorImageInfo> descriptors(VkSampler sampler) const override;
   void atlas_geometry(uint32_t slots_xy[2], float inv_texels[3]) const override;
   bool multi_time() const override { return true; }
+  bool contiguous() const override { return false; }
 
  private:
   AtlasResidency(const vk::Device& d, vk::MemoryTracker& t) : device_(d), tracker_(t) {}

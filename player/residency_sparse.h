@@ -34,6 +34,7 @@ class SparseResidency final : public Residency {
   std::vector<VkDescriptorImageInfo> descriptors(VkSampler sampler) const override;
   void atlas_geometry(uint32_t slots_xy[2], float inv[3]) const override;
   bool multi_time() const override { return false; }
+  bool contiguous() const override { return true; }
 
  private:
   SparseResidency(const vk::Device& d, vk::MemoryTracker& t) : device_(d), tracker_(t) {}

@@ -57,7 +57,8 @@ uint page_index(vec3 p0, int L, out uvec3 b) {
 float fetch_resident(vec3 p0, int L, uvec3 b, uint entry) {
   vec3 pl = p0 * F.level_scale[L].w;
 #if SOKUDO_SPARSE
-  vec3 uv = pl / F.level_scale[L].xyz;
+  // Level images are padded to whole bricks.
+  vec3 uv = pl / (vec3(F.level_grid[L].xyz) * kBrick);
   // No descriptor indexing on the portable baseline: constant indices only.
   switch (L) {
     case 0: return texture(level_images[0], uv).r;

@@ -2,6 +2,7 @@
 """Independent references for the sokudo-play tests (numpy only; PNGs decoded here with zlib).
 
   player_images.py volume KIND X Y Z OUT.raw         write a generated u8 volume (z, y, x order)
+  player_images.py big X Y Z OUT.raw                 a large patterned u8 volume, written slab by slab
   player_images.py nifti-raw IN.nii OUT.raw           a NIfTI's scaled data as f32 raw, x fastest (nibabel)
   player_images.py mip RAW X Y Z PNG LO HI SCALE TOL  compare a +z ortho MIP PNG with max over z
         (SCALE 1: voxel centres; SCALE 2: bilinear in x-y between voxels, clamp to edge)
@@ -63,6 +64,10 @@ def generate(kind, x, y, z):
     if kind == "smooth":  # smooth blobs plus noise: a realistic range of values across bricks
         v = 120 + 60 * np.sin(xx / 9.0) * np.cos(yy / 7.0) + 50 * np.sin(zz / 5.0) + rng.normal(0, 8, (z, y, x))
         return np.clip(v, 0, 255).astype(np.uint8)
+    if kind == "ball":  # noisy ball filling the box's inscribed sphere: about half the voxels empty
+        r = np.sqrt(((xx - x / 2) / (x / 2)) ** 2 + ((yy - y / 2) / (y / 2)) ** 2 + ((zz - z / 2) / (z / 2)) ** 2)
+        v = np.where(r < 0.98, 110 + 60 * np.sin(xx / 6.0) * np.cos(zz / 8.0) + rng.normal(0, 12, (z, y, x)), 0)
+        return np.clip(v, 0, 255).astype(np.uint8)
     if kind == "sphere":  # a shell in an empty box: about half of the bricks empty
         r = np.sqrt(((xx - x / 2) / (x / 2)) ** 2 + ((yy - y / 2) / (y / 2)) ** 2 + ((zz - z / 2) / (z / 2)) ** 2)
         v = np.where(r < 0.55, 80 + 150 * np.clip(1 - r / 0.55, 0, 1) + rng.normal(0, 10, (z, y, x)), 0)
@@ -101,6 +106,14 @@ def mip(raw, x, y, z, png, lo, hi, scale, tol):
 
 def main():
     cmd = sys.argv[1]
+    if cmd == "big":  # KIND-free large u8 volume written slab by slab (stored, non-constant bricks)
+        x, y, z, out = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+        yy, xx = np.meshgrid(np.arange(y), np.arange(x), indexing="ij")
+        base = ((xx // 3 + yy // 5) & 127).astype(np.uint8)
+        with open(out, "wb") as f:
+            for k in range(z):
+                f.write((base + np.uint8(k % 97)).tobytes())
+        return 0
     if cmd == "volume":
         kind, x, y, z, out = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), sys.argv[6]
         generate(kind, x, y, z).tofile(out)
