@@ -68,6 +68,9 @@ def generate(kind, x, y, z):
         r = np.sqrt(((xx - x / 2) / (x / 2)) ** 2 + ((yy - y / 2) / (y / 2)) ** 2 + ((zz - z / 2) / (z / 2)) ** 2)
         v = np.where(r < 0.98, 110 + 60 * np.sin(xx / 6.0) * np.cos(zz / 8.0) + rng.normal(0, 12, (z, y, x)), 0)
         return np.clip(v, 0, 255).astype(np.uint8)
+    if kind == "half":  # noisy content in the lower half of z, the upper half empty (50% empty)
+        v = np.where(zz < z // 2, 110 + 60 * np.sin(xx / 6.0) * np.cos(yy / 8.0) + rng.normal(0, 12, (z, y, x)), 0)
+        return np.clip(v, 0, 255).astype(np.uint8)
     if kind == "sphere":  # a shell in an empty box: about half of the bricks empty
         r = np.sqrt(((xx - x / 2) / (x / 2)) ** 2 + ((yy - y / 2) / (y / 2)) ** 2 + ((zz - z / 2) / (z / 2)) ** 2)
         v = np.where(r < 0.55, 80 + 150 * np.clip(1 - r / 0.55, 0, 1) + rng.normal(0, 10, (z, y, x)), 0)
