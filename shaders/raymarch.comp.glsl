@@ -2,8 +2,9 @@
 // Ray marcher for bricked volumes: one invocation per pixel.
 //
 // Space: level-0 voxel coordinates, voxel i spans [i, i+1) with its value at i + 0.5. A level-L
-// position is p * 2^-L. Samples lie on the lattice t0 + k*step along each ray, so skipping a
-// brick (jumping k) never moves the samples that remain: images with and without skipping agree.
+// position is p * 2^-L. Sample positions along a ray are a fixed recurrence (step scaled by the
+// level sampled), so skipping a brick never moves the samples that remain: images with and
+// without skipping agree.
 // Empty-space skipping: a page entry with SOKUDO_PT_SKIP is transparent under the current
 // transfer function over the brick and its 26 neighbours (set on the CPU from the directory's
 // min/max), so no sample that touches it can contribute. Missing bricks fall back to the
@@ -164,23 +165,29 @@ void main() {
     float prev = 0.0;
     bool have_prev = false;
     float iso = F.clip_hi.w;
+    // Samples follow s_{k+1} = s_k + step * 2^lod(s_k): the step grows with the level sampled
+    // (so coarse levels cost coarse work), and skipping walks the same recurrence without
+    // sampling, so the samples that remain are exactly those of an unskipped ray.
     int max_steps = int(span / dt) + 2;
+    float s = start, prev_s = start;
     for (int k = 0; k < max_steps; ++k) {
-      float s = start + float(k) * dt;
       if (s > span) break;
       vec3 p = po + s * d;
       float t = tn + s;
       int L = lod_at(t);
+      float dts = dt * exp2(float(L));
       uvec3 b;
       uint e = pages[page_index(p, L, b)];
       if ((e & SOKUDO_PT_SKIP) != 0u) {
-        // Jump to the first lattice sample beyond this brick at level L.
         float inv = 1.0 / F.level_scale[L].w;
         vec3 blo = vec3(b) * kBrick * inv, bhi = blo + kBrick * inv;
         vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
         float exit_s = min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
-        int next = int(ceil((exit_s - start) / dt));
-        k = max(k, next - 1);
+        // Stop where the level changes too: the coarser brick there may not be skippable.
+        // The sample at s lies in the skipped brick: always step past it (rounding can put s
+        // on or past the exit already).
+        s += dts;
+        for (; k + 1 < max_steps && s < exit_s && s <= span && lod_at(tn + s) == L; ++k) s += dts;
         have_prev = false;
         continue;
       }
@@ -189,14 +196,14 @@ void main() {
         mx = max(mx, w);
       } else if (MODE == SOKUDO_MODE_DVR) {
         vec4 cs = tf(w);
-        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), F.value_map.z);
+        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), F.value_map.z * exp2(float(L)));
         acc += (1.0 - alpha) * a * cs.rgb;
         alpha += (1.0 - alpha) * a;
         if (alpha >= 0.99) break;  // early ray termination
       } else {
         if (have_prev && (prev < iso) != (w < iso)) {
           float f = clamp((iso - prev) / (w - prev), 0.0, 1.0);
-          vec3 ph = po + (s - dt + f * dt) * d;
+          vec3 ph = po + (prev_s + f * (s - prev_s)) * d;
           float h = 1.0 / F.level_scale[L].w;
           vec3 g = vec3(sample_volume(ph + vec3(h, 0, 0), L) - sample_volume(ph - vec3(h, 0, 0), L),
                         sample_volume(ph + vec3(0, h, 0), L) - sample_volume(ph - vec3(0, h, 0), L),
@@ -211,8 +218,10 @@ void main() {
           break;
         }
         prev = w;
+        prev_s = s;
         have_prev = true;
       }
+      s += dts;
     }
     if (MODE == SOKUDO_MODE_MIP) {
       float g = round(255.0 * clamp(mx, 0.0, 1.0)) / 255.0;
