@@ -14,6 +14,7 @@ set(SOKUDO_TEST_ENV
   "SOKUDO_PYTHON=${SOKUDO_PYTHON}"
   "SOKUDO_TEST_SCRIPTS=${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 
+
 add_library(sokudo_test_support STATIC support/test_support.cpp)
 target_include_directories(sokudo_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_test_support PUBLIC sokudo_formats GTest::gtest PRIVATE sokudo_warnings)
@@ -41,6 +42,17 @@ sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sok
 sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_lod_schedule SOURCES tools/test_lod_schedule.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_batch SOURCES tools/test_batch_convert.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_mpi SOURCES tools/test_mpi_convert.cpp LIBS sokudo_tools)
+# Split-conversion tests run the binary under mpirun; they skip without MPI or mpirun.
+find_program(SOKUDO_MPIRUN_EXE mpirun)
+if(SOKUDO_HAVE_MPI AND SOKUDO_MPIRUN_EXE)
+  target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_MPIRUN="${SOKUDO_MPIRUN_EXE}")
+else()
+  target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_MPIRUN="")
+endif()
+target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_BIN_PATH="$<TARGET_FILE:sokudo>")
 
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes

@@ -5,7 +5,9 @@ add_library(sokudo_tools STATIC
   value_histogram.cpp
   brick_classifier.cpp
   lod_pyramid.cpp
+  lod_schedule.cpp
   volume_converter.cpp
+  distributed_converter.cpp
   archive_summary.cpp
   archive_verify.cpp
   mesh_summary.cpp
@@ -26,6 +28,16 @@ add_executable(sokudo
 )
 target_compile_definitions(sokudo PRIVATE SOKUDO_VERSION="${PROJECT_VERSION}")
 target_link_libraries(sokudo PRIVATE sokudo_tools CLI11::CLI11 sokudo_warnings)
+# MPI only in the binary, and only when found: the split converter itself talks through
+# tools/process_group.h and builds everywhere.
+if(MPI_C_FOUND)
+  target_sources(sokudo PRIVATE mpi_process_group.cpp)
+  target_link_libraries(sokudo PRIVATE MPI::MPI_C)
+  set(SOKUDO_HAVE_MPI ON PARENT_SCOPE)
+else()
+  target_sources(sokudo PRIVATE process_group_none.cpp)
+  set(SOKUDO_HAVE_MPI OFF PARENT_SCOPE)
+endif()
 
 get_target_property(tool_deps sokudo_tools LINK_LIBRARIES)
 foreach(d IN LISTS tool_deps)

@@ -29,6 +29,8 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Under mpirun / srun every rank runs this; MPI starts only then (tools/process_group.h).
+  std::unique_ptr<ProcessGroup> group = join_process_group(&argc, &argv);
   CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
   app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format 1.0)");
   app.require_subcommand(1);
@@ -38,7 +40,10 @@ int main(int argc, char** argv) {
   std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd";
   auto* v = app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
   v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")->required();
-  v->add_option("-o,--output", vol.output, "Output archive (.sok)")->required();
+  v->add_option("-o,--output", vol.output, "Output archive (.sok)");
+  v->add_option("--output-dir", vol.output_dir, "Batch: one archive DIR/<stem>.sok per input (spread over MPI ranks)");
+  v->add_option("--part", vol.part, "Batch: convert only part I of N (0 <= I < N; input k is in part k mod N), e.g. a Slurm array task");
+  v->add_flag("--resume", vol.resume, "Batch: skip archives that already exist and verify");
   v->add_flag("--append", vol.append, "Add to an existing archive (rewritten atomically)");
   v->add_option("--name", vol.name, "Object name (default: 'volume', or the file stem with several inputs)");
   v->add_option("--format", vol.reader.format, "Force the reader: raw, hdf5, nifti, tiff, vdb");
@@ -113,6 +118,7 @@ int main(int argc, char** argv) {
   vol.convert.lod_filter = lod == "max" ? sok::LodFilter::kMax : sok::LodFilter::kMean;
   vol.convert.codec = codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
 
+  vol.group = group.get();
   if (*v) return run_volume(vol);
   if (*i) return run_info(info);
   if (*vf) return run_verify(ver);

@@ -9,11 +9,14 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <set>
 
 #include "formats/archive_copy.h"
 #include "formats/archive_reader.h"
 #include "formats/archive_writer.h"
+#include "tools/archive_verify.h"
 #include "tools/commands.h"
+#include "tools/distributed_converter.h"
 #include "tools/progress.h"
 
 namespace sokudo {
@@ -78,6 +81,8 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
   }
 }
 
+}  // namespace
+
 nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   nlohmann::ordered_json j;
   j["name"] = s.object_name;
@@ -104,11 +109,176 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["input_bytes"] = s.input_bytes;
   j["payload_bytes"] = s.payload_bytes;
   j["buffer_bytes_peak"] = s.peak_buffer_bytes;
+  j["bytes_read_per_process"] = s.bytes_read_per_process;
   j["seconds"] = s.seconds;
   return j;
 }
 
-}  // namespace
+// Converts `groups` (one object each) into the archive `output`. With a process group every
+// process takes part in every object (tools/distributed_converter.h); process 0 owns the archive.
+int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
+                   const std::vector<std::vector<std::string>>& groups, const std::string& output,
+                   ProcessGroup* group, bool quiet) {
+  const int rank = group ? group->rank() : 0;
+  const bool root = rank == 0;
+  const bool talk = root && !quiet;
+  // Every process ends with the same exit code: the worst one.
+  auto finish = [&](int code) { return group ? group->all_max(code) : code; };
+  auto agree = [&](int code) { return group ? group->all_max(code) : code; };
+
+  // Open every input before creating anything, so a bad input fails fast.
+  std::vector<std::unique_ptr<VolumeReader>> readers;
+  int code = kExitOk;
+  for (const auto& g : groups) {
+    auto r = open_volume(g, cmd.reader);
+    if (!r) { if (root || !group) print_error(r.status()); code = exit_code_for(r.status(), false); break; }
+    readers.push_back(std::move(*r));
+  }
+  if ((code = agree(code)) != kExitOk) return finish(code);
+
+  std::unique_ptr<Archive> previous;
+  std::unique_ptr<ArchiveWriter> writer;
+  std::string temp_path;
+  if (root) {
+    if (cmd.append) {
+      auto a = Archive::open(output);
+      if (!a) { print_error(a.status()); code = exit_code_for(a.status(), false); }
+      else previous = std::move(*a);
+    }
+    if (code == kExitOk) {
+      auto w = ArchiveWriter::create(output);
+      if (!w) { print_error(w.status()); code = exit_code_for(w.status(), true); }
+      else writer = std::move(*w);
+    }
+    if (code == kExitOk && previous) {
+      Status s = copy_archive_objects(*previous, *writer);
+      if (!s.is_ok()) { print_error(s); code = exit_code_for(s, true); }
+    }
+    if (writer) temp_path = writer->temp_path();
+  }
+  if ((code = agree(code)) != kExitOk) return finish(code);
+  if (group) {
+    uint64_t n = temp_path.size();
+    group->broadcast(&n, sizeof n, 0);
+    temp_path.resize(size_t(n));
+    group->broadcast(temp_path.data(), size_t(n), 0);
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  uint64_t input_bytes = 0;
+  nlohmann::ordered_json objects = nlohmann::ordered_json::array();
+  for (size_t i = 0; i < readers.size(); ++i) {
+    auto& r = *readers[i];
+    VolumeConvertOptions opt = o;
+    opt.object_name = !cmd.name.empty() ? cmd.name : (readers.size() == 1 && !cmd.append ? std::string("volume") : stem_of(groups[i][0]));
+    if (previous && previous->find_object(opt.object_name)) opt.object_name += "_" + std::to_string(previous->object_count());
+    ProgressBar bar("converting " + opt.object_name, dtype_size(r.info().dtype), talk);
+    opt.progress = [&](uint64_t d, uint64_t t) { bar.update(d, t); };
+    opt.note = [&](const std::string& s) {
+      if (talk) std::fprintf(stderr, "sokudo: %s\n", s.c_str());
+    };
+    auto sum = group ? convert_volume_split(r, opt, *group, writer.get(), temp_path) : convert_volume(r, opt, *writer);
+    bar.finish();
+    if (!sum) {
+      const bool other = sum.status().message().find("another process of the conversion failed") != std::string::npos;
+      if (!other || !group) {
+        if (group) std::fprintf(stderr, "sokudo: process %d of %d:\n", rank, group->size());
+        print_error(sum.status());
+      }
+      return finish(other ? kExitOutput : exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo));
+    }
+    input_bytes += sum->input_bytes;
+    if (root) objects.push_back(summary_json(*sum));
+    if (talk) {
+      print_summary(*sum, groups[i].size() == 1 ? groups[i][0] : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
+      if (group) {
+        std::printf("  processes   %d, input bytes read by each:", group->size());
+        for (uint64_t b : sum->bytes_read_per_process) std::printf(" %llu", (unsigned long long)b);
+        std::printf("\n");
+      }
+    }
+  }
+  if (root) {
+    Status s = writer->publish();
+    if (!s.is_ok()) { print_error(s); code = kExitOutput; }
+  }
+  if ((code = agree(code)) != kExitOk) return finish(code);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (talk) {
+    std::printf("archive %s: %s, %.2f s, %s/s of input, peak memory %s\n", output.c_str(),
+                human_bytes(double(writer->bytes_written())).c_str(), secs,
+                human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(), human_bytes(double(peak_rss_bytes())).c_str());
+  }
+  if (root && !cmd.summary_json.empty() && output == cmd.output) {
+    nlohmann::ordered_json j;
+    j["archive"] = output;
+    j["archive_bytes"] = writer->bytes_written();
+    j["seconds"] = secs;
+    j["input_bytes"] = input_bytes;
+    j["peak_rss_bytes"] = peak_rss_bytes();
+    j["processes"] = group ? group->size() : 1;
+    j["objects"] = objects;
+    std::ofstream f(cmd.summary_json);
+    f << j.dump(2) << "\n";
+    if (!f) code = kExitOutput;
+  }
+  if (code != kExitOk) print_error(error(ErrorCode::kIo, cmd.summary_json + ": cannot write the summary"));
+  return finish(code);  // every process gets here
+}
+
+// Batch mode: every input (or TIFF directory) becomes DIR/<stem>.sok. Inputs are dealt to the
+// parts of a job array (--part i/N: input k belongs to part k mod N), then to the processes of
+// this part's group (round robin); each archive is converted by one process.
+int run_batch(const VolumeCommand& cmd, const VolumeConvertOptions& o) {
+  uint64_t part = 0, parts = 1;
+  if (!cmd.part.empty()) {
+    const auto slash = cmd.part.find('/');
+    char* end = nullptr;
+    bool ok = slash != std::string::npos;
+    if (ok) {
+      part = std::strtoull(cmd.part.c_str(), &end, 10);
+      ok = end == cmd.part.c_str() + slash;
+      parts = std::strtoull(cmd.part.c_str() + slash + 1, &end, 10);
+      ok = ok && *end == 0 && slash + 1 < cmd.part.size() && parts >= 1 && part < parts;
+    }
+    if (!ok) {
+      print_error(error(ErrorCode::kInvalidArgument, "--part expects I/N with 0 <= I < N, got '" + cmd.part + "'"));
+      return kExitUsage;
+    }
+  }
+  if (!cmd.name.empty()) {
+    print_error(error(ErrorCode::kInvalidArgument, "--name needs a single input volume (not --output-dir)"));
+    return kExitUsage;
+  }
+  ProcessGroup* g = cmd.group;
+  const int rank = g ? g->rank() : 0, size = g ? g->size() : 1;
+  std::vector<std::string> mine;
+  for (size_t k = 0, n = 0; k < cmd.inputs.size(); ++k) {
+    if (k % parts != part) continue;
+    if (int(n++ % uint64_t(size)) == rank) mine.push_back(cmd.inputs[k]);
+  }
+  int worst = kExitOk;
+  std::set<std::string> outputs;
+  for (const auto& in : mine) {
+    const std::string out = cmd.output_dir + "/" + stem_of(in) + ".sok";
+    if (!outputs.insert(out).second) {
+      print_error(error(ErrorCode::kInvalidArgument, in + ": another input of this process also maps to " + out));
+      worst = std::max(worst, int(kExitUsage));
+      continue;
+    }
+    if (cmd.resume) {
+      auto a = Archive::open(out);
+      if (a && verify_archive(**a).ok()) {
+        if (!cmd.quiet) std::printf("%s: skipped, %s exists and verifies\n", in.c_str(), out.c_str());
+        continue;
+      }
+    }
+    const int code = convert_groups(cmd, o, {{in}}, out, nullptr, true);
+    if (!cmd.quiet) std::printf("%s -> %s: %s\n", in.c_str(), out.c_str(), code == kExitOk ? "ok" : "FAILED");
+    worst = std::max(worst, code);
+  }
+  return g ? g->all_max(worst) : worst;
+}
 
 int run_volume(VolumeCommand& cmd) {
   signal(SIGXFSZ, SIG_IGN);  // a file-size limit must surface as EFBIG, not kill us mid-write
@@ -159,6 +329,15 @@ int run_volume(VolumeCommand& cmd) {
   std::unique_ptr<tbb::global_control> threads;
   if (cmd.threads > 0) threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(cmd.threads));
 
+  if (!cmd.output_dir.empty()) return run_batch(cmd, o);
+  if (cmd.output.empty()) {
+    print_error(error(ErrorCode::kInvalidArgument, "give -o/--output (one archive) or --output-dir (one archive per input)"));
+    return kExitUsage;
+  }
+  if (cmd.resume || !cmd.part.empty()) {
+    print_error(error(ErrorCode::kInvalidArgument, "--resume and --part apply only with --output-dir"));
+    return kExitUsage;
+  }
   // Group the inputs: several TIFF files (or a directory / glob) form one stack; every other
   // input is its own object.
   std::vector<std::vector<std::string>> groups;
@@ -170,73 +349,7 @@ int run_volume(VolumeCommand& cmd) {
     print_error(error(ErrorCode::kInvalidArgument, "--name needs a single input volume"));
     return kExitUsage;
   }
-
-  // Open every input before creating anything, so a bad input fails fast.
-  std::vector<std::unique_ptr<VolumeReader>> readers;
-  for (const auto& g : groups) {
-    auto r = open_volume(g, cmd.reader);
-    if (!r) { print_error(r.status()); return exit_code_for(r.status(), false); }
-    readers.push_back(std::move(*r));
-  }
-
-  std::unique_ptr<Archive> previous;
-  if (cmd.append) {
-    auto a = Archive::open(cmd.output);
-    if (!a) { print_error(a.status()); return exit_code_for(a.status(), false); }
-    previous = std::move(*a);
-  }
-  auto w = ArchiveWriter::create(cmd.output);
-  if (!w) { print_error(w.status()); return exit_code_for(w.status(), true); }
-  ArchiveWriter& writer = **w;
-  if (previous) {
-    Status s = copy_archive_objects(*previous, writer);
-    if (!s.is_ok()) { print_error(s); return exit_code_for(s, true); }
-  }
-
-  const auto t0 = std::chrono::steady_clock::now();
-  uint64_t input_bytes = 0;
-  nlohmann::ordered_json objects = nlohmann::ordered_json::array();
-  for (size_t i = 0; i < readers.size(); ++i) {
-    auto& r = *readers[i];
-    VolumeConvertOptions opt = o;
-    opt.object_name = !cmd.name.empty() ? cmd.name : (readers.size() == 1 && !previous ? std::string("volume") : stem_of(groups[i][0]));
-    if (previous && previous->find_object(opt.object_name)) opt.object_name += "_" + std::to_string(previous->object_count());
-    ProgressBar bar("converting " + opt.object_name, dtype_size(r.info().dtype), !cmd.quiet);
-    opt.progress = [&](uint64_t d, uint64_t t) { bar.update(d, t); };
-    opt.note = [&](const std::string& s) {
-      if (!cmd.quiet) std::fprintf(stderr, "sokudo: %s\n", s.c_str());
-    };
-    auto sum = convert_volume(r, opt, writer);
-    bar.finish();
-    if (!sum) { print_error(sum.status()); return exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo); }
-    input_bytes += sum->input_bytes;
-    objects.push_back(summary_json(*sum));
-    if (!cmd.quiet) print_summary(*sum, groups[i].size() == 1 ? groups[i][0] : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
-  }
-  Status s = writer.publish();
-  if (!s.is_ok()) { print_error(s); return kExitOutput; }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!cmd.quiet) {
-    std::printf("archive %s: %s, %.2f s, %s/s of input, peak memory %s\n", cmd.output.c_str(),
-                human_bytes(double(writer.bytes_written())).c_str(), secs,
-                human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(), human_bytes(double(peak_rss_bytes())).c_str());
-  }
-  if (!cmd.summary_json.empty()) {
-    nlohmann::ordered_json j;
-    j["archive"] = cmd.output;
-    j["archive_bytes"] = writer.bytes_written();
-    j["seconds"] = secs;
-    j["input_bytes"] = input_bytes;
-    j["peak_rss_bytes"] = peak_rss_bytes();
-    j["objects"] = objects;
-    std::ofstream f(cmd.summary_json);
-    f << j.dump(2) << "\n";
-    if (!f) {
-      print_error(error(ErrorCode::kIo, cmd.summary_json + ": cannot write the summary"));
-      return kExitOutput;
-    }
-  }
-  return kExitOk;
+  return convert_groups(cmd, o, groups, cmd.output, cmd.group, cmd.quiet);
 }
 
 }  // namespace sokudo

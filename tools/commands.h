@@ -16,6 +16,7 @@
 
 #include "formats/status.h"
 #include "formats/volume_reader.h"
+#include "tools/process_group.h"
 #include "tools/volume_converter.h"
 
 namespace sokudo {
@@ -45,6 +46,11 @@ struct VolumeCommand {
   bool quiet = false;
   std::string name;
   std::string summary_json;  // write the summary as JSON here
+  // Batch mode: one archive per input in output_dir; part "I/N" of a job array; skip archives
+  // that exist and verify.
+  std::string output_dir, part;
+  bool resume = false;
+  ProcessGroup* group = nullptr;  // set when launched by mpirun (tools/process_group.h)
 };
 int run_volume(VolumeCommand& cmd);
 

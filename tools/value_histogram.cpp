@@ -44,14 +44,16 @@ double ValueHistogram::otsu_threshold() const {
 namespace {
 
 template <typename F>
-Status for_each_slab(VolumeReader& r, uint64_t depth, std::vector<unsigned char>& buf, F&& f) {
+Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* split, std::vector<unsigned char>& buf, F&& f) {
   const auto& info = r.info();
   const size_t es = dtype_size(info.dtype);
   const uint64_t slice = info.dims[0] * info.dims[1];
+  const uint64_t z_begin = split ? split->z_begin : 0;
+  const uint64_t z_end = split ? std::min(split->z_end, info.dims[2]) : info.dims[2];
   buf.resize(size_t(slice * depth * es));
   for (uint32_t t = 0; t < info.timesteps; ++t)
-    for (uint64_t z = 0; z < info.dims[2]; z += depth) {
-      const uint64_t nz = std::min(depth, info.dims[2] - z);
+    for (uint64_t z = z_begin; z < z_end; z += depth) {
+      const uint64_t nz = std::min(depth, z_end - z);
       SOKUDO_TRY(r.read_slab(t, z, nz, buf.data()));
       f(buf.data(), size_t(slice * nz));
     }
@@ -60,7 +62,9 @@ Status for_each_slab(VolumeReader& r, uint64_t depth, std::vector<unsigned char>
 
 }  // namespace
 
-Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& m, uint64_t depth) {
+Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& m, uint64_t depth,
+                                      const HistogramSplit* split) {
+  const auto other_failed = [] { return error(ErrorCode::kIo, "another process of the conversion failed"); };
   ValueHistogram h;
   std::vector<unsigned char> buf;
   const DType t = reader.info().dtype;
@@ -72,21 +76,23 @@ Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& 
     h.bins.assign(size_t(dtype_highest(t) - dtype_lowest(t) + 1), 0);
   } else {
     double lo = INFINITY, hi = -INFINITY;
-    SOKUDO_TRY(for_each_slab(reader, depth, buf, [&](const void* p, size_t n) {
+    Status s = for_each_slab(reader, depth, split, buf, [&](const void* p, size_t n) {
       for (size_t i = 0; i < n; ++i) {
         const double v = m.physical_from_file(load_as_double(t, p, i));
         if (!std::isfinite(v)) continue;
         lo = std::min(lo, v);
         hi = std::max(hi, v);
       }
-    }));
+    });
+    if (split && !split->merge_range(s.is_ok(), lo, hi) && s.is_ok()) return other_failed();
+    SOKUDO_TRY(s);
     if (!(lo <= hi)) return h;  // no finite value
     h.lo = lo;
     h.hi = hi > lo ? hi : lo + 1;
     h.bins.assign(65536, 0);
   }
   const double inv = double(h.bins.size()) / (h.hi - h.lo);
-  SOKUDO_TRY(for_each_slab(reader, depth, buf, [&](const void* p, size_t n) {
+  Status s = for_each_slab(reader, depth, split, buf, [&](const void* p, size_t n) {
     for (size_t i = 0; i < n; ++i) {
       const double v = m.physical_from_file(load_as_double(t, p, i));
       if (!std::isfinite(v)) continue;
@@ -94,7 +100,9 @@ Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& 
       ++h.bins[b];
       ++h.total;
     }
-  }));
+  });
+  if (split && !split->merge_bins(s.is_ok(), h.bins, h.total) && s.is_ok()) return other_failed();
+  SOKUDO_TRY(s);
   return h;
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "formats/volume_reader.h"
@@ -26,6 +27,17 @@ struct ValueHistogram {
   double otsu_threshold() const;
 };
 
-Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& mapping, uint64_t slab_depth);
+// A pre-pass split over processes (tools/distributed_converter.cpp): this process scans slices
+// [z_begin, z_end) of every time step and the merge functions combine the partial results of all
+// processes (min/max of the range, sums of the bins: the histogram is the same for any split).
+// They also agree on failure: they return false when any process failed.
+struct HistogramSplit {
+  uint64_t z_begin = 0, z_end = UINT64_MAX;
+  std::function<bool(bool ok, double& lo, double& hi)> merge_range;
+  std::function<bool(bool ok, std::vector<uint64_t>& bins, uint64_t& total)> merge_bins;
+};
+
+Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& mapping, uint64_t slab_depth,
+                                      const HistogramSplit* split = nullptr);
 
 }  // namespace sokudo

@@ -14,15 +14,18 @@
 #include "formats/checksum.h"
 #include "tools/lod_pyramid.h"
 #include "tools/value_histogram.h"
+#include "tools/volume_engine.h"
 
 namespace sokudo {
 
 namespace {
 
-// Reads slabs one ahead of the consumer on its own thread, reusing two buffers.
+// Reads slabs of slices [z_begin, z_end) one ahead of the consumer on its own thread, reusing
+// two buffers.
 class SlabStream {
  public:
-  SlabStream(VolumeReader& r, uint32_t t, uint64_t depth) : r_(r), t_(t), depth_(depth) {
+  SlabStream(VolumeReader& r, uint32_t t, uint64_t depth, uint64_t z_begin, uint64_t z_end)
+      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end) {
     const auto& info = r.info();
     const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
     for (auto& b : buf_) b.resize(bytes);
@@ -49,8 +52,8 @@ class SlabStream {
       return status_;
     }
     const uint64_t i = consumed_++;
-    z0 = i * depth_;
-    nz = std::min(depth_, r_.info().dims[2] - z0);
+    z0 = z_begin_ + i * depth_;
+    nz = std::min(depth_, z_end_ - z0);
     data = buf_[i % 2].data();
     return Status::ok();
   }
@@ -58,15 +61,14 @@ class SlabStream {
 
  private:
   void run() {
-    const uint64_t dz = r_.info().dims[2];
-    for (uint64_t i = 0; i * depth_ < dz; ++i) {
+    for (uint64_t i = 0; z_begin_ + i * depth_ < z_end_; ++i) {
       {
         std::unique_lock<std::mutex> l(m_);
         cv_.wait(l, [&] { return ready_ < 2 || stop_; });  // a buffer is free
         if (stop_) return;
       }
-      const uint64_t z0 = i * depth_;
-      const Status s = r_.read_slab(t_, z0, std::min(depth_, dz - z0), buf_[i % 2].data());
+      const uint64_t z0 = z_begin_ + i * depth_;
+      const Status s = r_.read_slab(t_, z0, std::min(depth_, z_end_ - z0), buf_[i % 2].data());
       std::lock_guard<std::mutex> l(m_);
       if (!s.is_ok()) {
         status_ = s;
@@ -84,7 +86,7 @@ class SlabStream {
 
   VolumeReader& r_;
   uint32_t t_;
-  uint64_t depth_;
+  uint64_t depth_, z_begin_, z_end_;
   std::vector<unsigned char> buf_[2];
   std::thread thread_;
   std::mutex m_;
@@ -95,102 +97,37 @@ class SlabStream {
   Status status_;
 };
 
-struct BrickSlot {
-  std::vector<unsigned char> raw, payload;
-  sok::BrickEntry entry{};
+// The serial sink: payloads go to the archive as soon as they exist, in completion order.
+class WriterSink : public LayerSink {
+ public:
+  WriterSink(ArchiveWriter& w, const LodSchedule& s, std::vector<std::vector<sok::BrickEntry>>& dirs)
+      : w_(w), s_(s), dirs_(dirs) {}
+  Status take(uint32_t t, LayerId id, uint64_t brick, BrickSlot& slot) override {
+    if (slot.entry.state == uint8_t(sok::BrickState::kStored)) {
+      auto off = w_.append_payload(slot.payload.data(), slot.payload.size());
+      if (!off) return off.status();
+      slot.entry.offset = *off;
+    }
+    fill_sum += slot.fill_sum;
+    fill_count += slot.fill_count;
+    dirs_[size_t(t) * s_.levels() + id.level][size_t(id.layer * s_.bricks_per_layer(id.level) + brick)] = slot.entry;
+    return Status::ok();
+  }
   double fill_sum = 0;
   uint64_t fill_count = 0;
-};
-
-class Converter {
- public:
-  Converter(VolumeReader& r, const VolumeConvertOptions& o, ArchiveWriter& w) : r_(r), o_(o), w_(w) {}
-  Result<VolumeConvertSummary> run();
 
  private:
-  Status process_layer(uint32_t t, uint32_t level, uint64_t z0, uint32_t depth, const void* data);
-
-  VolumeReader& r_;
-  const VolumeConvertOptions& o_;
   ArchiveWriter& w_;
-  ValueMapping map_;
-  EmptyBand band_;
-  uint64_t dims0_[3] = {};
-  uint32_t levels_ = 1;
-  std::vector<std::vector<sok::BrickEntry>> dirs_;  // [t * levels + level]
-  std::vector<BrickSlot> slots_;
-  double fill_sum_ = 0;
-  uint64_t fill_count_ = 0;
-  VolumeConvertSummary sum_;
-  Status deferred_;  // first write error inside the cascade callback
+  const LodSchedule& s_;
+  std::vector<std::vector<sok::BrickEntry>>& dirs_;
 };
 
-Status Converter::process_layer(uint32_t t, uint32_t level, uint64_t z0, uint32_t depth, const void* data) {
-  uint64_t dims[3];
-  level_dims(dims0_, level, dims);
-  const uint64_t gx = (dims[0] + sok::kBrickX - 1) / sok::kBrickX;
-  const uint64_t gy = (dims[1] + sok::kBrickY - 1) / sok::kBrickY;
-  const uint64_t bz = z0 / sok::kBrickZ;
-  assert(z0 % sok::kBrickZ == 0);
-  const LayerView layer{data, map_.stored_dtype, dims[0], dims[1], depth};
-  auto& dir = dirs_[size_t(t) * levels_ + level];
-  const uint64_t count = gx * gy;
-  const size_t es = dtype_size(map_.stored_dtype);
-  for (uint64_t first = 0; first < count; first += kBatchBricks) {
-    const size_t n = size_t(std::min<uint64_t>(kBatchBricks, count - first));
-    tbb::parallel_for(size_t(0), n, [&](size_t i) {
-      thread_local std::unique_ptr<BrickEncoder> enc;
-      thread_local std::pair<int, int> enc_key{-1, -1};
-      if (!enc || enc_key != std::pair<int, int>(int(o_.codec), o_.zstd_level)) {
-        enc = std::make_unique<BrickEncoder>(o_.codec, o_.zstd_level);
-        enc_key = {int(o_.codec), o_.zstd_level};
-      }
-      BrickSlot& s = slots_[i];
-      s.raw.resize(sok::kBrickVoxels * es);
-      const uint64_t b = first + i;
-      sok::BrickEntry e{};
-      cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
-      const BrickStats st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
-      e.state = uint8_t(st.state);
-      e.min = st.min;
-      e.max = st.max;
-      e.mean = st.mean;
-      e.occupied = st.occupied;
-      e.constant_bits = st.constant_bits;
-      s.fill_sum = st.state == sok::BrickState::kEmpty && level == 0 ? st.sum_for_fill : 0;
-      s.fill_count = st.state == sok::BrickState::kEmpty && level == 0 ? st.count_for_fill : 0;
-      if (st.state == sok::BrickState::kStored) {
-        e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
-        e.stored_size = uint32_t(s.payload.size());
-        e.checksum = checksum64(s.payload.data(), s.payload.size());
-      }
-      s.entry = e;
-    });
-    auto& ls = sum_.per_level[level];
-    for (size_t i = 0; i < n; ++i) {
-      BrickSlot& s = slots_[i];
-      if (s.entry.state == uint8_t(sok::BrickState::kStored)) {
-        auto off = w_.append_payload(s.payload.data(), s.payload.size());
-        if (!off) return off.status();
-        s.entry.offset = *off;
-        ls.stored_bytes += s.entry.stored_size;
-        ++ls.stored;
-      } else if (s.entry.state == uint8_t(sok::BrickState::kEmpty)) {
-        ++ls.empty;
-      } else {
-        ++ls.constant;
-      }
-      ++ls.total;
-      fill_sum_ += s.fill_sum;
-      fill_count_ += s.fill_count;
-      dir[size_t(bz * count + first + i)] = s.entry;
-    }
-  }
-  return Status::ok();
-}
+}  // namespace
 
-Result<VolumeConvertSummary> Converter::run() {
-  const auto t_start = std::chrono::steady_clock::now();
+VolumeEngine::VolumeEngine(VolumeReader& reader, const VolumeConvertOptions& options) : r_(reader), o_(options) {}
+
+Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
+  start_ = std::chrono::steady_clock::now();
   const VolumeInfo& info = r_.info();
   for (int a = 0; a < 3; ++a) {
     dims0_[a] = info.dims[a];
@@ -202,11 +139,13 @@ Result<VolumeConvertSummary> Converter::run() {
   }
   levels_ = level_count(dims0_);
   if (o_.max_levels) levels_ = std::min(levels_, o_.max_levels);
+  schedule_ = std::make_unique<LodSchedule>(dims0_, levels_, parts);
 
   // Slab depth: the reader's preference rounded up to whole layers, at most 8 layers.
   uint64_t depth = std::max<uint64_t>(r_.preferred_slab_depth(), sok::kBrickZ);
   depth = std::min<uint64_t>((depth + sok::kBrickZ - 1) / sok::kBrickZ * sok::kBrickZ, 8 * sok::kBrickZ);
   r_.set_slab_depth(depth);
+  depth_ = depth;
 
   // Value mapping, with the automatic choices from a pre-pass where asked for.
   const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
@@ -214,7 +153,7 @@ Result<VolumeConvertSummary> Converter::run() {
   std::array<double, 2> window{0, 1};
   std::optional<ValueHistogram> hist;
   if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
-    auto h = scan_histogram(r_, probe, depth);
+    auto h = histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth);
     if (!h) return h.status();
     hist = std::move(*h);
   }
@@ -254,33 +193,106 @@ Result<VolumeConvertSummary> Converter::run() {
       break;
     }
   }
-
-  dirs_.resize(size_t(info.timesteps) * levels_);
-  for (uint32_t t = 0; t < info.timesteps; ++t)
-    for (uint32_t l = 0; l < levels_; ++l) {
-      uint64_t d[3];
-      level_dims(dims0_, l, d);
-      dirs_[size_t(t) * levels_ + l].resize(size_t(((d[0] + 63) / 64) * ((d[1] + 31) / 32) * ((d[2] + 31) / 32)));
-    }
-  sum_.per_level.resize(levels_);
   slots_.resize(kBatchBricks);
+  pending_.assign(levels_, {});
+  stats_.assign(info.timesteps, {});
+  return Status::ok();
+}
 
+std::vector<std::vector<sok::BrickEntry>> VolumeEngine::empty_directories() const {
+  std::vector<std::vector<sok::BrickEntry>> dirs(size_t(r_.info().timesteps) * levels_);
+  for (uint32_t t = 0; t < r_.info().timesteps; ++t)
+    for (uint32_t l = 0; l < levels_; ++l)
+      dirs[size_t(t) * levels_ + l].resize(size_t(schedule_->bricks_per_layer(l) * schedule_->layers(l)));
+  return dirs;
+}
+
+Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink) {
+  const uint64_t* dims = schedule_->level_dims(id.level);
+  const uint64_t gx = (dims[0] + sok::kBrickX - 1) / sok::kBrickX;
+  const LayerView layer{data, map_.stored_dtype, dims[0], dims[1], schedule_->layer_depth(id.level, id.layer)};
+  const uint64_t count = schedule_->bricks_per_layer(id.level);
+  const size_t es = dtype_size(map_.stored_dtype);
+  const bool level0 = id.level == 0;
+  for (uint64_t first = 0; first < count; first += kBatchBricks) {
+    const size_t n = size_t(std::min<uint64_t>(kBatchBricks, count - first));
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+      thread_local std::unique_ptr<BrickEncoder> enc;
+      thread_local std::pair<int, int> enc_key{-1, -1};
+      if (!enc || enc_key != std::pair<int, int>(int(o_.codec), o_.zstd_level)) {
+        enc = std::make_unique<BrickEncoder>(o_.codec, o_.zstd_level);
+        enc_key = {int(o_.codec), o_.zstd_level};
+      }
+      BrickSlot& s = slots_[i];
+      s.raw.resize(sok::kBrickVoxels * es);
+      const uint64_t b = first + i;
+      sok::BrickEntry e{};
+      cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
+      const BrickStats st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
+      e.state = uint8_t(st.state);
+      e.min = st.min;
+      e.max = st.max;
+      e.mean = st.mean;
+      e.occupied = st.occupied;
+      e.constant_bits = st.constant_bits;
+      s.fill_sum = st.state == sok::BrickState::kEmpty && level0 ? st.sum_for_fill : 0;
+      s.fill_count = st.state == sok::BrickState::kEmpty && level0 ? st.count_for_fill : 0;
+      if (st.state == sok::BrickState::kStored) {
+        e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
+        e.stored_size = uint32_t(s.payload.size());
+        e.checksum = checksum64(s.payload.data(), s.payload.size());
+      }
+      s.entry = e;
+    });
+    for (size_t i = 0; i < n; ++i) SOKUDO_TRY(sink.take(t, id, first + i, slots_[i]));
+  }
+  return Status::ok();
+}
+
+Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
+                              HalfExchange* exchange) {
+  SOKUDO_TRY(encode_layer(t, id, data, sink));
+  if (id.level + 1 >= levels_) return Status::ok();
+  return add_half(t, {id.level + 1, id.layer / 2}, uint32_t(id.layer % 2), data, id, part, sink, exchange);
+}
+
+Status VolumeEngine::add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
+                              uint32_t part, LayerSink& sink, HalfExchange* exchange) {
+  const LodSchedule& S = *schedule_;
+  const uint64_t* cd = S.level_dims(child.level);
+  const uint32_t cdepth = S.layer_depth(child.level, child.layer);
+  const uint64_t* pd = S.level_dims(parent.level);
+  const size_t slice = size_t(pd[0] * pd[1] * dtype_size(map_.stored_dtype));
+  const uint32_t owner = S.owner(parent.level, parent.layer);
+  if (owner != part) {
+    assert(exchange && owner > part);
+    half_.resize(slice * ((cdepth + 1) / 2));
+    reduce_slices(map_.stored_dtype, o_.lod_filter, child_data, cd[0], cd[1], cdepth, half_.data());
+    exchange->send(owner, t, child, half_.data(), half_.size());
+    return Status::ok();
+  }
+  Pending& P = pending_[parent.level][parent.layer];
+  if (P.data.empty()) P.data.resize(slice * sok::kBrickZ);
+  reduce_slices(map_.stored_dtype, o_.lod_filter, child_data, cd[0], cd[1], cdepth,
+                P.data.data() + size_t(half) * (sok::kBrickZ / 2) * slice);
+  P.children |= 1u << half;
+  if (P.children != (S.child_count(parent.level, parent.layer) == 2 ? 3u : 1u)) return Status::ok();
+  std::vector<unsigned char> data = std::move(P.data);
+  pending_[parent.level].erase(parent.layer);
+  return complete(t, parent, data.data(), part, sink, exchange);
+}
+
+Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
+  const LodSchedule& S = *schedule_;
+  const VolumeInfo& info = r_.info();
+  const uint64_t L0 = S.first_layer(part), L1 = S.first_layer(part + 1);
   const size_t file_es = dtype_size(info.dtype), stored_es = dtype_size(map_.stored_dtype);
   const uint64_t slice = dims0_[0] * dims0_[1];
-  std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
-  MappingStats mstats;
-  const uint64_t total_voxels = slice * dims0_[2] * info.timesteps;
-  uint64_t done_voxels = 0;
-  uint64_t peak = 0;
-
-  for (uint32_t t = 0; t < info.timesteps; ++t) {
-    LodCascade cascade(map_.stored_dtype, o_.lod_filter, dims0_, levels_,
-                       [&](uint32_t level, uint64_t z0, uint32_t d, const void* data) {
-                         if (!deferred_.is_ok()) return;
-                         Status s = process_layer(t, level, z0, d, data);
-                         if (!s.is_ok()) deferred_ = s;
-                       });
-    SlabStream stream(r_, t, depth);
+  const uint64_t z_end = std::min(L1 * sok::kBrickZ, dims0_[2]);
+  const uint64_t part_voxels = (z_end - std::min(z_end, L0 * sok::kBrickZ)) * slice * info.timesteps;
+  if (L0 < L1) {
+    std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
+    SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end);
     for (;;) {
       uint64_t z0 = 0, nz = 0;
       const void* slab = nullptr;
@@ -299,19 +311,49 @@ Result<VolumeConvertSummary> Converter::run() {
           map_values(map_, src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
                      size_t((r1 - r0) * dims0_[0]), row_stats[c]);
         });
-        for (const auto& s : row_stats) mstats.merge(s);
-        SOKUDO_TRY(process_layer(t, 0, z0 + lz, d, layer.data()));
-        cascade.push(0, z0 + lz, d, layer.data());
-        SOKUDO_TRY(deferred_);
-        done_voxels += uint64_t(d) * slice;
-        if (o_.progress) o_.progress(done_voxels, total_voxels);
+        for (const auto& s : row_stats) stats_[t].merge(s);
+        SOKUDO_TRY(complete(t, {0, (z0 + lz) / sok::kBrickZ}, layer.data(), part, sink, exchange));
+        done_voxels_ += uint64_t(d) * slice;
+        if (o_.progress) o_.progress(done_voxels_, part_voxels);
       }
-      peak = std::max(peak, stream.bytes_held() + layer.capacity() + cascade.bytes_held() +
-                                kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
+      uint64_t held = 0;
+      for (const auto& lv : pending_)
+        for (const auto& [j, p] : lv) held += p.data.capacity();
+      peak_ = std::max(peak_, stream.bytes_held() + layer.capacity() + held + half_.capacity() +
+                                  kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
     }
   }
+  // Coarse layers whose first child belongs to a lower part, finest level first: their halves
+  // come from below, so completing them never waits on a higher part.
+  for (uint32_t k = 1; k < levels_; ++k) {
+    while (!pending_[k].empty()) {
+      auto it = pending_[k].begin();
+      const LayerId parent{k, it->first};
+      const uint32_t need = S.child_count(k, parent.layer) == 2 ? 3u : 1u;
+      for (uint32_t h = 0; h < 2; ++h) {
+        if (!(need & (1u << h)) || (it->second.children & (1u << h))) continue;
+        const LayerId child{k - 1, 2 * parent.layer + h};
+        const uint32_t from = S.owner(child.level, child.layer);
+        assert(exchange && from < part);
+        const uint64_t* pd = S.level_dims(k);
+        const size_t ps = size_t(pd[0] * pd[1] * stored_es);
+        const uint32_t half = (S.layer_depth(child.level, child.layer) + 1) / 2;
+        SOKUDO_TRY(exchange->receive(from, t, child, it->second.data.data() + size_t(h) * (sok::kBrickZ / 2) * ps,
+                                     ps * half));
+        it->second.children |= 1u << h;
+      }
+      std::vector<unsigned char> data = std::move(it->second.data);
+      pending_[k].erase(it);
+      SOKUDO_TRY(complete(t, parent, data.data(), part, sink, exchange));
+    }
+  }
+  return Status::ok();
+}
 
-  // Metadata and tables.
+Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vector<sok::BrickEntry>>& dirs,
+                                  const MappingStats& mstats, double fill_sum, uint64_t fill_count) {
+  const VolumeInfo& info = r_.info();
+  const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
   sok::VolumeParams p{};
   for (int a = 0; a < 3; ++a) {
     p.dims[a] = dims0_[a];
@@ -336,7 +378,7 @@ Result<VolumeConvertSummary> Converter::run() {
   p.empty_lo = band_.lo;
   p.empty_hi = band_.hi;
   // Empty bricks read back as the mean of the voxels they replaced, snapped to a stored value.
-  double fill = fill_count_ ? fill_sum_ / double(fill_count_) : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
+  double fill = fill_count ? fill_sum / double(fill_count) : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
   {
     unsigned char b[8];
     fill_stored(map_.stored_dtype, map_.scale, map_.offset, fill, b, 1);
@@ -346,14 +388,15 @@ Result<VolumeConvertSummary> Converter::run() {
   p.clamped_count = mstats.clamped;
   std::strncpy(p.units, info.units.c_str(), sizeof p.units - 1);
 
-  auto obj = w_.add_object(o_.object_name, sok::ObjectKind::kVolume, &p, sizeof p);
+  auto obj = w.add_object(o_.object_name, sok::ObjectKind::kVolume, &p, sizeof p);
   if (!obj) return obj.status();
   std::vector<sok::LevelRecord> table(size_t(info.timesteps) * levels_);
+  sum_.per_level.assign(levels_, {});
   // Directory sections follow the object; the level table is the last section.
   for (uint32_t t = 0; t < info.timesteps; ++t)
     for (uint32_t l = 0; l < levels_; ++l) {
-      auto& dir = dirs_[size_t(t) * levels_ + l];
-      auto sec = w_.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
+      auto& dir = dirs[size_t(t) * levels_ + l];
+      auto sec = w.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
       if (!sec) return sec.status();
       sok::LevelRecord& L = table[size_t(t) * levels_ + l];
       L.time = t;
@@ -369,8 +412,14 @@ Result<VolumeConvertSummary> Converter::run() {
         else if (e.state == uint8_t(sok::BrickState::kConstant)) ++L.constant_count;
         else { ++L.stored_count; L.stored_bytes += e.stored_size; }
       }
+      LevelSummary& ls = sum_.per_level[l];
+      ls.total += L.brick_count;
+      ls.empty += L.empty_count;
+      ls.constant += L.constant_count;
+      ls.stored += L.stored_count;
+      ls.stored_bytes += L.stored_bytes;
     }
-  auto sec = w_.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
+  auto sec = w.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
   if (!sec) return sec.status();
 
   sum_.object_name = o_.object_name;
@@ -389,19 +438,26 @@ Result<VolumeConvertSummary> Converter::run() {
   sum_.value_max = p.value_max;
   sum_.nonfinite = mstats.nonfinite;
   sum_.clamped = mstats.clamped;
-  sum_.input_bytes = total_voxels * file_es;
+  sum_.input_bytes = dims0_[0] * dims0_[1] * dims0_[2] * info.timesteps * dtype_size(info.dtype);
+  sum_.payload_bytes = 0;
   for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
-  sum_.peak_buffer_bytes = peak;
-  sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  return sum_;
+  sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
+  sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  return Status::ok();
 }
-
-}  // namespace
 
 Result<VolumeConvertSummary> convert_volume(VolumeReader& reader, const VolumeConvertOptions& options,
                                             ArchiveWriter& writer) {
-  Converter c(reader, options, writer);
-  return c.run();
+  VolumeEngine e(reader, options);
+  SOKUDO_TRY(e.prepare(1, nullptr));
+  auto dirs = e.empty_directories();
+  WriterSink sink(writer, e.schedule(), dirs);
+  for (uint32_t t = 0; t < reader.info().timesteps; ++t) SOKUDO_TRY(e.run_timestep(t, 0, sink, nullptr));
+  MappingStats m;
+  for (const auto& s : e.stats_per_timestep()) m.merge(s);
+  SOKUDO_TRY(e.write_tables(writer, dirs, m, sink.fill_sum, sink.fill_count));
+  e.summary().bytes_read_per_process = {reader.bytes_read()};
+  return e.summary();
 }
 
 }  // namespace sokudo

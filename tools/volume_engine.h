@@ -1,0 +1,105 @@
+// VolumeEngine: the conversion steps shared by the serial converter (convert_volume) and the split
+// one (tools/distributed_converter.cpp): value mapping and empty band from the options (with the
+// histogram pre-pass), slab reading, level-0 mapping, brick classification and compression, the
+// partitioned LOD cascade (tools/lod_schedule.h) and the volume's tables. The serial converter is
+// the one-part case: it runs the same code, and writes each brick's payload as soon as it is made.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "formats/archive_writer.h"
+#include "formats/volume_reader.h"
+#include "tools/brick_classifier.h"
+#include "tools/lod_schedule.h"
+#include "tools/value_histogram.h"
+#include "tools/value_mapping.h"
+#include "tools/volume_converter.h"
+
+namespace sokudo {
+
+// One classified (and, when stored, compressed) brick.
+struct BrickSlot {
+  std::vector<unsigned char> raw, payload;
+  sok::BrickEntry entry{};
+  double fill_sum = 0;
+  uint64_t fill_count = 0;
+};
+
+// Receives every brick of every completed layer, layer by layer, bricks in directory order.
+class LayerSink {
+ public:
+  virtual ~LayerSink() = default;
+  virtual Status take(uint32_t t, LayerId layer, uint64_t brick, BrickSlot& slot) = 0;
+};
+
+// Moves reduced half layers between parts. Data flows from lower to higher parts only.
+class HalfExchange {
+ public:
+  virtual ~HalfExchange() = default;
+  // Hands over the reduced half of child layer `child` of level child.level for its parent,
+  // owned by part `to`.
+  virtual void send(uint32_t to, uint32_t t, LayerId child, const void* data, size_t bytes) = 0;
+  // Receives that half from part `from` (an error when that part failed).
+  virtual Status receive(uint32_t from, uint32_t t, LayerId child, void* data, size_t bytes) = 0;
+};
+
+class VolumeEngine {
+ public:
+  VolumeEngine(VolumeReader& reader, const VolumeConvertOptions& options);
+
+  // Chooses the mapping and empty band; `histogram` runs the pre-pass when the options need one
+  // (null: the whole input in this process).
+  using HistogramScan = std::function<Result<ValueHistogram>(VolumeReader&, const ValueMapping&, uint64_t depth)>;
+  Status prepare(uint32_t parts, const HistogramScan& histogram);
+
+  // Converts this part's layers of time step t. `exchange` may be null with one part.
+  Status run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange);
+
+  // Appends the object, its directories and level table to `writer`, and completes the summary.
+  // dirs: [t * levels + level], complete. fill: the sums of empty level-0 bricks, in serial order.
+  Status write_tables(ArchiveWriter& writer, const std::vector<std::vector<sok::BrickEntry>>& dirs,
+                      const MappingStats& stats, double fill_sum, uint64_t fill_count);
+
+  const LodSchedule& schedule() const { return *schedule_; }
+  uint32_t levels() const { return levels_; }
+  const ValueMapping& mapping() const { return map_; }
+  // Mapping statistics of this part, per time step.
+  const std::vector<MappingStats>& stats_per_timestep() const { return stats_; }
+  VolumeConvertSummary& summary() { return sum_; }
+  uint64_t peak_buffer_bytes() const { return peak_; }
+  // Empty directories, one per (t, level).
+  std::vector<std::vector<sok::BrickEntry>> empty_directories() const;
+
+ private:
+  struct Pending {
+    std::vector<unsigned char> data;  // one layer of the level
+    uint32_t children = 0;            // halves present
+  };
+  Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
+  Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
+                  HalfExchange* exchange);
+  Status add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
+                  uint32_t part, LayerSink& sink, HalfExchange* exchange);
+
+  VolumeReader& r_;
+  const VolumeConvertOptions& o_;
+  ValueMapping map_;
+  EmptyBand band_;
+  uint64_t dims0_[3] = {};
+  uint32_t levels_ = 1;
+  uint64_t depth_ = sok::kBrickZ;
+  std::unique_ptr<LodSchedule> schedule_;
+  std::vector<BrickSlot> slots_;
+  std::vector<std::map<uint64_t, Pending>> pending_;  // per level
+  std::vector<unsigned char> half_;                   // scratch for halves sent away
+  std::vector<MappingStats> stats_;
+  uint64_t done_voxels_ = 0, peak_ = 0;
+  std::chrono::steady_clock::time_point start_;
+  VolumeConvertSummary sum_;
+};
+
+}  // namespace sokudo
