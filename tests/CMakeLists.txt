@@ -73,3 +73,20 @@ if(TARGET sokudo-play)
     target_compile_definitions(${t} PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
   endforeach()
 endif()
+
+# Every pipeline in pipelines/ runs end to end on its small generated input (scripts/run-pipeline);
+# exit 77 (a stage this build does not have yet) reports as skipped.
+file(GLOB SOKUDO_PIPELINE_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/pipelines/*.toml)
+set(SOKUDO_PIPELINE_PLAY "")
+if(TARGET sokudo-play)
+  set(SOKUDO_PIPELINE_PLAY --play $<TARGET_FILE:sokudo-play>)
+endif()
+foreach(pipeline_file IN LISTS SOKUDO_PIPELINE_FILES)
+  get_filename_component(pipeline_name ${pipeline_file} NAME_WE)
+  add_test(NAME pipeline_${pipeline_name}
+           COMMAND ${SOKUDO_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/run-pipeline ${pipeline_file} --generate
+                   --workdir ${CMAKE_CURRENT_BINARY_DIR}/pipelines/${pipeline_name}
+                   --sokudo $<TARGET_FILE:sokudo> ${SOKUDO_PIPELINE_PLAY})
+  set_tests_properties(pipeline_${pipeline_name} PROPERTIES SKIP_RETURN_CODE 77 LABELS pipeline
+                       ENVIRONMENT "XDG_RUNTIME_DIR=/tmp")
+endforeach()
