@@ -18,7 +18,8 @@ find_library(NIFTIIO_LIBRARY niftiio REQUIRED)
 find_library(ZNZ_LIBRARY znz REQUIRED)
 add_library(sokudo_nifti INTERFACE)
 target_include_directories(sokudo_nifti SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
-target_link_libraries(sokudo_nifti INTERFACE ${NIFTI2_LIBRARY} ${NIFTIIO_LIBRARY} ${ZNZ_LIBRARY} ZLIB::ZLIB m)
+# Only nifti2: libniftiio exports the same symbol names with NIfTI-1 (32-bit) layouts.
+target_link_libraries(sokudo_nifti INTERFACE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ZLIB::ZLIB m)
 
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)

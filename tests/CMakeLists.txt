@@ -53,6 +53,8 @@ else()
   target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_MPIRUN="")
 endif()
 target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_BIN_PATH="$<TARGET_FILE:sokudo>")
+sokudo_add_test(test_formats_nifti_io SOURCES formats/test_nifti_io.cpp LIBS nlohmann_json::nlohmann_json)
+sokudo_add_test(test_formats_vdb_io SOURCES formats/test_vdb_io.cpp LIBS OpenVDB::openvdb)
 
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes
