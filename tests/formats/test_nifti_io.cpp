@@ -99,6 +99,16 @@ INSTANTIATE_TEST_SUITE_P(
         NiftiCase{"n1_i16_scaled_4d", 1, "i2", "33,17,9,3", false, true}, NiftiCase{"n1_be_i16_scaled", 1, ">i2", "65,33,33", false, true}),
     [](const auto& p) { return std::string(p.param.name); });
 
+TEST(NiftiPair, HeaderImagePairsRoundTrip) {
+  for (const char* version : {"1", "2"}) {
+    TempDir d;
+    auto r = test::run_python("nifti_reference.py", {"write", d.file("in.hdr"), "--dtype", ">i2", "--shape", "65,33,9,2", "--version", version});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_TRUE(test::file_exists(d.file("in.img")));
+    round_trip_and_check(d, d.file("in.hdr"), false);
+  }
+}
+
 // Real files written by other software (../shared/data).
 class NiftiRealFile : public ::testing::TestWithParam<DataFile> {};
 

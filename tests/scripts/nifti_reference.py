@@ -5,14 +5,12 @@
         [--spacing X,Y,Z[,T]] [--origin X,Y,Z]
       Random data of numpy dtype D (e.g. u1, >i2, f4) saved by nibabel. --scaled saves float data
       into integer D, so nibabel picks scl_slope / scl_inter itself (as real writers do).
-  compare SRC OUT
-      OUT (written by sokudo extract) has SRC's shape, on-disk dtype, raw (unscaled) values,
-      get_fdata() values, voxel sizes and time step.
-  compare-raw SRC RAW DTYPE
-      RAW (extract to .raw, dtype DTYPE, x fastest, then y, z, t) equals SRC's get_fdata():
-      exactly for integer DTYPE, within float rounding of DTYPE otherwise.
+      OUT ending in .hdr writes a header/image pair (OUT and its .img).
   check SRC OUT RAW DTYPE
-      compare SRC OUT, then compare-raw SRC RAW DTYPE (one interpreter start for both).
+      OUT (written by sokudo extract) has SRC's shape, on-disk dtype, raw (unscaled) values,
+      get_fdata() values, voxel sizes and time step; and RAW (extract to .raw, dtype DTYPE,
+      x fastest, then y, z, t) equals SRC's get_fdata(): exactly for integer DTYPE, within
+      the float rounding of DTYPE otherwise.
   describe SRC
       One line: header class, shape, dtype, slope, inter.
 Exit status 0 on success; 1 with the reason on stderr otherwise.
@@ -51,7 +49,7 @@ def write(args):
     rng = np.random.default_rng(seed)
     n = int(np.prod(shape))
     if scaled:
-        data = rng.normal(100.0, 40.0, n).reshape(shape, order="F")
+        data = rng.normal(3.0e5, 1.0e5, n).reshape(shape, order="F")
     elif dtype.kind == "f":
         data = rng.normal(0.0, 1000.0, n).astype(dtype).reshape(shape, order="F")
     else:
@@ -63,8 +61,12 @@ def write(args):
         data.reshape(-1, order="F")[: min(n, 70000)] = data.reshape(-1, order="F")[0]
     affine = np.diag(spacing[:3] + [1.0])
     affine[:3, 3] = origin
-    cls = nib.Nifti1Image if version == 1 else nib.Nifti2Image
-    hdr_cls = nib.Nifti1Header if version == 1 else nib.Nifti2Header
+    if out.endswith(".hdr"):  # a header/image pair: OUT and OUT with .img
+        cls = nib.Nifti1Pair if version == 1 else nib.Nifti2Pair
+        hdr_cls = nib.nifti1.Nifti1PairHeader if version == 1 else nib.nifti2.Nifti2PairHeader
+    else:
+        cls = nib.Nifti1Image if version == 1 else nib.Nifti2Image
+        hdr_cls = nib.Nifti1Header if version == 1 else nib.Nifti2Header
     hdr = hdr_cls(endianness=dtype.byteorder if dtype.byteorder in "<>" else "<")
     hdr.set_data_dtype(dtype)
     img = cls(data, affine, header=hdr)
@@ -74,8 +76,9 @@ def write(args):
     img.to_filename(out)
     back = nib.load(out)
     if scaled:
-        s, i = back.header.get_slope_inter()
-        if s is None or s == 1.0:
+        # nibabel moves the scaling from the loaded header into the array proxy.
+        s = back.dataobj.slope
+        if s == 1.0:
             fail("%s: nibabel chose no scaling" % out)
     if back.get_data_dtype() != dtype:
         fail("%s: saved as %s, not %s" % (out, back.get_data_dtype(), dtype))
@@ -85,8 +88,7 @@ def unscaled(img):
     return np.asanyarray(img.dataobj.get_unscaled())
 
 
-def compare(args):
-    src, out = nib.load(args[0]), nib.load(args[1])
+def compare(src, out):
     if src.shape != out.shape:
         fail("shape %s != %s" % (out.shape, src.shape))
     if src.get_data_dtype().newbyteorder("=") != out.get_data_dtype().newbyteorder("="):
@@ -95,55 +97,52 @@ def compare(args):
     if not np.array_equal(a, b):
         bad = np.argwhere(a != b)
         fail("raw values differ at %d voxels, first %s: %s vs %s" % (len(bad), bad[0], b[tuple(bad[0])], a[tuple(bad[0])]))
-    fa, fb = src.get_fdata(), out.get_fdata()
-    if not np.array_equal(fa, fb, equal_nan=True):
-        d = np.nanmax(np.abs(fa - fb))
-        fail("get_fdata differs by up to %g" % d)
+    del a, b
+    if not np.array_equal(src.get_fdata(), out.get_fdata(), equal_nan=True):
+        fail("get_fdata differs by up to %g" % np.nanmax(np.abs(src.get_fdata() - out.get_fdata())))
+    out.uncache()
     za, zb = src.header.get_zooms(), out.header.get_zooms()
     if not np.allclose(za[:3], zb[:3], rtol=1e-6):
         fail("voxel sizes %s != %s" % (zb, za))
     if len(src.shape) == 4 and src.shape[3] > 1 and not np.isclose(za[3], zb[3], rtol=1e-6):
         fail("time step %s != %s" % (zb[3], za[3]))
-    print("ok")
 
 
-def compare_raw(args):
-    src = nib.load(args[0])
-    dtype = np.dtype(args[2])
-    raw = np.fromfile(args[1], dtype=dtype)
+def compare_raw(src, path, dtype):
+    dtype = np.dtype(dtype)
+    raw = np.fromfile(path, dtype=dtype)
     if raw.size != int(np.prod(src.shape)):
         fail("raw has %d values, source %d" % (raw.size, int(np.prod(src.shape))))
-    raw = raw.reshape(src.shape, order="F").astype(np.float64)
-    ref = src.get_fdata()
+    raw = raw.reshape(src.shape, order="F")
+    ref = src.get_fdata()  # cached by nibabel: computed once per image
     if dtype.kind in "iu":
         if not np.array_equal(raw, ref):
             fail("raw differs from get_fdata() (max %g)" % np.max(np.abs(raw - ref)))
     else:
-        eps = np.finfo(dtype).eps
-        err = np.abs(raw - ref)
-        tol = np.abs(ref) * eps + np.finfo(dtype).tiny
+        err = np.abs(raw.astype(np.float64) - ref)
+        tol = np.abs(ref) * np.finfo(dtype).eps + np.finfo(dtype).tiny
         if np.any(err > tol):
             i = np.argmax(err - tol)
             fail("raw differs from get_fdata() beyond %s rounding: %g vs %g" % (dtype, raw.flat[i], ref.flat[i]))
-    print("ok")
 
 
 def check(args):
-    compare(args[:2])
-    compare_raw([args[0], args[2], args[3]])
+    src = nib.load(args[0])
+    compare(src, nib.load(args[1]))
+    compare_raw(src, args[2], args[3])
+    print("ok")
 
 
 def describe(args):
     img = nib.load(args[0])
-    s, i = img.header.get_slope_inter()
-    print(type(img.header).__name__, img.shape, img.get_data_dtype().str, s, i)
+    print(type(img.header).__name__, img.shape, img.get_data_dtype().str, img.dataobj.slope, img.dataobj.inter)
 
 
 def main():
     if len(sys.argv) < 3:
         fail(__doc__)
     cmd, args = sys.argv[1], sys.argv[2:]
-    {"write": write, "compare": compare, "compare-raw": compare_raw, "check": check, "describe": describe}.get(
+    {"write": write, "check": check, "describe": describe}.get(
         cmd, lambda a: fail("unknown command " + cmd))(args)
 
 
