@@ -40,4 +40,6 @@ endif()
 if(SOKUDO_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+elseif(SOKUDO_FUZZ)
+  add_subdirectory(tests/fuzz)  # scripts/fuzz builds only the fuzz targets
 endif()

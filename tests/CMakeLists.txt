@@ -13,6 +13,14 @@ set(SOKUDO_TEST_ENV
   "SOKUDO_SHARED_DATA=${SOKUDO_SHARED_DATA}"
   "SOKUDO_PYTHON=${SOKUDO_PYTHON}"
   "SOKUDO_TEST_SCRIPTS=${CMAKE_CURRENT_SOURCE_DIR}/scripts")
+# Under SOKUDO_SANITIZE every finding fails the test: ASan and UBSan halt at the first report
+# (UBSan through -fno-sanitize-recover), LeakSanitizer runs at exit; these are the runtimes'
+# defaults, so tests (and the CLI they run) need no options. scripts/test exports
+# SOKUDO_SANITIZER_ENV for stack traces; the fuzz replays get it here. The write-fault tests add
+# verify_asan_link_order=0 themselves to LD_PRELOAD their shim in front of the ASan runtime.
+set(SOKUDO_SANITIZER_ENV
+  "ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:strict_init_order=1"
+  "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
 
 
 add_library(sokudo_test_support STATIC support/test_support.cpp)
@@ -56,6 +64,16 @@ target_compile_definitions(test_tools_mpi PRIVATE SOKUDO_BIN_PATH="$<TARGET_FILE
 sokudo_add_test(test_formats_nifti_io SOURCES formats/test_nifti_io.cpp LIBS nlohmann_json::nlohmann_json)
 sokudo_add_test(test_formats_vdb_io SOURCES formats/test_vdb_io.cpp LIBS OpenVDB::openvdb)
 
+# Hardening: bad inputs, damaged archives, write faults (see tests/README.md for the table).
+add_library(sokudo_fault_inject SHARED support/fault_inject.c)
+target_link_libraries(sokudo_fault_inject PRIVATE ${CMAKE_DL_LIBS})
+sokudo_add_test(test_tools_write_faults SOURCES tools/test_write_faults.cpp)
+target_compile_definitions(test_tools_write_faults PRIVATE SOKUDO_FAULT_SHIM="$<TARGET_FILE:sokudo_fault_inject>")
+add_dependencies(test_tools_write_faults sokudo_fault_inject)
+sokudo_add_test(test_formats_damaged_archive SOURCES formats/test_damaged_archive.cpp support/archive_surgery.cpp
+                LIBS sokudo_tools zstd::libzstd_shared)
+sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sokudo_tools)
+
 # Layering: formats/ and tools/ never include Vulkan or GLFW.
 add_test(NAME layering_formats_tools_have_no_gpu_includes
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
@@ -92,3 +110,4 @@ foreach(pipeline_file IN LISTS SOKUDO_PIPELINE_FILES)
   set_tests_properties(pipeline_${pipeline_name} PROPERTIES SKIP_RETURN_CODE 77 LABELS pipeline
                        ENVIRONMENT "XDG_RUNTIME_DIR=/tmp")
 endforeach()
+add_subdirectory(fuzz)

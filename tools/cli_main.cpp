@@ -2,7 +2,9 @@
 // work lives in its cmd_*.cpp (see tools/commands.h).
 #include <CLI/CLI.hpp>
 
+#include <charconv>
 #include <cstdio>
+#include <optional>
 
 #include "tools/commands.h"
 #include "tools/mesh_command.h"
@@ -11,6 +13,14 @@ using namespace sokudo;
 
 namespace {
 
+// A decimal uint64; values past 2^64-1 are a usage error rather than std::stoull's exception.
+std::optional<uint64_t> parse_u64(const std::string& s) {
+  uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
 std::array<uint64_t, 4> parse_dims(const std::string& s) {
   std::array<uint64_t, 4> d{0, 0, 0, 1};
   size_t i = 0, pos = 0;
@@ -18,7 +28,9 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
     const size_t comma = s.find(',', pos);
     const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
     if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T] positive integers, got '" + s + "'");
-    d[i++] = std::stoull(part);
+    const auto v = parse_u64(part);
+    if (!v) throw CLI::ValidationError("--dims", "'" + part + "' does not fit 64 bits in '" + s + "'");
+    d[i++] = *v;
     if (comma == std::string::npos) break;
     pos = comma + 1;
   }
@@ -104,7 +116,9 @@ int main(int argc, char** argv) {
         const size_t comma = region.find(',', pos);
         const std::string part = region.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
         if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) break;
-        r[n++] = std::stoull(part);
+        const auto value = parse_u64(part);
+        if (!value) break;
+        r[n++] = *value;
         if (comma == std::string::npos) break;
         pos = comma + 1;
       }

@@ -1,0 +1,38 @@
+# Fuzz targets, one per decoder of untrusted bytes. Each defines LLVMFuzzerTestOneInput and has a
+# seed corpus in tests/fuzz/<name>/ (made by tests/fuzz/make_seeds.sh; crash reproducers are
+# added there too). With SOKUDO_FUZZ (clang) they link libFuzzer: scripts/fuzz runs them. In
+# every other build they link fuzz_replay_main.cpp and ctest replays each corpus as a test
+# (label "fuzz"), under ASan+UBSan when SOKUDO_SANITIZE is on.
+add_library(sokudo_fuzz_support STATIC fuzz_support.cpp)
+target_include_directories(sokudo_fuzz_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_fuzz_support PRIVATE sokudo_warnings)
+
+# sokudo_add_fuzzer(NAME SOURCES ... [LIBS ...] [DEFINES ...]); corpus in tests/fuzz/NAME/.
+function(sokudo_add_fuzzer name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS;DEFINES" ${ARGN})
+  add_executable(fuzz_${name} ${F_SOURCES})
+  target_link_libraries(fuzz_${name} PRIVATE sokudo_fuzz_support sokudo_formats sokudo_warnings ${F_LIBS})
+  target_compile_definitions(fuzz_${name} PRIVATE ${F_DEFINES})
+  if(SOKUDO_FUZZ)
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  else()
+    target_sources(fuzz_${name} PRIVATE fuzz_replay_main.cpp)
+    add_test(NAME fuzz_${name}_replays_corpus COMMAND fuzz_${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+    set_tests_properties(fuzz_${name}_replays_corpus PROPERTIES LABELS fuzz ENVIRONMENT "${SOKUDO_TEST_ENV};${SOKUDO_SANITIZER_ENV}")
+  endif()
+  set_property(GLOBAL APPEND PROPERTY SOKUDO_FUZZ_TARGETS ${name})
+endfunction()
+
+sokudo_add_fuzzer(archive SOURCES fuzz_archive.cpp)
+sokudo_add_fuzzer(brick_decode SOURCES fuzz_brick_decode.cpp)
+sokudo_add_fuzzer(raw SOURCES fuzz_raw.cpp)
+sokudo_add_fuzzer(nifti SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="nifti" SOKUDO_FUZZ_SUFFIX=".nii")
+sokudo_add_fuzzer(tiff SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="tiff" SOKUDO_FUZZ_SUFFIX=".tif")
+sokudo_add_fuzzer(tiff_stack SOURCES fuzz_volume_reader.cpp
+                  DEFINES SOKUDO_FUZZ_FORMAT="tiff" SOKUDO_FUZZ_SUFFIX=".tif" SOKUDO_FUZZ_STACK)
+sokudo_add_fuzzer(hdf5 SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="hdf5" SOKUDO_FUZZ_SUFFIX=".h5")
+sokudo_add_fuzzer(vdb SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="vdb" SOKUDO_FUZZ_SUFFIX=".vdb")
+
+# The list scripts/fuzz runs.
+get_property(SOKUDO_FUZZ_TARGETS GLOBAL PROPERTY SOKUDO_FUZZ_TARGETS)
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/fuzz_targets.txt CONTENT "$<JOIN:${SOKUDO_FUZZ_TARGETS},\n>\n")

@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# Regenerates the seed corpora tests/fuzz/<target>/ (small valid files plus a few hostile ones).
+# Needs a built `sokudo` (first argument, default build/tools/sokudo), Debian's python3 with
+# h5py/nibabel/Pillow, zstd, gzip and vdb_tool. The committed seeds were made with it; fuzzing
+# adds what it finds to its own working corpus (scripts/fuzz), not to these directories.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+sokudo=${1:-$root/build/tools/sokudo}
+py=/usr/bin/python3
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+seed() {  # seed TARGET NAME < bytes
+  mkdir -p "$here/$1"
+  cat >"$here/$1/$2"
+}
+prefix() {  # prefix HEXBYTE FILE: the byte, then the file
+  printf "\\x$1"
+  cat "$2"
+}
+
+# ---- archive: mode byte 1 (repair checksums) or 0 (as is), then a small archive
+"$py" - "$tmp" <<'PY'
+import sys, numpy as np
+d = sys.argv[1]
+np.fromfunction(lambda z, y, x: (x * 3 + y * 5 + z * 7) % 256, (20, 17, 16), dtype=np.int64).astype(np.uint8).tofile(d + "/grad.raw")
+v = np.zeros((33, 33, 65), np.uint16); v[10:30, 5:20, 20:60] = 1000 + np.arange(40); v.tofile(d + "/blocks.raw")
+np.linspace(-1, 1, 8 * 8 * 8 * 2, dtype=np.float32).tofile(d + "/f32x2.raw")
+PY
+"$sokudo" volume "$tmp/grad.raw" --dims 16,17,20 --dtype u8 -q -o "$tmp/grad.sok"
+"$sokudo" volume "$tmp/grad.raw" --dims 16,17,20 --dtype u8 --codec none -q -o "$tmp/grad_raw.sok"
+"$sokudo" volume "$tmp/blocks.raw" --dims 65,33,33 --dtype u16 -q -o "$tmp/blocks.sok"
+"$sokudo" volume "$tmp/f32x2.raw" --dims 8,8,8,2 --dtype f32 -q -o "$tmp/f32x2.sok"
+for a in grad grad_raw blocks f32x2; do
+  prefix 01 "$tmp/$a.sok" | seed archive "$a-repair.bin"
+done
+prefix 00 "$tmp/grad.sok" | seed archive grad-asis.bin
+
+# ---- brick_decode: byte 0 = codec (bit 0) | log2 element size << 1, then the payload
+head -c 65536 /dev/zero | tr '\0' '\7' >"$tmp/b8"
+"$py" -c "import numpy as np; (np.arange(65536) % 251).astype(np.uint16).tofile('$tmp/b16')"
+zstd -q -1 -c "$tmp/b8" >"$tmp/b8.zst"
+zstd -q -3 -c "$tmp/b16" >"$tmp/b16.zst"
+prefix 01 "$tmp/b8.zst" | seed brick_decode zstd-u8.bin
+prefix 03 "$tmp/b16.zst" | seed brick_decode zstd-u16.bin
+head -c 300 "$tmp/b16.zst" | prefix 03 /dev/stdin | seed brick_decode zstd-truncated.bin
+printf '\x01\x28\xb5\x2f\xfd\xe0\x00\x00\x00\x00\x01\x00\x00\x00\x01\x00\x00' | seed brick_decode zstd-claims-2p40.bin
+head -c 1000 "$tmp/b8" | prefix 00 /dev/stdin | seed brick_decode raw-short.bin
+
+# ---- raw: u16 x y z t, u8 shift, u8 dtype, u8 flags, u16 offset, then the file
+"$py" - "$here" <<'PY'
+import os, struct, sys
+here = sys.argv[1]
+os.makedirs(here + "/raw", exist_ok=True)
+def w(name, x, y, z, t, shift, dtype, flags, offset, body):
+    open(f"{here}/raw/{name}", "wb").write(struct.pack("<HHHHBBBH", x, y, z, t, shift, dtype, flags, offset) + body)
+w("u8-4x4x4.bin", 4, 4, 4, 1, 0, 1, 0, 0, bytes(range(64)))
+w("u16-be-offset.bin", 3, 2, 2, 2, 0, 3, 1, 5, bytes(5) + bytes(range(48)))
+w("f32-2x2x2.bin", 2, 2, 2, 1, 0, 10, 0, 0, struct.pack("<8f", *range(8)))
+w("shifted-absurd.bin", 1, 1, 1, 1, 40, 11, 0, 0, bytes(64))
+w("short-file.bin", 8, 8, 8, 1, 0, 4, 0, 0, bytes(100))
+PY
+
+# ---- nifti, hdf5, tiff: valid files from nibabel / h5py / Pillow plus the hostile set
+"$py" "$root/tests/scripts/write_hostile_inputs.py" "$tmp/h" >/dev/null
+for f in nifti_ok.nii nifti2_ok.nii nifti_dims_absurd.nii nifti_datatype_complex.nii nifti2_dims_overflow.nii; do
+  seed nifti "$f" <"$tmp/h/$f"
+done
+gzip -9 -c "$tmp/h/nifti_ok.nii" | seed nifti nifti_ok.nii.gz
+"$py" - "$tmp" <<'PY'
+import sys, numpy as np, nibabel as nib
+d = sys.argv[1]
+img = nib.Nifti1Image(np.arange(3 * 4 * 2 * 2, dtype=np.float32).reshape(3, 4, 2, 2), np.diag([0.5, 0.5, 2, 1]))
+img.header.set_slope_inter(2.0, -1.0)
+img.header.set_xyzt_units("mm", "sec")
+nib.save(img, d + "/nifti_4d_f32.nii")
+be = nib.Nifti1Image(np.arange(24, dtype=">i2").reshape(2, 3, 4), np.eye(4))
+nib.save(be, d + "/nifti_be.nii")
+PY
+seed nifti nifti_4d_f32.nii <"$tmp/nifti_4d_f32.nii"
+seed nifti nifti_be.nii <"$tmp/nifti_be.nii"
+for f in hdf5_ok.h5 hdf5_zero_extent.h5 hdf5_compound.h5 hdf5_2d_only.h5; do
+  seed hdf5 "$f" <"$tmp/h/$f"
+done
+"$py" - "$tmp" <<'PY'
+import sys, numpy as np, h5py
+d = sys.argv[1]
+with h5py.File(d + "/plain.h5", "w") as f:
+    f.create_dataset("volume", data=np.arange(2 * 3 * 4, dtype=np.float32).reshape(2, 3, 4))
+PY
+seed hdf5 plain.h5 <"$tmp/plain.h5"
+for f in tiff_ok_000.tif tiff_other_type.tif tiff_garbage.tif tiff_ifd_loop.tif; do
+  seed tiff "$f" <"$tmp/h/$f"
+done
+"$py" - "$tmp" <<'PY'
+import sys, numpy as np
+from PIL import Image
+d = sys.argv[1]
+pages = [Image.fromarray((np.arange(12 * 10).reshape(12, 10) + 40 * z).astype(np.uint8)) for z in range(3)]
+pages[0].save(d + "/multipage.tif", save_all=True, append_images=pages[1:])
+Image.fromarray(np.linspace(0, 1, 64, dtype=np.float32).reshape(8, 8)).save(d + "/f32.tif")
+Image.fromarray(np.arange(64, dtype=np.uint16).reshape(8, 8)).save(d + "/lzw.tif", compression="tiff_lzw")
+PY
+for f in multipage.tif f32.tif lzw.tif; do seed tiff "$f" <"$tmp/$f"; done
+
+# ---- tiff_stack: byte k-1 (k files), u32 lengths of all but the last, then the files
+"$py" - "$tmp/h" "$here" <<'PY'
+import os, struct, sys
+h, here = sys.argv[1], sys.argv[2]
+os.makedirs(here + "/tiff_stack", exist_ok=True)
+def stack(name, files):
+    parts = [open(os.path.join(h, f), "rb").read() for f in files]
+    head = bytes([len(parts) - 1]) + b"".join(struct.pack("<I", len(p)) for p in parts[:-1])
+    open(f"{here}/tiff_stack/{name}", "wb").write(head + b"".join(parts))
+stack("three-slices.bin", ["tiff_ok_000.tif", "tiff_ok_001.tif", "tiff_ok_002.tif"])
+stack("mismatched-size.bin", ["tiff_ok_000.tif", "tiff_other_size.tif", "tiff_ok_002.tif"])
+stack("mismatched-type.bin", ["tiff_ok_000.tif", "tiff_other_type.tif"])
+PY
+
+# ---- vdb: tiny level set and fog volume from vdb_tool
+vdb_tool -sphere dim=8 -write codec=zip "$tmp/sphere_ls.vdb" >/dev/null
+vdb_tool -sphere dim=8 -ls2fog -write codec=zip "$tmp/sphere_fog.vdb" >/dev/null
+vdb_tool -sphere dim=6 -write codec=none "$tmp/sphere_raw.vdb" >/dev/null
+for f in sphere_ls.vdb sphere_fog.vdb sphere_raw.vdb; do seed vdb "$f" <"$tmp/$f"; done
+
+du -sh "$here"

@@ -1,0 +1,235 @@
+// Bad inputs through the built binary: each must end in a clear error naming the file and the
+// cause, a non-zero exit (never a signal), and nothing published at the destination. Hostile
+// NIfTI / HDF5 / TIFF files come from tests/scripts/write_hostile_inputs.py (nibabel, h5py,
+// Pillow, then byte patches). The full table of cases and where each is tested: tests/README.md.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <map>
+#include <sstream>
+
+#include "tests/support/test_support.h"
+
+using sokudo::test::TempDir;
+namespace test = sokudo::test;
+
+namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+bool sanitized() { return true; }  // built with -fsanitize=address (SOKUDO_SANITIZE)
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+bool sanitized() { return true; }
+#else
+bool sanitized() { return false; }
+#endif
+#else
+bool sanitized() { return false; }
+#endif
+
+// Checks the rule for a run that must fail: exit 1 (usage) or 2 (input), `needle` (and the
+// input's name when given) in stderr, no output and no temporary in `dir`.
+void expect_refused(const test::RunResult& r, const std::string& dir, const std::string& name, const std::string& needle,
+                    const std::string& what) {
+  EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << what << ": exit " << r.exit_code << "\n" << r.err;
+  if (!name.empty()) EXPECT_NE(r.err.find(name), std::string::npos) << what << ": stderr does not name " << name << "\n" << r.err;
+  if (!needle.empty()) EXPECT_NE(r.err.find(needle), std::string::npos) << what << ": expected '" << needle << "'\n" << r.err;
+  for (const auto& n : test::list_dir(dir)) {
+    EXPECT_EQ(n.find(".sok"), std::string::npos) << what << ": left " << n;
+  }
+}
+
+test::RunResult volume(const std::vector<std::string>& args, const std::string& out) {
+  std::vector<std::string> a = {"volume"};
+  a.insert(a.end(), args.begin(), args.end());
+  a.insert(a.end(), {"-q", "-o", out});
+  return test::run_sokudo(a);
+}
+
+// Runs the hostile-input writer once per test binary; returns file name -> path.
+const std::map<std::string, std::string>& hostile() {
+  static TempDir dir;
+  static std::map<std::string, std::string> files = [] {
+    std::map<std::string, std::string> m;
+    auto r = test::run_python("write_hostile_inputs.py", {dir.path()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::istringstream lines(r.out);
+    std::string line;
+    while (std::getline(lines, line)) m[line.substr(0, line.find('\t'))] = dir.file(line.substr(0, line.find('\t')));
+    for (int z = 0; z < 3; ++z) m["tiff_ok_00" + std::to_string(z) + ".tif"] = dir.file("tiff_ok_00" + std::to_string(z) + ".tif");
+    return m;
+  }();
+  return files;
+}
+
+}  // namespace
+
+// ---- raw: the header is the command line
+
+TEST(BadInputs, RawDimsZeroIsRefused) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  expect_refused(volume({d.file("in.raw"), "--dims", "0,4,4", "--dtype", "u8"}, d.file("a.sok")), d.path(), "in.raw",
+                 "zero", "dims 0");
+  expect_refused(volume({d.file("in.raw"), "--dims", "4,4,1,0", "--dtype", "u8"}, d.file("a.sok")), d.path(), "in.raw",
+                 "zero", "t 0");
+}
+
+TEST(BadInputs, RawDimsNegativeOrMalformedAreUsageErrors) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  for (const char* dims : {"-4,4,1", "4,4", "4,,4", "4,4,1,1,1x", "a,b,c", "4.5,4,1"}) {
+    auto r = volume({d.file("in.raw"), "--dims", dims, "--dtype", "u8"}, d.file("a.sok"));
+    EXPECT_EQ(r.exit_code, 1) << dims << ": " << r.err;
+    EXPECT_NE(r.err.find("--dims"), std::string::npos) << dims << ": " << r.err;
+  }
+}
+
+TEST(BadInputs, RawDimsBeyond64BitsAreUsageErrorsNotCrashes) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  for (const char* dims : {"99999999999999999999,1,1", "1,1,1,18446744073709551616", "1,340282366920938463463374607431768211456,1"}) {
+    auto r = volume({d.file("in.raw"), "--dims", dims, "--dtype", "u8"}, d.file("a.sok"));
+    EXPECT_EQ(r.exit_code, 1) << dims << ": " << r.err;
+    EXPECT_NE(r.err.find("--dims"), std::string::npos) << dims << ": " << r.err;
+  }
+  auto r = test::run_sokudo({"extract", d.file("in.raw"), "--region", "0,0,0,99999999999999999999,1,1", "-o", d.file("x.raw")});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("--region"), std::string::npos) << r.err;
+}
+
+TEST(BadInputs, RawDimsTimesElementSizeOverflowing64BitsAreRefused) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  const char* cases[][2] = {{"4294967296,4294967296,2", "u8"},
+                            {"18446744073709551615,1,1", "u16"},
+                            {"4294967296,4294967296,1", "f64"},
+                            {"2097152,2097152,2097152,8", "u8"},
+                            {"1,1,1,4294967296", "u8"}};
+  for (const auto& c : cases) {
+    auto r = volume({d.file("in.raw"), "--dims", c[0], "--dtype", c[1]}, d.file("a.sok"));
+    expect_refused(r, d.path(), "in.raw", "", std::string(c[0]) + " " + c[1]);
+  }
+}
+
+TEST(BadInputs, RawAbsurdDimsAreRefusedWithoutAllocating) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  // 10^15 voxels: a reader that sized anything by the dims before checking the file would die
+  // under this address-space limit (not applied under ASan, which reserves terabytes of shadow).
+  const std::string limit = sanitized() ? "" : "ulimit -v 4000000; ";
+  auto r = test::run_command(limit + test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(d.file("in.raw")) +
+                             " --dims 100000,100000,100000 --dtype u16 -q -o " + test::shell_quote(d.file("a.sok")));
+  expect_refused(r, d.path(), "in.raw", "bytes", "absurd dims");
+}
+
+TEST(BadInputs, RawOffsetPastTheEndIsRefused) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  expect_refused(volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", "u8", "--offset", "9"}, d.file("a.sok")), d.path(),
+                 "in.raw", "need", "offset");
+  expect_refused(volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", "u8", "--offset", "18446744073709551615"},
+                        d.file("a.sok")),
+                 d.path(), "in.raw", "", "offset overflowing");
+}
+
+TEST(BadInputs, UnsupportedDtypesAreUsageErrors) {
+  TempDir d;
+  test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  for (const char* t : {"f16", "q7", "", "u128", "complex64"}) {
+    auto r = volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", t}, d.file("a.sok"));
+    EXPECT_EQ(r.exit_code, 1) << t << ": " << r.err;
+    EXPECT_NE(r.err.find("--dtype"), std::string::npos) << t << ": " << r.err;
+  }
+}
+
+TEST(BadInputs, UnknownFormatNamesTheFile) {
+  TempDir d;
+  test::write_file(d.file("mystery.xyz"), "not a volume at all", 19);
+  expect_refused(volume({d.file("mystery.xyz")}, d.file("a.sok")), d.path(), "mystery.xyz", "", "unknown format");
+  test::write_file(d.file("empty.nii"), "", 0);
+  expect_refused(volume({d.file("empty.nii")}, d.file("a.sok")), d.path(), "empty.nii", "", "empty .nii");
+}
+
+// ---- hostile NIfTI, HDF5 and TIFF files
+
+TEST(BadInputs, HostileNiftiHeadersAreRefused) {
+  TempDir d;
+  for (const char* name : {"nifti_dims_zero.nii", "nifti_dims_negative.nii", "nifti_dims_absurd.nii", "nifti_dim0_bad.nii",
+                           "nifti_sizeof_hdr_bad.nii", "nifti_datatype_complex.nii", "nifti_datatype_unknown.nii",
+                           "nifti_vox_offset_past_end.nii", "nifti_magic_bad.nii", "nifti_data_truncated.nii",
+                           "nifti2_dims_overflow.nii", "nifti2_dims_negative.nii"}) {
+    const std::string& p = hostile().at(name);
+    expect_refused(volume({p, "--format", "nifti"}, d.file("a.sok")), d.path(), name, "", name);
+  }
+}
+
+TEST(BadInputs, HostileHdf5FilesAreRefused) {
+  TempDir d;
+  for (const char* name : {"hdf5_2d_only.h5", "hdf5_zero_extent.h5", "hdf5_compound.h5", "hdf5_strings.h5", "hdf5_5d.h5",
+                           "hdf5_garbage.h5"}) {
+    expect_refused(volume({hostile().at(name)}, d.file("a.sok")), d.path(), name, "", name);
+  }
+}
+
+TEST(BadInputs, HostileTiffFilesAreRefused) {
+  TempDir d;
+  for (const char* name : {"tiff_garbage.tif", "tiff_ifd_loop.tif"}) {
+    expect_refused(volume({hostile().at(name)}, d.file("a.sok")), d.path(), name, "", name);
+  }
+}
+
+TEST(BadInputs, TiffStackWithAMissingSliceIsRefused) {
+  TempDir d;
+  const auto& h = hostile();
+  const std::string missing = d.file("tiff_ok_001_missing.tif");
+  expect_refused(volume({h.at("tiff_ok_000.tif"), missing, h.at("tiff_ok_002.tif")}, d.file("a.sok")), d.path(),
+                 "tiff_ok_001_missing.tif", "", "missing slice");
+}
+
+TEST(BadInputs, TiffStackWithAMismatchedSliceIsRefused) {
+  TempDir d;
+  const auto& h = hostile();
+  for (const char* odd : {"tiff_other_size.tif", "tiff_other_type.tif"}) {
+    expect_refused(volume({h.at("tiff_ok_000.tif"), h.at(odd), h.at("tiff_ok_002.tif")}, d.file("a.sok")), d.path(), odd, "",
+                   odd);
+  }
+}
+
+// Truncation of valid files at many offsets: refused (or, where a reader can tell the file is
+// still whole, converted), never a crash, never a partial archive.
+TEST(BadInputs, TruncatedInputsAtManyOffsetsNeverCrashOrPublishPartially) {
+  TempDir d;
+  for (const char* name : {"nifti_ok.nii", "nifti2_ok.nii", "hdf5_ok.h5", "tiff_ok_000.tif"}) {
+    const auto full = test::read_file(hostile().at(name));
+    ASSERT_FALSE(full.empty()) << name;
+    std::string ext = std::string(name).substr(std::string(name).rfind('.'));
+    const std::string cut = d.file("cut" + ext);
+    for (size_t n = 0; n < full.size(); n += std::max<size_t>(1, full.size() / 23)) {
+      test::write_file(cut, full.data(), n);
+      auto r = volume({cut}, d.file("a.sok"));
+      EXPECT_LT(r.exit_code, 128) << name << " cut to " << n << " crashed\n" << r.err;
+      if (r.exit_code == 0) {
+        EXPECT_EQ(test::run_sokudo({"verify", d.file("a.sok"), "-q"}).exit_code, 0) << name << " cut to " << n;
+        std::remove(d.file("a.sok").c_str());
+      } else {
+        expect_refused(r, d.path(), "cut" + ext, "", std::string(name) + " cut to " + std::to_string(n));
+      }
+    }
+  }
+}
+
+TEST(BadInputs, DamagedArchiveGivenToInfoAndExtractIsRefused) {
+  TempDir d;
+  test::write_file(d.file("fake.sok"), "\x89SOK\r\n\x1a\n garbage that is not an archive", 40);
+  for (const char* cmd : {"info", "verify"}) {
+    auto r = test::run_sokudo({cmd, d.file("fake.sok")});
+    EXPECT_TRUE(r.exit_code == 2 || r.exit_code == 3) << cmd << ": " << r.exit_code << " " << r.err;
+    EXPECT_NE(r.err.find("fake.sok"), std::string::npos) << r.err;
+  }
+  auto r = test::run_sokudo({"extract", d.file("fake.sok"), "-o", d.file("out.raw")});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_LT(r.exit_code, 128);
+  EXPECT_FALSE(test::file_exists(d.file("out.raw")));
+}
