@@ -92,6 +92,9 @@ if(TARGET sokudo-play)
     add_dependencies(${t} sokudo-play)
     target_compile_definitions(${t} PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
   endforeach()
+  sokudo_add_test(test_player_faults SOURCES player/test_player_faults.cpp support/archive_surgery.cpp LABELS player)
+  add_dependencies(test_player_faults sokudo-play)
+  target_compile_definitions(test_player_faults PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
 endif()
 
 # Every pipeline in pipelines/ runs end to end on its small generated input (scripts/run-pipeline);

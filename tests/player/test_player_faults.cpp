@@ -1,0 +1,87 @@
+// Player faults through the built sokudo-play on lavapipe: a damaged brick is shown as missing,
+// logged once, and rendering goes on; the archive replaced on disk while the player has it
+// open keeps rendering from the old mapping. Budgets smaller than the data:
+// test_player_render.cpp (PlayerBudget.*).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "formats/archive_format.h"
+#include "tests/player/player_test_env.h"
+#include "tests/support/archive_surgery.h"
+#include "tests/support/test_support.h"
+
+using sokudo::test::RunResult;
+using sokudo::test::TempDir;
+namespace test = sokudo::test;
+namespace sok = sokudo::sok;
+
+namespace {
+
+RunResult play(const std::vector<std::string>& args) {
+  std::string cmd = test::shell_quote(test::env_or("SOKUDO_PLAY", "sokudo-play"));
+  for (const auto& a : args) cmd += " " + test::shell_quote(a);
+  return test::run_command(cmd);
+}
+
+std::string make_archive(const TempDir& d, const std::string& kind, int x, int y, int z) {
+  const std::string raw = d.file(kind + ".raw"), out = d.file(kind + ".sok");
+  auto r = test::run_python("player_images.py", {"volume", kind, std::to_string(x), std::to_string(y), std::to_string(z), raw});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  r = test::run_sokudo({"volume", raw, "--dims", std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z),
+                        "--dtype", "u8", "-o", out, "-q"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return out;
+}
+
+size_t count(const std::string& s, const std::string& needle) {
+  size_t n = 0;
+  for (size_t p = s.find(needle); p != std::string::npos; p = s.find(needle, p + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST(PlayerFaults, DamagedBrickIsShownMissingLoggedOnceAndRenderingGoesOn) {
+  TempDir d;
+  const std::string path = make_archive(d, "random", 128, 64, 64);
+  auto a = test::load_archive(path);
+  // Damage the first stored payload of level 0 (its checksum no longer matches).
+  const uint32_t dir = a.sections_of_type(uint32_t(sok::SectionType::kBrickDirectory)).at(0);
+  uint64_t bad = UINT64_MAX;
+  for (uint64_t i = 0; i < a.section(dir).count && bad == UINT64_MAX; ++i) {
+    if (a.brick(dir, i).state == uint8_t(sok::BrickState::kStored)) bad = i;
+  }
+  ASSERT_NE(bad, UINT64_MAX);
+  a.bytes[a.brick(dir, bad).offset + 17] ^= 0xff;
+  test::save_archive(path, a);
+  auto r = play({"--headless", path, "--size", "32x32", "--frames", "6", "--orbit", "6", "--mode", "mip", "--out",
+                 d.file("m.png")});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count(r.err, "unreadable"), 1u) << r.err;
+  EXPECT_NE(r.err.find("#" + std::to_string(bad)), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("checksum"), std::string::npos) << r.err;
+  EXPECT_TRUE(test::file_exists(d.file("m.png")));
+}
+
+TEST(PlayerFaults, ArchiveReplacedWhileOpenKeepsRendering) {
+  TempDir d;
+  const std::string path = make_archive(d, "smooth", 128, 64, 64);
+  const std::string other = make_archive(d, "random", 96, 64, 32);
+  RunResult r;
+  std::thread player([&] {
+    r = play({"--headless", path, "--size", "32x32", "--frames", "40", "--orbit", "40", "--budget", "4", "--mode", "mip",
+              "--out", d.file("m.png")});
+  });
+  // Publish another archive over the path while the player runs (rename onto it, as every
+  // writer does): the player keeps its mapping of the old file.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto c = test::run_sokudo({"volume", d.file("random.raw"), "--dims", "96,64,32", "--dtype", "u8", "-q", "-o", path});
+  player.join();
+  EXPECT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count(r.err, "unreadable"), 0u) << r.err;
+  EXPECT_TRUE(test::file_exists(d.file("m.png")));
+  (void)other;
+}
