@@ -24,6 +24,7 @@ std::optional<uint64_t> parse_u64(const std::string& s) {
 std::array<uint64_t, 4> parse_dims(const std::string& s) {
   std::array<uint64_t, 4> d{0, 0, 0, 1};
   size_t i = 0, pos = 0;
+  bool last = false;  // the part just read had no comma after it
   while (pos <= s.size() && i < 4) {
     const size_t comma = s.find(',', pos);
     const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
@@ -31,10 +32,10 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
     const auto v = parse_u64(part);
     if (!v) throw CLI::ValidationError("--dims", "'" + part + "' does not fit 64 bits in '" + s + "'");
     d[i++] = *v;
-    if (comma == std::string::npos) break;
+    if ((last = comma == std::string::npos)) break;
     pos = comma + 1;
   }
-  if (i < 3) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T], got '" + s + "'");
+  if (i < 3 || !last) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T], got '" + s + "'");
   return d;
 }
 

@@ -293,12 +293,12 @@ TEST(DamagedArchive, ZstdFramesThatLieAboutTheirSizeAreRefused) {
   ASSERT_TRUE(decode_payload(sok::Codec::kZstd, frame.data(), frame.size(), out.data(), out.size(), "b").is_ok());
   EXPECT_EQ(out, brick);
 
-  // Frame header with an 8-byte content size field claiming 2^40 bytes (RFC 8878 3.1.1.1).
+  // Frame header with an 8-byte content size field claiming 2^32 bytes (RFC 8878 3.1.1.1).
   const unsigned char huge[] = {0x28, 0xb5, 0x2f, 0xfd, 0xe0 /* FCS 8 bytes, single segment */, 0, 0, 0, 0,
                                 1,    0,    0,    0,    0x01, 0, 0};
   Status s = decode_payload(sok::Codec::kZstd, huge, sizeof huge, out.data(), out.size(), "brick 3");
   EXPECT_EQ(s.code(), ErrorCode::kFormat);
-  EXPECT_NE(s.message().find("declares 1099511627776 bytes"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("declares 4294967296 bytes"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("brick 3"), std::string::npos) << s.message();
 
   // Unknown content size, truncation, trailing bytes, garbage, nothing.
@@ -336,7 +336,7 @@ TEST(DamagedArchive, HugeZstdClaimInsideAnArchiveFailsThatBrickOnly) {
   const auto [sec, index] = first_stored(a);
   auto e = a.brick(sec, index);
   ASSERT_EQ(e.codec, uint8_t(sok::Codec::kZstd));
-  // Rewrite the frame's content size to 2^40 (frame header descriptor: 8-byte FCS).
+  // Rewrite the frame's content size to 2^32 (frame header descriptor: 8-byte FCS).
   const unsigned char huge[] = {0x28, 0xb5, 0x2f, 0xfd, 0xe0, 0, 0, 0, 0, 1, 0, 0, 0, 0x01, 0, 0};
   ASSERT_GE(e.stored_size, sizeof huge);
   std::memcpy(a.bytes.data() + e.offset, huge, sizeof huge);
@@ -347,7 +347,7 @@ TEST(DamagedArchive, HugeZstdClaimInsideAnArchiveFailsThatBrickOnly) {
   test::save_archive(path, a);
   auto r = test::run_sokudo({"verify", path});
   EXPECT_EQ(r.exit_code, 3) << r.err;
-  EXPECT_NE(r.err.find("declares 1099511627776 bytes"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("declares 4294967296 bytes"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("1 problem(s)"), std::string::npos) << r.err;
 }
 

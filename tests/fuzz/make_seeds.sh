@@ -45,7 +45,7 @@ zstd -q -3 -c "$tmp/b16" >"$tmp/b16.zst"
 prefix 01 "$tmp/b8.zst" | seed brick_decode zstd-u8.bin
 prefix 03 "$tmp/b16.zst" | seed brick_decode zstd-u16.bin
 head -c 300 "$tmp/b16.zst" | prefix 03 /dev/stdin | seed brick_decode zstd-truncated.bin
-printf '\x01\x28\xb5\x2f\xfd\xe0\x00\x00\x00\x00\x01\x00\x00\x00\x01\x00\x00' | seed brick_decode zstd-claims-2p40.bin
+printf '\x01\x28\xb5\x2f\xfd\xe0\x00\x00\x00\x00\x01\x00\x00\x00\x01\x00\x00' | seed brick_decode zstd-claims-4gib.bin
 head -c 1000 "$tmp/b8" | prefix 00 /dev/stdin | seed brick_decode raw-short.bin
 
 # ---- raw: u16 x y z t, u8 shift, u8 dtype, u8 flags, u16 offset, then the file

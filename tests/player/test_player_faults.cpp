@@ -47,8 +47,9 @@ TEST(PlayerFaults, DamagedBrickIsShownMissingLoggedOnceAndRenderingGoesOn) {
   TempDir d;
   const std::string path = make_archive(d, "random", 128, 64, 64);
   auto a = test::load_archive(path);
-  // Damage the first stored payload of level 0 (its checksum no longer matches).
-  const uint32_t dir = a.sections_of_type(uint32_t(sok::SectionType::kBrickDirectory)).at(0);
+  // Damage the first stored payload of the coarsest level, which the player always loads (its
+  // checksum no longer matches).
+  const uint32_t dir = a.sections_of_type(uint32_t(sok::SectionType::kBrickDirectory)).back();
   uint64_t bad = UINT64_MAX;
   for (uint64_t i = 0; i < a.section(dir).count && bad == UINT64_MAX; ++i) {
     if (a.brick(dir, i).state == uint8_t(sok::BrickState::kStored)) bad = i;
