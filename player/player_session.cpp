@@ -259,9 +259,12 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
     const BrickTable& kt = table(b.key.t);
     const uint32_t e = kt.levels()[b.key.level].first + uint32_t(b.key.index);
     if (b.failed) {
+      if (b.key.t == time_) failed_[e] = 1;
+      // Log each unreadable brick once per session: several requests for it (its own and as a
+      // neighbour) can be in flight, and revisiting a time step requests it again.
+      if (!logged_failures_.insert((uint64_t(b.key.t) << 32) | e).second) continue;
       std::fprintf(stderr, "sokudo-play: brick t=%u level=%u #%llu unreadable, shown empty: %s\n", b.key.t, b.key.level,
                    (unsigned long long)b.key.index, b.error.c_str());
-      if (b.key.t == time_) failed_[e] = 1;
       continue;
     }
     if (cache_->find(b.key)) continue;

@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "formats/archive_reader.h"
@@ -127,6 +128,7 @@ class PlayerSession {
   std::vector<uint8_t> skip_;
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
   std::vector<uint8_t> failed_;
+  std::unordered_set<uint64_t> logged_failures_;  // (time << 32) | entry of bricks already reported
   std::vector<uint32_t> requested_;  // from the last frame's feedback
   Camera camera_;
   TransferFunction tf_;
