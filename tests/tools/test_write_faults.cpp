@@ -199,7 +199,12 @@ TEST(WriteFaults, SigkillAtManyPointsLeavesNothingOrTheLastCompleteArchive) {
       expect = second ? &ref_b : &ref_a;
     }
     if (!expect) {
-      EXPECT_FALSE(test::file_exists(out)) << "kill " << i;
+      // Nothing yet, unless this run was killed after its rename: then its complete archive.
+      const auto& fresh = second ? ref_b : ref_a;
+      if (test::file_exists(out)) {
+        EXPECT_TRUE(test::read_file(out) == fresh) << "kill " << i << ": destination is not a complete archive";
+        expect = &fresh;
+      }
     } else {
       const auto now = test::read_file(out);
       // Either the previous complete archive or, when the kill came after the rename, the new one.
