@@ -11,6 +11,12 @@ add_library(sokudo_formats STATIC
   atomic_file.cpp
   archive_copy.cpp
   mesh_format.cpp
+  gz_stream.cpp
+  polygon_triangulator.cpp
+  mesh_reader_registry.cpp
+  obj_reader.cpp
+  ply_reader.cpp
+  stl_reader.cpp
   volume_writers.cpp
   volume_reader_registry.cpp
   raw_reader.cpp

@@ -12,10 +12,13 @@ add_library(sokudo_tools STATIC
   archive_verify.cpp
   mesh_summary.cpp
   mesh_verify.cpp
+  meshlet_builder.cpp
+  vertex_welder.cpp
+  mesh_converter.cpp
   progress.cpp
 )
 target_include_directories(sokudo_tools PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sokudo_tools PUBLIC sokudo_formats TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings)
+target_link_libraries(sokudo_tools PUBLIC sokudo_formats TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings meshoptimizer::meshoptimizer)
 
 add_executable(sokudo
   cli_main.cpp

@@ -15,9 +15,16 @@ struct MeshCommand {
   std::string output;
   bool append = false;
   bool quiet = false;
+  std::string name;
+  unsigned max_vertices = 64, max_triangles = 124;
+  std::string positions = "f32", normals = "oct16", codec = "zstd";
+  int zstd_level = 3;
+  double weld_tolerance = 0;
+  float cone_weight = 0.25f;
+  int threads = 0;
 };
 
-// Adds "mesh" to the app (called from cli_main.cpp, the only file that includes CLI11).
+// Adds "mesh" to the app (called from cli_main.cpp; CLI11 for this subcommand lives in cmd_mesh.cpp).
 void add_mesh_subcommand(CLI::App& app, MeshCommand& cmd);
 bool mesh_subcommand_parsed(const CLI::App& app);
 int run_mesh(MeshCommand& cmd);

@@ -4,3 +4,7 @@ target_link_libraries(bench_read_floor PRIVATE sokudo_formats sokudo_warnings)
 
 add_executable(bench_vdb_dense bench_vdb_dense.cpp)
 target_link_libraries(bench_vdb_dense PRIVATE OpenVDB::openvdb)
+
+# sokudo's meshlet builder against meshopt_buildMeshlets (scripts/bench-meshlets).
+add_executable(bench_meshlets bench_meshlets.cpp)
+target_link_libraries(bench_meshlets PRIVATE sokudo_tools meshoptimizer::meshoptimizer sokudo_warnings)

@@ -1,0 +1,448 @@
+#include "tools/mesh_converter.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "formats/brick_codec.h"
+#include "formats/checksum.h"
+#include "tools/vertex_welder.h"
+
+namespace sokudo {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string stem_of(const std::string& path) {
+  std::string base = path.substr(path.find_last_of('/') + 1);
+  for (const char* ext : {".ply.gz", ".obj.gz", ".stl.gz"}) {
+    const std::string e = ext;
+    if (base.size() > e.size() && base.compare(base.size() - e.size(), e.size(), e) == 0) return base.substr(0, base.size() - e.size());
+  }
+  const auto dot = base.find_last_of('.');
+  if (dot != std::string::npos && dot > 0) base = base.substr(0, dot);
+  return base.empty() ? "mesh" : base;
+}
+
+bool zero_area(const float* a, const float* b, const float* c) {
+  const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
+  const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
+  const double n0 = e1[1] * e2[2] - e1[2] * e2[1], n1 = e1[2] * e2[0] - e1[0] * e2[2], n2 = e1[0] * e2[1] - e1[1] * e2[0];
+  return n0 == 0 && n1 == 0 && n2 == 0;
+}
+
+// One planned page: a run of meshlets of one part.
+struct PagePlan {
+  uint32_t part;
+  size_t first, count;  // into the part's flattened meshlet list
+};
+
+struct MeshletRef {
+  uint32_t chunk, meshlet;
+};
+
+struct AssembledPage {
+  sok::MeshPageRecord record{};
+  std::vector<sok::MeshletRecord> meshlets;
+  std::vector<unsigned char> payload;
+  double max_error = 0;
+  double lo[3], hi[3];
+};
+
+struct PageWorker {
+  BrickEncoder encoder;
+  std::vector<unsigned char> raw;
+  std::vector<float> decoded, local;
+  PageWorker(sok::Codec c, int level) : encoder(c, level) {}
+};
+
+void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks, const std::vector<MeshletRef>& refs,
+                   const PagePlan& plan, const MeshConvertOptions& o, PageWorker& w, AssembledPage& out) {
+  uint32_t V = 0, T = 0;
+  for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
+    const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
+    V += m.vertex_count;
+    T += m.triangle_count;
+  }
+  const PageLayout lay = page_layout(o.positions, o.normals, V, T);
+  w.raw.assign(lay.size, 0);
+  // Source positions of the page's vertices, in page order.
+  w.local.resize(size_t(V) * 3);
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  {
+    size_t k = 0;
+    for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
+      const auto& c = chunks[refs[i].chunk];
+      const auto& m = c.meshlets[refs[i].meshlet];
+      for (uint32_t j = 0; j < m.vertex_count; ++j, ++k) {
+        const float* p = &mesh.positions[size_t(c.vertices[m.vertex_offset + j]) * 3];
+        for (int a = 0; a < 3; ++a) {
+          w.local[k * 3 + a] = p[a];
+          lo[a] = std::min(lo[a], p[a]);
+          hi[a] = std::max(hi[a], p[a]);
+        }
+      }
+    }
+  }
+  auto& rec = out.record;
+  rec = {};
+  rec.part = plan.part;
+  rec.meshlet_count = uint32_t(plan.count);
+  rec.vertex_count = V;
+  rec.triangle_count = T;
+  rec.normals_offset = lay.normals_offset;
+  rec.indices_offset = lay.indices_offset;
+  rec.decoded_size = lay.size;
+  // Positions (decoded copy kept for the bounds).
+  w.decoded.resize(size_t(V) * 3);
+  out.max_error = 0;
+  if (o.positions == sok::PositionFormat::kQ16) {
+    float scale[3];
+    for (int a = 0; a < 3; ++a) {
+      scale[a] = (hi[a] - lo[a]) / 65535.f;
+      if (!(scale[a] > 0) || !std::isfinite(scale[a])) scale[a] = 0;
+      rec.q_scale[a] = scale[a];
+    }
+    for (uint32_t v = 0; v < V; ++v) {
+      uint16_t q[4] = {0, 0, 0, 0};
+      for (int a = 0; a < 3; ++a) {
+        const float p = w.local[size_t(v) * 3 + a];
+        long qi = scale[a] > 0 ? std::lround((double(p) - lo[a]) / scale[a]) : 0;
+        qi = std::clamp(qi, 0L, 65535L);
+        // The rounding of the float decode may favour a neighbouring step: take the closer.
+        float best = lo[a] + float(qi) * scale[a];
+        for (long d : {qi - 1, qi + 1}) {
+          if (d < 0 || d > 65535) continue;
+          const float alt = lo[a] + float(d) * scale[a];
+          if (std::fabs(double(alt) - p) < std::fabs(double(best) - p)) {
+            best = alt;
+            qi = d;
+          }
+        }
+        q[a] = uint16_t(qi);
+        w.decoded[size_t(v) * 3 + a] = best;
+        out.max_error = std::max(out.max_error, std::fabs(double(best) - p));
+      }
+      std::memcpy(w.raw.data() + size_t(v) * 8, q, 8);
+    }
+  } else {
+    std::memcpy(w.decoded.data(), w.local.data(), w.local.size() * sizeof(float));
+    std::memcpy(w.raw.data(), w.local.data(), w.local.size() * sizeof(float));
+  }
+  for (int a = 0; a < 3; ++a) {
+    out.lo[a] = INFINITY;
+    out.hi[a] = -INFINITY;
+  }
+  for (uint32_t v = 0; v < V; ++v)
+    for (int a = 0; a < 3; ++a) {
+      out.lo[a] = std::min(out.lo[a], double(w.decoded[size_t(v) * 3 + a]));
+      out.hi[a] = std::max(out.hi[a], double(w.decoded[size_t(v) * 3 + a]));
+    }
+  for (int a = 0; a < 3; ++a) {
+    rec.box_min[a] = o.positions == sok::PositionFormat::kQ16 ? lo[a] : float(out.lo[a]);
+    rec.box_max[a] = float(out.hi[a]);
+  }
+  // Normals, indices, meshlet records.
+  unsigned char* nrm = w.raw.data() + lay.normals_offset;
+  unsigned char* idx = w.raw.data() + lay.indices_offset;
+  out.meshlets.clear();
+  uint32_t vo = 0, to = 0;
+  for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
+    const auto& c = chunks[refs[i].chunk];
+    const auto& m = c.meshlets[refs[i].meshlet];
+    for (uint32_t j = 0; j < m.vertex_count; ++j) {
+      const float* n = &mesh.normals[size_t(c.vertices[m.vertex_offset + j]) * 3];
+      if (o.normals == sok::NormalFormat::kOct16) {
+        int16_t e[2];
+        encode_oct16(n, e);
+        std::memcpy(nrm + size_t(vo + j) * 4, e, 4);
+      } else {
+        std::memcpy(nrm + size_t(vo + j) * 12, n, 12);
+      }
+    }
+    std::memcpy(idx + size_t(to) * 3, &c.triangles[size_t(m.triangle_offset) * 3], size_t(m.triangle_count) * 3);
+    const MeshletBounds b = compute_meshlet_bounds(&w.decoded[size_t(vo) * 3], m.vertex_count, &c.triangles[size_t(m.triangle_offset) * 3],
+                                                   m.triangle_count);
+    sok::MeshletRecord r{};
+    std::memcpy(r.center, b.center, sizeof r.center);
+    r.radius = b.radius;
+    std::memcpy(r.cone_apex, b.cone_apex, sizeof r.cone_apex);
+    r.cone_cutoff = b.cone_cutoff;
+    std::memcpy(r.cone_axis, b.cone_axis, sizeof r.cone_axis);
+    r.vertex_offset = vo;
+    r.triangle_offset = to;
+    r.vertex_count = uint16_t(m.vertex_count);
+    r.triangle_count = uint16_t(m.triangle_count);
+    r.part = plan.part;
+    out.meshlets.push_back(r);
+    vo += m.vertex_count;
+    to += m.triangle_count;
+  }
+  // Page sphere around the box centre, containing every meshlet sphere.
+  double c[3], r = 0;
+  for (int a = 0; a < 3; ++a) c[a] = 0.5 * (out.lo[a] + out.hi[a]);
+  for (const auto& m : out.meshlets) {
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) d2 += (double(m.center[a]) - c[a]) * (double(m.center[a]) - c[a]);
+    r = std::max(r, std::sqrt(d2) + m.radius);
+  }
+  double shift2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    rec.sphere[a] = float(c[a]);
+    shift2 += (double(rec.sphere[a]) - c[a]) * (double(rec.sphere[a]) - c[a]);
+  }
+  rec.sphere[3] = std::nextafter(float(r + std::sqrt(shift2)), INFINITY);
+  rec.codec = uint8_t(w.encoder.encode(w.raw.data(), w.raw.size(), out.payload));
+  rec.stored_size = uint32_t(out.payload.size());
+  rec.checksum = checksum64(out.payload.data(), out.payload.size());
+}
+
+}  // namespace
+
+Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& s) {
+  s.input_triangles = mesh.triangles.size() / 3;
+  s.polygons = mesh.polygons;
+  // Weld the ranges that share nothing.
+  std::vector<uint32_t> remap;
+  for (const auto& [b, e] : mesh.weld_ranges) {
+    s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i < r.end(); ++i) {
+        const uint32_t v = mesh.triangles[i];
+        if (v >= b && v < e) mesh.triangles[i] = remap[v - b];
+      }
+    });
+  }
+  // Drop degenerate triangles, part by part (stable).
+  size_t out = 0;
+  for (auto& part : mesh.parts) {
+    const size_t first = out;
+    for (uint64_t t = part.first_triangle; t < part.first_triangle + part.triangle_count; ++t) {
+      const uint32_t* tri = &mesh.triangles[t * 3];
+      const bool degenerate = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] ||
+                              zero_area(&mesh.positions[size_t(tri[0]) * 3], &mesh.positions[size_t(tri[1]) * 3],
+                                        &mesh.positions[size_t(tri[2]) * 3]);
+      if (degenerate) {
+        ++s.degenerate;
+        continue;
+      }
+      if (out != t) std::memmove(&mesh.triangles[out * 3], tri, 12);
+      ++out;
+    }
+    part.first_triangle = first;
+    part.triangle_count = out - first;
+  }
+  mesh.triangles.resize(out * 3);
+  mesh.triangles.shrink_to_fit();
+  std::erase_if(mesh.parts, [](const MeshInput::Part& p) { return p.triangle_count == 0; });
+  s.triangles = out;
+  // Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
+  const size_t nv = mesh.positions.size() / 3;
+  const bool from_file = !mesh.normals.empty();
+  bool any_missing = !from_file;
+  if (from_file) {
+    for (size_t i = 0; i < mesh.normals.size() && !any_missing; ++i) any_missing = std::isnan(mesh.normals[i]);
+  }
+  std::vector<uint8_t> used(nv, 0);
+  for (uint32_t v : mesh.triangles) used[v] = 1;
+  s.vertices = 0;
+  for (uint8_t u : used) s.vertices += u;
+  if (any_missing) {
+    std::vector<float> acc(nv * 3, 0.f);
+    for (size_t t = 0; t < out; ++t) {
+      const uint32_t* tri = &mesh.triangles[t * 3];
+      const float* a = &mesh.positions[size_t(tri[0]) * 3];
+      const float* b = &mesh.positions[size_t(tri[1]) * 3];
+      const float* c = &mesh.positions[size_t(tri[2]) * 3];
+      const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      const float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+      for (int k = 0; k < 3; ++k)
+        for (int q = 0; q < 3; ++q) acc[size_t(tri[k]) * 3 + q] += n[q];
+    }
+    if (!from_file) mesh.normals.assign(nv * 3, 0.f);
+    for (size_t v = 0; v < nv; ++v) {
+      float* n = &mesh.normals[v * 3];
+      if (from_file && !std::isnan(n[0])) continue;
+      const float* a = &acc[v * 3];
+      const float l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+      for (int q = 0; q < 3; ++q) n[q] = l > 0 && std::isfinite(l) ? a[q] / l : (q == 2 ? 1.f : 0.f);
+    }
+    s.normal_source = from_file ? sok::NormalSource::kMixed : sok::NormalSource::kAreaWeighted;
+  } else {
+    s.normal_source = sok::NormalSource::kFile;
+  }
+  return Status::ok();
+}
+
+Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
+                                        ArchiveWriter& writer) {
+  MeshConvertSummary s;
+  s.object_name = o.object_name;
+  auto t0 = Clock::now();
+  MeshInput mesh;
+  for (const auto& path : inputs) {
+    const size_t before = mesh.parts.size();
+    SOKUDO_TRY(read_mesh_file(path, stem_of(path), mesh));
+    s.descriptions.push_back(mesh.description);
+    if (mesh.parts.size() == before) return error(ErrorCode::kFormat, path + ": holds no faces");
+  }
+  for (auto& p : mesh.parts) {
+    if (p.name.size() > 63) p.name.resize(63);
+  }
+  s.input_bytes = mesh.bytes_read;
+  SOKUDO_TRY(prepare_mesh(mesh, o.weld_tolerance, s));
+  if (s.triangles == 0) {
+    return error(ErrorCode::kFormat, inputs[0] + (inputs.size() > 1 ? " (and the other inputs)" : "") +
+                                         ": no triangles left after dropping " + std::to_string(s.degenerate) + " degenerate ones");
+  }
+  s.read_seconds = since(t0);
+
+  const uint64_t total_units = s.triangles * 2;
+  std::atomic<uint64_t> units_done{0};
+  std::vector<sok::MeshPartRecord> parts;
+  std::vector<sok::MeshPageRecord> pages;
+  std::vector<sok::MeshletRecord> meshlets;
+  double radius_sum = 0, max_error = 0;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  const uint32_t page_budget = sok::kMeshPageBytes;
+  tbb::enumerable_thread_specific<PageWorker> workers([&] { return PageWorker(o.codec, o.zstd_level); });
+  const size_t nv = mesh.positions.size() / 3;
+
+  for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) {
+    const auto& part = mesh.parts[pi];
+    auto tb = Clock::now();
+    const uint64_t units_base = units_done.load();
+    auto chunks = build_meshlets(mesh.positions.data(), nv,
+                                 std::span<const uint32_t>(&mesh.triangles[part.first_triangle * 3], part.triangle_count * 3),
+                                 o.meshlets, [&](uint64_t d) {
+                                   if (o.progress) o.progress(units_base + d, total_units);
+                                 });
+    units_done += part.triangle_count;
+    s.build_seconds += since(tb);
+    auto tw = Clock::now();
+    // Flatten and plan pages: consecutive meshlets (spatial order) up to the page budget.
+    std::vector<MeshletRef> refs;
+    for (uint32_t c = 0; c < chunks.size(); ++c)
+      for (uint32_t m = 0; m < chunks[c].meshlets.size(); ++m) refs.push_back({c, m});
+    std::vector<PagePlan> plan;
+    {
+      uint32_t V = 0, T = 0;
+      size_t first = 0;
+      for (size_t i = 0; i < refs.size(); ++i) {
+        const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
+        if (i > first && page_layout(o.positions, o.normals, V + m.vertex_count, T + m.triangle_count).size > page_budget) {
+          plan.push_back({pi, first, i - first});
+          first = i;
+          V = T = 0;
+        }
+        V += m.vertex_count;
+        T += m.triangle_count;
+      }
+      if (first < refs.size()) plan.push_back({pi, first, refs.size() - first});
+    }
+    sok::MeshPartRecord pr{};
+    std::strncpy(pr.name, part.name.c_str(), sizeof pr.name - 1);
+    pr.first_page = uint32_t(pages.size());
+    pr.page_count = uint32_t(plan.size());
+    pr.first_meshlet = uint32_t(meshlets.size());
+    pr.meshlet_count = uint32_t(refs.size());
+    pr.triangle_count = part.triangle_count;
+    {
+      std::vector<uint32_t> verts(mesh.triangles.begin() + part.first_triangle * 3,
+                                  mesh.triangles.begin() + (part.first_triangle + part.triangle_count) * 3);
+      std::sort(verts.begin(), verts.end());
+      pr.vertex_count = uint64_t(std::unique(verts.begin(), verts.end()) - verts.begin());
+    }
+    double plo[3] = {INFINITY, INFINITY, INFINITY}, phi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    std::vector<AssembledPage> batch;
+    for (size_t b0 = 0; b0 < plan.size(); b0 += kPageBatch) {
+      const size_t bn = std::min(kPageBatch, plan.size() - b0);
+      batch.resize(bn);
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, bn, 1), [&](const tbb::blocked_range<size_t>& r) {
+        PageWorker& w = workers.local();
+        for (size_t i = r.begin(); i < r.end(); ++i) assemble_page(mesh, chunks, refs, plan[b0 + i], o, w, batch[i]);
+      });
+      for (size_t i = 0; i < bn; ++i) {
+        auto& pg = batch[i];
+        auto off = writer.append_payload(pg.payload.data(), pg.payload.size());
+        if (!off) return off.status();
+        pg.record.offset = *off;
+        pg.record.first_meshlet = uint32_t(meshlets.size());
+        const uint32_t page_index = uint32_t(pages.size());
+        for (auto& m : pg.meshlets) {
+          m.page = page_index;
+          radius_sum += m.radius;
+          meshlets.push_back(m);
+        }
+        pages.push_back(pg.record);
+        s.meshlet_vertices += pg.record.vertex_count;
+        s.payload_bytes += pg.payload.size();
+        max_error = std::max(max_error, pg.max_error);
+        for (int a = 0; a < 3; ++a) {
+          plo[a] = std::min(plo[a], pg.lo[a]);
+          phi[a] = std::max(phi[a], pg.hi[a]);
+        }
+        units_done += pg.record.triangle_count;
+      }
+      if (o.progress) o.progress(units_done.load(), total_units);
+    }
+    for (int a = 0; a < 3; ++a) {
+      pr.bounds_min[a] = float(plo[a]);
+      pr.bounds_max[a] = float(phi[a]);
+      lo[a] = std::min(lo[a], plo[a]);
+      hi[a] = std::max(hi[a], phi[a]);
+    }
+    parts.push_back(pr);
+    s.write_seconds += since(tw);
+  }
+  s.parts = uint32_t(parts.size());
+  s.pages = uint32_t(pages.size());
+  s.meshlets = meshlets.size();
+  s.mean_radius = meshlets.empty() ? 0 : radius_sum / double(meshlets.size());
+  s.position_error = max_error;
+  for (int a = 0; a < 3; ++a) {
+    s.bounds_min[a] = lo[a];
+    s.bounds_max[a] = hi[a];
+  }
+  sok::MeshParams p{};
+  p.part_count = s.parts;
+  p.page_count = s.pages;
+  p.meshlet_count = s.meshlets;
+  p.vertex_count = s.vertices;
+  p.triangle_count = s.triangles;
+  p.meshlet_vertex_count = s.meshlet_vertices;
+  p.degenerate_count = s.degenerate;
+  p.welded_count = s.welded;
+  p.max_vertices = o.meshlets.max_vertices;
+  p.max_triangles = o.meshlets.max_triangles;
+  p.position_format = uint8_t(o.positions);
+  p.normal_format = uint8_t(o.normals);
+  p.normal_source = uint8_t(s.normal_source);
+  p.codec = uint8_t(o.codec);
+  for (int a = 0; a < 3; ++a) {
+    p.bounds_min[a] = lo[a];
+    p.bounds_max[a] = hi[a];
+  }
+  p.position_error_bound = max_error;
+  p.mean_sphere_radius = s.mean_radius;
+  p.weld_tolerance = o.weld_tolerance;
+  p.input_bytes = s.input_bytes;
+  auto obj = writer.add_object(o.object_name, sok::ObjectKind::kMesh, &p, sizeof p);
+  if (!obj) return obj.status();
+  auto r1 = writer.add_section(uint32_t(sok::MeshSection::kMeshParts), parts.data(), parts.size(), sizeof(sok::MeshPartRecord));
+  if (!r1) return r1.status();
+  auto r2 = writer.add_section(uint32_t(sok::MeshSection::kMeshPages), pages.data(), pages.size(), sizeof(sok::MeshPageRecord));
+  if (!r2) return r2.status();
+  auto r3 = writer.add_section(uint32_t(sok::MeshSection::kMeshlets), meshlets.data(), meshlets.size(), sizeof(sok::MeshletRecord));
+  if (!r3) return r3.status();
+  return s;
+}
+
+}  // namespace sokudo

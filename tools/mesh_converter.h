@@ -1,0 +1,59 @@
+// MeshConverter: mesh readers -> weld (STL) -> degenerate removal -> normals -> meshlets
+// (tools/meshlet_builder.h) -> pages -> ArchiveWriter, one mesh object with a part per input
+// file / OBJ group / STL solid.
+//
+// Memory (measured, see README "Meshes"): the input mesh (positions, normals, indices) stays in
+// memory while meshlets are built; per part the clusterizer adds 16 bytes per triangle (its
+// spatial split) and its meshlet output (~6 bytes per triangle); pages are assembled, compressed
+// and written in batches of kPageBatch.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "formats/archive_writer.h"
+#include "formats/mesh_format.h"
+#include "formats/mesh_reader.h"
+#include "tools/meshlet_builder.h"
+
+namespace sokudo {
+
+struct MeshConvertOptions {
+  std::string object_name = "mesh";
+  MeshletOptions meshlets;
+  sok::PositionFormat positions = sok::PositionFormat::kF32;
+  sok::NormalFormat normals = sok::NormalFormat::kOct16;
+  sok::Codec codec = sok::Codec::kZstd;
+  int zstd_level = 3;
+  double weld_tolerance = 0;  // model units; 0: bitwise-equal coordinates weld
+  // Progress over the whole conversion: units done, units in all (triangles clustered + written).
+  std::function<void(uint64_t done, uint64_t total)> progress;
+};
+
+struct MeshConvertSummary {
+  std::string object_name;
+  std::vector<std::string> descriptions;  // one per input
+  uint32_t parts = 0, pages = 0;
+  uint64_t input_triangles = 0, triangles = 0, vertices = 0, meshlet_vertices = 0, meshlets = 0;
+  uint64_t degenerate = 0, welded = 0, polygons = 0;
+  sok::NormalSource normal_source = sok::NormalSource::kFile;
+  double position_error = 0, mean_radius = 0;
+  double bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};
+  uint64_t input_bytes = 0, payload_bytes = 0;
+  double read_seconds = 0, build_seconds = 0, write_seconds = 0;
+};
+
+inline constexpr size_t kPageBatch = 256;
+
+// Reads every input (one mesh object, a part per input file / group / solid) and writes it.
+Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& options,
+                                        ArchiveWriter& writer);
+
+// The steps after reading, for tests and benchmarks: welds the STL ranges, drops degenerate
+// triangles (repeated vertex or zero area in double precision) and fills missing normals with
+// area-weighted ones. Returns the counts in `summary`.
+Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& summary);
+
+}  // namespace sokudo

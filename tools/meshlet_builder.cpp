@@ -1,0 +1,530 @@
+// Sources: meshoptimizer 0.18 (Kapoulkine; meshopt_buildMeshlets, meshopt_computeMeshletBounds,
+// src/clusterizer.cpp), G. Wihlidal, "Optimizing the Graphics Pipeline with Compute", GDC 2016
+// (cluster cone culling), niagara (Kapoulkine; meshlet cone / sphere culling in mesh shaders).
+#include "tools/meshlet_builder.h"
+
+#include <meshoptimizer.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cassert>
+#include <cmath>
+#include <numeric>
+
+namespace sokudo {
+
+namespace {
+
+struct TriRef {
+  float c[3];
+  uint32_t tri;
+};
+
+// Median bisection along the longest axis of the centroids' box, until ranges hold <= leaf.
+void bisect(TriRef* b, TriRef* e, size_t leaf) {
+  const size_t n = size_t(e - b);
+  if (n <= leaf) return;
+  float lo[3] = {b->c[0], b->c[1], b->c[2]}, hi[3] = {lo[0], lo[1], lo[2]};
+  for (TriRef* p = b; p != e; ++p) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], p->c[a]);
+      hi[a] = std::max(hi[a], p->c[a]);
+    }
+  }
+  int axis = 0;
+  for (int a = 1; a < 3; ++a) if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+  TriRef* mid = b + n / 2;
+  std::nth_element(b, mid, e, [axis](const TriRef& x, const TriRef& y) {
+    return x.c[axis] < y.c[axis] || (x.c[axis] == y.c[axis] && x.tri < y.tri);
+  });
+  if (n > 65536) tbb::parallel_invoke([&] { bisect(b, mid, leaf); }, [&] { bisect(mid, e, leaf); });
+  else {
+    bisect(b, mid, leaf);
+    bisect(mid, e, leaf);
+  }
+}
+
+void leaves(size_t begin, size_t n, size_t leaf, std::vector<std::pair<size_t, size_t>>& out) {
+  if (n <= leaf) {
+    out.push_back({begin, n});
+    return;
+  }
+  leaves(begin, n / 2, leaf, out);
+  leaves(begin + n / 2, n - n / 2, leaf, out);
+}
+
+// An implicit kd-tree over a chunk's triangles, which bisect() left in kd order: node i covers
+// [begin, end), its children split at begin + n / 2 exactly as bisect did. Boxes bound the
+// centroids; alive counts let queries skip used triangles (meshopt's kdtree does the same).
+struct KdTree {
+  static constexpr uint32_t kLeaf = 8;
+  std::vector<float> box;        // per node: min xyz, max xyz
+  std::vector<uint32_t> alive;   // per node: unused triangles below
+  const float* cone = nullptr;   // per triangle: centroid xyz first
+  const uint8_t* used = nullptr;
+  uint32_t n = 0;
+
+  uint32_t build(uint32_t node, uint32_t b, uint32_t e) {
+    if (box.size() < size_t(node + 1) * 6) {
+      box.resize(size_t(node + 1) * 6);
+      alive.resize(node + 1);
+    }
+    float* bx = &box[size_t(node) * 6];
+    if (e - b <= kLeaf) {
+      for (int a = 0; a < 3; ++a) { bx[a] = INFINITY; bx[3 + a] = -INFINITY; }
+      for (uint32_t t = b; t < e; ++t)
+        for (int a = 0; a < 3; ++a) {
+          bx[a] = std::min(bx[a], cone[size_t(t) * 6 + a]);
+          bx[3 + a] = std::max(bx[3 + a], cone[size_t(t) * 6 + a]);
+        }
+      alive[node] = e - b;
+      return node;
+    }
+    const uint32_t mid = b + (e - b) / 2;
+    const uint32_t last = std::max(build(2 * node + 1, b, mid), build(2 * node + 2, mid, e));
+    bx = &box[size_t(node) * 6];
+    const float* l = &box[size_t(2 * node + 1) * 6];
+    const float* r = &box[size_t(2 * node + 2) * 6];
+    for (int a = 0; a < 3; ++a) {
+      bx[a] = std::min(l[a], r[a]);
+      bx[3 + a] = std::max(l[3 + a], r[3 + a]);
+    }
+    alive[node] = e - b;
+    return last;
+  }
+  void init(const float* c, const uint8_t* u, uint32_t count) {
+    cone = c;
+    used = u;
+    n = count;
+    box.clear();
+    alive.clear();
+    if (n) build(0, 0, n);
+  }
+  void remove(uint32_t t) {
+    uint32_t node = 0, b = 0, e = n;
+    for (;;) {
+      --alive[node];
+      if (e - b <= kLeaf) return;
+      const uint32_t mid = b + (e - b) / 2;
+      if (t < mid) { node = 2 * node + 1; e = mid; }
+      else { node = 2 * node + 2; b = mid; }
+    }
+  }
+  void nearest(uint32_t node, uint32_t b, uint32_t e, const float* p, float& best_d, uint32_t& best) const {
+    if (alive[node] == 0) return;
+    const float* bx = &box[size_t(node) * 6];
+    float d = 0;
+    for (int a = 0; a < 3; ++a) {
+      const float q = p[a] < bx[a] ? bx[a] - p[a] : p[a] > bx[3 + a] ? p[a] - bx[3 + a] : 0.f;
+      d += q * q;
+    }
+    if (d >= best_d) return;
+    if (e - b <= kLeaf) {
+      for (uint32_t t = b; t < e; ++t) {
+        if (used[t]) continue;
+        const float* c = &cone[size_t(t) * 6];
+        const float dd = (c[0] - p[0]) * (c[0] - p[0]) + (c[1] - p[1]) * (c[1] - p[1]) + (c[2] - p[2]) * (c[2] - p[2]);
+        if (dd < best_d) { best_d = dd; best = t; }
+      }
+      return;
+    }
+    const uint32_t mid = b + (e - b) / 2;
+    // Visit the nearer child first.
+    const float* l = &box[size_t(2 * node + 1) * 6];
+    float dl = 0;
+    for (int a = 0; a < 3; ++a) {
+      const float q = p[a] < l[a] ? l[a] - p[a] : p[a] > l[3 + a] ? p[a] - l[3 + a] : 0.f;
+      dl += q * q;
+    }
+    if (dl <= 0) {
+      nearest(2 * node + 1, b, mid, p, best_d, best);
+      nearest(2 * node + 2, mid, e, p, best_d, best);
+    } else {
+      nearest(2 * node + 2, mid, e, p, best_d, best);
+      nearest(2 * node + 1, b, mid, p, best_d, best);
+    }
+  }
+};
+
+struct Scratch {
+  KdTree kd;
+  std::vector<uint64_t> keys;
+  std::vector<TriRef> tmp;
+  std::vector<uint32_t> stamp;          // global vertex -> local id, UINT32_MAX when unused
+  std::vector<uint32_t> globals;        // local id -> global vertex
+  std::vector<float> pos;               // local positions
+  std::vector<uint32_t> idx;            // local indices of the chunk
+  // Clusterizer state, per local vertex / triangle.
+  std::vector<uint32_t> adj_offset, adj, live, vstamp, tstamp;
+  std::vector<uint8_t> vslot, used;
+  std::vector<float> cone;              // per triangle: centroid xyz, unit normal xyz
+  std::vector<uint32_t> frontier, mverts;
+};
+
+// Greedy meshlet growth after meshoptimizer 0.18's meshopt_buildMeshlets: the next triangle is the
+// candidate that adds the fewest vertices (triangles with a vertex whose other triangles are all
+// used count as adding none, so no slivers are left behind), ties broken by meshoptimizer's score
+// (distance of the centroid to the meshlet's centre against the expected radius, weighted with
+// the normal's spread from the meshlet's average normal by cone_weight). A meshlet closes when
+// that candidate does not fit; it then seeds the next meshlet. Unlike meshopt, the candidates are
+// kept in a frontier list (triangles adjacent to the meshlet's vertices, each once) instead of
+// rescanning every vertex's triangles per step, and a finished island continues at the next
+// unused triangle in spatial (kd) order instead of a kd-tree query.
+void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
+  const uint32_t T = uint32_t(s.idx.size() / 3), V = uint32_t(s.globals.size());
+  // Adjacency (CSR) and live counts.
+  s.adj_offset.assign(V + 1, 0);
+  for (uint32_t v : s.idx) ++s.adj_offset[v + 1];
+  for (uint32_t v = 0; v < V; ++v) s.adj_offset[v + 1] += s.adj_offset[v];
+  s.live.assign(s.adj_offset.begin(), s.adj_offset.end() - 1);  // used as fill cursor first
+  s.adj.resize(s.idx.size());
+  for (uint32_t t = 0; t < T; ++t)
+    for (int k = 0; k < 3; ++k) s.adj[s.live[s.idx[t * 3 + k]]++] = t;
+  for (uint32_t v = 0; v < V; ++v) s.live[v] = s.adj_offset[v + 1] - s.adj_offset[v];
+  // Triangle centroids and unit normals; the expected meshlet radius from the mean area.
+  s.cone.resize(size_t(T) * 6);
+  double area_sum = 0;
+  for (uint32_t t = 0; t < T; ++t) {
+    const float* a = &s.pos[size_t(s.idx[t * 3]) * 3];
+    const float* b = &s.pos[size_t(s.idx[t * 3 + 1]) * 3];
+    const float* c = &s.pos[size_t(s.idx[t * 3 + 2]) * 3];
+    const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const float l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    area_sum += 0.5 * l;
+    const float inv = l > 0 ? 1.f / l : 0.f;
+    float* q = &s.cone[size_t(t) * 6];
+    for (int k = 0; k < 3; ++k) {
+      q[k] = (a[k] + b[k] + c[k]) * (1.f / 3.f);
+      q[3 + k] = n[k] * inv;
+    }
+  }
+  const float expected_radius = std::max(1e-30f, float(std::sqrt(area_sum / std::max<uint32_t>(T, 1) * o.max_triangles) * 0.5));
+  const float cw = o.cone_weight;
+  s.used.assign(T, 0);
+  s.kd.init(s.cone.data(), s.used.data(), T);
+  s.vstamp.assign(V, UINT32_MAX);
+  s.vslot.resize(V);
+  s.tstamp.assign(T, UINT32_MAX);
+  s.frontier.clear();
+
+  uint32_t id = 0;  // current meshlet's stamp
+  uint32_t cursor = 0, emitted = 0;
+  BuiltMeshlet cur{uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
+  float acc[6] = {0, 0, 0, 0, 0, 0};
+  auto flush = [&] {
+    if (cur.triangle_count == 0) return;
+    out.meshlets.push_back(cur);
+    ++id;
+    cur = {uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
+    std::fill(acc, acc + 6, 0.f);
+    s.frontier.clear();
+  };
+  auto add = [&](uint32_t t) {
+    s.used[t] = 1;
+    s.kd.remove(t);
+    ++emitted;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = s.idx[t * 3 + k];
+      if (s.vstamp[v] != id) {
+        s.vstamp[v] = id;
+        s.vslot[v] = uint8_t(cur.vertex_count++);
+        out.vertices.push_back(s.globals[v]);
+        for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
+          const uint32_t u = s.adj[j];
+          if (!s.used[u] && s.tstamp[u] != id) {
+            s.tstamp[u] = id;
+            s.frontier.push_back(u);
+          }
+        }
+      }
+      --s.live[v];
+      out.triangles.push_back(s.vslot[v]);
+    }
+    ++cur.triangle_count;
+    const float* q = &s.cone[size_t(t) * 6];
+    for (int k = 0; k < 6; ++k) acc[k] += q[k];
+  };
+  uint32_t pending = UINT32_MAX;
+  while (emitted < T) {
+    if (cur.triangle_count == 0) {
+      uint32_t seed = pending;
+      if (seed == UINT32_MAX || s.used[seed]) {
+        while (s.used[cursor]) ++cursor;
+        seed = cursor;
+      }
+      pending = UINT32_MAX;
+      add(seed);
+      continue;
+    }
+    const float inv = 1.f / float(cur.triangle_count);
+    const float cx = acc[0] * inv, cy = acc[1] * inv, cz = acc[2] * inv;
+    const float nl = std::sqrt(acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5]);
+    const float ninv = nl > 0 ? 1.f / nl : 0.f;
+    const float ax = acc[3] * ninv, ay = acc[4] * ninv, az = acc[5] * ninv;
+    uint32_t best = UINT32_MAX, best_extra = 5, best_new = 0;
+    float best_score = INFINITY;
+    for (size_t i = 0; i < s.frontier.size();) {
+      const uint32_t t = s.frontier[i];
+      if (s.used[t]) {
+        s.frontier[i] = s.frontier.back();
+        s.frontier.pop_back();
+        continue;
+      }
+      ++i;
+      const uint32_t* tri = &s.idx[size_t(t) * 3];
+      const uint32_t fresh = (s.vstamp[tri[0]] != id) + (s.vstamp[tri[1]] != id) + (s.vstamp[tri[2]] != id);
+      uint32_t extra = fresh;
+      if (extra != 0) {
+        if (s.live[tri[0]] == 1 || s.live[tri[1]] == 1 || s.live[tri[2]] == 1) extra = 0;
+        ++extra;
+      }
+      if (extra > best_extra) continue;
+      const float* q = &s.cone[size_t(t) * 6];
+      const float dx = q[0] - cx, dy = q[1] - cy, dz = q[2] - cz;
+      const float spread = q[3] * ax + q[4] * ay + q[5] * az;
+      const float conef = std::max(1.f - spread * cw, 1e-3f);
+      const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) / expected_radius * (1.f - cw)) * conef;
+      if (extra < best_extra || score < best_score) {
+        best = t;
+        best_extra = extra;
+        best_score = score;
+        best_new = fresh;
+      }
+    }
+    if (best == UINT32_MAX) {
+      // The meshlet's island is used up: like meshopt, continue with the unused triangle whose
+      // centroid is nearest to the meshlet's centre.
+      const float p[3] = {cx, cy, cz};
+      float best_d = INFINITY;
+      s.kd.nearest(0, 0, T, p, best_d, best);
+      assert(best != UINT32_MAX);
+      const uint32_t* tri = &s.idx[size_t(best) * 3];
+      best_new = (s.vstamp[tri[0]] != id) + (s.vstamp[tri[1]] != id) + (s.vstamp[tri[2]] != id);
+    }
+    if (cur.vertex_count + best_new > o.max_vertices || cur.triangle_count + 1 > o.max_triangles) {
+      flush();
+      pending = best;
+      continue;
+    }
+    add(best);
+  }
+  flush();
+}
+
+uint32_t spread_bits(uint32_t x) {  // 10 bits -> every third bit
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x030000ff;
+  x = (x | (x << 8)) & 0x0300f00f;
+  x = (x | (x << 4)) & 0x030c30c3;
+  x = (x | (x << 2)) & 0x09249249;
+  return x;
+}
+
+void morton_order(TriRef* refs, size_t n, Scratch& s) {
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], refs[i].c[a]);
+      hi[a] = std::max(hi[a], refs[i].c[a]);
+    }
+  const float ext = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-30f});
+  const float scale = 1023.f / ext;
+  s.keys.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t q[3];
+    for (int a = 0; a < 3; ++a) q[a] = uint32_t(std::clamp((refs[i].c[a] - lo[a]) * scale, 0.f, 1023.f));
+    s.keys[i] = uint64_t(spread_bits(q[0]) | spread_bits(q[1]) << 1 | spread_bits(q[2]) << 2) << 32 | uint32_t(i);
+  }
+  std::sort(s.keys.begin(), s.keys.end());
+  s.tmp.assign(refs, refs + n);
+  for (size_t i = 0; i < n; ++i) refs[i] = s.tmp[uint32_t(s.keys[i])];
+}
+
+void cluster_chunk(const float* positions, const uint32_t* indices, TriRef* refs, size_t n, const MeshletOptions& o,
+                   Scratch& s, MeshletChunk& out) {
+  // Order the chunk's triangles along a Morton curve: neighbours in the order are neighbours in
+  // space, which the implicit kd-tree of the island search relies on (cheaper than bisecting on).
+  morton_order(refs, n, s);
+  s.globals.clear();
+  s.pos.clear();
+  s.idx.resize(n * 3);
+  for (size_t t = 0; t < n; ++t) {
+    const uint32_t* tri = indices + size_t(refs[t].tri) * 3;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = tri[k];
+      uint32_t& l = s.stamp[v];
+      if (l == UINT32_MAX) {
+        l = uint32_t(s.globals.size());
+        s.globals.push_back(v);
+        s.pos.insert(s.pos.end(), positions + size_t(v) * 3, positions + size_t(v) * 3 + 3);
+      }
+      s.idx[t * 3 + k] = l;
+    }
+  }
+  greedy_meshlets(s, o, out);
+  for (uint32_t v : s.globals) s.stamp[v] = UINT32_MAX;
+}
+
+}  // namespace
+
+std::vector<MeshletChunk> build_meshlets(const float* positions, size_t vertex_count, std::span<const uint32_t> indices,
+                                         const MeshletOptions& o, const std::function<void(uint64_t)>& progress) {
+  assert(o.max_vertices >= 3 && o.max_vertices <= 256 && o.max_triangles >= 1 && o.max_triangles <= 256);
+  const size_t tcount = indices.size() / 3;
+  std::vector<TriRef> refs(tcount);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, tcount, 65536), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t t = r.begin(); t < r.end(); ++t) {
+      const float* a = positions + size_t(indices[t * 3]) * 3;
+      const float* b = positions + size_t(indices[t * 3 + 1]) * 3;
+      const float* c = positions + size_t(indices[t * 3 + 2]) * 3;
+      for (int k = 0; k < 3; ++k) refs[t].c[k] = (a[k] + b[k] + c[k]) * (1.f / 3.f);
+      refs[t].tri = uint32_t(t);
+    }
+  });
+  const size_t leaf = std::max<size_t>(o.chunk_triangles, 256);
+  bisect(refs.data(), refs.data() + tcount, leaf);
+  std::vector<std::pair<size_t, size_t>> ranges;
+  if (tcount) leaves(0, tcount, leaf, ranges);
+  std::vector<MeshletChunk> chunks(ranges.size());
+  tbb::enumerable_thread_specific<Scratch> scratch([&] {
+    Scratch s;
+    s.stamp.assign(vertex_count, UINT32_MAX);
+    return s;
+  });
+  std::atomic<uint64_t> done{0};
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, ranges.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    Scratch& s = scratch.local();
+    for (size_t c = r.begin(); c < r.end(); ++c) {
+      cluster_chunk(positions, indices.data(), refs.data() + ranges[c].first, ranges[c].second, o, s, chunks[c]);
+      const uint64_t d = done.fetch_add(ranges[c].second) + ranges[c].second;
+      if (progress) progress(d);
+    }
+  });
+  return chunks;
+}
+
+MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const uint8_t* tris, uint32_t tcount) {
+  static const std::array<uint32_t, 256> identity = [] {
+    std::array<uint32_t, 256> a{};
+    std::iota(a.begin(), a.end(), 0u);
+    return a;
+  }();
+  assert(vcount >= 1 && vcount <= 256);
+  MeshletBounds b{};
+  const meshopt_Bounds mb = meshopt_computeMeshletBounds(identity.data(), tris, tcount, verts, vcount, 12);
+  // Centre: the best of meshoptimizer's, the box centre, and a few Badoiu-Clarkson steps
+  // (move towards the farthest vertex by 1/(i+1)) from the better of the two.
+  auto radius2 = [&](const double* cc, uint32_t* far) {
+    double r2 = 0;
+    for (uint32_t i = 0; i < vcount; ++i) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double d = double(verts[i * 3 + a]) - cc[a];
+        d2 += d * d;
+      }
+      if (d2 > r2) {
+        r2 = d2;
+        if (far) *far = i;
+      }
+    }
+    return r2;
+  };
+  double c[3] = {mb.center[0], mb.center[1], mb.center[2]};
+  if (!std::isfinite(c[0]) || !std::isfinite(c[1]) || !std::isfinite(c[2])) c[0] = c[1] = c[2] = 0;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (uint32_t i = 0; i < vcount; ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], double(verts[i * 3 + a]));
+      hi[a] = std::max(hi[a], double(verts[i * 3 + a]));
+    }
+  double r2 = radius2(c, nullptr);
+  const double box_c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+  const double box_r2 = radius2(box_c, nullptr);
+  if (box_r2 < r2) {
+    r2 = box_r2;
+    for (int a = 0; a < 3; ++a) c[a] = box_c[a];
+  }
+  double cur[3] = {c[0], c[1], c[2]};
+  for (int it = 1; it <= 8; ++it) {
+    uint32_t far = 0;
+    const double cr2 = radius2(cur, &far);
+    if (cr2 < r2) {
+      r2 = cr2;
+      for (int a = 0; a < 3; ++a) c[a] = cur[a];
+    }
+    for (int a = 0; a < 3; ++a) cur[a] += (double(verts[far * 3 + a]) - cur[a]) / double(it + 1);
+  }
+  if (const double last = radius2(cur, nullptr); last < r2) {
+    r2 = last;
+    for (int a = 0; a < 3; ++a) c[a] = cur[a];
+  }
+  for (int a = 0; a < 3; ++a) b.center[a] = float(c[a]);
+  // The centre itself was rounded to float: add that rounding to the radius.
+  double shift2 = 0;
+  for (int a = 0; a < 3; ++a) shift2 += (double(b.center[a]) - c[a]) * (double(b.center[a]) - c[a]);
+  const double r = std::sqrt(r2) + std::sqrt(shift2);
+  b.radius = std::nextafter(float(r), INFINITY);
+
+  // Normal cone over unit triangle normals.
+  double axis[3] = {0, 0, 0};
+  thread_local std::vector<std::array<double, 4>> nrm;  // unit normal, triangle index
+  nrm.clear();
+  for (uint32_t t = 0; t < tcount; ++t) {
+    const float* p0 = verts + size_t(tris[t * 3]) * 3;
+    const float* p1 = verts + size_t(tris[t * 3 + 1]) * 3;
+    const float* p2 = verts + size_t(tris[t * 3 + 2]) * 3;
+    const double e1[3] = {double(p1[0]) - p0[0], double(p1[1]) - p0[1], double(p1[2]) - p0[2]};
+    const double e2[3] = {double(p2[0]) - p0[0], double(p2[1]) - p0[1], double(p2[2]) - p0[2]};
+    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(l > 0)) continue;  // zero area: faces nowhere
+    for (double& x : n) x /= l;
+    nrm.push_back({n[0], n[1], n[2], double(t)});
+    for (int a = 0; a < 3; ++a) axis[a] += n[a];
+  }
+  const double al = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  auto no_cone = [&] {
+    for (int a = 0; a < 3; ++a) {
+      b.cone_apex[a] = b.center[a];
+      b.cone_axis[a] = al > 0 ? float(axis[a] / al) : 0.f;
+    }
+    b.cone_cutoff = 1.f;
+  };
+  if (nrm.empty() || !(al > 0)) {
+    no_cone();
+    return b;
+  }
+  for (double& x : axis) x /= al;
+  double mindp = 1;
+  for (const auto& n : nrm) mindp = std::min(mindp, n[0] * axis[0] + n[1] * axis[1] + n[2] * axis[2]);
+  // Margin for the float rounding of axis and apex.
+  mindp -= 1e-4;
+  if (mindp <= 0.1) {
+    no_cone();
+    return b;
+  }
+  // Apex: the point on the axis behind the centre that lies behind every triangle's plane.
+  double maxt = 0;
+  for (const auto& n : nrm) {
+    const float* p0 = verts + size_t(tris[size_t(n[3]) * 3]) * 3;
+    const double dc = (c[0] - p0[0]) * n[0] + (c[1] - p0[1]) * n[1] + (c[2] - p0[2]) * n[2];
+    const double dn = axis[0] * n[0] + axis[1] * n[1] + axis[2] * n[2];
+    maxt = std::max(maxt, dc / dn);
+  }
+  // Push the apex a little further back (relative to the sphere) to absorb float rounding.
+  maxt += 1e-5 * (r + 1e-30);
+  for (int a = 0; a < 3; ++a) {
+    b.cone_axis[a] = float(axis[a]);
+    b.cone_apex[a] = float(c[a] - axis[a] * maxt);
+  }
+  const double cutoff = std::sqrt(1 - mindp * mindp);
+  b.cone_cutoff = std::min(1.f, std::nextafter(float(cutoff), INFINITY));
+  return b;
+}
+
+}  // namespace sokudo
