@@ -2,7 +2,7 @@
 // (tools/meshlet_builder.h) -> pages -> ArchiveWriter, one mesh object with a part per input
 // file / OBJ group / STL solid.
 //
-// Memory (measured, see README "Meshes"): the input mesh (positions, normals, indices) stays in
+// Memory (measured, see docs/meshes.md): the input mesh (positions, normals, indices) stays in
 // memory while meshlets are built; per part the clusterizer adds 16 bytes per triangle (its
 // spatial split) and its meshlet output (~6 bytes per triangle); pages are assembled, compressed
 // and written in batches of kPageBatch.

@@ -175,6 +175,7 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
 int main(int argc, char** argv) {
   int reps = 3;
   bool only_sokudo = false;  // profiling aid
+  bool markdown = false;
   MeshletOptions o;
   o.cone_weight = 0.25f;
   std::vector<std::string> files;
@@ -187,6 +188,7 @@ int main(int argc, char** argv) {
     else if (a == "--max-vertices" && i + 1 < argc) o.max_vertices = uint32_t(std::stoul(argv[++i]));
     else if (a == "--max-triangles" && i + 1 < argc) o.max_triangles = uint32_t(std::stoul(argv[++i]));
     else if (a == "--only-sokudo") only_sokudo = true;
+    else if (a == "--markdown") markdown = true;
     else if (a == "--chunk" && i + 1 < argc) o.chunk_triangles = uint32_t(std::stoul(argv[++i]));
     else files.push_back(a);
   }
@@ -201,10 +203,17 @@ int main(int argc, char** argv) {
     } while (l < 1e-3f);
     for (float& x : d) x /= l;
   }
-  std::printf("limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %u hardware threads\n", o.max_vertices,
-              o.max_triangles, o.cone_weight, reps, std::thread::hardware_concurrency());
-  std::printf("%-26s %10s %-8s %9s %8s %9s %7s %7s %12s %7s\n", "mesh", "triangles", "builder", "time ms", "Mtri/s", "meshlets",
-              "tri/ml", "vtx/ml", "mean radius", "culled");
+  std::printf("limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %u hardware threads%s\n", o.max_vertices,
+              o.max_triangles, o.cone_weight, reps, std::thread::hardware_concurrency(), markdown ? "\n" : "");
+  const char* row = markdown ? "| %s | %llu | %s | %.1f | %.2f | %zu | %.1f | %.1f | %.6g | %.1f%% |\n"
+                             : "%-26s %10llu %-8s %9.1f %8.2f %9zu %7.1f %7.1f %12.6g %6.1f%%\n";
+  if (markdown) {
+    std::printf("| mesh | triangles | builder | time ms | Mtri/s | meshlets | tri/meshlet | vtx/meshlet | mean radius | cone-culled |\n");
+    std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  } else {
+    std::printf("%-26s %10s %-8s %9s %8s %9s %7s %7s %12s %7s\n", "mesh", "triangles", "builder", "time ms", "Mtri/s", "meshlets",
+                "tri/ml", "vtx/ml", "mean radius", "culled");
+  }
   struct Item {
     std::string name;
     MeshInput mesh;
@@ -230,12 +239,13 @@ int main(int argc, char** argv) {
     const Stats a = only_sokudo ? Stats{} : run_meshopt(it.mesh, o, reps, dirs);
     const Stats b = run_sokudo(it.mesh, o, reps, dirs);
     for (const auto& [label, s] : {std::pair<const char*, const Stats&>{"meshopt", a}, {"sokudo", b}}) {
-      std::printf("%-26s %10llu %-8s %9.1f %8.2f %9zu %7.1f %7.1f %12.6g %6.1f%%\n", it.name.substr(0, 26).c_str(), (unsigned long long)nt,
+      std::printf(row, it.name.substr(0, 26).c_str(), (unsigned long long)nt,
                   label, s.seconds * 1e3, double(nt) / s.seconds / 1e6, s.meshlets, s.avg_tris, s.avg_verts, s.mean_radius, s.culled * 100);
     }
     const double speed = a.seconds / b.seconds, radius = b.mean_radius / a.mean_radius, tris = b.avg_tris / a.avg_tris;
-    std::printf("%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n", "", "", "ratio", speed, "", "", tris, "", radius,
-                a.culled > 0 ? b.culled / a.culled : 0.0);
+    std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
+                         : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
+                "", "", "sokudo/meshopt", speed, "", "", tris, "", radius, a.culled > 0 ? b.culled / a.culled : 0.0);
     if (nt >= 100000) {
       worst_speed = std::min(worst_speed, speed);
       worst_radius = std::max(worst_radius, radius);
@@ -243,8 +253,8 @@ int main(int argc, char** argv) {
     }
   }
   if (worst_speed < 1e29) {
-    std::printf("meshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x), mean radius <= %.3fx (target <= 1.0x), "
-                "triangles per meshlet >= %.3fx (target >= 0.98x)\n", worst_speed, worst_radius, worst_tris);
+    std::printf("%smeshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x), mean radius <= %.3fx (target <= 1.0x), "
+                "triangles per meshlet >= %.3fx (target >= 0.98x)\n", markdown ? "\n" : "", worst_speed, worst_radius, worst_tris);
   }
   return 0;
 }
