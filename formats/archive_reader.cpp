@@ -16,11 +16,6 @@ namespace sokudo {
 
 namespace {
 
-// a + b <= limit without overflow.
-bool range_ok(uint64_t offset, uint64_t size, uint64_t limit) {
-  return offset <= limit && size <= limit - offset;
-}
-
 std::string hex(uint64_t v) {
   char b[24];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));

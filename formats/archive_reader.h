@@ -21,6 +21,12 @@
 
 namespace sokudo {
 
+// offset + size <= limit, computed without overflow: the check every offset read from a file
+// passes before it is used.
+inline bool range_ok(uint64_t offset, uint64_t size, uint64_t limit) {
+  return offset <= limit && size <= limit - offset;
+}
+
 class Archive {
  public:
   static Result<std::unique_ptr<Archive>> open(const std::string& path);

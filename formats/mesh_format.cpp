@@ -13,8 +13,6 @@ namespace {
 
 uint32_t align16(uint64_t v) { return uint32_t((v + 15) & ~uint64_t(15)); }
 
-bool range_ok(uint64_t offset, uint64_t size, uint64_t limit) { return offset <= limit && size <= limit - offset; }
-
 float sign_not_zero(float v) { return v >= 0.f ? 1.f : -1.f; }
 
 }  // namespace
