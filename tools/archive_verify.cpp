@@ -26,6 +26,10 @@ void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vect
       const auto entries = v->bricks(t, l);
       std::vector<std::string> bad(entries.size());
       tbb::parallel_for(size_t(0), entries.size(), [&](size_t i) {
+        // Empty and constant bricks have no payload and always decode: only stored ones can be
+        // damaged (decoding the others cost minutes on sparse archives of millions of bricks).
+        const uint8_t state = entries[i].state;
+        if (state == uint8_t(sok::BrickState::kEmpty) || state == uint8_t(sok::BrickState::kConstant)) return;
         thread_local std::vector<unsigned char> buf;
         buf.resize(v->brick_bytes());
         Status s = v->decode_brick(t, l, i, buf.data(), true);
