@@ -1,6 +1,9 @@
 // NIfTI single-file writer for `sokudo extract`: .nii, or .nii.gz (gzip through znzlib).
 //
-// NIfTI-1 (NIfTI-2 only when an extent exceeds NIfTI-1's 16-bit dim fields). The header comes
+// NIfTI-1, or NIfTI-2 when an extent exceeds NIfTI-1's 16-bit dim fields or a value the header
+// carries (scl_slope / scl_inter, spacing, origin, time step) is not exactly a float, since
+// NIfTI-1 stores those as float32 and NIfTI-2 as double (a slope of 1e300 or 1e-7 written to
+// NIfTI-1 would change every value). The header comes
 // from Debian's nifti2 library (nifti_make_new_nim + nifti_convert_nim2n?hdr, so every field
 // the standard defines has its library default); the voxels stream out one time step at a
 // time after it, so memory stays at one time step. All time steps go into one 4D file.
@@ -73,7 +76,11 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
       return error(ErrorCode::kOutOfRange, q.path + ": extent " + std::to_string(q.dims[a]) + " cannot be written to NIfTI");
     }
   }
-  const bool nifti2 = q.dims[0] > 32767 || q.dims[1] > 32767 || q.dims[2] > 32767 || q.timesteps > 32767;
+  auto float_exact = [](double v) { return double(float(v)) == v; };
+  bool floats_exact = float_exact(q.scl_slope) && float_exact(q.scl_inter) && float_exact(q.timesteps > 1 ? q.time_step : 0.0);
+  for (int a = 0; a < 3; ++a)
+    floats_exact = floats_exact && float_exact(q.spacing[a]) && float_exact(q.origin[a] + 0.5 * q.spacing[a]);
+  const bool nifti2 = q.dims[0] > 32767 || q.dims[1] > 32767 || q.dims[2] > 32767 || q.timesteps > 32767 || !floats_exact;
   const DType file_type = q.dtype == DType::kF16 ? DType::kF32 : q.dtype;
 
   int64_t dims[8] = {q.timesteps > 1 ? 4 : 3, int64_t(q.dims[0]), int64_t(q.dims[1]), int64_t(q.dims[2]),
