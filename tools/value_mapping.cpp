@@ -1,10 +1,25 @@
 #include "tools/value_mapping.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstring>
 
 namespace sokudo {
+
+DType scaled_source_dtype(DType file_dtype, double scale, double offset) {
+  if (file_dtype == DType::kF64) return DType::kF64;
+  if (dtype_is_float(file_dtype)) return DType::kF32;
+  // Integers: f32 unless it would overflow, fall below its normal range, or merge neighbouring
+  // integers (its step at the largest magnitude exceeds the scale).
+  const double a = std::fabs(dtype_lowest(file_dtype) * scale + offset);
+  const double b = std::fabs(dtype_highest(file_dtype) * scale + offset);
+  const double largest = std::max(a, b);
+  if (!(largest <= double(FLT_MAX)) || std::fabs(scale) < double(FLT_MIN)) return DType::kF64;
+  int e = 0;
+  std::frexp(largest, &e);  // largest in [2^(e-1), 2^e): the f32 step there is 2^(e-24)
+  return std::ldexp(1.0, e - 24) > std::fabs(scale) ? DType::kF64 : DType::kF32;
+}
 
 ValueMapping ValueMapping::make(DType file_dtype, double file_scale, double file_offset, StoreMode mode,
                                 double window_lo, double window_hi) {
@@ -14,7 +29,7 @@ ValueMapping ValueMapping::make(DType file_dtype, double file_scale, double file
   m.file_offset = file_offset;
   m.mode = mode;
   m.source_dtype = file_dtype;
-  if (m.file_is_scaled()) m.source_dtype = file_dtype == DType::kF64 ? DType::kF64 : DType::kF32;
+  if (m.file_is_scaled()) m.source_dtype = scaled_source_dtype(file_dtype, file_scale, file_offset);
   switch (mode) {
     case StoreMode::kNative:
       m.stored_dtype = file_dtype;

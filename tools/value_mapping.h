@@ -24,7 +24,7 @@ enum class StoreMode { kNative, kU8, kU16, kF16, kF32 };
 struct ValueMapping {
   DType file_dtype = DType::kU8;    // what the reader delivers
   double file_scale = 1, file_offset = 0;
-  DType source_dtype = DType::kU8;  // dtype of physical source values (file dtype, or f32/f64 when scaled)
+  DType source_dtype = DType::kU8;  // dtype of physical source values (file dtype, or scaled_source_dtype)
   DType stored_dtype = DType::kU8;
   StoreMode mode = StoreMode::kNative;
   double window_lo = 0, window_hi = 1;  // quantized modes
@@ -38,6 +38,12 @@ struct ValueMapping {
   // The value extract writes for a stored value, as double (already rounded to source_dtype).
   double extracted_from_stored(double s) const;
 };
+
+// The dtype of the physical values of a scaled input (physical = file * scale + offset): f64 for
+// f64 files, f32 for other float files; for integer files f32 unless the scaled full range of
+// the file type overflows f32, |scale| is below f32's normal range, or f32's step at the largest
+// magnitude exceeds |scale| (neighbouring integers would merge), and f64 then.
+DType scaled_source_dtype(DType file_dtype, double scale, double offset);
 
 struct MappingStats {
   double value_min = 0, value_max = 0;  // physical, finite values only
