@@ -157,7 +157,11 @@ void main() {
   if (slab(o, dd, lo, hi, tn, tf_)) {
     float dt = F.forward.w;
     vec3 po = o + tn * d;  // entry point
-    float start = F.clip_lo.w > 0.5 ? hash12(px) * dt : 0.5;
+    // Unjittered rays start at the first voxel centre, or half a step in when the step is
+    // shorter (midpoint rule): with the half-open end test below, a span that is a multiple of
+    // the step gets exactly span / step samples, jittered or not, so opacity-corrected
+    // compositing integrates the full depth at every step.
+    float start = F.clip_lo.w > 0.5 ? hash12(px) * dt : min(0.5, 0.5 * dt);
     float span = tf_ - tn;
     vec3 acc = vec3(0);
     float alpha = 0.0;
@@ -171,7 +175,7 @@ void main() {
     int max_steps = int(span / dt) + 2;
     float s = start, prev_s = start;
     for (int k = 0; k < max_steps; ++k) {
-      if (s > span) break;
+      if (s >= span) break;
       vec3 p = po + s * d;
       float t = tn + s;
       int L = lod_at(t);
@@ -199,7 +203,8 @@ void main() {
         float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), F.value_map.z * exp2(float(L)));
         acc += (1.0 - alpha) * a * cs.rgb;
         alpha += (1.0 - alpha) * a;
-        if (alpha >= 0.99) break;  // early ray termination
+        // Early ray termination once what remains cannot change the pixel by half a grey level.
+        if (alpha >= 1.0 - 0.5 / 255.0) break;
       } else {
         if (have_prev && (prev < iso) != (w < iso)) {
           float f = clamp((iso - prev) / (w - prev), 0.0, 1.0);
