@@ -50,6 +50,8 @@ sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sok
 sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_huge_volumes SOURCES tools/test_huge_volumes.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_mesh_numerics SOURCES tools/test_mesh_numerics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_lod_schedule SOURCES tools/test_lod_schedule.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_batch SOURCES tools/test_batch_convert.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_mpi SOURCES tools/test_mpi_convert.cpp LIBS sokudo_tools)
@@ -97,6 +99,10 @@ if(TARGET sokudo-play)
   sokudo_add_test(test_player_faults SOURCES player/test_player_faults.cpp support/archive_surgery.cpp LABELS player)
   add_dependencies(test_player_faults sokudo-play)
   target_compile_definitions(test_player_faults PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
+  # Numerical stress tests of the ray marcher; they build their sparse archives with the engine.
+  sokudo_add_test(test_player_numerics SOURCES player/test_player_numerics.cpp LIBS sokudo_tools LABELS player)
+  add_dependencies(test_player_numerics sokudo-play)
+  target_compile_definitions(test_player_numerics PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
 endif()
 
 # Every pipeline in pipelines/ runs end to end on its small generated input (scripts/run-pipeline);
