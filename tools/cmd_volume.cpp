@@ -183,7 +183,10 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
       const bool other = sum.status().message().find("another process of the conversion failed") != std::string::npos;
       if (!other || !group) {
         if (group) std::fprintf(stderr, "sokudo: process %d of %d:\n", rank, group->size());
-        print_error(sum.status());
+        // Engine errors name the input by its description only: add the file.
+        const std::string& msg = sum.status().message();
+        print_error(msg.find(groups[i][0]) == std::string::npos ? error(sum.status().code(), groups[i][0] + ": " + msg)
+                                                                 : sum.status());
       }
       return finish(other ? kExitOutput : exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo));
     }

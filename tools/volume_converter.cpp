@@ -9,6 +9,8 @@
 #include <mutex>
 #include <thread>
 
+#include <unistd.h>
+
 #include "formats/archive_reader.h"
 #include "formats/brick_codec.h"
 #include "formats/checksum.h"
@@ -290,6 +292,22 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
   const uint64_t slice = dims0_[0] * dims0_[1];
   const uint64_t z_end = std::min(L1 * sok::kBrickZ, dims0_[2]);
   const uint64_t part_voxels = (z_end - std::min(z_end, L0 * sok::kBrickZ)) * slice * info.timesteps;
+  // The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
+  // before allocating, a volume whose slices make those larger than the machine's memory
+  // (65536 x 65536 u8 needs 384 GiB), instead of dying of bad_alloc or the OOM killer.
+  {
+    const unsigned __int128 need = (unsigned __int128)slice * (2 * depth_ * file_es + sok::kBrickZ * stored_es);
+    const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+    if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
+      char b[256];
+      std::snprintf(b, sizeof b,
+                    ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
+                    "32-slice layer), more than this machine's %.1f GiB of memory",
+                    (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
+                    (unsigned long long)depth_, double(pages) * double(page) / 1073741824.0);
+      return error(ErrorCode::kUnsupported, info.description + b);
+    }
+  }
   if (L0 < L1) {
     std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
     SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end);

@@ -331,3 +331,17 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
   auto vr = test::run_sokudo({"verify", d.file("wide.sok"), "-q"});
   EXPECT_EQ(vr.exit_code, 0) << vr.out << vr.err;
 }
+
+// The same shape through the CLI (a sparse 32 GiB raw file: no disk used): refused before any
+// buffer is allocated, with a message naming the file and the memory it would need, exit 2,
+// nothing published (it used to abort with an uncaught std::bad_alloc).
+TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {
+  TempDir d;
+  const std::string raw = d.file("wide.raw");
+  ASSERT_EQ(test::run_command("truncate -s 34359738368 " + test::shell_quote(raw)).exit_code, 0);
+  auto r = test::run_sokudo({"volume", raw, "--dims", "65536,65536,8", "--dtype", "u8", "-q", "-o", d.file("wide.sok")});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(raw), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("GiB of conversion buffers"), std::string::npos) << r.err;
+  EXPECT_FALSE(test::file_exists(d.file("wide.sok")));
+}
