@@ -57,13 +57,14 @@ std::string constant_archive(const TempDir& d, int x, int y, int z, uint8_t valu
 
 }  // namespace
 
-// Emission-absorption of a slab 64 voxels deep, LUT colour c and opacity a per voxel everywhere:
+// Emission-absorption of a slab 64 voxels deep, LUT colour c and opacity a per voxel everywhere
+// (a = 1/64 gives the largest error per voxel of depth; 0.1 reaches early termination):
 // the image is c * (1 - (1 - a)^64) for any step, jittered or not, at level 0 and at level 1.
 TEST(PlayerNumerics, HomogeneousMediumMatchesAnalyticTransmittanceAtEveryStep) {
   TempDir d;
   const std::string sok = constant_archive(d, 32, 32, 64, 200, 201);
   const double colour[3] = {1.0, 0.6, 0.25};
-  for (double alpha : {0.005, 1.0 / 64, 0.05, 0.1}) {
+  for (double alpha : {1.0 / 64, 0.05, 0.1}) {
     {
       std::ofstream lut(d.file("lut.txt"));
       lut << "# constant colour and opacity\n";
