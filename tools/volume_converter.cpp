@@ -155,6 +155,7 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   std::array<double, 2> window{0, 1};
   std::optional<ValueHistogram> hist;
   if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
+    SOKUDO_TRY(buffers_fit(depth, 0));  // the pre-pass reads slabs too
     auto h = histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth);
     if (!h) return h.status();
     hist = std::move(*h);
@@ -284,6 +285,26 @@ Status VolumeEngine::add_half(uint32_t t, LayerId parent, uint32_t half, const v
   return complete(t, parent, data.data(), part, sink, exchange);
 }
 
+// The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
+// before allocating, a volume whose slices make those larger than the machine's memory
+// (65536 x 65536 u8 needs 384 GiB), instead of dying of bad_alloc or the OOM killer.
+Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
+  const VolumeInfo& info = r_.info();
+  const unsigned __int128 need =
+      (unsigned __int128)dims0_[0] * dims0_[1] * (2 * depth * dtype_size(info.dtype) + sok::kBrickZ * stored_es);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
+    char b[256];
+    std::snprintf(b, sizeof b,
+                  ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
+                  "32-slice layer), more than this machine's %.1f GiB of memory",
+                  (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
+                  (unsigned long long)depth, double(pages) * double(page) / 1073741824.0);
+    return error(ErrorCode::kUnsupported, info.description + b);
+  }
+  return Status::ok();
+}
+
 Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
   const LodSchedule& S = *schedule_;
   const VolumeInfo& info = r_.info();
@@ -292,22 +313,7 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
   const uint64_t slice = dims0_[0] * dims0_[1];
   const uint64_t z_end = std::min(L1 * sok::kBrickZ, dims0_[2]);
   const uint64_t part_voxels = (z_end - std::min(z_end, L0 * sok::kBrickZ)) * slice * info.timesteps;
-  // The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
-  // before allocating, a volume whose slices make those larger than the machine's memory
-  // (65536 x 65536 u8 needs 384 GiB), instead of dying of bad_alloc or the OOM killer.
-  {
-    const unsigned __int128 need = (unsigned __int128)slice * (2 * depth_ * file_es + sok::kBrickZ * stored_es);
-    const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-    if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
-      char b[256];
-      std::snprintf(b, sizeof b,
-                    ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
-                    "32-slice layer), more than this machine's %.1f GiB of memory",
-                    (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
-                    (unsigned long long)depth_, double(pages) * double(page) / 1073741824.0);
-      return error(ErrorCode::kUnsupported, info.description + b);
-    }
-  }
+  SOKUDO_TRY(buffers_fit(depth_, stored_es));
   if (L0 < L1) {
     std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
     SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end);

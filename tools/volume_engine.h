@@ -79,6 +79,8 @@ class VolumeEngine {
     std::vector<unsigned char> data;  // one layer of the level
     uint32_t children = 0;            // halves present
   };
+  // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
+  Status buffers_fit(uint64_t depth, size_t stored_es) const;
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
   Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
                   HalfExchange* exchange);

@@ -116,12 +116,6 @@ class BoxesInfo : public VolumeReader {
   VolumeInfo info_;
 };
 
-uint8_t box_value(const std::vector<Box>& boxes, uint64_t x, uint64_t y, uint64_t z) {
-  for (const Box& b : boxes)
-    if (x >= b.lo[0] && x < b.hi[0] && y >= b.lo[1] && y < b.hi[1] && z >= b.lo[2] && z < b.hi[2]) return b.value;
-  return 0;
-}
-
 // Writes a volume of `dims` that is zero except in `boxes`, storing exactly the level-0 bricks
 // the boxes touch (values clamp-to-edge past the extent) and, at every coarser level, the bricks
 // over them reduced by max; all other bricks empty. The tables come from the conversion engine.

@@ -339,9 +339,14 @@ TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {
   TempDir d;
   const std::string raw = d.file("wide.raw");
   ASSERT_EQ(test::run_command("truncate -s 34359738368 " + test::shell_quote(raw)).exit_code, 0);
-  auto r = test::run_sokudo({"volume", raw, "--dims", "65536,65536,8", "--dtype", "u8", "-q", "-o", d.file("wide.sok")});
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_NE(r.err.find(raw), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("GiB of conversion buffers"), std::string::npos) << r.err;
-  EXPECT_FALSE(test::file_exists(d.file("wide.sok")));
+  // Native, and a quantized store with an automatic window (a histogram pre-pass reads first).
+  for (const std::vector<std::string>& extra : {std::vector<std::string>{}, std::vector<std::string>{"--store", "u8"}}) {
+    std::vector<std::string> args = {"volume", raw, "--dims", "65536,65536,8", "--dtype", "u8", "-q", "-o", d.file("wide.sok")};
+    args.insert(args.end(), extra.begin(), extra.end());
+    auto r = test::run_sokudo(args);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find(raw), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("GiB of conversion buffers"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("wide.sok")));
+  }
 }
