@@ -3,7 +3,9 @@
 //  - compositing: opacity correction keeps a homogeneous medium within one grey level of the
 //    analytic transmittance for every step from 1/16 to 4 voxels;
 //  - a 60000 x 60000 x 32 volume with a few stored bricks 30000 voxels from the origin: MIP
-//    pixels exact inside and outside each box, no cracks between bricks.
+//    pixels exact inside and outside each box, no cracks between bricks;
+//  - rays 60000 voxels long: samples on voxel centres, nothing skipped;
+//  - spacing from 1e-6 to 1e6: recorded, extracted, and without effect on the pixels.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -271,5 +273,26 @@ TEST(PlayerNumerics, SpacingFromMicroToMegaKeepsMetadataAndPixels) {
     ASSERT_EQ(r.exit_code, 0) << spacing << r.err;
     r = test::run_python("player_images.py", {"mip", d.file("o.raw"), "70", "40", "33", png, "0", "255", "1", "0"});
     EXPECT_EQ(r.exit_code, 0) << spacing << ": " << r.out << r.err;
+  }
+}
+
+// Rays 60000 voxels long (a 64 x 60000 x 32 volume seen along y, both ways; 1875 bricks on each
+// ray, almost all skipped): the MIP equals numpy's max over y exactly at every pixel, so a
+// one-voxel wall 10 voxels before the far end is sampled at its centre and nothing is skipped.
+TEST(PlayerNumerics, SixtyThousandVoxelRaysSampleVoxelCentresAndSkipNothing) {
+  TempDir d;
+  auto r = reference({"long-volume", d.file("l.raw"), "64", "60000", "32"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"volume", d.file("l.raw"), "--dims", "64,60000,32", "--dtype", "u8", "--empty-below", "0", "-o",
+                        d.file("l.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* view : {"+y", "-y"}) {
+    r = play({"--headless", d.file("l.sok"), "--view", view, "--ortho", "--mode", "mip", "--step", "1", "--no-jitter",
+              "--window", "0:255", "--size", "64x32", "--out", d.file("m.png")});
+    ASSERT_EQ(r.exit_code, 0) << view << r.err;
+    // +y looks along +y with x to the left (right = -x); -y with x to the right.
+    r = reference({"mip-y", d.file("l.raw"), "64", "60000", "32", d.file("m.png"), std::string(view) == "+y" ? "1" : "0"});
+    EXPECT_EQ(r.exit_code, 0) << view << ": " << r.out << r.err;
+    std::printf("%s: %s", view, r.out.c_str());
   }
 }

@@ -21,6 +21,12 @@
         agrees exactly; RAW (extract to .raw in RAWDTYPE, x fastest) is within BOUND plus half
         a RAWDTYPE step of SRC's get_fdata() (double), where that is finite in RAWDTYPE, and
         +-Inf where the scaled value overflows it; prints the largest error found
+  numerics_reference.py long-volume OUT.raw X Y Z
+        a u8 volume (x fastest) that is zero except for a few boxes spread along y: a one-voxel
+        wall near the far end, boxes across brick borders, one near the start
+  numerics_reference.py mip-y RAW X Y Z PNG FLIPX
+        an orthographic MIP along y (PNG rows are z, columns x, mirrored when FLIPX is 1) equals
+        numpy's max over y exactly at every pixel (pixel centres on voxel centres)
 Prints a one-line summary; exit status 0 on success, 1 on mismatch.
 """
 import os
@@ -117,6 +123,30 @@ def nifti_scaled_check(src_path, out_path, raw_path, raw_dtype, bound):
     return 0 if not bad.any() and not over.any() else 1
 
 
+def long_volume(out, x, y, z):
+    v = np.zeros((z, y, x), dtype=np.uint8)
+    v[2:30, y - 10, 5:60] = 250                 # a one-voxel wall 10 voxels before the far end
+    v[10:20, y // 2 - 40:y // 2 + 40, 20:44] = 180  # across the y brick borders in the middle
+    v[0:32, 30:34, 0:8] = 120                   # near the start, the full depth
+    v[15, 1000:1001, 62:64] = 200               # one voxel wide in x at the volume's edge
+    v.tofile(out)
+    return 0
+
+
+def mip_y(raw, x, y, z, png, flipx):
+    v = np.fromfile(raw, dtype=np.uint8).reshape(z, y, x)
+    ref = v.max(axis=1).astype(np.int32)
+    if flipx:
+        ref = ref[:, ::-1]
+    img = read_png(png)[:, :, 0]
+    if img.shape != ref.shape:
+        print("shape", img.shape, "!= reference", ref.shape)
+        return 1
+    d = np.abs(img - ref)
+    print("mip-y max_diff=%d pixels_off=%d nonzero_ref=%d" % (d.max(), int((d > 0).sum()), int((ref > 0).sum())))
+    return 0 if d.max() == 0 and (ref > 0).sum() > 0 else 1
+
+
 def main():
     cmd = sys.argv[1]
     if cmd == "transmittance":
@@ -131,6 +161,10 @@ def main():
         return nifti_scaled(sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5]))
     if cmd == "nifti-scaled-check":
         return nifti_scaled_check(sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5], float(sys.argv[6]))
+    if cmd == "long-volume":
+        return long_volume(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]))
+    if cmd == "mip-y":
+        return mip_y(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), sys.argv[6], sys.argv[7] == "1")
     raise SystemExit("unknown command " + cmd)
 
 
