@@ -3,18 +3,14 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <mutex>
 
 namespace sokudo {
 
 namespace {
 
-struct Span {
-  uint64_t begin, end;
-  std::string what;
-};
-
-void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vector<Span>& spans) {
+void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vector<PayloadSpan>& spans) {
   auto v = VolumeView::open(a, object);
   if (!v) {
     rep.problems.push_back(v.status().message());
@@ -53,18 +49,38 @@ void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vect
 
 VerifyReport verify_archive(const Archive& a) {
   VerifyReport rep;
-  std::vector<Span> spans;
+  std::vector<PayloadSpan> spans;
   for (size_t o = 0; o < a.object_count(); ++o) {
     const auto kind = a.object(o).kind;
     if (kind == uint32_t(sok::ObjectKind::kVolume)) verify_volume(a, o, rep, spans);
-    else if (kind == uint32_t(sok::ObjectKind::kMesh)) verify_mesh_object(a, o, rep);
+    else if (kind == uint32_t(sok::ObjectKind::kMesh)) verify_mesh_object(a, o, rep, spans);
     else rep.problems.push_back(a.where("object '" + a.object_name(o) + "' has unknown kind"));
   }
-  std::sort(spans.begin(), spans.end(), [](const Span& x, const Span& y) { return x.begin < y.begin; });
-  for (size_t i = 1; i < spans.size(); ++i) {
-    if (spans[i].begin < spans[i - 1].end) {
-      rep.problems.push_back(a.where(spans[i].what + " payload overlaps " + spans[i - 1].what));
+  // Tables share the payload area (they are written between an object's payloads).
+  for (uint32_t i = 0; i < a.sections().size(); ++i) {
+    const auto& sec = a.sections()[i];
+    spans.push_back({sec.offset, sec.offset + sec.size, "table section " + std::to_string(i)});
+  }
+  // Every range inside the payload area (after the header, before the table of contents) and
+  // disjoint from all others: after sorting by start, a range overlaps an earlier one exactly
+  // when it starts before the largest end seen so far.
+  const uint64_t limit = a.header().toc_offset;
+  std::erase_if(spans, [](const PayloadSpan& s) { return s.end == s.begin; });
+  std::sort(spans.begin(), spans.end(), [](const PayloadSpan& x, const PayloadSpan& y) {
+    return x.begin < y.begin || (x.begin == y.begin && x.end < y.end);
+  });
+  size_t reach = SIZE_MAX;  // the span with the largest end so far
+  for (size_t i = 0; i < spans.size(); ++i) {
+    const auto& s = spans[i];
+    if (s.begin < sizeof(sok::FileHeader) || s.end < s.begin || !range_ok(s.begin, s.end - s.begin, limit)) {
+      rep.problems.push_back(a.where(s.what + " payload [" + std::to_string(s.begin) + ", " + std::to_string(s.end) +
+                                     ") lies outside the payload area [" + std::to_string(sizeof(sok::FileHeader)) + ", " +
+                                     std::to_string(limit) + ")"));
     }
+    if (reach != SIZE_MAX && s.begin < spans[reach].end) {
+      rep.problems.push_back(a.where(s.what + " payload overlaps " + spans[reach].what));
+    }
+    if (reach == SIZE_MAX || s.end > spans[reach].end) reach = i;
   }
   return rep;
 }

@@ -1,5 +1,6 @@
-// Deep verification of an archive: every payload checksum, every brick decoded, payload ranges
-// disjoint, mesh tables in range. Used by `sokudo verify` and by batch --resume.
+// Deep verification of an archive: every payload checksum, every brick and mesh page decoded,
+// every payload range (volume bricks, mesh pages) and table section inside the payload area and
+// disjoint from every other, mesh tables in range. Used by `sokudo verify` and by batch --resume.
 #pragma once
 
 #include <string>
@@ -15,8 +16,14 @@ struct VerifyReport {
   bool ok() const { return problems.empty(); }
 };
 
+// A byte range of the file that one payload or table occupies, for the overlap check.
+struct PayloadSpan {
+  uint64_t begin, end;
+  std::string what;
+};
+
 VerifyReport verify_archive(const Archive& archive);
-// Mesh objects (tools/mesh_verify.cpp).
-void verify_mesh_object(const Archive& archive, size_t object, VerifyReport& report);
+// Mesh objects (tools/mesh_verify.cpp): appends every page's payload range to `spans`.
+void verify_mesh_object(const Archive& archive, size_t object, VerifyReport& report, std::vector<PayloadSpan>& spans);
 
 }  // namespace sokudo

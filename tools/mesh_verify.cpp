@@ -1,6 +1,7 @@
 // Mesh objects in `sokudo verify`: the tables (MeshView::open checks strides, counts, ranges and
 // limits), then every page decoded with its checksum and every local index checked, every
-// meshlet sphere checked against its decoded vertices.
+// meshlet sphere checked against its decoded vertices; every page's payload range goes to the
+// archive-wide overlap check (tools/archive_verify.cpp).
 #include <cmath>
 
 #include "formats/mesh_format.h"
@@ -8,7 +9,7 @@
 
 namespace sokudo {
 
-void verify_mesh_object(const Archive& a, size_t object, VerifyReport& rep) {
+void verify_mesh_object(const Archive& a, size_t object, VerifyReport& rep, std::vector<PayloadSpan>& spans) {
   auto v = MeshView::open(a, object);
   if (!v) {
     rep.problems.push_back(v.status().message());
@@ -17,12 +18,13 @@ void verify_mesh_object(const Archive& a, size_t object, VerifyReport& rep) {
   DecodedPage page;
   const std::string name = "mesh '" + a.object_name(object) + "'";
   for (uint32_t g = 0; g < v->pages().size(); ++g) {
+    const auto& pg = v->pages()[g];
+    spans.push_back({pg.offset, pg.offset + pg.stored_size, name + " page " + std::to_string(g)});
     Status s = v->decode_page(g, page, true);
     if (!s.is_ok()) {
       rep.problems.push_back(s.message());
       continue;
     }
-    const auto& pg = v->pages()[g];
     rep.payload_bytes += pg.stored_size;
     ++rep.bricks_checked;
     for (uint32_t m = pg.first_meshlet; m < pg.first_meshlet + pg.meshlet_count; ++m) {

@@ -15,6 +15,7 @@
 #include "formats/archive_reader.h"
 #include "formats/brick_codec.h"
 #include "formats/checksum.h"
+#include "formats/mesh_format.h"
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 
@@ -281,6 +282,91 @@ TEST(DamagedArchive, OverlappingPayloadsAreListedByVerify) {
   auto r = test::run_sokudo({"verify", path});
   EXPECT_EQ(r.exit_code, 3) << r.err;
   EXPECT_NE(r.err.find("overlaps"), std::string::npos) << r.err;
+}
+
+// A volume archive with a mesh appended (the bunny: many pages), or "" without the shared data.
+std::string make_volume_and_mesh_archive(const TempDir& d) {
+  const std::string bunny = test::shared_data("meshes/glmark2_bunny.obj");
+  if (bunny.empty()) return "";
+  const std::string path = make_volume_archive(d);
+  auto r = test::run_sokudo({"mesh", bunny, "-o", path, "--append", "-q"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(test::run_sokudo({"verify", "-q", path}).exit_code, 0);
+  return path;
+}
+
+uint32_t mesh_pages_section(const test::ArchiveBytes& a) {
+  const auto s = a.sections_of_type(uint32_t(sok::MeshSection::kMeshPages));
+  EXPECT_EQ(s.size(), 1u);
+  return s.empty() ? 0 : s[0];
+}
+
+TEST(DamagedArchive, MeshPageOverlappingABrickIsListedByVerify) {
+  TempDir d;
+  const std::string path = make_volume_and_mesh_archive(d);
+  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  auto a = test::load_archive(path);
+  const auto [bs, bi] = first_stored(a);
+  const auto brick = a.brick(bs, bi);
+  const uint32_t ps = mesh_pages_section(a);
+  ASSERT_GE(a.section(ps).count, 3u);
+  // Page 2 now starts inside the brick's payload; its size keeps it inside the payload area.
+  auto page = a.record<sok::MeshPageRecord>(ps, 2);
+  page.offset = brick.offset;
+  a.set_record(ps, 2, page);
+  a.rehash();
+  test::save_archive(path, a);
+  auto r = test::run_sokudo({"verify", path});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("overlaps"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("mesh 'mesh' page 2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("level 0 brick " + std::to_string(bi)), std::string::npos) << r.err;
+}
+
+TEST(DamagedArchive, MeshPagesSharingAPayloadAreListedByVerify) {
+  TempDir d;
+  const std::string path = make_volume_and_mesh_archive(d);
+  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  auto a = test::load_archive(path);
+  const uint32_t ps = mesh_pages_section(a);
+  ASSERT_GE(a.section(ps).count, 3u);
+  // Page 2 aliases page 1's payload exactly (checksum and layout too): it still decodes, so only
+  // the overlap check can tell.
+  const auto one = a.record<sok::MeshPageRecord>(ps, 1);
+  auto two = a.record<sok::MeshPageRecord>(ps, 2);
+  two.offset = one.offset;
+  two.stored_size = one.stored_size;
+  two.checksum = one.checksum;
+  a.set_record(ps, 2, two);
+  a.rehash();
+  test::save_archive(path, a);
+  auto r = test::run_sokudo({"verify", path});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("mesh 'mesh' page 2 payload overlaps mesh 'mesh' page 1"), std::string::npos) << r.err;
+}
+
+TEST(DamagedArchive, MeshPageOverlappingATableIsListedByVerify) {
+  TempDir d;
+  const std::string path = make_volume_and_mesh_archive(d);
+  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  auto a = test::load_archive(path);
+  const uint32_t ps = mesh_pages_section(a);
+  // The last page (written just before the tables) moved to the payload boundary below the page
+  // table and stretched over the table's first records.
+  const uint64_t last = a.section(ps).count - 1;
+  auto page = a.record<sok::MeshPageRecord>(ps, last);
+  const uint64_t table = a.section(ps).offset;
+  page.offset = table / sok::kPayloadAlignment * sok::kPayloadAlignment;
+  page.stored_size = uint32_t(table + 64 - page.offset);
+  ASSERT_LE(table + 64, a.header().toc_offset);
+  a.set_record(ps, last, page);
+  a.rehash();
+  test::save_archive(path, a);
+  auto r = test::run_sokudo({"verify", path});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("overlaps"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("table section"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("mesh 'mesh' page " + std::to_string(last)), std::string::npos) << r.err;
 }
 
 TEST(DamagedArchive, ZstdFramesThatLieAboutTheirSizeAreRefused) {

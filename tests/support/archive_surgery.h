@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,17 @@ struct ArchiveBytes {
   // Brick entry `index` of the directory in section `section`.
   sok::BrickEntry brick(uint32_t section, uint64_t index) const;
   void set_brick(uint32_t section, uint64_t index, const sok::BrickEntry& e);
+  // Record `index` of a section holding fixed-size records of type T (mesh pages, meshlets).
+  template <typename T>
+  T record(uint32_t section, uint64_t index) const {
+    T r;
+    std::memcpy(&r, bytes.data() + this->section(section).offset + index * sizeof r, sizeof r);
+    return r;
+  }
+  template <typename T>
+  void set_record(uint32_t section, uint64_t index, const T& r) {
+    std::memcpy(bytes.data() + this->section(section).offset + index * sizeof r, &r, sizeof r);
+  }
   // Sections of a type, in file order.
   std::vector<uint32_t> sections_of_type(uint32_t type) const;
   // Recomputes section checksums, then the table of contents' and the header's.
