@@ -33,7 +33,7 @@ Status read_obj(const std::string& path, const std::string& stem, MeshInput& mes
   std::vector<uint32_t> poly;
   std::vector<float> poly_pos;              // positions of the polygon's corners (for triangulation)
   std::vector<uint32_t> local, tri;
-  uint64_t line_no = 0;
+  uint64_t line_no = 0, faces = 0;  // faces of this file (mesh may hold earlier inputs' already)
   std::string_view line;
   auto fail = [&](const std::string& why) { return error(ErrorCode::kFormat, path + ":" + std::to_string(line_no) + ": " + why); };
   auto resolve = [&](std::string_view t, size_t count, const char* what, uint32_t& out) -> Status {
@@ -110,7 +110,7 @@ Status read_obj(const std::string& path, const std::string& stem, MeshInput& mes
       poly.push_back(out);
     }
     if (poly.size() < 3) return fail("face with " + std::to_string(poly.size()) + " vertices (needs at least 3)");
-    ++mesh.polygons;
+    ++faces;
     if (mesh.parts.size() == first_part || mesh.parts.back().name != group) {
       if (mesh.parts.size() > first_part && mesh.parts.back().triangle_count == 0) mesh.parts.back().name = group;
       else mesh.parts.push_back({group, mesh.triangles.size() / 3, 0});
@@ -139,10 +139,11 @@ Status read_obj(const std::string& path, const std::string& stem, MeshInput& mes
   // Files without normals next to files with them: NaN marks the ones the converter computes.
   if (!mesh.normals.empty()) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
   if (mesh.parts.size() == first_part) mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
+  mesh.polygons += faces;
   mesh.bytes_read += in.position();
   mesh.format = mesh.format.empty() ? "obj" : mesh.format;
   mesh.description = "OBJ, " + std::to_string(v.size() / 3) + " vertices" + (with_normals ? ", " + std::to_string(vn.size() / 3) + " normals" : "") +
-                     ", " + std::to_string(mesh.polygons) + " faces";
+                     ", " + std::to_string(faces) + " faces";
   return Status::ok();
 }
 

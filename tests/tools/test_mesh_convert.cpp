@@ -250,6 +250,29 @@ TEST(MeshConvert, SeveralInputsArePartsAndAppendKeepsVolumes) {
   ASSERT_EQ(test::run_sokudo({"verify", "-q", d.file("a.sok")}).exit_code, 0);
 }
 
+TEST(MeshConvert, SummaryCountsFacesPerInputWithSeveralInputs) {
+  TempDir d;
+  // One quad (1 face, 2 triangles), then a fan of 3 triangles, then an ASCII STL with 2 facets.
+  write_text(d.file("a.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
+  write_text(d.file("b.obj"), "v 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\nv 0.5 2 1\nf 1 2 3\nf 1 3 4\nf 4 3 5\n");
+  write_text(d.file("c.stl"),
+             "solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 2\nvertex 1 0 2\nvertex 0 1 2\nendloop\nendfacet\n"
+             "facet normal 0 0 1\nouter loop\nvertex 1 0 2\nvertex 1 1 2\nvertex 0 1 2\nendloop\nendfacet\nendsolid c\n");
+  auto r = test::run_sokudo({"mesh", d.file("a.obj"), d.file("b.obj"), d.file("c.stl"), "-o", d.file("m.sok")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("input       OBJ, 4 vertices, 1 faces\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("input       OBJ, 5 vertices, 3 faces\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("input       STL ascii, 1 solid, 2 facets\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("triangles   7 stored of 7 read (6 faces); 0 degenerate dropped"), std::string::npos) << r.out;
+  // The same files the other way round: each input still reports its own faces.
+  r = test::run_sokudo({"mesh", d.file("b.obj"), d.file("a.obj"), "-o", d.file("n.sok")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("input       OBJ, 5 vertices, 3 faces\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("input       OBJ, 4 vertices, 1 faces\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(4 faces)"), std::string::npos) << r.out;
+  EXPECT_EQ(mesh_info(d.file("m.sok"))["parts"].get<int>(), 3);
+}
+
 TEST(MeshConvert, WeldsWithinToleranceAndCountsDegenerates) {
   TempDir d;
   // Two triangles sharing an edge whose corners differ by 1e-5, plus a sliver with a repeated corner.
