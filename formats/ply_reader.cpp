@@ -2,6 +2,7 @@
 // compressed or not. The vertex element's x, y, z (any numeric type) and optional nx, ny, nz
 // are used, other properties skipped; the face element's vertex_indices (or vertex_index) list
 // of any length is triangulated, other face properties skipped; other elements are skipped.
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -169,6 +170,9 @@ Status read_ply(const std::string& path, const std::string& stem, MeshInput& mes
       if (!have_vertices) return fail("face element comes before the vertex element");
       have_faces = true;
       mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
+      // One triangle per face as a first guess (saves the copies of doubling growth, which
+      // would briefly hold 1.5x the index array); capped so a header cannot claim the memory.
+      mesh.triangles.reserve(mesh.triangles.size() + size_t(std::min<uint64_t>(e.count, uint64_t(1) << 28)) * 3);
     }
     // Fixed record size when no list property: lets binary reads take whole records.
     for (uint64_t i = 0; i < e.count; ++i) {

@@ -210,15 +210,17 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
   s.input_triangles = mesh.triangles.size() / 3;
   s.polygons = mesh.polygons;
   // Weld the ranges that share nothing.
-  std::vector<uint32_t> remap;
-  for (const auto& [b, e] : mesh.weld_ranges) {
-    s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i < r.end(); ++i) {
-        const uint32_t v = mesh.triangles[i];
-        if (v >= b && v < e) mesh.triangles[i] = remap[v - b];
-      }
-    });
+  {
+    std::vector<uint32_t> remap;
+    for (const auto& [b, e] : mesh.weld_ranges) {
+      s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap);
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+          const uint32_t v = mesh.triangles[i];
+          if (v >= b && v < e) mesh.triangles[i] = remap[v - b];
+        }
+      });
+    }
   }
   // Drop degenerate triangles, part by part (stable).
   size_t out = 0;
@@ -243,19 +245,48 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
   mesh.triangles.shrink_to_fit();
   std::erase_if(mesh.parts, [](const MeshInput::Part& p) { return p.triangle_count == 0; });
   s.triangles = out;
+  // Keep only the vertices the remaining triangles use, in their order: STL corners welded away
+  // (five of six on a closed surface) and vertices of dropped triangles would otherwise cost
+  // their positions, normals and the clusterizer's per-vertex tables for nothing.
+  const size_t nv_in = mesh.positions.size() / 3;
+  const bool had_normals = !mesh.normals.empty();
+  {
+    std::vector<uint32_t> renumber(nv_in, 0);
+    for (uint32_t v : mesh.triangles) renumber[v] = 1;
+    uint32_t next = 0;
+    for (size_t v = 0; v < nv_in; ++v) {
+      if (!renumber[v]) continue;
+      if (next != v) {
+        std::memcpy(&mesh.positions[size_t(next) * 3], &mesh.positions[v * 3], 12);
+        if (had_normals) std::memcpy(&mesh.normals[size_t(next) * 3], &mesh.normals[v * 3], 12);
+      }
+      renumber[v] = next++;
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i < r.end(); ++i) mesh.triangles[i] = renumber[mesh.triangles[i]];
+    });
+    mesh.positions.resize(size_t(next) * 3);
+    mesh.positions.shrink_to_fit();
+    if (had_normals) {
+      mesh.normals.resize(size_t(next) * 3);
+      mesh.normals.shrink_to_fit();
+    }
+    mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
+    s.vertices = next;
+  }
   // Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
   const size_t nv = mesh.positions.size() / 3;
-  const bool from_file = !mesh.normals.empty();
+  const bool from_file = had_normals;
   bool any_missing = !from_file;
   if (from_file) {
     for (size_t i = 0; i < mesh.normals.size() && !any_missing; ++i) any_missing = std::isnan(mesh.normals[i]);
   }
-  std::vector<uint8_t> used(nv, 0);
-  for (uint32_t v : mesh.triangles) used[v] = 1;
-  s.vertices = 0;
-  for (uint8_t u : used) s.vertices += u;
   if (any_missing) {
-    std::vector<float> acc(nv * 3, 0.f);
+    // Without file normals the sums go straight into the normals (no second array).
+    std::vector<float> acc_own;
+    if (from_file) acc_own.assign(nv * 3, 0.f);
+    else mesh.normals.assign(nv * 3, 0.f);
+    float* acc = from_file ? acc_own.data() : mesh.normals.data();
     for (size_t t = 0; t < out; ++t) {
       const uint32_t* tri = &mesh.triangles[t * 3];
       const float* a = &mesh.positions[size_t(tri[0]) * 3];
@@ -266,11 +297,10 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
       for (int k = 0; k < 3; ++k)
         for (int q = 0; q < 3; ++q) acc[size_t(tri[k]) * 3 + q] += n[q];
     }
-    if (!from_file) mesh.normals.assign(nv * 3, 0.f);
     for (size_t v = 0; v < nv; ++v) {
       float* n = &mesh.normals[v * 3];
       if (from_file && !std::isnan(n[0])) continue;
-      const float* a = &acc[v * 3];
+      const float a[3] = {acc[v * 3], acc[v * 3 + 1], acc[v * 3 + 2]};  // may alias n
       const float l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
       for (int q = 0; q < 3; ++q) n[q] = l > 0 && std::isfinite(l) ? a[q] / l : (q == 2 ? 1.f : 0.f);
     }
@@ -314,6 +344,7 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
   const uint32_t page_budget = sok::kMeshPageBytes;
   tbb::enumerable_thread_specific<PageWorker> workers([&] { return PageWorker(o.codec, o.zstd_level); });
   const size_t nv = mesh.positions.size() / 3;
+  std::vector<uint32_t> part_mark(nv, 0);  // per vertex: 1 + the last part that counted it
 
   for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) {
     const auto& part = mesh.parts[pi];
@@ -354,11 +385,17 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
     pr.first_meshlet = uint32_t(meshlets.size());
     pr.meshlet_count = uint32_t(refs.size());
     pr.triangle_count = part.triangle_count;
-    {
-      std::vector<uint32_t> verts(mesh.triangles.begin() + part.first_triangle * 3,
-                                  mesh.triangles.begin() + (part.first_triangle + part.triangle_count) * 3);
-      std::sort(verts.begin(), verts.end());
-      pr.vertex_count = uint64_t(std::unique(verts.begin(), verts.end()) - verts.begin());
+    {  // distinct vertices of the part: one pass marking them with the part's number
+      const uint32_t mark = pi + 1;
+      uint64_t count = 0;
+      for (uint64_t i = part.first_triangle * 3; i < (part.first_triangle + part.triangle_count) * 3; ++i) {
+        const uint32_t v = mesh.triangles[i];
+        if (part_mark[v] != mark) {
+          part_mark[v] = mark;
+          ++count;
+        }
+      }
+      pr.vertex_count = count;
     }
     double plo[3] = {INFINITY, INFINITY, INFINITY}, phi[3] = {-INFINITY, -INFINITY, -INFINITY};
     std::vector<AssembledPage> batch;

@@ -31,10 +31,14 @@ uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t e
                        std::vector<uint32_t>& remap) {
   const uint64_t n = end - begin;
   remap.resize(n);
-  // Exact pass: open addressing on the coordinate bits.
-  uint64_t cap = 16;
-  while (cap < n * 2) cap <<= 1;
+  // Exact pass: open addressing on the coordinate bits. The table holds representatives only
+  // and grows (load <= 1/2) as they come: a closed STL surface has about one representative per
+  // six corners, so sizing it for every corner would cost 8 bytes per corner for nothing.
+  uint64_t cap = 1 << 12, stored = 0;
   std::vector<uint32_t> table(cap, UINT32_MAX);
+  auto slot_of = [&](const float* p) {
+    return hash3(bits_of(p[0]), bits_of(p[1]), bits_of(p[2])) & (cap - 1);
+  };
   uint64_t merged = 0;
   for (uint64_t i = 0; i < n; ++i) {
     const float* p = &pos[(begin + i) * 3];
@@ -45,6 +49,17 @@ uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t e
       if (e == UINT32_MAX) {
         table[h] = uint32_t(begin + i);
         remap[i] = uint32_t(begin + i);
+        if (++stored * 2 > cap) {
+          std::vector<uint32_t> old(cap * 2, UINT32_MAX);
+          old.swap(table);
+          cap *= 2;
+          for (uint32_t r : old) {
+            if (r == UINT32_MAX) continue;
+            uint64_t k = slot_of(&pos[size_t(r) * 3]);
+            while (table[k] != UINT32_MAX) k = (k + 1) & (cap - 1);
+            table[k] = r;
+          }
+        }
         break;
       }
       const float* q = &pos[size_t(e) * 3];
