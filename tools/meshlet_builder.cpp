@@ -1,9 +1,8 @@
 // Sources: meshoptimizer 0.18 (Kapoulkine; meshopt_buildMeshlets, meshopt_computeMeshletBounds,
-// src/clusterizer.cpp), G. Wihlidal, "Optimizing the Graphics Pipeline with Compute", GDC 2016
+// src/clusterizer.cpp), E. Welzl, "Smallest enclosing disks (balls and ellipsoids)" (1991), G. Wihlidal, "Optimizing the Graphics Pipeline with Compute", GDC 2016
 // (cluster cone culling), niagara (Kapoulkine; meshlet cone / sphere culling in mesh shaders).
 #include "tools/meshlet_builder.h"
 
-#include <meshoptimizer.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -13,7 +12,6 @@
 #include <atomic>
 #include <cassert>
 #include <cmath>
-#include <numeric>
 
 namespace sokudo {
 
@@ -159,10 +157,24 @@ struct Scratch {
   std::vector<float> pos;               // local positions
   std::vector<uint32_t> idx;            // local indices of the chunk
   // Clusterizer state, per local vertex / triangle.
-  std::vector<uint32_t> adj_offset, adj, live, vstamp, tstamp;
+  std::vector<uint32_t> adj_offset, adj, live, vstamp;
   std::vector<uint8_t> vslot, used;
   std::vector<float> cone;              // per triangle: centroid xyz, unit normal xyz
-  std::vector<uint32_t> frontier, mverts;
+  // Per triangle, kept up to date as vertices join the current meshlet (so scoring a candidate
+  // reads one record instead of its three vertices' states).
+  struct TriState {
+    uint32_t stamp;    // meshlet that last met the triangle
+    uint8_t in;        // its vertices in that meshlet
+    uint8_t dangling;  // one of its vertices has no other unused triangle
+    uint8_t used;      // in a meshlet already (a copy of Scratch::used, read with the rest)
+  };
+  std::vector<TriState> tri;
+  // Candidates: unused triangles touching the meshlet, with their centroid and normal inline.
+  struct Candidate {
+    float c[3], n[3];
+    uint32_t t;
+  };
+  std::vector<Candidate> frontier;
 };
 
 // Greedy meshlet growth after meshoptimizer 0.18's meshopt_buildMeshlets: the next triangle is the
@@ -205,11 +217,15 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   }
   const float expected_radius = std::max(1e-30f, float(std::sqrt(area_sum / std::max<uint32_t>(T, 1) * o.max_triangles) * 0.5));
   const float cw = o.cone_weight;
+  const float distance_weight = (1.f - cw) / expected_radius;
   s.used.assign(T, 0);
   s.kd.init(s.cone.data(), s.used.data(), T);
   s.vstamp.assign(V, UINT32_MAX);
   s.vslot.resize(V);
-  s.tstamp.assign(T, UINT32_MAX);
+  s.tri.assign(T, Scratch::TriState{UINT32_MAX, 0, 0, 0});
+  for (uint32_t v = 0; v < V; ++v) {
+    if (s.live[v] == 1) s.tri[s.adj[s.adj_offset[v]]].dangling = 1;
+  }
   s.frontier.clear();
 
   uint32_t id = 0;  // current meshlet's stamp
@@ -226,6 +242,7 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   };
   auto add = [&](uint32_t t) {
     s.used[t] = 1;
+    s.tri[t].used = 1;
     s.kd.remove(t);
     ++emitted;
     for (int k = 0; k < 3; ++k) {
@@ -236,13 +253,26 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
         out.vertices.push_back(s.globals[v]);
         for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
           const uint32_t u = s.adj[j];
-          if (!s.used[u] && s.tstamp[u] != id) {
-            s.tstamp[u] = id;
-            s.frontier.push_back(u);
+          if (s.used[u]) continue;
+          auto& st = s.tri[u];
+          if (st.stamp != id) {
+            st.stamp = id;
+            st.in = 1;
+            const float* q = &s.cone[size_t(u) * 6];
+            s.frontier.push_back({{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, u});
+          } else {
+            ++st.in;
           }
         }
       }
-      --s.live[v];
+      if (--s.live[v] == 1) {  // the one unused triangle left at v now dangles
+        for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
+          if (!s.used[s.adj[j]]) {
+            s.tri[s.adj[j]].dangling = 1;
+            break;
+          }
+        }
+      }
       out.triangles.push_back(s.vslot[v]);
     }
     ++cur.triangle_count;
@@ -269,26 +299,23 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
     uint32_t best = UINT32_MAX, best_extra = 5, best_new = 0;
     float best_score = INFINITY;
     for (size_t i = 0; i < s.frontier.size();) {
-      const uint32_t t = s.frontier[i];
-      if (s.used[t]) {
+      const Scratch::Candidate& e = s.frontier[i];
+      const uint32_t t = e.t;
+      const Scratch::TriState st = s.tri[t];
+      if (st.used) {
         s.frontier[i] = s.frontier.back();
         s.frontier.pop_back();
         continue;
       }
       ++i;
-      const uint32_t* tri = &s.idx[size_t(t) * 3];
-      const uint32_t fresh = (s.vstamp[tri[0]] != id) + (s.vstamp[tri[1]] != id) + (s.vstamp[tri[2]] != id);
-      uint32_t extra = fresh;
-      if (extra != 0) {
-        if (s.live[tri[0]] == 1 || s.live[tri[1]] == 1 || s.live[tri[2]] == 1) extra = 0;
-        ++extra;
-      }
+      const uint32_t fresh = 3u - st.in;
+      // Priority first (meshopt's): no new vertex, then a dangling triangle, then fewest new.
+      const uint32_t extra = fresh == 0 ? 0 : st.dangling ? 1 : fresh + 1;
       if (extra > best_extra) continue;
-      const float* q = &s.cone[size_t(t) * 6];
-      const float dx = q[0] - cx, dy = q[1] - cy, dz = q[2] - cz;
-      const float spread = q[3] * ax + q[4] * ay + q[5] * az;
+      const float dx = e.c[0] - cx, dy = e.c[1] - cy, dz = e.c[2] - cz;
+      const float spread = e.n[0] * ax + e.n[1] * ay + e.n[2] * az;
       const float conef = std::max(1.f - spread * cw, 1e-3f);
-      const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) / expected_radius * (1.f - cw)) * conef;
+      const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) * distance_weight) * conef;
       if (extra < best_extra || score < best_score) {
         best = t;
         best_extra = extra;
@@ -370,6 +397,164 @@ void cluster_chunk(const float* positions, const uint32_t* indices, TriRef* refs
   for (uint32_t v : s.globals) s.stamp[v] = UINT32_MAX;
 }
 
+// Smallest enclosing sphere of a meshlet's vertices: Welzl's move-to-front recursion (Welzl,
+// "Smallest enclosing disks (balls and ellipsoids)", 1991; the move-to-front form of Gaertner,
+// "Fast and robust smallest enclosing balls", ESA 1999), in double. Flat and straight meshlets
+// (CAD faces) make the support sets degenerate; those fall back to a smaller support set. The
+// caller recomputes the radius exactly around the centre this returns, so a rounding error here
+// can only make a sphere less tight, never too small.
+class MinSphere {
+ public:
+  // Returns the squared radius; `c` gets the centre.
+  double run(const float* verts, uint32_t n, double c[3]) {
+    pts_.resize(n);
+    order_.resize(n);
+    for (uint32_t i = 0; i < n; ++i) {
+      for (int a = 0; a < 3; ++a) pts_[i][a] = verts[i * 3 + a];
+      order_[i] = i;
+    }
+    // A fixed shuffle: the expected linear time of move-to-front assumes no adversarial order
+    // (meshlet vertices come in growth order), and a fixed seed keeps archives reproducible.
+    uint32_t rng = 0x9e3779b9u ^ n;
+    for (uint32_t i = n; i > 1; --i) {
+      rng = rng * 1664525u + 1013904223u;
+      std::swap(order_[i - 1], order_[(rng >> 8) % i]);
+    }
+    // Tolerance for "inside": relative to the points' extent, well above double rounding.
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (const auto& p : pts_)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], p[a]);
+        hi[a] = std::max(hi[a], p[a]);
+      }
+    const double ext = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    eps2_ = ext * ext * 1e-12;
+    support_count_ = 0;
+    mtf(n);
+    for (int a = 0; a < 3; ++a) c[a] = ball_.c[a];
+    return ball_.r2;
+  }
+
+ private:
+  struct Ball {
+    double c[3];
+    double r2;  // < 0: empty
+  };
+  using P = std::array<double, 3>;
+
+  static double dist2(const P& p, const double* c) {
+    const double x = p[0] - c[0], y = p[1] - c[1], z = p[2] - c[2];
+    return x * x + y * y + z * z;
+  }
+  bool inside(const Ball& b, const P& p) const { return b.r2 >= 0 && dist2(p, b.c) <= b.r2 + eps2_; }
+  static Ball diametral(const P& a, const P& b) {
+    Ball r;
+    for (int k = 0; k < 3; ++k) r.c[k] = 0.5 * (a[k] + b[k]);
+    r.r2 = dist2(a, r.c);
+    return r;
+  }
+  // The smallest of the given balls that holds every point of `s`, else the largest.
+  Ball best_of(const Ball* cand, int count, const P* const* s, int m) const {
+    int best = -1, largest = 0;
+    for (int i = 0; i < count; ++i) {
+      if (cand[i].r2 > cand[largest].r2) largest = i;
+      bool ok = true;
+      for (int j = 0; j < m && ok; ++j) ok = inside(cand[i], *s[j]);
+      if (ok && (best < 0 || cand[i].r2 < cand[best].r2)) best = i;
+    }
+    return cand[best >= 0 ? best : largest];
+  }
+  Ball from_support() const { return ball_of(support_, support_count_); }
+  // Circumscribed ball of points ids[0, count) (all on its boundary).
+  Ball ball_of(const uint32_t* ids, int count) const {
+    const P* s[4];
+    for (int i = 0; i < count; ++i) s[i] = &pts_[ids[i]];
+    Ball b{};
+    switch (count) {
+      case 0:
+        b.r2 = -1;
+        return b;
+      case 1:
+        for (int k = 0; k < 3; ++k) b.c[k] = (*s[0])[k];
+        b.r2 = 0;
+        return b;
+      case 2:
+        return diametral(*s[0], *s[1]);
+      case 3: {
+        const P &a = *s[0], &p = *s[1], &q = *s[2];
+        const double u[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]}, v[3] = {q[0] - a[0], q[1] - a[1], q[2] - a[2]};
+        const double w[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+        const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+        const double u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2], v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        if (!(w2 > 1e-20 * u2 * v2)) {  // collinear: the widest pair
+          const Ball c[3] = {diametral(a, p), diametral(a, q), diametral(p, q)};
+          return best_of(c, 3, s, 3);
+        }
+        // centre = a + (|u|^2 (v x w) + |v|^2 (w x u)) / (2 |w|^2)
+        const double vw[3] = {v[1] * w[2] - v[2] * w[1], v[2] * w[0] - v[0] * w[2], v[0] * w[1] - v[1] * w[0]};
+        const double wu[3] = {w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0]};
+        for (int k = 0; k < 3; ++k) b.c[k] = a[k] + (u2 * vw[k] + v2 * wu[k]) / (2 * w2);
+        b.r2 = std::max({dist2(a, b.c), dist2(p, b.c), dist2(q, b.c)});
+        return b;
+      }
+      default: {
+        const P &a = *s[0], &p = *s[1], &q = *s[2], &r = *s[3];
+        const double m[3][3] = {{p[0] - a[0], p[1] - a[1], p[2] - a[2]},
+                                {q[0] - a[0], q[1] - a[1], q[2] - a[2]},
+                                {r[0] - a[0], r[1] - a[1], r[2] - a[2]}};
+        const double rhs[3] = {0.5 * (m[0][0] * m[0][0] + m[0][1] * m[0][1] + m[0][2] * m[0][2]),
+                               0.5 * (m[1][0] * m[1][0] + m[1][1] * m[1][1] + m[1][2] * m[1][2]),
+                               0.5 * (m[2][0] * m[2][0] + m[2][1] * m[2][1] + m[2][2] * m[2][2])};
+        const double c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1], c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2],
+                     c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+        const double det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+        const double lengths = std::sqrt(8 * rhs[0] * rhs[1] * rhs[2]);  // |m0| |m1| |m2|
+        if (!(std::fabs(det) > 1e-9 * lengths)) {  // coplanar: the best ball of three
+          Ball c[4];
+          for (int drop = 0; drop < 4; ++drop) {
+            uint32_t sub[3];
+            int k = 0;
+            for (int i = 0; i < 4; ++i)
+              if (i != drop) sub[k++] = ids[i];
+            c[drop] = ball_of(sub, 3);
+          }
+          return best_of(c, 4, s, 4);
+        }
+        // Cramer's rule on m x = rhs.
+        const double x0 = (rhs[0] * c00 + rhs[1] * (m[0][2] * m[2][1] - m[0][1] * m[2][2]) + rhs[2] * (m[0][1] * m[1][2] - m[0][2] * m[1][1])) / det;
+        const double x1 = (rhs[0] * c01 + rhs[1] * (m[0][0] * m[2][2] - m[0][2] * m[2][0]) + rhs[2] * (m[0][2] * m[1][0] - m[0][0] * m[1][2])) / det;
+        const double x2 = (rhs[0] * c02 + rhs[1] * (m[0][1] * m[2][0] - m[0][0] * m[2][1]) + rhs[2] * (m[0][0] * m[1][1] - m[0][1] * m[1][0])) / det;
+        b.c[0] = a[0] + x0;
+        b.c[1] = a[1] + x1;
+        b.c[2] = a[2] + x2;
+        b.r2 = std::max({dist2(a, b.c), dist2(p, b.c), dist2(q, b.c), dist2(r, b.c)});
+        return b;
+      }
+    }
+  }
+  // The smallest ball of order_[0, end) with the current support on its boundary.
+  void mtf(uint32_t end) {
+    ball_ = from_support();
+    if (support_count_ == 4) return;
+    for (uint32_t i = 0; i < end; ++i) {
+      const uint32_t id = order_[i];
+      if (inside(ball_, pts_[id])) continue;
+      support_[support_count_++] = id;
+      mtf(i);
+      --support_count_;
+      // Move to front: points that were outside once are likely support points.
+      std::rotate(order_.begin(), order_.begin() + i, order_.begin() + i + 1);
+    }
+  }
+
+  std::vector<P> pts_;
+  std::vector<uint32_t> order_;
+  uint32_t support_[4] = {0, 0, 0, 0};
+  int support_count_ = 0;
+  double eps2_ = 0;
+  Ball ball_{};
+};
+
 }  // namespace
 
 std::vector<MeshletChunk> build_meshlets(const float* positions, size_t vertex_count, std::span<const uint32_t> indices,
@@ -409,17 +594,9 @@ std::vector<MeshletChunk> build_meshlets(const float* positions, size_t vertex_c
 }
 
 MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const uint8_t* tris, uint32_t tcount) {
-  static const std::array<uint32_t, 256> identity = [] {
-    std::array<uint32_t, 256> a{};
-    std::iota(a.begin(), a.end(), 0u);
-    return a;
-  }();
   assert(vcount >= 1 && vcount <= 256);
   MeshletBounds b{};
-  const meshopt_Bounds mb = meshopt_computeMeshletBounds(identity.data(), tris, tcount, verts, vcount, 12);
-  // Centre: the best of meshoptimizer's, the box centre, and a few Badoiu-Clarkson steps
-  // (move towards the farthest vertex by 1/(i+1)) from the better of the two.
-  auto radius2 = [&](const double* cc, uint32_t* far) {
+  auto radius2 = [&](const double* cc) {
     double r2 = 0;
     for (uint32_t i = 0; i < vcount; ++i) {
       double d2 = 0;
@@ -427,41 +604,30 @@ MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const 
         const double d = double(verts[i * 3 + a]) - cc[a];
         d2 += d * d;
       }
-      if (d2 > r2) {
-        r2 = d2;
-        if (far) *far = i;
-      }
+      r2 = std::max(r2, d2);
     }
     return r2;
   };
-  double c[3] = {mb.center[0], mb.center[1], mb.center[2]};
-  if (!std::isfinite(c[0]) || !std::isfinite(c[1]) || !std::isfinite(c[2])) c[0] = c[1] = c[2] = 0;
+  // Centre: the smallest enclosing sphere's, or the box centre should rounding have made that
+  // one worse; the radius is measured around the chosen centre either way.
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (uint32_t i = 0; i < vcount; ++i)
     for (int a = 0; a < 3; ++a) {
       lo[a] = std::min(lo[a], double(verts[i * 3 + a]));
       hi[a] = std::max(hi[a], double(verts[i * 3 + a]));
     }
-  double r2 = radius2(c, nullptr);
-  const double box_c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
-  const double box_r2 = radius2(box_c, nullptr);
-  if (box_r2 < r2) {
-    r2 = box_r2;
-    for (int a = 0; a < 3; ++a) c[a] = box_c[a];
-  }
-  double cur[3] = {c[0], c[1], c[2]};
-  for (int it = 1; it <= 8; ++it) {
-    uint32_t far = 0;
-    const double cr2 = radius2(cur, &far);
-    if (cr2 < r2) {
-      r2 = cr2;
-      for (int a = 0; a < 3; ++a) c[a] = cur[a];
+  double c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+  double r2 = radius2(c);
+  {
+    thread_local MinSphere welzl;
+    double wc[3];
+    welzl.run(verts, vcount, wc);
+    if (std::isfinite(wc[0]) && std::isfinite(wc[1]) && std::isfinite(wc[2])) {
+      if (const double wr2 = radius2(wc); wr2 < r2) {
+        r2 = wr2;
+        for (int a = 0; a < 3; ++a) c[a] = wc[a];
+      }
     }
-    for (int a = 0; a < 3; ++a) cur[a] += (double(verts[far * 3 + a]) - cur[a]) / double(it + 1);
-  }
-  if (const double last = radius2(cur, nullptr); last < r2) {
-    r2 = last;
-    for (int a = 0; a < 3; ++a) c[a] = cur[a];
   }
   for (int a = 0; a < 3; ++a) b.center[a] = float(c[a]);
   // The centre itself was rounded to float: add that rounding to the radius.

@@ -4,18 +4,21 @@
 // The triangles are first split into spatial chunks by recursive median bisection of their
 // centroids along the longest axis (a kd-tree; the leaf order is the output order, so meshlets
 // that are neighbours in the file are neighbours in space). Each chunk is clusterized on its own,
-// in parallel (TBB), with chunk-local vertex numbering so the clusterizer's working set stays in
-// cache: meshoptimizer's meshopt_buildMeshlets (greedy growth by shared vertices, scored by
-// distance to the meshlet's sphere and by normal-cone spread; Kapoulkine, meshoptimizer 0.18),
-// or, for limits it does not support (256 vertices, a triangle limit not a multiple of 4), a
-// greedy scan over the chunk's triangles in meshopt_spatialSortTriangles order.
+// in parallel (TBB), with chunk-local vertex numbering so the clusterizer's working set stays
+// small: greedy growth by shared vertices scored by distance to the meshlet's centre and by
+// normal-cone spread, after meshoptimizer 0.18's meshopt_buildMeshlets (Kapoulkine), with the
+// candidates kept in a frontier list whose per-triangle state is updated as vertices join.
+// Chunks are large (131,072 triangles by default) because the meshlets cut at a chunk border are
+// fragments with fewer triangles for their sphere: with 16,384-triangle chunks the mean sphere
+// radius was 2-4% above meshopt's, with 131,072 it is below (docs/meshes.md has the figures).
 //
 // Bounds follow Wihlidal, "Optimizing the Graphics Pipeline with Compute" (GDC 2016) and
-// meshoptimizer's meshopt_computeClusterBounds / niagara's cone culling: sphere from
-// meshoptimizer's centre with the radius recomputed exactly (in double, rounded up) so it contains
-// every vertex; cone axis = normalised sum of unit triangle normals, cutoff = sin of the widest
-// normal's angle to the axis (with a safety margin, rounded up), apex on the axis behind every
-// triangle's plane. A cone wider than acos(0.1) is marked unusable (cutoff 1).
+// meshoptimizer's meshopt_computeClusterBounds / niagara's cone culling: the sphere is the
+// smallest enclosing sphere (Welzl's algorithm, move-to-front) with the radius recomputed exactly
+// (in double, rounded up) so it contains every vertex; cone axis = normalised sum of unit
+// triangle normals, cutoff = sin of the widest normal's angle to the axis (with a safety margin,
+// rounded up), apex on the axis behind every triangle's plane. A cone wider than acos(0.1) is
+// marked unusable (cutoff 1).
 #pragma once
 
 #include <cstdint>
@@ -29,7 +32,7 @@ struct MeshletOptions {
   uint32_t max_vertices = 64;    // 3..256
   uint32_t max_triangles = 124;  // 1..256
   float cone_weight = 0.25f;     // meshopt_buildMeshlets' trade-off between size and cone spread
-  uint32_t chunk_triangles = 16384;  // spatial chunk size (the unit of parallel work)
+  uint32_t chunk_triangles = 131072;  // spatial chunk size (the unit of parallel work)
 };
 
 struct BuiltMeshlet {
