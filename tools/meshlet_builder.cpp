@@ -182,10 +182,12 @@ struct Scratch {
 // used count as adding none, so no slivers are left behind), ties broken by meshoptimizer's score
 // (distance of the centroid to the meshlet's centre against the expected radius, weighted with
 // the normal's spread from the meshlet's average normal by cone_weight). A meshlet closes when
-// that candidate does not fit; it then seeds the next meshlet. Unlike meshopt, the candidates are
-// kept in a frontier list (triangles adjacent to the meshlet's vertices, each once) instead of
-// rescanning every vertex's triangles per step, and a finished island continues at the next
-// unused triangle in spatial (kd) order instead of a kd-tree query.
+// that candidate does not fit; the next one starts at the candidate with the fewest unused
+// triangles around it. When a meshlet's island is used up it continues, like meshopt, at the
+// unused triangle nearest to its centre (kd-tree query). Unlike meshopt, the candidates are kept
+// in a frontier list (triangles adjacent to the meshlet's vertices, each once, with their
+// centroid and normal inline) whose per-triangle state is updated as vertices join, instead of
+// rescanning every meshlet vertex's triangles per step.
 void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   const uint32_t T = uint32_t(s.idx.size() / 3), V = uint32_t(s.globals.size());
   // Adjacency (CSR) and live counts.
@@ -334,8 +336,27 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
       best_new = (s.vstamp[tri[0]] != id) + (s.vstamp[tri[1]] != id) + (s.vstamp[tri[2]] != id);
     }
     if (cur.vertex_count + best_new > o.max_vertices || cur.triangle_count + 1 > o.max_triangles) {
+      // Like meshopt's topological re-selection, the next meshlet starts at the candidate with
+      // the fewest unused triangles left around its vertices (ties: fewest new vertices), so
+      // meshlets grow from the used region's edge instead of leaving slivers between them.
+      // (Ranking by unused triangles before new vertices, unlike meshopt, gave rounder meshlets
+      // on every mesh of scripts/bench-meshlets.)
+      uint32_t seed = best, seed_extra = 5, seed_live = UINT32_MAX;
+      for (const auto& e : s.frontier) {
+        const Scratch::TriState st = s.tri[e.t];
+        if (st.used) continue;
+        const uint32_t fresh = 3u - st.in;
+        const uint32_t extra = fresh == 0 ? 0 : st.dangling ? 1 : fresh + 1;
+        const uint32_t* tri = &s.idx[size_t(e.t) * 3];
+        const uint32_t live = s.live[tri[0]] + s.live[tri[1]] + s.live[tri[2]];
+        if (live < seed_live || (live == seed_live && extra < seed_extra)) {
+          seed = e.t;
+          seed_extra = extra;
+          seed_live = live;
+        }
+      }
       flush();
-      pending = best;
+      pending = seed;
       continue;
     }
     add(best);

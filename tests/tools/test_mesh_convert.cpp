@@ -1,11 +1,13 @@
 // sokudo mesh / extract / verify / info on meshes, through the built binary: round trips checked
 // against an independent Python parse (tests/scripts/mesh_reference.py), meshlet sphere and cone
 // properties over every meshlet of every real mesh, q16 error bounds, limits, parts, --append,
-// welding, degenerate counting, bad input and damaged archives.
+// welding, degenerate counting, bad input and damaged archives; meshlet spheres against a
+// brute-force smallest enclosing sphere.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -13,6 +15,7 @@
 #include "formats/archive_reader.h"
 #include "formats/mesh_format.h"
 #include "formats/mesh_reader.h"
+#include "tools/meshlet_builder.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;
@@ -168,6 +171,114 @@ INSTANTIATE_TEST_SUITE_P(SharedData, RealMesh, ::testing::ValuesIn(kReal), [](co
   for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
   return n;
 });
+
+namespace {
+
+// Reference smallest enclosing sphere by brute force: every sphere through 2 (diametral), 3 or 4
+// of the points (circumscribed, from a pivoted Gaussian elimination in long double), the smallest
+// that holds them all. Independent of the builder's move-to-front recursion.
+double brute_force_min_radius(const std::vector<std::array<double, 3>>& p) {
+  using L = long double;
+  const size_t n = p.size();
+  double best = INFINITY;
+  auto consider = [&](const L c[3]) {
+    L r2 = 0;
+    for (const auto& q : p) {
+      L d2 = 0;
+      for (int k = 0; k < 3; ++k) d2 += (L(q[k]) - c[k]) * (L(q[k]) - c[k]);
+      r2 = std::max(r2, d2);
+    }
+    best = std::min(best, double(std::sqrt(r2)));
+  };
+  // Solves A x = b (3x3); false when singular.
+  auto solve = [](L A[3][3], L b[3], L x[3]) {
+    int row[3] = {0, 1, 2};
+    for (int col = 0; col < 3; ++col) {
+      int piv = col;
+      for (int r = col + 1; r < 3; ++r)
+        if (std::fabs(A[row[r]][col]) > std::fabs(A[row[piv]][col])) piv = r;
+      std::swap(row[col], row[piv]);
+      if (std::fabs(A[row[col]][col]) < 1e-14L) return false;
+      for (int r = col + 1; r < 3; ++r) {
+        const L f = A[row[r]][col] / A[row[col]][col];
+        for (int k = col; k < 3; ++k) A[row[r]][k] -= f * A[row[col]][k];
+        b[row[r]] -= f * b[row[col]];
+      }
+    }
+    for (int col = 2; col >= 0; --col) {
+      L v = b[row[col]];
+      for (int k = col + 1; k < 3; ++k) v -= A[row[col]][k] * x[k];
+      x[col] = v / A[row[col]][col];
+    }
+    return true;
+  };
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) {
+      L c[3];
+      for (int k = 0; k < 3; ++k) c[k] = (L(p[i][k]) + p[j][k]) / 2;
+      consider(c);
+      for (size_t m = j + 1; m < n; ++m) {
+        // Circumcentre of i, j, m: equidistant from the three and in their plane.
+        L u[3], v[3];
+        for (int k = 0; k < 3; ++k) {
+          u[k] = L(p[j][k]) - p[i][k];
+          v[k] = L(p[m][k]) - p[i][k];
+        }
+        L A[3][3] = {{u[0], u[1], u[2]}, {v[0], v[1], v[2]},
+                     {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]}};
+        L b[3] = {(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) / 2, (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 2, 0};
+        L x[3];
+        if (solve(A, b, x)) {
+          for (int k = 0; k < 3; ++k) c[k] = p[i][k] + x[k];
+          consider(c);
+        }
+        for (size_t q = m + 1; q < n; ++q) {
+          L w[3];
+          for (int k = 0; k < 3; ++k) w[k] = L(p[q][k]) - p[i][k];
+          L A4[3][3] = {{u[0], u[1], u[2]}, {v[0], v[1], v[2]}, {w[0], w[1], w[2]}};
+          L b4[3] = {(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) / 2, (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 2,
+                     (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) / 2};
+          if (solve(A4, b4, x)) {
+            for (int k = 0; k < 3; ++k) c[k] = p[i][k] + x[k];
+            consider(c);
+          }
+        }
+      }
+    }
+  return best;
+}
+
+}  // namespace
+
+TEST(MeshletBounds, SphereIsTheSmallestEnclosingOne) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1, 1);
+  const uint8_t tri[3] = {0, 1, 2};
+  for (int shape = 0; shape < 4; ++shape)
+    for (int trial = 0; trial < 60; ++trial) {
+      const uint32_t n = 3 + trial % 7;  // 3..9 points
+      std::vector<float> pts;
+      for (uint32_t i = 0; i < n; ++i) {
+        float x = u(rng), y = u(rng), z = u(rng);
+        if (shape == 1) z = 0.25f;                          // coplanar (a flat CAD face)
+        if (shape == 2) { x = float(i % 3); y = float(i / 3); z = 5; }  // grid patch: cocircular corners
+        if (shape == 3) { y = 2 * x + 1; z = -x; }          // collinear
+        pts.insert(pts.end(), {x * 10 + 100, y * 10, z * 10});
+      }
+      std::vector<std::array<double, 3>> ref(n);
+      for (uint32_t i = 0; i < n; ++i) ref[i] = {pts[i * 3], pts[i * 3 + 1], pts[i * 3 + 2]};
+      const double want = brute_force_min_radius(ref);
+      const MeshletBounds b = compute_meshlet_bounds(pts.data(), n, tri, 1);
+      for (const auto& q : ref) {
+        const double d = std::sqrt((q[0] - b.center[0]) * (q[0] - b.center[0]) + (q[1] - b.center[1]) * (q[1] - b.center[1]) +
+                                   (q[2] - b.center[2]) * (q[2] - b.center[2]));
+        ASSERT_LE(d, double(b.radius)) << "shape " << shape << " trial " << trial << ": a point lies outside";
+      }
+      // Float centre and the rounding up of the radius: a few ulps of the coordinates (~100).
+      EXPECT_LE(double(b.radius), want + 1e-4) << "shape " << shape << " trial " << trial << " n " << n;
+      EXPECT_GE(double(b.radius), want - 1e-9);
+    }
+}
 
 TEST(MeshConvert, QuantizedPositionsStayWithinTheRecordedBound) {
   TempDir d;
