@@ -2,7 +2,9 @@
 // against meshopt_buildMeshlets on the whole mesh (same limits, cone_weight 0.25), both followed
 // by per-meshlet bounds. Prints one table: build time, throughput, meshlets, triangles and
 // vertices per meshlet, mean sphere radius, fraction of meshlets cone-culled over 64 random
-// orthographic view directions (dot(view, axis) >= cutoff), and sokudo / meshopt ratios.
+// orthographic view directions (dot(view, axis) >= cutoff), and sokudo / meshopt ratios; also the
+// mean radius of sokudo's meshlets with meshopt_computeMeshletBounds' spheres (not timed), which
+// separates the clustering's share of the radius ratio from the sphere fit's.
 //
 //   bench_meshlets [--reps N] [--torus TRIANGLES]... [--max-vertices V] [--max-triangles T] FILE...
 //   bench_meshlets --write-torus TRIANGLES OUT.ply     (writes the generated surface, binary PLY)
@@ -77,6 +79,9 @@ struct Stats {
   double seconds = 1e30;
   size_t meshlets = 0;
   double avg_tris = 0, avg_verts = 0, mean_radius = 0, culled = 0;
+  // sokudo only: the same meshlets' mean radius with meshopt_computeMeshletBounds' spheres, to
+  // tell the clustering's share of the radius from the sphere fit's (not timed).
+  double meshopt_sphere_radius = 0;
 };
 
 struct Cone {
@@ -159,6 +164,17 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
       }
     });
     s.seconds = std::min(s.seconds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (r == reps - 1) {
+      double sum = 0;
+      size_t count = 0;
+      for (const auto& c : chunks)
+        for (const auto& ml : c.meshlets) {
+          sum += meshopt_computeMeshletBounds(&c.vertices[ml.vertex_offset], &c.triangles[size_t(ml.triangle_offset) * 3],
+                                              ml.triangle_count, m.positions.data(), nv, 12).radius;
+          ++count;
+        }
+      s.meshopt_sphere_radius = count ? sum / double(count) : 0;
+    }
     tris = verts = 0;
     for (const auto& c : chunks)
       for (const auto& ml : c.meshlets) {
@@ -246,6 +262,11 @@ int main(int argc, char** argv) {
     std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
                          : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
                 "", "", "sokudo/meshopt", speed, "", "", tris, "", radius, a.culled > 0 ? b.culled / a.culled : 0.0);
+    if (!only_sokudo) {
+      std::printf(markdown ? "| | | sokudo meshlets, meshopt spheres | | | | | | %.6g (%.3fx) | |\n"
+                           : "                                      sokudo meshlets, meshopt spheres: mean radius %.6g (%.3fx)\n",
+                  b.meshopt_sphere_radius, b.meshopt_sphere_radius / a.mean_radius);
+    }
     if (nt >= 100000) {
       worst_speed = std::min(worst_speed, speed);
       worst_radius = std::max(worst_radius, radius);
