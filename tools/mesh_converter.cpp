@@ -213,7 +213,20 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
   {
     std::vector<uint32_t> remap;
     for (const auto& [b, e] : mesh.weld_ranges) {
-      s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap);
+      // The STL reader appends a range's corners and its facets' indices in step, so the indices
+      // hold the run b, b+1, .., e-1 once (the range shares nothing): the welder then writes its
+      // remap straight over that run, with no second array of 4 bytes per corner.
+      const size_t n = size_t(e - b);
+      const auto run = std::find(mesh.triangles.begin(), mesh.triangles.end(), uint32_t(b));
+      const size_t f = size_t(run - mesh.triangles.begin());
+      bool in_step = n > 0 && f + n <= mesh.triangles.size();
+      for (size_t i = 0; in_step && i < n; ++i) in_step = mesh.triangles[f + i] == uint32_t(b + i);
+      if (in_step) {
+        s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, &mesh.triangles[f]);
+        continue;
+      }
+      remap.resize(n);
+      s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap.data());
       tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t i = r.begin(); i < r.end(); ++i) {
           const uint32_t v = mesh.triangles[i];

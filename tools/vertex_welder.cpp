@@ -27,10 +27,8 @@ uint64_t hash3(uint32_t x, uint32_t y, uint32_t z) { return mix((uint64_t(x) << 
 
 }  // namespace
 
-uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t end, double tolerance,
-                       std::vector<uint32_t>& remap) {
+uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t end, double tolerance, uint32_t* remap) {
   const uint64_t n = end - begin;
-  remap.resize(n);
   // Exact pass: open addressing on the coordinate bits. The table holds representatives only
   // and grows (load <= 1/2) as they come: a closed STL surface has about one representative per
   // six corners, so sizing it for every corner would cost 8 bytes per corner for nothing.
