@@ -278,15 +278,16 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
     tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i < r.end(); ++i) mesh.triangles[i] = renumber[mesh.triangles[i]];
     });
-    mesh.positions.resize(size_t(next) * 3);
-    mesh.positions.shrink_to_fit();
-    if (had_normals) {
-      mesh.normals.resize(size_t(next) * 3);
-      mesh.normals.shrink_to_fit();
-    }
-    mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
     s.vertices = next;
   }
+  // Shrunk after the renumbering table is gone (the shrink copies, so the two would add up).
+  mesh.positions.resize(size_t(s.vertices) * 3);
+  mesh.positions.shrink_to_fit();
+  if (had_normals) {
+    mesh.normals.resize(size_t(s.vertices) * 3);
+    mesh.normals.shrink_to_fit();
+  }
+  mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
   // Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
   const size_t nv = mesh.positions.size() / 3;
   const bool from_file = had_normals;
