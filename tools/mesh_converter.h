@@ -2,10 +2,10 @@
 // (tools/meshlet_builder.h) -> pages -> ArchiveWriter, one mesh object with a part per input
 // file / OBJ group / STL solid.
 //
-// Memory (measured, see docs/meshes.md): the input mesh (positions, normals, indices) stays in
-// memory while meshlets are built; per part the clusterizer adds 16 bytes per triangle (its
-// spatial split) and its meshlet output (~6 bytes per triangle); pages are assembled, compressed
-// and written in batches of kPageBatch.
+// Memory (measured, see docs/meshes.md: 54-61 MB per million triangles at 40M): the input mesh
+// (positions, normals, indices) stays in memory while meshlets are built; per part the
+// clusterizer adds 16 bytes per triangle (its spatial split) and its meshlet output (~5 bytes per
+// triangle); pages are assembled, compressed and written in batches of kPageBatch.
 #pragma once
 
 #include <cstdint>
@@ -52,8 +52,9 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
                                         ArchiveWriter& writer);
 
 // The steps after reading, for tests and benchmarks: welds the STL ranges, drops degenerate
-// triangles (repeated vertex or zero area in double precision) and fills missing normals with
-// area-weighted ones. Returns the counts in `summary`.
+// triangles (repeated vertex or zero area in double precision), drops the vertices no triangle
+// uses (the others keep their order, renumbered) and fills missing normals with area-weighted
+// ones. Returns the counts in `summary`.
 Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& summary);
 
 }  // namespace sokudo
