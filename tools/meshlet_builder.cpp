@@ -674,11 +674,42 @@ MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const 
     nrm.push_back({n[0], n[1], n[2], double(t)});
     for (int a = 0; a < 3; ++a) axis[a] += n[a];
   }
-  const double al = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  // Two candidate axes: the mean normal, and the centre of the smallest sphere around the unit
+  // normals (meshoptimizer's choice; much tighter when most triangles share one direction and a
+  // few do not). The one whose widest normal is closer wins; mindp is measured exactly either way.
+  auto widest = [&](const double* ax) {
+    double m = 1;
+    for (const auto& n : nrm) m = std::min(m, n[0] * ax[0] + n[1] * ax[1] + n[2] * ax[2]);
+    return m;
+  };
+  double al = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  double mindp = -1;
+  if (al > 0) {
+    for (double& x : axis) x /= al;
+    mindp = widest(axis);
+  }
+  if (nrm.size() > 1) {
+    thread_local std::vector<float> unit;
+    thread_local MinSphere normal_sphere;
+    unit.resize(nrm.size() * 3);
+    for (size_t i = 0; i < nrm.size(); ++i)
+      for (int a = 0; a < 3; ++a) unit[i * 3 + a] = float(nrm[i][a]);
+    double nc[3];
+    normal_sphere.run(unit.data(), uint32_t(nrm.size()), nc);
+    const double nl = std::sqrt(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]);
+    if (nl > 0 && std::isfinite(nl)) {
+      const double cand[3] = {nc[0] / nl, nc[1] / nl, nc[2] / nl};
+      if (const double m = widest(cand); m > mindp) {
+        mindp = m;
+        for (int a = 0; a < 3; ++a) axis[a] = cand[a];
+        al = 1;
+      }
+    }
+  }
   auto no_cone = [&] {
     for (int a = 0; a < 3; ++a) {
       b.cone_apex[a] = b.center[a];
-      b.cone_axis[a] = al > 0 ? float(axis[a] / al) : 0.f;
+      b.cone_axis[a] = al > 0 ? float(axis[a]) : 0.f;
     }
     b.cone_cutoff = 1.f;
   };
@@ -686,9 +717,6 @@ MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const 
     no_cone();
     return b;
   }
-  for (double& x : axis) x /= al;
-  double mindp = 1;
-  for (const auto& n : nrm) mindp = std::min(mindp, n[0] * axis[0] + n[1] * axis[1] + n[2] * axis[2]);
   // Margin for the float rounding of axis and apex.
   mindp -= 1e-4;
   if (mindp <= 0.1) {

@@ -15,9 +15,10 @@
 // Bounds follow Wihlidal, "Optimizing the Graphics Pipeline with Compute" (GDC 2016) and
 // meshoptimizer's meshopt_computeClusterBounds / niagara's cone culling: the sphere is the
 // smallest enclosing sphere (Welzl's algorithm, move-to-front) with the radius recomputed exactly
-// (in double, rounded up) so it contains every vertex; cone axis = normalised sum of unit
-// triangle normals, cutoff = sin of the widest normal's angle to the axis (with a safety margin,
-// rounded up), apex on the axis behind every triangle's plane. A cone wider than acos(0.1) is
+// (in double, rounded up) so it contains every vertex; cone axis = the better of the mean unit
+// triangle normal and the centre of the unit normals' smallest enclosing sphere (meshoptimizer's
+// axis), cutoff = sin of the widest normal's angle to the axis (with a safety margin, rounded
+// up), apex on the axis behind every triangle's plane. A cone wider than acos(0.1) is
 // marked unusable (cutoff 1).
 #pragma once
 

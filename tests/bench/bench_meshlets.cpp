@@ -3,8 +3,8 @@
 // by per-meshlet bounds. Prints one table: build time, throughput, meshlets, triangles and
 // vertices per meshlet, mean sphere radius, fraction of meshlets cone-culled over 64 random
 // orthographic view directions (dot(view, axis) >= cutoff), and sokudo / meshopt ratios; also the
-// mean radius of sokudo's meshlets with meshopt_computeMeshletBounds' spheres (not timed), which
-// separates the clustering's share of the radius ratio from the sphere fit's.
+// mean radius and cone-culled fraction of sokudo's meshlets with meshopt_computeMeshletBounds'
+// bounds (not timed), which separate the clustering's share of the ratios from the bounds'.
 //
 //   bench_meshlets [--reps N] [--torus TRIANGLES]... [--max-vertices V] [--max-triangles T] FILE...
 //   bench_meshlets --write-torus TRIANGLES OUT.ply     (writes the generated surface, binary PLY)
@@ -81,7 +81,7 @@ struct Stats {
   double avg_tris = 0, avg_verts = 0, mean_radius = 0, culled = 0;
   // sokudo only: the same meshlets' mean radius with meshopt_computeMeshletBounds' spheres, to
   // tell the clustering's share of the radius from the sphere fit's (not timed).
-  double meshopt_sphere_radius = 0;
+  double meshopt_sphere_radius = 0, meshopt_cone_culled = 0;
 };
 
 struct Cone {
@@ -167,13 +167,17 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
     if (r == reps - 1) {
       double sum = 0;
       size_t count = 0;
+      uint64_t culled = 0;
       for (const auto& c : chunks)
         for (const auto& ml : c.meshlets) {
-          sum += meshopt_computeMeshletBounds(&c.vertices[ml.vertex_offset], &c.triangles[size_t(ml.triangle_offset) * 3],
-                                              ml.triangle_count, m.positions.data(), nv, 12).radius;
+          const auto mb = meshopt_computeMeshletBounds(&c.vertices[ml.vertex_offset], &c.triangles[size_t(ml.triangle_offset) * 3],
+                                                       ml.triangle_count, m.positions.data(), nv, 12);
+          sum += mb.radius;
+          for (const auto& d : dirs) culled += d[0] * mb.cone_axis[0] + d[1] * mb.cone_axis[1] + d[2] * mb.cone_axis[2] >= mb.cone_cutoff;
           ++count;
         }
       s.meshopt_sphere_radius = count ? sum / double(count) : 0;
+      s.meshopt_cone_culled = count ? double(culled) / double(count * dirs.size()) : 0;
     }
     tris = verts = 0;
     for (const auto& c : chunks)
@@ -263,9 +267,9 @@ int main(int argc, char** argv) {
                          : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
                 "", "", "sokudo/meshopt", speed, "", "", tris, "", radius, a.culled > 0 ? b.culled / a.culled : 0.0);
     if (!only_sokudo) {
-      std::printf(markdown ? "| | | sokudo meshlets, meshopt spheres | | | | | | %.6g (%.3fx) | |\n"
-                           : "                                      sokudo meshlets, meshopt spheres: mean radius %.6g (%.3fx)\n",
-                  b.meshopt_sphere_radius, b.meshopt_sphere_radius / a.mean_radius);
+      std::printf(markdown ? "| | | sokudo meshlets, meshopt bounds | | | | | | %.6g (%.3fx) | %.1f%% |\n"
+                           : "                                      sokudo meshlets, meshopt bounds: mean radius %.6g (%.3fx), cone-culled %.1f%%\n",
+                  b.meshopt_sphere_radius, b.meshopt_sphere_radius / a.mean_radius, b.meshopt_cone_culled * 100);
     }
     if (nt >= 100000) {
       worst_speed = std::min(worst_speed, speed);
