@@ -169,12 +169,20 @@ struct Scratch {
     uint8_t used;      // in a meshlet already (a copy of Scratch::used, read with the rest)
   };
   std::vector<TriState> tri;
-  // Candidates: unused triangles touching the meshlet, with their centroid and normal inline.
+  // Candidates: unused triangles touching the meshlet, with their centroid and normal inline,
+  // filed by priority (extra, below). A candidate whose priority improves is filed again; the
+  // entry left behind is stale and dropped when its list is next scanned.
   struct Candidate {
     float c[3], n[3];
     uint32_t t;
   };
-  std::vector<Candidate> frontier;
+  static constexpr int kPriorities = 4;
+  std::vector<Candidate> frontier[kPriorities];
+  // meshopt's priority: 0 no new vertex, 1 a dangling triangle, 2 / 3 one / two new vertices.
+  static uint32_t priority(const TriState& st) {
+    const uint32_t fresh = 3u - st.in;
+    return fresh == 0 ? 0 : st.dangling ? 1 : fresh + 1;
+  }
 };
 
 // Greedy meshlet growth after meshoptimizer 0.18's meshopt_buildMeshlets: the next triangle is the
@@ -185,9 +193,9 @@ struct Scratch {
 // that candidate does not fit; the next one starts at the candidate with the fewest unused
 // triangles around it. When a meshlet's island is used up it continues, like meshopt, at the
 // unused triangle nearest to its centre (kd-tree query). Unlike meshopt, the candidates are kept
-// in a frontier list (triangles adjacent to the meshlet's vertices, each once, with their
-// centroid and normal inline) whose per-triangle state is updated as vertices join, instead of
-// rescanning every meshlet vertex's triangles per step.
+// in frontier lists by priority (triangles adjacent to the meshlet's vertices, with their
+// centroid and normal inline) whose per-triangle state is updated as vertices join, so a step
+// scores only the best non-empty priority instead of rescanning every meshlet vertex's triangles.
 void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   const uint32_t T = uint32_t(s.idx.size() / 3), V = uint32_t(s.globals.size());
   // Adjacency (CSR) and live counts.
@@ -225,10 +233,14 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   s.vstamp.assign(V, UINT32_MAX);
   s.vslot.resize(V);
   s.tri.assign(T, Scratch::TriState{UINT32_MAX, 0, 0, 0});
+  auto file = [&](uint32_t u) {
+    const float* q = &s.cone[size_t(u) * 6];
+    s.frontier[Scratch::priority(s.tri[u])].push_back({{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, u});
+  };
   for (uint32_t v = 0; v < V; ++v) {
     if (s.live[v] == 1) s.tri[s.adj[s.adj_offset[v]]].dangling = 1;
   }
-  s.frontier.clear();
+  for (auto& f : s.frontier) f.clear();
 
   uint32_t id = 0;  // current meshlet's stamp
   uint32_t cursor = 0, emitted = 0;
@@ -240,7 +252,7 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
     ++id;
     cur = {uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
     std::fill(acc, acc + 6, 0.f);
-    s.frontier.clear();
+    for (auto& f : s.frontier) f.clear();
   };
   auto add = [&](uint32_t t) {
     s.used[t] = 1;
@@ -260,17 +272,22 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
           if (st.stamp != id) {
             st.stamp = id;
             st.in = 1;
-            const float* q = &s.cone[size_t(u) * 6];
-            s.frontier.push_back({{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, u});
+            file(u);
           } else {
+            const uint32_t before = Scratch::priority(st);
             ++st.in;
+            if (Scratch::priority(st) != before) file(u);
           }
         }
       }
       if (--s.live[v] == 1) {  // the one unused triangle left at v now dangles
         for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
-          if (!s.used[s.adj[j]]) {
-            s.tri[s.adj[j]].dangling = 1;
+          const uint32_t u = s.adj[j];
+          if (!s.used[u]) {
+            auto& st = s.tri[u];
+            const uint32_t before = Scratch::priority(st);
+            st.dangling = 1;
+            if (st.stamp == id && Scratch::priority(st) != before) file(u);
             break;
           }
         }
@@ -298,31 +315,30 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
     const float nl = std::sqrt(acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5]);
     const float ninv = nl > 0 ? 1.f / nl : 0.f;
     const float ax = acc[3] * ninv, ay = acc[4] * ninv, az = acc[5] * ninv;
-    uint32_t best = UINT32_MAX, best_extra = 5, best_new = 0;
+    uint32_t best = UINT32_MAX, best_new = 0;
     float best_score = INFINITY;
-    for (size_t i = 0; i < s.frontier.size();) {
-      const Scratch::Candidate& e = s.frontier[i];
-      const uint32_t t = e.t;
-      const Scratch::TriState st = s.tri[t];
-      if (st.used) {
-        s.frontier[i] = s.frontier.back();
-        s.frontier.pop_back();
-        continue;
-      }
-      ++i;
-      const uint32_t fresh = 3u - st.in;
-      // Priority first (meshopt's): no new vertex, then a dangling triangle, then fewest new.
-      const uint32_t extra = fresh == 0 ? 0 : st.dangling ? 1 : fresh + 1;
-      if (extra > best_extra) continue;
-      const float dx = e.c[0] - cx, dy = e.c[1] - cy, dz = e.c[2] - cz;
-      const float spread = e.n[0] * ax + e.n[1] * ay + e.n[2] * az;
-      const float conef = std::max(1.f - spread * cw, 1e-3f);
-      const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) * distance_weight) * conef;
-      if (extra < best_extra || score < best_score) {
-        best = t;
-        best_extra = extra;
-        best_score = score;
-        best_new = fresh;
+    // The best priority list with a live entry wins outright; within it, the lowest score.
+    for (uint32_t k = 0; k < Scratch::kPriorities && best == UINT32_MAX; ++k) {
+      auto& list = s.frontier[k];
+      for (size_t i = 0; i < list.size();) {
+        const Scratch::Candidate& e = list[i];
+        const uint32_t t = e.t;
+        const Scratch::TriState st = s.tri[t];
+        if (st.used || Scratch::priority(st) != k) {  // used, or filed again under a better priority
+          list[i] = list.back();
+          list.pop_back();
+          continue;
+        }
+        ++i;
+        const float dx = e.c[0] - cx, dy = e.c[1] - cy, dz = e.c[2] - cz;
+        const float spread = e.n[0] * ax + e.n[1] * ay + e.n[2] * az;
+        const float conef = std::max(1.f - spread * cw, 1e-3f);
+        const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) * distance_weight) * conef;
+        if (score < best_score) {
+          best = t;
+          best_score = score;
+          best_new = 3u - st.in;
+        }
       }
     }
     if (best == UINT32_MAX) {
@@ -341,18 +357,17 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
       // meshlets grow from the used region's edge instead of leaving slivers between them.
       // (Ranking by unused triangles before new vertices, unlike meshopt, gave rounder meshlets
       // on every mesh of scripts/bench-meshlets.)
-      uint32_t seed = best, seed_extra = 5, seed_live = UINT32_MAX;
-      for (const auto& e : s.frontier) {
-        const Scratch::TriState st = s.tri[e.t];
-        if (st.used) continue;
-        const uint32_t fresh = 3u - st.in;
-        const uint32_t extra = fresh == 0 ? 0 : st.dangling ? 1 : fresh + 1;
-        const uint32_t* tri = &s.idx[size_t(e.t) * 3];
-        const uint32_t live = s.live[tri[0]] + s.live[tri[1]] + s.live[tri[2]];
-        if (live < seed_live || (live == seed_live && extra < seed_extra)) {
-          seed = e.t;
-          seed_extra = extra;
-          seed_live = live;
+      uint32_t seed = best, seed_live = UINT32_MAX;
+      for (uint32_t k = 0; k < Scratch::kPriorities; ++k) {  // in priority order: ties keep the better
+        for (const auto& e : s.frontier[k]) {
+          const Scratch::TriState st = s.tri[e.t];
+          if (st.used || Scratch::priority(st) != k) continue;
+          const uint32_t* tri = &s.idx[size_t(e.t) * 3];
+          const uint32_t live = s.live[tri[0]] + s.live[tri[1]] + s.live[tri[2]];
+          if (live < seed_live) {
+            seed = e.t;
+            seed_live = live;
+          }
         }
       }
       flush();
