@@ -12,6 +12,9 @@
 #   residency_sparse.*    hardware: sparse 3D image per level, batched binds (sparse_page_map.*)
 #   renderer_registry.*   backends with requirements and priority; --list-renderers
 #   volume_renderer.*     ray-march dispatch, page table / feedback / LUT / output image
+#   mesh_streamer.*       worker threads: decode meshlet pages from the mapped archive
+#   mesh_visibility.*     scene space, camera matrices matching the rays, frustum/cone tests, page choice
+#   mesh_renderer.*       portable meshlet path: compute cull -> indirect draws -> vertex pulling
 #   camera.*, transfer_function.*, png_writer.*
 #   player_session.*      one archive streamed and rendered frame by frame
 #   presenter_headless.*  --headless: frames, complete-frame wait, PNG + stats
@@ -36,6 +39,9 @@ add_library(sokudo_player STATIC
   residency_sparse.cpp
   renderer_registry.cpp
   volume_renderer.cpp
+  mesh_streamer.cpp
+  mesh_visibility.cpp
+  mesh_renderer.cpp
   camera.cpp
   transfer_function.cpp
   png_writer.cpp

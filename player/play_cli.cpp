@@ -20,12 +20,23 @@ const char* const kPlayControls =
     "Frame time, streaming state and resident bricks are shown in the title bar.\n";
 
 int parse_play_options(int argc, char** argv, PlayOptions& o) {
-  CLI::App app{std::string("sokudo-play: stream and ray-march a bricked .sok volume\n\n") + kPlayControls};
+  CLI::App app{std::string("sokudo-play: stream a .sok archive and render it: volumes ray-marched, meshes drawn as\n"
+                           "culled meshlets, both in one picture when the archive holds both\n\n") +
+               kPlayControls};
   auto& s = o.settings;
   std::string mode = "dvr", window, size, clip;
   double budget_mib = double(s.budget >> 20);
   app.add_option("archive", s.archive, "Archive (.sok)");
   app.add_option("--object", s.object, "Volume object name (default: the only volume)");
+  app.add_option("--mesh", s.mesh_object, "Mesh object name (default: the only mesh)");
+  app.add_option("--only", s.only, "Draw only one kind of a mixed archive: volume | mesh")
+      ->check(CLI::IsMember({"volume", "mesh"}));
+  app.add_flag("--no-cull", [&](int64_t) { s.cull = false; },
+               "Draw every resident meshlet (the reference for meshlet culling)");
+  app.add_flag("--stereo", s.stereo, "Two eyes (multiview), written side by side (headless)");
+  app.add_option("--ipd", s.ipd, "--stereo: eye separation in model units (default: 1/20 of the scene radius)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--eye-offset", s.eye_offset, "Move the eye along the camera's right axis (model units)");
   app.add_flag("--headless", o.headless_mode, "Render without a window system (GLFW is not initialised)");
   app.add_option("--size", size, "Image size WxH (default 256x256)");
   app.add_option("--frames", o.headless.frames, "headless: frames along the camera path")->capture_default_str();
@@ -91,6 +102,7 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   if (o.headless.frames == 0) return fail("--frames must be at least 1");
   if (o.headless.max_frames < o.headless.frames) o.headless.max_frames = o.headless.frames;
   if (!o.list_renderers && s.archive.empty()) return fail("an archive is required (see --help)");
+  if (s.stereo && !o.headless_mode) return fail("--stereo renders headless only (both eyes side by side in the PNG)");
   return -1;
 }
 

@@ -21,6 +21,26 @@ double ms_since(PlayerSession::Clock::time_point t) {
 }
 }  // namespace
 
+namespace {
+// The object of `kind` to draw: the named one, else the only one; none (nullopt) when the
+// archive holds no object of that kind and none was named.
+Result<std::optional<size_t>> pick_object(const Archive& a, sok::ObjectKind kind, const std::string& name,
+                                          const char* option) {
+  auto r = a.default_object(uint32_t(kind), name);
+  if (r) return std::optional<size_t>(r.value());
+  if (name.empty() && r.status().code() == ErrorCode::kNotFound) return std::optional<size_t>();
+  if (name.empty() && r.status().code() == ErrorCode::kInvalidArgument) {
+    std::string names;
+    for (size_t i = 0; i < a.object_count(); ++i)
+      if (a.object(i).kind == uint32_t(kind)) names += (names.empty() ? "" : ", ") + a.object_name(i);
+    return error(ErrorCode::kInvalidArgument, a.path() + ": holds several " +
+                                                  (kind == sok::ObjectKind::kMesh ? "meshes" : "volumes") + " (" +
+                                                  names + "); choose one with " + option);
+  }
+  return r.status();
+}
+}  // namespace
+
 Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSettings& s, vk::DeviceOptions dopt,
                                                             Clock::time_point start) {
   std::unique_ptr<PlayerSession> p(new PlayerSession());
@@ -29,21 +49,72 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   auto ar = Archive::open(s.archive);
   if (!ar) return ar.status();
   p->archive_ = std::move(ar.value());
-  auto obj = p->archive_->default_object(uint32_t(sok::ObjectKind::kVolume), s.object);
-  if (!obj) return obj.status();
-  auto vv = VolumeView::open(*p->archive_, obj.value());
-  if (!vv) return vv.status();
-  p->view_ = std::move(vv.value());
-  const auto& prm = p->view_->params();
-  if (s.time >= prm.timesteps)
-    return error(ErrorCode::kInvalidArgument, "--time " + std::to_string(s.time) + ": the volume has " +
-                                                  std::to_string(prm.timesteps) + " time step(s)");
+  std::optional<size_t> vol_obj, mesh_obj;
+  if (s.only != "mesh") {
+    auto o = pick_object(*p->archive_, sok::ObjectKind::kVolume, s.object, "--object");
+    if (!o) return o.status();
+    vol_obj = o.value();
+  }
+  if (s.only != "volume") {
+    auto o = pick_object(*p->archive_, sok::ObjectKind::kMesh, s.mesh_object, "--mesh");
+    if (!o) return o.status();
+    mesh_obj = o.value();
+  }
+  if (!vol_obj && !mesh_obj)
+    return error(ErrorCode::kNotFound,
+                 s.archive + ": holds no " +
+                     (s.only == "volume" ? "volume" : s.only == "mesh" ? "mesh" : "volume or mesh") + " object to draw");
+  if (vol_obj) {
+    auto vv = VolumeView::open(*p->archive_, *vol_obj);
+    if (!vv) return vv.status();
+    p->view_ = std::move(vv.value());
+  }
+  if (mesh_obj) {
+    auto mv = MeshView::open(*p->archive_, *mesh_obj);
+    if (!mv) return mv.status();
+    p->mesh_ = std::move(mv.value());
+  }
+  p->views_ = s.stereo ? 2 : 1;
+
+  // Scene space: the volume's level-0 voxels, or the mesh's box moved to the origin.
+  double dims[3] = {1, 1, 1};
+  if (p->view_) {
+    const auto& prm = p->view_->params();
+    if (s.time >= prm.timesteps)
+      return error(ErrorCode::kInvalidArgument, "--time " + std::to_string(s.time) + ": the volume has " +
+                                                    std::to_string(prm.timesteps) + " time step(s)");
+    for (int i = 0; i < 3; ++i) {
+      dims[i] = double(prm.dims[i]);
+      p->map_.offset[i] = prm.origin[i];
+      p->map_.scale[i] = prm.spacing[i] > 0 && std::isfinite(prm.spacing[i]) ? 1.0 / prm.spacing[i] : 1.0;
+    }
+  } else {
+    const auto& mp = p->mesh_->params();
+    for (int i = 0; i < 3; ++i) {
+      p->map_.offset[i] = mp.bounds_min[i];
+      p->map_.scale[i] = 1;
+      dims[i] = std::max(mp.bounds_max[i] - mp.bounds_min[i], 1e-6 * std::max(1.0, std::abs(mp.bounds_max[i])));
+    }
+  }
+  p->scene_center_ = glm::dvec3(dims[0], dims[1], dims[2]) * 0.5;
+  p->scene_radius_ = glm::length(glm::dvec3(dims[0], dims[1], dims[2])) * 0.5;
+  if (p->mesh_) {
+    // Near and far planes must enclose the mesh as well as the volume.
+    const auto& mp = p->mesh_->params();
+    const glm::dvec3 lo = p->map_.to_scene(glm::dvec3(mp.bounds_min[0], mp.bounds_min[1], mp.bounds_min[2]));
+    const glm::dvec3 hi = p->map_.to_scene(glm::dvec3(mp.bounds_max[0], mp.bounds_max[1], mp.bounds_max[2]));
+    p->scene_radius_ = std::max(p->scene_radius_, glm::length(glm::max(glm::abs(lo - p->scene_center_),
+                                                                       glm::abs(hi - p->scene_center_))));
+  }
   p->time_ = s.time;
   p->mode_ = s.mode;
-  p->range_ = value_range_of(*p->view_);
-  p->lo_ = s.window ? s.window->first : prm.value_min;
-  p->hi_ = s.window ? s.window->second : prm.value_max;
-  if (!(p->hi_ > p->lo_)) p->hi_ = p->lo_ + 1;
+  if (p->view_) {
+    const auto& prm = p->view_->params();
+    p->range_ = value_range_of(*p->view_);
+    p->lo_ = s.window ? s.window->first : prm.value_min;
+    p->hi_ = s.window ? s.window->second : prm.value_max;
+    if (!(p->hi_ > p->lo_)) p->hi_ = p->lo_ + 1;
+  }
   if (!s.lut_file.empty()) {
     auto tf = load_transfer_lut(s.lut_file);
     if (!tf) return tf.status();
@@ -53,66 +124,114 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
     if (!tf) return tf.status();
     p->tf_ = tf.value();
   }
-  const double dims[3] = {double(prm.dims[0]), double(prm.dims[1]), double(prm.dims[2])};
   auto cam = make_camera(s.view, dims, s.ortho, s.zoom);
   if (!cam) return cam.status();
   p->camera_ = cam.value();
 
-  dopt.sparse = true;  // enabled where the device has it; the registry decides whether to use it
+  dopt.sparse = p->view_.has_value();  // enabled where the device has it; the registry decides whether to use it
   dopt.validation = s.validation;
   auto dev = vk::create_device(dopt);
   if (!dev) return dev.status();
   p->device_ = dev.value();
-  auto choice = choose_renderer(p->device_, s.renderer);
-  if (!choice) return choice.status();
-  p->renderer_name_ = choice.value()->name;
-
-  const BrickTable& tab = p->table(p->time_);
-  const uint32_t entries = tab.entries();
-  // Everything but the brick store is fixed: budget the store with what remains.
-  const uint64_t slot = AtlasResidency::slot_bytes();
-  p->staging_slots_ = uint32_t(std::clamp<uint64_t>(s.budget / 16 / slot, 2, 32));
-  const uint64_t fixed = VolumeRenderer::fixed_bytes(entries, s.width, s.height) + p->staging_slots_ * slot + 65536;
-  if (s.budget <= fixed + 4 * slot)
-    return error(ErrorCode::kInvalidArgument, "--budget " + std::to_string(s.budget >> 20) +
-                                                  " MiB is too small: the image and tables alone take " +
-                                                  std::to_string((fixed + 4 * slot + (1 << 20) - 1) >> 20) + " MiB");
-  uint64_t max_bricks = 0;
-  for (uint32_t e = 0; e < entries; ++e) max_bricks += !tab.info(e).uniform;
-  max_bricks = std::max<uint64_t>(max_bricks * prm.timesteps, 1);
-  if (p->renderer_name_ == "sparse") {
-    std::vector<std::array<uint32_t, 3>> grids;
-    for (const auto& L : tab.levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});
-    std::string why;
-    auto* r = SparseResidency::create(p->device_, p->tracker_, grids, s.budget - fixed, &why);
-    if (!r) return error(ErrorCode::kUnsupported, "sparse residency: " + why);
-    p->residency_.reset(r);
-  } else {
-    auto* r = AtlasResidency::create(p->device_, p->tracker_, s.budget - fixed, max_bricks);
-    if (!r) return error(ErrorCode::kInvalidArgument, "--budget too small for the brick atlas");
-    p->residency_.reset(r);
+  if (p->view_) {
+    auto choice = choose_renderer(p->device_, s.renderer, RendererKind::kVolume);
+    if (!choice) return choice.status();
+    p->renderer_name_ = choice.value()->name;
   }
-  p->cache_ = std::make_unique<BrickCache>(p->residency_->capacity());
-  p->renderer_ = std::make_unique<VolumeRenderer>(p->device_, p->tracker_, *p->residency_, p->renderer_name_ == "sparse",
-                                                  entries, s.width, s.height);
-  p->renderer_->set_transfer_function(p->tf_);
-  p->staging_ = vk::create_host_buffer(p->device_, p->tracker_, p->staging_slots_ * slot, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  if (p->mesh_) {
+    auto choice = choose_renderer(p->device_, s.renderer, RendererKind::kMesh);
+    if (!choice) return choice.status();
+    p->mesh_renderer_name_ = choice.value()->name;
+    if (p->renderer_name_.empty()) p->renderer_name_ = p->mesh_renderer_name_;
+    if (p->views_ > 1 && !p->device_.multiview)
+      return error(ErrorCode::kUnsupported, std::string("--stereo: ") + p->device_.props.deviceName +
+                                                " has no multiview (VK_KHR_multiview)");
+  }
+
+  // The budget: everything fixed first (images, tables, staging, the readback), then the brick
+  // store and the page pool share what remains (half each in a mixed scene, the pool never
+  // more than the whole mesh).
+  const uint32_t W = s.width, H = s.height;
+  const uint64_t readback_bytes = uint64_t(W) * p->views_ * H * 4 + 65536;
+  uint64_t fixed = readback_bytes;
+  const uint64_t slot = AtlasResidency::slot_bytes();
+  uint32_t entries = 0;
+  if (p->view_) {
+    entries = p->table(p->time_).entries();
+    p->staging_slots_ = uint32_t(std::clamp<uint64_t>(s.budget / 16 / slot, 2, 32));
+    fixed += VolumeRenderer::fixed_bytes(entries, W, H) + p->staging_slots_ * slot + 65536 + 4 * slot;
+  }
+  uint64_t mesh_all = 0, page_slot = 0;
+  if (p->mesh_) {
+    fixed += MeshRenderer::fixed_bytes(*p->mesh_, W, H, p->views_);
+    page_slot = MeshRenderer::slot_bytes(*p->mesh_);
+    mesh_all = page_slot * p->mesh_->pages().size();
+    fixed += page_slot;  // at least one page
+  }
+  if (s.budget <= fixed)
+    return error(ErrorCode::kInvalidArgument, "--budget " + std::to_string(s.budget >> 20) +
+                                                  " MiB is too small: the images and tables alone take " +
+                                                  std::to_string((fixed + (1 << 20) - 1) >> 20) + " MiB");
+  const uint64_t spare = s.budget - fixed;
+  uint64_t pool_bytes = 0;
+  if (p->mesh_) pool_bytes = page_slot + std::min<uint64_t>(mesh_all, p->view_ ? spare / 2 : spare);
+  const uint64_t store_bytes = s.budget - fixed - (pool_bytes > page_slot ? pool_bytes - page_slot : 0);
+  p->readback_ = vk::create_host_buffer(p->device_, p->tracker_, readback_bytes - 65536, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   p->commands_ = vk::create_commands(p->device_);
   // Leave a core to the frame loop (and, on lavapipe, to the rasteriser threads).
-  int threads = s.threads > 0 ? s.threads : int(std::max(1u, std::thread::hardware_concurrency() - 1));
-  p->streamer_ = std::make_unique<BrickStreamer>(*p->view_, p->range_, threads);
-  p->slot_of_.assign(entries, -1);
-  p->failed_.assign(entries, 0);
+  const int threads = s.threads > 0 ? s.threads : int(std::max(1u, std::thread::hardware_concurrency() - 1));
+
+  if (p->mesh_) {
+    MeshRenderer::Config c;
+    c.width = W, c.height = H, c.views = p->views_, c.cull = s.cull, c.pool_bytes = pool_bytes;
+    p->mesh_renderer_ = std::make_unique<MeshRenderer>(p->device_, p->tracker_, *p->mesh_, p->map_, c);
+    p->page_cache_ = std::make_unique<BrickCache>(p->mesh_renderer_->capacity());
+    p->page_streamer_ = std::make_unique<MeshPageStreamer>(*p->mesh_, threads);
+    p->page_failed_.assign(p->mesh_->pages().size(), 0);
+  }
+  if (p->view_) {
+    const auto& prm = p->view_->params();
+    const BrickTable& tab = p->table(p->time_);
+    uint64_t max_bricks = 0;
+    for (uint32_t e = 0; e < entries; ++e) max_bricks += !tab.info(e).uniform;
+    max_bricks = std::max<uint64_t>(max_bricks * prm.timesteps, 1);
+    const uint64_t store = store_bytes + 4 * slot;
+    if (p->renderer_name_ == "sparse") {
+      std::vector<std::array<uint32_t, 3>> grids;
+      for (const auto& L : tab.levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});
+      std::string why;
+      auto* r = SparseResidency::create(p->device_, p->tracker_, grids, store, &why);
+      if (!r) return error(ErrorCode::kUnsupported, "sparse residency: " + why);
+      p->residency_.reset(r);
+    } else {
+      auto* r = AtlasResidency::create(p->device_, p->tracker_, store, max_bricks);
+      if (!r) return error(ErrorCode::kInvalidArgument, "--budget too small for the brick atlas");
+      p->residency_.reset(r);
+    }
+    p->cache_ = std::make_unique<BrickCache>(p->residency_->capacity());
+    VkImageView mc = p->mesh_renderer_ ? p->mesh_renderer_->color().view : VK_NULL_HANDLE;
+    VkImageView mpos = p->mesh_renderer_ ? p->mesh_renderer_->position().view : VK_NULL_HANDLE;
+    p->renderer_ = std::make_unique<VolumeRenderer>(p->device_, p->tracker_, *p->residency_,
+                                                    p->renderer_name_ == "sparse", entries, W, H, mc, mpos);
+    p->renderer_->set_transfer_function(p->tf_);
+    p->staging_ = vk::create_host_buffer(p->device_, p->tracker_, p->staging_slots_ * slot, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    p->streamer_ = std::make_unique<BrickStreamer>(*p->view_, p->range_, threads);
+    p->slot_of_.assign(entries, -1);
+    p->failed_.assign(entries, 0);
+  }
   return p;
 }
 
 PlayerSession::~PlayerSession() {
   streamer_.reset();
+  page_streamer_.reset();
   if (device_.device) {
     vkDeviceWaitIdle(device_.device);
     renderer_.reset();
     residency_.reset();
+    mesh_renderer_.reset();
     vk::destroy_buffer(device_, tracker_, staging_);
+    vk::destroy_buffer(device_, tracker_, readback_);
     vk::destroy_commands(device_, commands_);
     vk::destroy_device(device_);
   }
@@ -133,13 +252,13 @@ Status PlayerSession::set_transfer(const std::string& preset) {
   auto tf = transfer_preset(preset);
   if (!tf) return tf.status();
   tf_ = tf.value();
-  renderer_->set_transfer_function(tf_);
+  if (renderer_) renderer_->set_transfer_function(tf_);
   skip_dirty_ = true;
   return Status::ok();
 }
 
 void PlayerSession::set_time(uint32_t t) {
-  if (t >= view_->timesteps() || t == time_) return;
+  if (!view_ || t >= view_->timesteps() || t == time_) return;
   time_ = t;
   if (!residency_->multi_time())
     for (auto& [s, k] : cache_->evict_if([&](const BrickKey& key) { return key.t != t; })) {
@@ -186,32 +305,54 @@ void PlayerSession::write_page_table() {
   }
 }
 
-PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::function<void(VkCommandBuffer)>& extra,
-                                               VkSemaphore wait, VkSemaphore signal) {
-  const auto t0 = Clock::now();
-  ++frame_;
+std::vector<Camera> PlayerSession::eye_cameras() const {
+  // Model units -> scene units along the camera's right axis (the eye moves in model units).
+  const double k = map_.isotropic() ? map_.scale.x : glm::length(map_.scale * camera_.right);
+  if (views_ == 1) {
+    Camera c = camera_;
+    if (settings_.eye_offset != 0) pan(c, settings_.eye_offset * k, 0);
+    return {c};
+  }
+  const double ipd = settings_.ipd >= 0 ? settings_.ipd * k : scene_radius_ / 20;
+  Camera l = camera_, r = camera_;
+  pan(l, -0.5 * ipd, 0);
+  pan(r, 0.5 * ipd, 0);
+  return {l, r};
+}
+
+std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& rays, ViewQuery& q) {
   if (skip_dirty_) refresh_skip();
   const BrickTable& tab = table(time_);
   const int nl = int(tab.levels().size());
-  const uint32_t W = renderer_->width(), H = renderer_->height();
-
+  const uint32_t W = settings_.width, H = settings_.height;
   // Visibility, coarsening the LOD while the working set does not fit the residency.
-  ViewQuery q;
-  q.rays = ray_setup(camera_, W, H);
+  q.rays = rays[0];
   q.width = W, q.height = H;
   if (settings_.clip)
     for (int i = 0; i < 3; ++i) q.clip_lo[i] = (*settings_.clip)[size_t(i)], q.clip_hi[i] = (*settings_.clip)[size_t(i) + 3];
   const uint32_t cap = cache_->capacity();
   q.lod_bias = lod_bias_;
-  std::vector<uint32_t> needed = select_visible(tab, skip_, q);
+  // Every eye's bricks, each entry once.
+  auto select = [&](const ViewQuery& vq) {
+    std::vector<uint32_t> all;
+    std::vector<uint8_t> seen(tab.entries(), 0);
+    for (const auto& r : rays) {
+      ViewQuery e = vq;
+      e.rays = r;
+      for (uint32_t i : select_visible(tab, skip_, e))
+        if (!seen[i]) seen[i] = 1, all.push_back(i);
+    }
+    return all;
+  };
+  std::vector<uint32_t> needed = select(q);
   while (needed.size() > cap * 9 / 10 && q.lod_bias < nl - 1) {
     q.lod_bias += 1;
-    needed = select_visible(tab, skip_, q);
+    needed = select(q);
   }
   if (q.lod_bias > 0 && q.lod_bias == lod_bias_) {
     ViewQuery finer = q;
     finer.lod_bias -= 1;
-    auto f = select_visible(tab, skip_, finer);
+    auto f = select(finer);
     if (f.size() <= cap * 85 / 100) q = finer, needed = std::move(f);
   }
   lod_bias_ = q.lod_bias;
@@ -301,50 +442,149 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
   streamer_->want(wanted);
 
   write_page_table();
-  renderer_->clear_feedback();
-  residency_->flush_binds();
+  return needed;
+}
+
+std::vector<uint32_t> PlayerSession::stream_pages(const std::vector<MeshViewSetup>& views) {
+  std::vector<uint32_t> needed = select_pages(mesh_->pages(), map_, views);
+  stats_.pages_visible = needed.size();
+  std::vector<uint32_t> wanted;
+  for (uint32_t pg : needed) {
+    if (page_failed_[pg]) continue;
+    if (auto slot = page_cache_->find(BrickKey{0, 0, pg})) page_cache_->touch(*slot, frame_);
+    else wanted.push_back(pg);
+  }
+  for (auto& [slot, k] : page_cache_->evict_unseen(frame_, settings_.evict_after)) mesh_renderer_->evict(uint32_t(k.index));
+  // Take what the workers finished: a slot each (the least recently seen page not needed by
+  // this frame gives its slot up), copied into the pool.
+  for (auto& pg : page_streamer_->take(64)) {
+    if (pg.failed) {
+      page_failed_[pg.page] = 1;
+      if (logged_page_failures_.insert(pg.page).second)
+        std::fprintf(stderr, "sokudo-play: mesh page #%u unreadable, not drawn: %s\n", pg.page, pg.error.c_str());
+      continue;
+    }
+    const BrickKey key{0, 0, pg.page};
+    if (page_cache_->find(key)) continue;
+    auto a = page_cache_->allocate(key, frame_, frame_);
+    if (!a) continue;  // every slot holds a page this frame draws: over budget, keep what is there
+    if (a->evicted) mesh_renderer_->evict(uint32_t(a->evicted->index));
+    mesh_renderer_->place(pg.page, a->slot, pg.bytes);
+    ++stats_.pages_uploaded;
+  }
+  page_streamer_->want(wanted);
+  return needed;
+}
+
+void PlayerSession::record_copy_to_readback(VkCommandBuffer cmd, VkImage image, uint32_t layer, uint32_t eye) {
+  VkBufferImageCopy c{};
+  c.bufferOffset = VkDeviceSize(eye) * settings_.width * 4;
+  c.bufferRowLength = settings_.width * views_;
+  c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, layer, 1};
+  c.imageExtent = {settings_.width, settings_.height, 1};
+  vkCmdCopyImageToBuffer(cmd, image, VK_IMAGE_LAYOUT_GENERAL, readback_.buffer, 1, &c);
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
+                       nullptr);
+}
+
+VkImage PlayerSession::output_image() const {
+  return renderer_ ? renderer_->output_image() : mesh_renderer_->color().image;
+}
+
+void PlayerSession::wait_for_bricks(int ms) {
+  if (streamer_ && streamer_->busy()) streamer_->wait_ready(ms);
+  else if (page_streamer_ && page_streamer_->busy()) page_streamer_->wait_ready(ms);
+}
+
+PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::function<void(VkCommandBuffer)>& extra,
+                                               VkSemaphore wait, VkSemaphore signal) {
+  const auto t0 = Clock::now();
+  ++frame_;
+  const uint32_t W = settings_.width, H = settings_.height;
+  std::vector<RaySetup> rays;
+  for (const Camera& c : eye_cameras()) rays.push_back(ray_setup(c, W, H));
+
+  ViewQuery q;
+  std::vector<uint32_t> needed, pages_needed;
+  if (view_) needed = stream_bricks(rays, q);
+  std::vector<MeshViewSetup> mesh_views;
+  if (mesh_) {
+    for (const auto& r : rays) mesh_views.push_back(mesh_view(r, W, H, scene_center_, scene_radius_));
+    pages_needed = stream_pages(mesh_views);
+  }
 
   FrameUniforms u;
-  const auto& prm = view_->params();
-  u.dims[0] = double(prm.dims[0]), u.dims[1] = double(prm.dims[1]), u.dims[2] = double(prm.dims[2]);
-  u.levels = uint32_t(nl);
-  if (settings_.clip) {
-    u.clip_lo = {(*settings_.clip)[0], (*settings_.clip)[1], (*settings_.clip)[2]};
-    u.clip_hi = {(*settings_.clip)[3], (*settings_.clip)[4], (*settings_.clip)[5]};
-  }
-  u.step = settings_.step;
-  u.jitter = settings_.jitter;
-  const double iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
-  u.iso_window = (iso - lo_) / (hi_ - lo_);
-  // window units = (phys - lo) / (hi - lo), phys = range.lo + unorm * (range.hi - range.lo)
-  u.window_scale = (range_.hi - range_.lo) / (hi_ - lo_);
-  u.window_offset = (range_.lo - lo_) / (hi_ - lo_);
-  u.empty_unorm = range_.to_unorm(prm.empty_fill) / 65535.0;
-  u.lod_bias = lod_bias_;
-  u.frame = uint32_t(frame_);
-  for (int l = 0; l < nl; ++l) {
-    const auto& L = tab.levels()[size_t(l)];
-    u.level_grid.push_back({L.grid[0], L.grid[1], L.grid[2], L.first});
-    u.level_scale.push_back({float(L.dims[0]), float(L.dims[1]), float(L.dims[2]), float(std::ldexp(1.0, -l))});
+  if (view_) {
+    renderer_->clear_feedback();
+    residency_->flush_binds();
+    const BrickTable& tab = table(time_);
+    const int nl = int(tab.levels().size());
+    const auto& prm = view_->params();
+    u.dims[0] = double(prm.dims[0]), u.dims[1] = double(prm.dims[1]), u.dims[2] = double(prm.dims[2]);
+    u.levels = uint32_t(nl);
+    if (settings_.clip) {
+      u.clip_lo = {(*settings_.clip)[0], (*settings_.clip)[1], (*settings_.clip)[2]};
+      u.clip_hi = {(*settings_.clip)[3], (*settings_.clip)[4], (*settings_.clip)[5]};
+    }
+    u.step = settings_.step;
+    u.jitter = settings_.jitter;
+    const double iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
+    u.iso_window = (iso - lo_) / (hi_ - lo_);
+    // window units = (phys - lo) / (hi - lo), phys = range.lo + unorm * (range.hi - range.lo)
+    u.window_scale = (range_.hi - range_.lo) / (hi_ - lo_);
+    u.window_offset = (range_.lo - lo_) / (hi_ - lo_);
+    u.empty_unorm = range_.to_unorm(prm.empty_fill) / 65535.0;
+    u.lod_bias = lod_bias_;
+    u.frame = uint32_t(frame_);
+    for (int l = 0; l < nl; ++l) {
+      const auto& L = tab.levels()[size_t(l)];
+      u.level_grid.push_back({L.grid[0], L.grid[1], L.grid[2], L.first});
+      u.level_scale.push_back({float(L.dims[0]), float(L.dims[1]), float(L.dims[2]), float(std::ldexp(1.0, -l))});
+    }
   }
   vk::begin(device_, commands_);
-  residency_->record_uploads(commands_.cmd, staging_.buffer);
-  renderer_->record(commands_.cmd, mode_, q.rays, u);
-  if (readback) renderer_->record_readback(commands_.cmd);
+  if (view_) residency_->record_uploads(commands_.cmd, staging_.buffer);
+  if (mesh_) mesh_renderer_->record(commands_.cmd, mesh_views);
+  for (uint32_t eye = 0; eye < views_; ++eye) {
+    if (eye > 0) {
+      // The ray march has one output image and one set of uniforms: the second eye follows.
+      vk::submit_and_wait(device_, commands_);
+      vk::begin(device_, commands_);
+    }
+    if (view_) {
+      renderer_->record(commands_.cmd, mode_, rays[eye], u, mesh_ ? int(eye) : -1);
+      if (readback) record_copy_to_readback(commands_.cmd, renderer_->output_image(), 0, eye);
+    } else if (readback) {
+      record_copy_to_readback(commands_.cmd, mesh_renderer_->color().image, eye, eye);
+    }
+  }
   if (extra) extra(commands_.cmd);
   vk::submit_and_wait(device_, commands_, wait, VK_PIPELINE_STAGE_TRANSFER_BIT, signal);
 
   FrameResult r;
-  const uint32_t* fb = renderer_->feedback();
-  r.missing = fb[0];
-  requested_.clear();
-  if (r.missing)
-    for (uint32_t e = 0; e < tab.entries(); ++e)
-      if (fb[1 + e]) requested_.push_back(e);
-  // Complete: no ray met a missing brick and every visible brick was resident.
   bool all_visible = true;
-  for (uint32_t e : needed)
-    if (slot_of_[e] < 0 && !failed_[e]) all_visible = false;
+  if (view_) {
+    const BrickTable& tab = table(time_);
+    const uint32_t* fb = renderer_->feedback();
+    r.missing = fb[0];
+    requested_.clear();
+    if (r.missing)
+      for (uint32_t e = 0; e < tab.entries(); ++e)
+        if (fb[1 + e]) requested_.push_back(e);
+    for (uint32_t e : needed)
+      if (slot_of_[e] < 0 && !failed_[e]) all_visible = false;
+  }
+  if (mesh_) {
+    const auto c = mesh_renderer_->counters();
+    stats_.meshlets_drawn = c.meshlets_drawn;
+    stats_.triangles_drawn = c.triangles_drawn;
+    for (uint32_t pg : pages_needed)
+      if (!page_failed_[pg] && !mesh_renderer_->resident(pg)) all_visible = false, ++r.missing;
+  }
+  // Complete: no ray met a missing brick and every visible brick and mesh page was resident.
   r.complete = r.missing == 0 && all_visible;
   r.ms = ms_since(t0);
   stats_.frame_ms.push_back(r.ms);
@@ -362,15 +602,29 @@ std::string PlayerSession::stats_json() const {
   };
   nlohmann::json j;
   j["renderer"] = renderer_name_;
-  j["residency"] = residency_->name();
+  j["residency"] = residency_name();
   j["frames"] = stats_.frame_ms.size();
   j["frame_ms_p50"] = pct(0.5);
   j["frame_ms_p95"] = pct(0.95);
   j["first_complete_frame_ms"] = stats_.first_complete_ms;
   j["bricks_visible"] = stats_.bricks_visible;
-  j["bricks_resident"] = cache_->resident();
+  j["bricks_resident"] = cache_ ? cache_->resident() : 0;
   j["bricks_uploaded"] = stats_.bricks_uploaded;
-  j["bytes_streamed"] = streamer_->bytes_streamed();
+  j["bytes_streamed"] = bytes_streamed();
+  j["meshlets_total"] = mesh_ ? mesh_->meshlets().size() : 0;
+  j["meshlets_drawn"] = stats_.meshlets_drawn;
+  j["triangles_drawn"] = stats_.triangles_drawn;
+  if (mesh_) {
+    j["mesh_renderer"] = mesh_renderer_name_;
+    j["triangles_total"] = mesh_->params().triangle_count;
+    j["pages_total"] = mesh_->pages().size();
+    j["pages_visible"] = stats_.pages_visible;
+    j["pages_resident"] = page_cache_->resident();
+    j["pages_uploaded"] = stats_.pages_uploaded;
+    j["page_slot_bytes"] = MeshRenderer::slot_bytes(*mesh_);
+    j["pages_capacity"] = mesh_renderer_->capacity();
+  }
+  j["views"] = views_;
   j["gpu_bytes_peak"] = tracker_.peak;
   j["budget_bytes"] = settings_.budget;
   j["lod_bias"] = lod_bias_;

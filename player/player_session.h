@@ -1,9 +1,14 @@
-// PlayerSession: one open archive streamed and rendered, frame by frame. The data path:
-// archive (mapped) -> BrickStreamer (workers) -> BrickCache + Residency (atlas | sparse) ->
-// page table -> VolumeRenderer (ray march) -> presenter (headless PNG | window).
-// frame() never waits on I/O: it takes whatever bricks the workers finished, uploads them,
-// renders with coarser levels where finer ones are missing, and reports whether the frame was
-// complete (no ray reached a missing brick and no visible brick was missing).
+// PlayerSession: one open archive streamed and rendered, frame by frame. The data paths:
+//   volume: archive (mapped) -> BrickStreamer (workers) -> BrickCache + Residency (atlas | sparse)
+//           -> page table -> VolumeRenderer (ray march)
+//   mesh:   archive (mapped) -> MeshPageStreamer (workers) -> page cache (BrickCache) + page pool
+//           -> MeshRenderer (meshlet cull + draw) -> colour / position targets
+//   both -> presenter (headless PNG | window). In a mixed scene the meshes are drawn first and the
+//   rays stop at their surfaces. With --stereo both eyes are drawn (multiview) and written side by side.
+// frame() never waits on I/O: it takes whatever bricks and pages the workers finished, uploads
+// them, renders with coarser levels where finer bricks are missing (and without missing mesh
+// pages), and reports whether the frame was complete (no ray reached a missing brick, no visible
+// brick or mesh page was missing).
 #pragma once
 
 #include <chrono>
@@ -20,6 +25,9 @@
 #include "player/brick_streamer.h"
 #include "player/brick_visibility.h"
 #include "player/camera.h"
+#include "player/mesh_renderer.h"
+#include "player/mesh_streamer.h"
+#include "player/mesh_visibility.h"
 #include "player/residency.h"
 #include "player/transfer_function.h"
 #include "player/vk_device.h"
@@ -30,6 +38,8 @@ namespace sokudo {
 
 struct PlayerSettings {
   std::string archive, object, renderer;
+  std::string mesh_object;  // --mesh: the mesh object (default: the only one)
+  std::string only;         // "", "volume" or "mesh": draw one kind of a mixed archive
   uint32_t width = 256, height = 256;
   int mode = 0;  // SOKUDO_MODE_*
   std::string view = "iso";
@@ -38,6 +48,10 @@ struct PlayerSettings {
   uint32_t time = 0;
   double step = 1;
   bool jitter = true, skip = true;
+  bool cull = true;         // meshlet culling (--no-cull draws every resident meshlet)
+  bool stereo = false;      // two eyes, side by side
+  double ipd = -1;          // eye separation in model units (< 0: 1/20 of the scene radius)
+  double eye_offset = 0;    // mono: moves the eye along the camera's right axis (model units)
   std::optional<std::pair<double, double>> window;
   std::optional<double> iso;
   std::string tf = "grey", lut_file;
@@ -56,6 +70,7 @@ struct PlayerStats {
   std::vector<double> frame_ms;
   double first_complete_ms = -1;
   uint64_t bricks_visible = 0, bricks_uploaded = 0;
+  uint64_t meshlets_drawn = 0, triangles_drawn = 0, pages_visible = 0, pages_uploaded = 0;
 };
 
 class PlayerSession {
@@ -74,7 +89,8 @@ class PlayerSession {
   // extra: commands appended after the ray march (window blit); wait/signal: swapchain semaphores.
   FrameResult frame(bool readback, const std::function<void(VkCommandBuffer)>& extra = {},
                     VkSemaphore wait = VK_NULL_HANDLE, VkSemaphore signal = VK_NULL_HANDLE);
-  void wait_for_bricks(int ms) { streamer_->wait_ready(ms); }
+  // Waits up to ms for a finished brick or page (headless idle only).
+  void wait_for_bricks(int ms);
 
   // Interactive changes (take effect next frame).
   Camera& camera() { return camera_; }
@@ -85,17 +101,25 @@ class PlayerSession {
   Status set_transfer(const std::string& preset);
   void set_time(uint32_t t);
   uint32_t time() const { return time_; }
-  uint32_t timesteps() const { return view_->timesteps(); }
+  uint32_t timesteps() const { return view_ ? view_->timesteps() : 1; }
   void set_skip(bool on);
 
   const vk::Device& device() const { return device_; }
-  VolumeRenderer& renderer() { return *renderer_; }
-  const VolumeView& volume() const { return *view_; }
+  bool has_volume() const { return view_.has_value(); }
+  bool has_mesh() const { return mesh_.has_value(); }
+  // The picture: width() x height() RGBA8 (both eyes side by side with --stereo).
+  uint32_t width() const { return settings_.width * views_; }
+  uint32_t height() const { return settings_.height; }
+  const uint8_t* readback() const { return static_cast<const uint8_t*>(readback_.mapped); }
+  // The image the window blits from (mono only), left in GENERAL after frame().
+  VkImage output_image() const;
   const char* renderer_name() const { return renderer_name_.c_str(); }
-  const char* residency_name() const { return residency_->name(); }
-  uint32_t resident() const { return cache_->resident(); }
-  size_t streaming() const { return streamer_->busy(); }
-  uint64_t bytes_streamed() const { return streamer_->bytes_streamed(); }
+  const char* residency_name() const { return residency_ ? residency_->name() : "page-pool"; }
+  uint32_t resident() const { return (cache_ ? cache_->resident() : 0) + (page_cache_ ? page_cache_->resident() : 0); }
+  size_t streaming() const { return (streamer_ ? streamer_->busy() : 0) + (page_streamer_ ? page_streamer_->busy() : 0); }
+  uint64_t bytes_streamed() const {
+    return (streamer_ ? streamer_->bytes_streamed() : 0) + (page_streamer_ ? page_streamer_->bytes_streamed() : 0);
+  }
   uint64_t gpu_bytes_peak() const { return tracker_.peak; }
   uint64_t gpu_bytes() const { return tracker_.current; }
   uint64_t budget() const { return settings_.budget; }
@@ -108,11 +132,30 @@ class PlayerSession {
   const BrickTable& table(uint32_t t);
   void refresh_skip();
   void write_page_table();
+  // Eye cameras of this frame (one, or two for --stereo).
+  std::vector<Camera> eye_cameras() const;
+  // Volume: visibility, eviction, uploads into the staging buffer; returns the visible entries.
+  std::vector<uint32_t> stream_bricks(const std::vector<RaySetup>& rays, ViewQuery& q);
+  // Mesh: page visibility, eviction, uploads into the pool; returns the visible pages.
+  std::vector<uint32_t> stream_pages(const std::vector<MeshViewSetup>& views);
+  void record_copy_to_readback(VkCommandBuffer cmd, VkImage image, uint32_t layer, uint32_t eye);
 
   PlayerSettings settings_;
   Clock::time_point start_;
   std::unique_ptr<Archive> archive_;
   std::optional<VolumeView> view_;
+  std::optional<MeshView> mesh_;
+  SceneMap map_;
+  glm::dvec3 scene_center_{0};
+  double scene_radius_ = 1;
+  uint32_t views_ = 1;
+  std::string mesh_renderer_name_;
+  std::unique_ptr<MeshRenderer> mesh_renderer_;
+  std::unique_ptr<BrickCache> page_cache_;  // slots of the page pool: key {0, 0, page}
+  std::unique_ptr<MeshPageStreamer> page_streamer_;
+  std::vector<uint8_t> page_failed_;
+  std::unordered_set<uint32_t> logged_page_failures_;
+  vk::Buffer readback_;
   vk::Device device_;
   vk::MemoryTracker tracker_;
   std::unique_ptr<Residency> residency_;

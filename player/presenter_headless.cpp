@@ -35,7 +35,7 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
     rc = 6;
   }
   if (!h.out.empty()) {
-    Status st = write_png_rgba(h.out, p.renderer().readback(), p.renderer().width(), p.renderer().height());
+    Status st = write_png_rgba(h.out, p.readback(), p.width(), p.height());
     if (!st) {
       std::fprintf(stderr, "sokudo-play: %s\n", st.to_string().c_str());
       return 4;

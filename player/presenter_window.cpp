@@ -162,9 +162,9 @@ int run_window(const PlayerSettings& s, PlayerSession::Clock::time_point start) 
                           VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT);
         VkImageBlit b{};
         b.srcSubresource = b.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-        b.srcOffsets[1] = {int32_t(p.renderer().width()), int32_t(p.renderer().height()), 1};
+        b.srcOffsets[1] = {int32_t(p.width()), int32_t(p.height()), 1};
         b.dstOffsets[1] = {int32_t(sc.extent.width), int32_t(sc.extent.height), 1};
-        vkCmdBlitImage(cmd, p.renderer().output_image(), VK_IMAGE_LAYOUT_GENERAL, target,
+        vkCmdBlitImage(cmd, p.output_image(), VK_IMAGE_LAYOUT_GENERAL, target,
                        VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &b, VK_FILTER_LINEAR);
         vk::image_barrier(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR,
                           VK_ACCESS_TRANSFER_WRITE_BIT, 0, VK_PIPELINE_STAGE_TRANSFER_BIT,
@@ -174,7 +174,7 @@ int run_window(const PlayerSettings& s, PlayerSession::Clock::time_point start) 
       if (shot) {
         char name[64];
         std::snprintf(name, sizeof name, "sokudo-play-%04d.png", shots++);
-        Status st = write_png_rgba(name, p.renderer().readback(), p.renderer().width(), p.renderer().height());
+        Status st = write_png_rgba(name, p.readback(), p.width(), p.height());
         std::fprintf(stderr, "sokudo-play: %s %s\n", st ? "wrote" : "cannot write", name);
       }
       VkResult pr = vk::present(d, sc, rendered, index);

@@ -19,6 +19,13 @@ const std::vector<RendererEntry>& renderer_registry() {
          }},
         {"atlas", "atlas", "portable page table + 3D brick atlas with apron", 10,
          [](const vk::Device&) { return std::string(); }},
+        {"meshlet-compute", "page-pool",
+         "portable meshlets: compute frustum + normal-cone cull -> indirect draws -> vertex pulling", 10,
+         [](const vk::Device& d) {
+           return d.multi_draw_indirect ? std::string()
+                                        : std::string("needs multiDrawIndirect and drawIndirectFirstInstance");
+         },
+         RendererKind::kMesh},
     };
     std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.priority > b.priority; });
     return v;
@@ -26,8 +33,16 @@ const std::vector<RendererEntry>& renderer_registry() {
   return r;
 }
 
-Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced) {
+Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced_name, RendererKind kind) {
+  std::string forced = forced_name;
+  if (!forced.empty()) {
+    const RendererEntry* named = nullptr;
+    for (const auto& e : renderer_registry())
+      if (e.name == forced) named = &e;
+    if (named && named->kind != kind) forced.clear();  // it picks the other kind's renderer
+  }
   for (const auto& e : renderer_registry()) {
+    if (e.kind != kind) continue;
     if (!forced.empty() && e.name != forced) continue;
     const std::string why = e.unsupported(d);
     if (why.empty()) return &e;
@@ -47,7 +62,8 @@ std::string describe_renderers(const vk::Device& d) {
   for (const auto& e : renderer_registry()) {
     const std::string why = e.unsupported(d);
     out += e.name + "  priority " + std::to_string(e.priority) + "  supported: " +
-           (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " + e.description + "\n";
+           (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
+           (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description + "\n";
   }
   return out;
 }

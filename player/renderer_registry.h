@@ -1,8 +1,13 @@
 // The renderer registry: every residency backend / renderer declares its hardware requirements
-// and a priority; the highest-priority supported one wins unless --renderer names one.
-//   sparse  priority 20  sparse-resident 3D images (sparseBinding, sparseResidencyImage3D,
-//                        R16 3D sparse images whose block divides the 64x32x32 brick)
-//   atlas   priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
+// and a priority; per kind of object, the highest-priority supported one wins unless --renderer
+// names one of that kind.
+//   volumes:
+//   sparse           priority 20  sparse-resident 3D images (sparseBinding, sparseResidencyImage3D,
+//                                 R16 3D sparse images whose block divides the 64x32x32 brick)
+//   atlas            priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
+//   meshes:
+//   meshlet-compute  priority 10  compute cull -> indirect draws -> vertex pulling (multiDrawIndirect,
+//                                 drawIndirectFirstInstance)
 #pragma once
 
 #include <string>
@@ -13,16 +18,20 @@
 
 namespace sokudo {
 
+enum class RendererKind { kVolume, kMesh };
+
 struct RendererEntry {
   std::string name, residency, description;
   int priority = 0;
   // "" when the device can run it, else why not.
   std::string (*unsupported)(const vk::Device& d);
+  RendererKind kind = RendererKind::kVolume;
 };
 
 const std::vector<RendererEntry>& renderer_registry();
-// forced empty: the best supported; else that one (an error naming why when unsupported).
-Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced);
+// The renderer for objects of `kind`: forced empty or naming a renderer of another kind: the best
+// supported; else that one (an error naming why when unsupported). An unknown name is an error.
+Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced, RendererKind kind);
 // One line per renderer: name, priority, supported yes/no and why.
 std::string describe_renderers(const vk::Device& d);
 

@@ -44,7 +44,7 @@ Result<Device> create_device(const DeviceOptions& o) {
   Device d;
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "sokudo-play";
-  app.apiVersion = VK_API_VERSION_1_1;
+  app.apiVersion = VK_API_VERSION_1_3;  // the device's own version still limits what is used
   VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   ici.pApplicationInfo = &app;
   ici.enabledExtensionCount = uint32_t(o.instance_extensions.size());
@@ -115,14 +115,63 @@ Result<Device> create_device(const DeviceOptions& o) {
     enable.sparseResidencyImage3D = VK_TRUE;
     enable.shaderResourceResidency = d.features.shaderResourceResidency;
   }
+  // The mesh paths: indirect draws of surviving meshlets (first instance = meshlet index).
+  d.multi_draw_indirect = d.features.multiDrawIndirect && d.features.drawIndirectFirstInstance;
+  enable.multiDrawIndirect = d.features.multiDrawIndirect;
+  enable.drawIndirectFirstInstance = d.features.drawIndirectFirstInstance;
+  enable.fragmentStoresAndAtomics = d.features.fragmentStoresAndAtomics;
+  enable.vertexPipelineStoresAndAtomics = d.features.vertexPipelineStoresAndAtomics;
+  d.api_version = d.props.apiVersion;
+  uint32_t ne = 0;
+  vkEnumerateDeviceExtensionProperties(d.physical, nullptr, &ne, nullptr);
+  std::vector<VkExtensionProperties> dev_exts(ne);
+  vkEnumerateDeviceExtensionProperties(d.physical, nullptr, &ne, dev_exts.data());
+  auto has_ext = [&](const char* name) {
+    for (auto& e : dev_exts)
+      if (std::strcmp(e.extensionName, name) == 0) return true;
+    return false;
+  };
+  VkPhysicalDeviceMultiviewFeatures mv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MULTIVIEW_FEATURES};
+  VkPhysicalDeviceVulkan12Features v12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  VkPhysicalDeviceMeshShaderFeaturesEXT ms{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MESH_SHADER_FEATURES_EXT};
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  const bool is12 = d.api_version >= VK_API_VERSION_1_2;
+  const bool has_mesh = is12 && has_ext(VK_EXT_MESH_SHADER_EXTENSION_NAME);
+  f2.pNext = &mv;
+  if (is12) mv.pNext = &v12;
+  if (has_mesh) v12.pNext = &ms;
+  vkGetPhysicalDeviceFeatures2(d.physical, &f2);
+  // Enable exactly what is used, where present.
+  VkPhysicalDeviceMultiviewFeatures mv_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MULTIVIEW_FEATURES};
+  VkPhysicalDeviceVulkan12Features v12_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  VkPhysicalDeviceMeshShaderFeaturesEXT ms_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MESH_SHADER_FEATURES_EXT};
+  VkPhysicalDeviceFeatures2 f2_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  f2_on.features = enable;
+  f2_on.pNext = &mv_on;
+  mv_on.multiview = mv.multiview;
+  d.multiview = mv.multiview;
+  if (is12) {
+    mv_on.pNext = &v12_on;
+    v12_on.drawIndirectCount = v12.drawIndirectCount;
+    d.draw_indirect_count = v12.drawIndirectCount;
+  }
   std::vector<const char*> exts;
   if (o.swapchain) exts.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
+  if (has_mesh && ms.taskShader && ms.meshShader) {
+    v12_on.pNext = &ms_on;
+    ms_on.taskShader = ms_on.meshShader = VK_TRUE;
+    ms_on.multiviewMeshShader = ms.multiviewMeshShader;
+    d.mesh_shader = true;
+    d.mesh_shader_multiview = ms.multiviewMeshShader && mv.multiview;
+    exts.push_back(VK_EXT_MESH_SHADER_EXTENSION_NAME);
+  }
   VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  dci.pNext = &f2_on;
   dci.queueCreateInfoCount = 1;
   dci.pQueueCreateInfos = &qci;
   dci.enabledExtensionCount = uint32_t(exts.size());
   dci.ppEnabledExtensionNames = exts.data();
-  dci.pEnabledFeatures = &enable;
+  dci.pEnabledFeatures = nullptr;
   r = vkCreateDevice(d.physical, &dci, nullptr, &d.device);
   if (r != VK_SUCCESS) {
     destroy_device(d);

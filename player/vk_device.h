@@ -29,6 +29,13 @@ struct Device {
   VkPhysicalDeviceFeatures features{};  // as supported
   VkPhysicalDeviceMemoryProperties memory{};
   bool sparse_enabled = false;
+  // Enabled where supported (Vulkan 1.1+ core features and extensions the mesh paths use).
+  uint32_t api_version = VK_API_VERSION_1_1;
+  bool multiview = false;            // VK_KHR_multiview (core 1.1): --stereo in one pass
+  bool multi_draw_indirect = false;  // multiDrawIndirect + drawIndirectFirstInstance
+  bool draw_indirect_count = false;  // vkCmdDrawIndirectCount (core 1.2)
+  bool mesh_shader = false;          // VK_EXT_mesh_shader with task + mesh shaders
+  bool mesh_shader_multiview = false;
 };
 
 Result<Device> create_device(const DeviceOptions& options);

@@ -41,6 +41,14 @@ void destroy_buffer(const Device& d, MemoryTracker& t, Buffer& b);
 Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat format, VkExtent3D extent,
                    VkImageUsageFlags usage);
 void destroy_image(const Device& d, MemoryTracker& t, Image& img);
+// Device-local 2D render target with `layers` array layers (one per multiview view; a 2D_ARRAY
+// view when layers > 1); depth formats get the depth aspect.
+Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t width, uint32_t height,
+                    uint32_t layers, VkImageUsageFlags usage);
+// Layout transition of every layer of a render target (colour or depth aspect by `aspect`).
+void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, uint32_t layers,
+                    VkImageLayout from, VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access,
+                    VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage);
 VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkFormat format);
 
 // One-shot layout transition recorded into cmd (whole image, colour aspect).

@@ -28,17 +28,17 @@ void put(float* d, const glm::dvec3& v, double w) {
 }  // namespace
 
 uint64_t VolumeRenderer::fixed_bytes(uint32_t entries, uint32_t w, uint32_t h) {
-  // Output image + readback + page table + feedback + uniforms + LUT and its staging, with
-  // allowance for alignment.
-  return uint64_t(w) * h * 4 * 2 + uint64_t(entries) * 4 * 2 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
+  // Output image + page table + feedback + uniforms + LUT and its staging + the 1x1 mesh
+  // placeholders, with allowance for alignment.
+  return uint64_t(w) * h * 4 + 2 * 65536 + uint64_t(entries) * 4 * 2 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
          6 * 65536;
 }
 
 VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,
-                               uint32_t entries, uint32_t w, uint32_t h)
+                               uint32_t entries, uint32_t w, uint32_t h, VkImageView mesh_color, VkImageView mesh_pos)
     : device_(d), tracker_(t), residency_(residency), width_(w), height_(h), entries_(entries) {
   volume_descriptors_ = sparse_shader ? SOKUDO_MAX_LEVELS : 1;
-  VkDescriptorSetLayoutBinding b[6] = {
+  VkDescriptorSetLayoutBinding b[8] = {
       {SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
@@ -46,9 +46,11 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
       {SOKUDO_BIND_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, volume_descriptors_, VK_SHADER_STAGE_COMPUTE_BIT,
        nullptr},
+      {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
   };
   VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  li.bindingCount = 6;
+  li.bindingCount = 8;
   li.pBindings = b;
   VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
   VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
@@ -57,7 +59,12 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &layout_));
   module_ = sparse_shader ? vk::create_shader_module(d, raymarch_sparse_spv, sizeof(raymarch_sparse_spv))
                           : vk::create_shader_module(d, raymarch_atlas_spv, sizeof(raymarch_atlas_spv));
-  for (int m = 0; m < 3; ++m) pipelines_[m] = vk::create_compute_pipeline(d, layout_, module_, m);
+  for (int m = 0; m < 3; ++m)
+    for (int mesh = 0; mesh < 2; ++mesh) {
+      if (mesh && !mesh_color) continue;
+      const int32_t spec[2] = {m, mesh};
+      pipelines_[m][mesh] = vk::create_compute_pipeline(d, layout_, module_, spec, 2);
+    }
 
   VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
   si.magFilter = si.minFilter = VK_FILTER_LINEAR;
@@ -77,12 +84,17 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   output_ = vk::create_image(d, t, VK_IMAGE_TYPE_2D, VK_FORMAT_R8G8B8A8_UNORM, {w, h, 1},
                              VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
-  readback_ = vk::create_host_buffer(d, t, uint64_t(w) * h * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  if (!mesh_color || !mesh_pos) {
+    placeholder_color_ = vk::create_target(d, t, VK_FORMAT_R8G8B8A8_UNORM, 1, 1, 1, VK_IMAGE_USAGE_STORAGE_BIT);
+    placeholder_pos_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, 1, 1, 1, VK_IMAGE_USAGE_STORAGE_BIT);
+    mesh_color = placeholder_color_.view;
+    mesh_pos = placeholder_pos_.view;
+  }
 
   VkDescriptorPoolSize sizes[4] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
                                    {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2},
                                    {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1 + volume_descriptors_},
-                                   {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1}};
+                                   {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3}};
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pi.maxSets = 1;
   pi.poolSizeCount = 4;
@@ -99,7 +111,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   VkDescriptorImageInfo lutinfo{lut_sampler_, lut_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
   VkDescriptorImageInfo outinfo{VK_NULL_HANDLE, output_.view, VK_IMAGE_LAYOUT_GENERAL};
   auto vol = residency_.descriptors(volume_sampler_);
-  VkWriteDescriptorSet w6[6] = {};
+  VkDescriptorImageInfo mcinfo{VK_NULL_HANDLE, mesh_color, VK_IMAGE_LAYOUT_GENERAL};
+  VkDescriptorImageInfo mpinfo{VK_NULL_HANDLE, mesh_pos, VK_IMAGE_LAYOUT_GENERAL};
+  VkWriteDescriptorSet w6[8] = {};
   for (auto& x : w6) x.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, x.dstSet = set_, x.descriptorCount = 1;
   w6[0].dstBinding = SOKUDO_BIND_FRAME, w6[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, w6[0].pBufferInfo = &ub;
   w6[1].dstBinding = SOKUDO_BIND_PAGES, w6[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[1].pBufferInfo = &pb;
@@ -109,22 +123,30 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   w6[4].dstBinding = SOKUDO_BIND_OUTPUT, w6[4].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, w6[4].pImageInfo = &outinfo;
   w6[5].dstBinding = SOKUDO_BIND_VOLUME, w6[5].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
   w6[5].descriptorCount = uint32_t(vol.size()), w6[5].pImageInfo = vol.data();
-  vkUpdateDescriptorSets(d.device, 6, w6, 0, nullptr);
+  w6[6].dstBinding = SOKUDO_BIND_MESH_COLOR, w6[6].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
+  w6[6].pImageInfo = &mcinfo;
+  w6[7].dstBinding = SOKUDO_BIND_MESH_POS, w6[7].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
+  w6[7].pImageInfo = &mpinfo;
+  vkUpdateDescriptorSets(d.device, 8, w6, 0, nullptr);
 }
 
 VolumeRenderer::~VolumeRenderer() {
   VkDevice dev = device_.device;
   vkDeviceWaitIdle(dev);
-  for (auto p : pipelines_) vkDestroyPipeline(dev, p, nullptr);
+  for (auto& pm : pipelines_)
+    for (auto p : pm)
+      if (p) vkDestroyPipeline(dev, p, nullptr);
   vkDestroyShaderModule(dev, module_, nullptr);
   vkDestroyPipelineLayout(dev, layout_, nullptr);
   vkDestroyDescriptorPool(dev, pool_, nullptr);
   vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
   vkDestroySampler(dev, volume_sampler_, nullptr);
   vkDestroySampler(dev, lut_sampler_, nullptr);
-  for (auto* b : {&uniforms_, &pages_, &feedback_, &lut_staging_, &readback_}) vk::destroy_buffer(device_, tracker_, *b);
+  for (auto* b : {&uniforms_, &pages_, &feedback_, &lut_staging_}) vk::destroy_buffer(device_, tracker_, *b);
   vk::destroy_image(device_, tracker_, lut_);
   vk::destroy_image(device_, tracker_, output_);
+  vk::destroy_image(device_, tracker_, placeholder_color_);
+  vk::destroy_image(device_, tracker_, placeholder_pos_);
 }
 
 void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }
@@ -134,10 +156,15 @@ void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
   lut_dirty_ = true;
 }
 
-void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u) {
+void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u, int mesh_layer) {
   if (!initialised_) {
     vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
                       VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+    for (auto* img : {&placeholder_color_, &placeholder_pos_})
+      if (img->image)
+        vk::image_barrier(cmd, img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
+                          VK_ACCESS_SHADER_READ_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
     initialised_ = true;
   }
   if (lut_dirty_) {
@@ -168,12 +195,14 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   p.atlas_slots[2] = u.frame;
   p.atlas_slots[3] = width_;
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
+  p.value_map[3] = float(mesh_layer < 0 ? 0 : mesh_layer);
   for (size_t l = 0; l < u.level_grid.size() && l < SOKUDO_MAX_LEVELS; ++l) {
     std::memcpy(p.level_grid[l], u.level_grid[l].data(), 16);
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
   }
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode]);
+  const bool mesh = mesh_layer >= 0 && pipelines_[mode][1];
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode][mesh ? 1 : 0]);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
   vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y, 1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
@@ -181,18 +210,6 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
   vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                        VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
-}
-
-void VolumeRenderer::record_readback(VkCommandBuffer cmd) {
-  VkBufferImageCopy c{};
-  c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  c.imageExtent = {width_, height_, 1};
-  vkCmdCopyImageToBuffer(cmd, output_.image, VK_IMAGE_LAYOUT_GENERAL, readback_.buffer, 1, &c);
-  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-  mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
-                       nullptr);
 }
 
 }  // namespace sokudo

@@ -32,8 +32,11 @@ struct FrameUniforms {
 
 class VolumeRenderer {
  public:
+  // mesh_color / mesh_pos: the draw pass's targets in a mixed scene (2D array views, a layer per
+  // eye); null for a volume alone (1x1 placeholders are bound and the MESH pipelines unused).
   VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,
-                 uint32_t page_entries, uint32_t width, uint32_t height);
+                 uint32_t page_entries, uint32_t width, uint32_t height, VkImageView mesh_color = VK_NULL_HANDLE,
+                 VkImageView mesh_pos = VK_NULL_HANDLE);
   ~VolumeRenderer();
 
   static uint64_t fixed_bytes(uint32_t page_entries, uint32_t width, uint32_t height);
@@ -44,10 +47,8 @@ class VolumeRenderer {
   uint32_t* feedback() { return static_cast<uint32_t*>(feedback_.mapped); }
   void clear_feedback();
   // Records LUT upload (when changed), then the dispatch writing the output image (left in GENERAL).
-  void record(VkCommandBuffer cmd, int mode, const RaySetup& rays, const FrameUniforms& u);
-  // Copies the output image into the readback buffer (headless); call after record.
-  void record_readback(VkCommandBuffer cmd);
-  const uint8_t* readback() const { return static_cast<const uint8_t*>(readback_.mapped); }
+  // mesh_layer >= 0: rays stop at the surfaces of that layer of the mesh targets.
+  void record(VkCommandBuffer cmd, int mode, const RaySetup& rays, const FrameUniforms& u, int mesh_layer = -1);
   VkImage output_image() const { return output_.image; }
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
@@ -60,12 +61,12 @@ class VolumeRenderer {
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   VkShaderModule module_ = VK_NULL_HANDLE;
-  VkPipeline pipelines_[3] = {};
+  VkPipeline pipelines_[3][2] = {};  // [mode][mesh]
   VkDescriptorPool pool_ = VK_NULL_HANDLE;
   VkDescriptorSet set_ = VK_NULL_HANDLE;
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
-  vk::Buffer uniforms_, pages_, feedback_, lut_staging_, readback_;
-  vk::Image lut_, output_;
+  vk::Buffer uniforms_, pages_, feedback_, lut_staging_;
+  vk::Image lut_, output_, placeholder_color_, placeholder_pos_;
   bool lut_dirty_ = true, initialised_ = false;
   uint32_t volume_descriptors_ = 1;
 };

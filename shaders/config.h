@@ -41,5 +41,22 @@
 #define SOKUDO_BIND_LUT 3         // sampler1D transfer function (RGBA)
 #define SOKUDO_BIND_OUTPUT 4      // storage image rgba8
 #define SOKUDO_BIND_VOLUME 5      // atlas: one sampler3D; sparse: SOKUDO_MAX_LEVELS sampler3D
+#define SOKUDO_BIND_MESH_COLOR 6  // mixed scenes: the mesh pass's shaded colour (rgba8 array layer per eye)
+#define SOKUDO_BIND_MESH_POS 7    // mixed scenes: its surface position in voxel space, w = 1 where hit
+
+// Meshlet rendering (meshlet_*.glsl). Bindings of the cull pass and the draw pipeline (one set).
+#define SOKUDO_MESH_BIND_VIEW 0      // uniform MeshView: matrices, eyes, frustum planes per view
+#define SOKUDO_MESH_BIND_MESHLETS 1  // storage: MeshletRecord[] as in formats/mesh_format.h (64 B)
+#define SOKUDO_MESH_BIND_PAGES 2     // storage: PageInfo[] (decoding rules per page, 64 B)
+#define SOKUDO_MESH_BIND_SLOTS 3     // storage: slot of each page, SOKUDO_MESH_NOT_RESIDENT if none
+#define SOKUDO_MESH_BIND_POOL 4      // storage: resident pages' decoded bytes, one fixed-size slot each
+#define SOKUDO_MESH_BIND_DRAWS 5     // storage: [0..3] counters, then VkDrawIndirectCommand per draw
+#define SOKUDO_MESH_NOT_RESIDENT 0xffffffffu
+#define SOKUDO_MESH_CULL_LOCAL 64
+#define SOKUDO_MESH_MAX_VIEWS 2
+#define SOKUDO_MESH_PARTS_PALETTE 8
+// Counters at the head of the draw buffer (uints): surviving draws, triangles drawn, then padding
+// so the commands start 16-byte aligned.
+#define SOKUDO_MESH_DRAW_HEADER 4
 
 #endif

@@ -10,7 +10,10 @@
 // min/max), so no sample that touches it can contribute. Missing bricks fall back to the
 // nearest coarser resident level and are reported in the feedback buffer.
 // MODE (specialization constant 0) picks dvr / mip / iso; the compiler removes the other paths,
-// so each mode is its own pipeline. Sources: Engel et al., Real-Time Volume Graphics (2006),
+// so each mode is its own pipeline. MESH (constant 1) is on in mixed scenes: the meshes were drawn
+// first, every ray stops at the surface the draw pass recorded for its pixel, and what the volume
+// accumulated in front is composited over the shaded surface (dvr: front-to-back "over"; mip: the
+// maximum in front, as grey emission of opacity g over the surface; iso: the first of the two). Sources: Engel et al., Real-Time Volume Graphics (2006),
 // ch. 7-8 (opacity correction, early termination, empty-space skipping); Hadwiger et al.,
 // "Interactive volume exploration of petascale microscopy data streams" (2012) for the page
 // table with ray-reported misses.
@@ -19,6 +22,7 @@
 
 layout(local_size_x = SOKUDO_LOCAL_X, local_size_y = SOKUDO_LOCAL_Y) in;
 layout(constant_id = 0) const int MODE = SOKUDO_MODE_DVR;
+layout(constant_id = 1) const int MESH = 0;
 
 layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 eye;           // xyz perspective origin; w 1 = orthographic
@@ -31,7 +35,7 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 clip_hi;       // w = iso value (window units)
   vec4 atlas_inv;     // 1 / atlas texels; w = empty value (unorm of value range)
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
-  vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent)
+  vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
@@ -40,6 +44,8 @@ layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]
 layout(std430, binding = SOKUDO_BIND_FEEDBACK) buffer Feedback { uint missing_count; uint requested[]; };
 layout(binding = SOKUDO_BIND_LUT) uniform sampler1D lut;
 layout(binding = SOKUDO_BIND_OUTPUT, rgba8) uniform writeonly image2D out_image;
+layout(binding = SOKUDO_BIND_MESH_COLOR, rgba8) uniform readonly image2DArray mesh_color;
+layout(binding = SOKUDO_BIND_MESH_POS, rgba32f) uniform readonly image2DArray mesh_pos;
 #if SOKUDO_SPARSE
 layout(binding = SOKUDO_BIND_VOLUME) uniform sampler3D level_images[SOKUDO_MAX_LEVELS];
 #else
@@ -152,9 +158,23 @@ void main() {
   vec3 dd = vec3(abs(d.x) < 1e-12 ? 1e-12 : d.x, abs(d.y) < 1e-12 ? 1e-12 : d.y, abs(d.z) < 1e-12 ? 1e-12 : d.z);
   vec3 lo = max(F.clip_lo.xyz, vec3(0)), hi = min(F.clip_hi.xyz, F.dims.xyz);
   float tn, tf_;
-  vec4 result = vec4(0);
-  if (MODE == SOKUDO_MODE_MIP) result = vec4(0, 0, 0, 1);
-  if (slab(o, dd, lo, hi, tn, tf_)) {
+  // The surface drawn into this pixel, if any: the ray ends there.
+  vec4 surface = vec4(0);
+  float t_surface = 1e30;
+  if (MESH != 0) {
+    ivec3 mp = ivec3(px, int(F.value_map.w));
+    vec4 hit = imageLoad(mesh_pos, mp);
+    if (hit.w > 0.5) {
+      surface = imageLoad(mesh_color, mp);
+      t_surface = dot(hit.xyz - o, d);
+    }
+  }
+  vec3 acc = vec3(0);
+  float alpha = 0.0;
+  float mx = -1e30;
+  bool hit_volume = slab(o, dd, lo, hi, tn, tf_);
+  tf_ = min(tf_, t_surface);
+  if (hit_volume && tf_ > tn) {
     float dt = F.forward.w;
     vec3 po = o + tn * d;  // entry point
     // Unjittered rays start at the first voxel centre, or half a step in when the step is
@@ -163,9 +183,6 @@ void main() {
     // compositing integrates the full depth at every step.
     float start = F.clip_lo.w > 0.5 ? hash12(px) * dt : min(0.5, 0.5 * dt);
     float span = tf_ - tn;
-    vec3 acc = vec3(0);
-    float alpha = 0.0;
-    float mx = -1e30;
     float prev = 0.0;
     bool have_prev = false;
     float iso = F.clip_hi.w;
@@ -228,12 +245,14 @@ void main() {
       }
       s += dts;
     }
-    if (MODE == SOKUDO_MODE_MIP) {
-      float g = round(255.0 * clamp(mx, 0.0, 1.0)) / 255.0;
-      result = vec4(g, g, g, 1.0);
-    } else {
-      result = vec4(clamp(acc, 0.0, 1.0), alpha);
-    }
+  }
+  vec4 result;
+  if (MODE == SOKUDO_MODE_MIP) {
+    float g = round(255.0 * clamp(mx, 0.0, 1.0)) / 255.0;
+    result = vec4(vec3(g) + (1.0 - g) * surface.rgb, 1.0);
+  } else {
+    acc = clamp(acc, 0.0, 1.0);
+    result = vec4(acc + (1.0 - alpha) * surface.a * surface.rgb, alpha + (1.0 - alpha) * surface.a);
   }
   imageStore(out_image, ivec2(px), result);
 }

@@ -212,6 +212,7 @@ TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("atlas  priority 10  supported: yes"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("sparse  priority 20  supported: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("meshlet-compute  priority 10  supported: yes  - meshes:"), std::string::npos) << r.out;
 }
 
 TEST(PlayerRenderers, ForcedSparseFailsCleanlyWhereUnsupported) {

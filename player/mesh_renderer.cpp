@@ -1,0 +1,372 @@
+#include "player/mesh_renderer.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "meshlet_cull.spv.h"
+#include "meshlet_frag.spv.h"
+#include "meshlet_vert.spv.h"
+#include "player/vk_check.h"
+#include "player/vk_shaders.h"
+#include "shaders/config.h"
+
+namespace sokudo {
+
+namespace {
+
+// std140 mirror of MeshViewParams in shaders/meshlet_common.glsl.
+struct MeshViewStd140 {
+  float view_proj[SOKUDO_MESH_MAX_VIEWS][16];
+  float eye[SOKUDO_MESH_MAX_VIEWS][4];
+  float forward[SOKUDO_MESH_MAX_VIEWS][4];
+  float planes[SOKUDO_MESH_MAX_VIEWS][6][4];
+  float palette[SOKUDO_MESH_PARTS_PALETTE][4];
+  uint32_t counts[4];
+  float scale[4];
+};
+
+// PageInfo in meshlet_common.glsl.
+struct PageInfoStd430 {
+  float anchor[4], base[4], qscale[4];
+  uint32_t layout[4];
+};
+static_assert(sizeof(PageInfoStd430) == 64);
+
+// Distinct, light enough for Phong shading to read; parts cycle through them.
+constexpr float kPalette[SOKUDO_MESH_PARTS_PALETTE][3] = {
+    {0.85f, 0.62f, 0.35f}, {0.40f, 0.65f, 0.90f}, {0.55f, 0.80f, 0.45f}, {0.90f, 0.45f, 0.50f},
+    {0.75f, 0.60f, 0.90f}, {0.95f, 0.85f, 0.40f}, {0.45f, 0.85f, 0.85f}, {0.80f, 0.80f, 0.80f}};
+
+struct Spec {
+  int32_t q16, oct16, cull, compact;
+};
+
+VkSpecializationInfo spec_info(const Spec& s, VkSpecializationMapEntry (&e)[4]) {
+  for (uint32_t i = 0; i < 4; ++i) e[i] = {i, i * 4, 4};
+  return VkSpecializationInfo{4, e, sizeof(Spec), &s};
+}
+
+}  // namespace
+
+uint64_t MeshRenderer::slot_bytes(const MeshView& mesh) {
+  uint64_t m = 16;
+  for (const auto& p : mesh.pages()) m = std::max<uint64_t>(m, p.decoded_size);
+  return (m + 15) & ~uint64_t(15);
+}
+
+uint64_t MeshRenderer::fixed_bytes(const MeshView& mesh, uint32_t w, uint32_t h, uint32_t views) {
+  const uint64_t meshlets = mesh.meshlets().size(), pages = mesh.pages().size();
+  const uint64_t targets = uint64_t(w) * h * views * (4 + 16 + 4);
+  return meshlets * 64 + pages * (64 + 4) + (meshlets * 16 + 16) + sizeof(MeshViewStd140) + targets + 8 * 65536;
+}
+
+MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
+                           const Config& c)
+    : device_(d), tracker_(t), mesh_(mesh), width_(c.width), height_(c.height), views_(c.views), cull_(c.cull),
+      compact_(d.draw_indirect_count) {
+  const auto& prm = mesh.params();
+  const uint32_t nm = uint32_t(mesh.meshlets().size()), np = uint32_t(mesh.pages().size());
+  slot_bytes_ = slot_bytes(mesh);
+  const uint64_t max_range = d.props.limits.maxStorageBufferRange;
+  capacity_ = uint32_t(std::min<uint64_t>({np, c.pool_bytes / slot_bytes_, max_range / slot_bytes_}));
+  if (capacity_ == 0) throw vk::VulkanError("mesh page pool: budget below one page", VK_ERROR_OUT_OF_DEVICE_MEMORY);
+
+  // Tables: meshlets in scene space, page decoding rules, slots (all missing), the pool.
+  meshlets_ = vk::create_host_buffer(d, t, std::max<uint64_t>(nm, 1) * 64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto* mr = static_cast<sok::MeshletRecord*>(meshlets_.mapped);
+  for (uint32_t i = 0; i < nm; ++i) mr[i] = meshlet_in_scene(mesh.meshlets()[i], map);
+  pages_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * sizeof(PageInfoStd430), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto* pi = static_cast<PageInfoStd430*>(pages_.mapped);
+  const bool q16 = prm.position_format == uint8_t(sok::PositionFormat::kQ16);
+  for (uint32_t i = 0; i < np; ++i) {
+    const auto& p = mesh.pages()[i];
+    PageInfoStd430 info{};
+    const glm::dvec3 anchor(p.box_min[0], p.box_min[1], p.box_min[2]);
+    const glm::dvec3 base = map.to_scene(anchor);
+    for (int k = 0; k < 3; ++k) {
+      info.anchor[k] = p.box_min[k];
+      info.base[k] = float(base[k]);
+      info.qscale[k] = float(q16 ? double(p.q_scale[k]) * map.scale[k] : map.scale[k]);
+    }
+    info.layout[0] = p.normals_offset / 4;
+    info.layout[1] = p.indices_offset;
+    pi[i] = info;
+  }
+  slots_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  std::memset(slots_.mapped, 0xff, std::max<uint64_t>(np, 1) * 4);
+  pool_ = vk::create_host_buffer(d, t, uint64_t(capacity_) * slot_bytes_, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  draws_ = vk::create_host_buffer(d, t, (uint64_t(std::max<uint32_t>(nm, 1)) + 1) * 16,
+                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
+                                      VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  std::memset(draws_.mapped, 0, 16);
+  view_ubo_ = vk::create_host_buffer(d, t, sizeof(MeshViewStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  auto* ubo = static_cast<MeshViewStd140*>(view_ubo_.mapped);
+  std::memset(ubo, 0, sizeof(*ubo));
+  for (int i = 0; i < SOKUDO_MESH_PARTS_PALETTE; ++i)
+    ubo->palette[i][0] = kPalette[i][0], ubo->palette[i][1] = kPalette[i][1], ubo->palette[i][2] = kPalette[i][2],
+    ubo->palette[i][3] = 1;
+
+  // Targets: colour (rgba8), scene position (rgba32f, w = 1 where a surface is), depth.
+  const VkImageUsageFlags color_use = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
+                                      VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  color_ = vk::create_target(d, t, VK_FORMAT_R8G8B8A8_UNORM, width_, height_, views_, color_use);
+  position_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, width_, height_, views_,
+                                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT);
+  depth_ = vk::create_target(d, t, VK_FORMAT_D32_SFLOAT, width_, height_, views_,
+                             VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
+
+  // Render pass: two colour attachments and depth, one subpass, multiview over the eyes.
+  VkAttachmentDescription att[3] = {};
+  for (auto& a : att) {
+    a.samples = VK_SAMPLE_COUNT_1_BIT;
+    a.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    a.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+    a.stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    a.stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    a.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    a.finalLayout = VK_IMAGE_LAYOUT_GENERAL;
+  }
+  att[0].format = VK_FORMAT_R8G8B8A8_UNORM;
+  att[1].format = VK_FORMAT_R32G32B32A32_SFLOAT;
+  att[2].format = VK_FORMAT_D32_SFLOAT;
+  att[2].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+  att[2].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+  VkAttachmentReference cref[2] = {{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL},
+                                   {1, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL}};
+  VkAttachmentReference dref{2, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+  VkSubpassDescription sub{};
+  sub.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+  sub.colorAttachmentCount = 2;
+  sub.pColorAttachments = cref;
+  sub.pDepthStencilAttachment = &dref;
+  VkSubpassDependency dep[2] = {};
+  // Earlier readers of the targets (ray march, copies) finish before this frame's writes...
+  dep[0].srcSubpass = VK_SUBPASS_EXTERNAL;
+  dep[0].dstSubpass = 0;
+  dep[0].srcStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  dep[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT;
+  dep[0].srcAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+  dep[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+  // ...and this frame's writes are visible to the ray march and to copies after the pass.
+  dep[1].srcSubpass = 0;
+  dep[1].dstSubpass = VK_SUBPASS_EXTERNAL;
+  dep[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
+  dep[1].dstStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  dep[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+  dep[1].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+  VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
+  rp.attachmentCount = 3;
+  rp.pAttachments = att;
+  rp.subpassCount = 1;
+  rp.pSubpasses = &sub;
+  rp.dependencyCount = 2;
+  rp.pDependencies = dep;
+  const uint32_t view_mask = (1u << views_) - 1u;
+  VkRenderPassMultiviewCreateInfo mv{VK_STRUCTURE_TYPE_RENDER_PASS_MULTIVIEW_CREATE_INFO};
+  mv.subpassCount = 1;
+  mv.pViewMasks = &view_mask;
+  mv.correlationMaskCount = 1;
+  mv.pCorrelationMasks = &view_mask;
+  if (views_ > 1) rp.pNext = &mv;
+  VK_CHECK(vkCreateRenderPass(d.device, &rp, nullptr, &render_pass_));
+  VkImageView views[3] = {color_.view, position_.view, depth_.view};
+  VkFramebufferCreateInfo fb{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+  fb.renderPass = render_pass_;
+  fb.attachmentCount = 3;
+  fb.pAttachments = views;
+  fb.width = width_, fb.height = height_, fb.layers = 1;
+  VK_CHECK(vkCreateFramebuffer(d.device, &fb, nullptr, &framebuffer_));
+
+  // One descriptor set for both pipelines.
+  const VkShaderStageFlags all = VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  VkDescriptorSetLayoutBinding b[6] = {
+      {SOKUDO_MESH_BIND_VIEW, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_MESHLETS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_SLOTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_POOL, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+  };
+  VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  li.bindingCount = 6;
+  li.pBindings = b;
+  VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
+  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  pli.setLayoutCount = 1;
+  pli.pSetLayouts = &set_layout_;
+  VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &layout_));
+  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 5}};
+  VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dpi.maxSets = 1;
+  dpi.poolSizeCount = 2;
+  dpi.pPoolSizes = sizes;
+  VK_CHECK(vkCreateDescriptorPool(d.device, &dpi, nullptr, &pool_desc_));
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = pool_desc_;
+  ai.descriptorSetCount = 1;
+  ai.pSetLayouts = &set_layout_;
+  VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &set_));
+  VkDescriptorBufferInfo bi[6] = {{view_ubo_.buffer, 0, VK_WHOLE_SIZE}, {meshlets_.buffer, 0, VK_WHOLE_SIZE},
+                                  {pages_.buffer, 0, VK_WHOLE_SIZE},    {slots_.buffer, 0, VK_WHOLE_SIZE},
+                                  {pool_.buffer, 0, VK_WHOLE_SIZE},     {draws_.buffer, 0, VK_WHOLE_SIZE}};
+  VkWriteDescriptorSet w[6] = {};
+  for (uint32_t i = 0; i < 6; ++i) {
+    w[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+    w[i].dstSet = set_;
+    w[i].dstBinding = b[i].binding;
+    w[i].descriptorCount = 1;
+    w[i].descriptorType = b[i].descriptorType;
+    w[i].pBufferInfo = &bi[i];
+  }
+  vkUpdateDescriptorSets(d.device, 6, w, 0, nullptr);
+
+  // Pipelines, specialised for the page formats, culling and compaction.
+  const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
+                  compact_ ? 1 : 0};
+  VkSpecializationMapEntry entries[4];
+  const VkSpecializationInfo si = spec_info(spec, entries);
+  cull_module_ = vk::create_shader_module(d, meshlet_cull_spv, sizeof(meshlet_cull_spv));
+  vert_module_ = vk::create_shader_module(d, meshlet_vert_spv, sizeof(meshlet_vert_spv));
+  frag_module_ = vk::create_shader_module(d, meshlet_frag_spv, sizeof(meshlet_frag_spv));
+  VkComputePipelineCreateInfo cci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
+               cull_module_, "main", &si};
+  cci.layout = layout_;
+  VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
+
+  VkPipelineShaderStageCreateInfo stages[2] = {
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, vert_module_, "main",
+       &si},
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, frag_module_,
+       "main", &si}};
+  VkPipelineVertexInputStateCreateInfo vin{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+  VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+  ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+  VkViewport vp{0, 0, float(width_), float(height_), 0, 1};
+  VkRect2D sc{{0, 0}, {width_, height_}};
+  VkPipelineViewportStateCreateInfo vps{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+  vps.viewportCount = 1, vps.pViewports = &vp, vps.scissorCount = 1, vps.pScissors = &sc;
+  VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+  rs.polygonMode = VK_POLYGON_MODE_FILL;
+  // Back faces are never drawn, with or without --no-cull, so cone culling (which removes only
+  // meshlets whose every triangle faces away) cannot change the picture. A triangle whose
+  // right-hand normal points at the viewer has positive area by the Vulkan rule in this
+  // camera's framebuffer (x = right, y = down, looking along right x down): counter-clockwise.
+  rs.cullMode = VK_CULL_MODE_BACK_BIT;
+  rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+  rs.lineWidth = 1;
+  VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+  ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
+  VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+  ds.depthTestEnable = VK_TRUE;
+  ds.depthWriteEnable = VK_TRUE;
+  ds.depthCompareOp = VK_COMPARE_OP_LESS;
+  VkPipelineColorBlendAttachmentState blend[2] = {};
+  for (auto& x : blend) x.colorWriteMask = 0xf;
+  VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+  cb.attachmentCount = 2;
+  cb.pAttachments = blend;
+  VkGraphicsPipelineCreateInfo gp{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+  gp.stageCount = 2;
+  gp.pStages = stages;
+  gp.pVertexInputState = &vin;
+  gp.pInputAssemblyState = &ia;
+  gp.pViewportState = &vps;
+  gp.pRasterizationState = &rs;
+  gp.pMultisampleState = &ms;
+  gp.pDepthStencilState = &ds;
+  gp.pColorBlendState = &cb;
+  gp.layout = layout_;
+  gp.renderPass = render_pass_;
+  VK_CHECK(vkCreateGraphicsPipelines(d.device, VK_NULL_HANDLE, 1, &gp, nullptr, &draw_pipeline_));
+
+  ubo->counts[0] = nm;
+  ubo->counts[2] = uint32_t(slot_bytes_ / 4);
+  ubo->counts[3] = map.isotropic() ? 1 : 0;
+  for (int k = 0; k < 3; ++k) ubo->scale[k] = float(map.scale[k]);
+}
+
+MeshRenderer::~MeshRenderer() {
+  VkDevice dev = device_.device;
+  vkDeviceWaitIdle(dev);
+  vkDestroyPipeline(dev, cull_pipeline_, nullptr);
+  vkDestroyPipeline(dev, draw_pipeline_, nullptr);
+  for (auto m : {cull_module_, vert_module_, frag_module_}) vkDestroyShaderModule(dev, m, nullptr);
+  vkDestroyPipelineLayout(dev, layout_, nullptr);
+  vkDestroyDescriptorPool(dev, pool_desc_, nullptr);
+  vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+  vkDestroyFramebuffer(dev, framebuffer_, nullptr);
+  vkDestroyRenderPass(dev, render_pass_, nullptr);
+  for (auto* b : {&view_ubo_, &meshlets_, &pages_, &slots_, &pool_, &draws_}) vk::destroy_buffer(device_, tracker_, *b);
+  for (auto* i : {&color_, &position_, &depth_}) vk::destroy_image(device_, tracker_, *i);
+}
+
+void MeshRenderer::place(uint32_t page, uint32_t slot, const std::vector<unsigned char>& bytes) {
+  std::memcpy(static_cast<unsigned char*>(pool_.mapped) + uint64_t(slot) * slot_bytes_, bytes.data(),
+              std::min<uint64_t>(bytes.size(), slot_bytes_));
+  static_cast<uint32_t*>(slots_.mapped)[page] = slot;
+}
+
+void MeshRenderer::evict(uint32_t page) { static_cast<uint32_t*>(slots_.mapped)[page] = SOKUDO_MESH_NOT_RESIDENT; }
+
+bool MeshRenderer::resident(uint32_t page) const {
+  return static_cast<const uint32_t*>(slots_.mapped)[page] != SOKUDO_MESH_NOT_RESIDENT;
+}
+
+MeshRenderer::Counters MeshRenderer::counters() const {
+  const auto* h = static_cast<const uint32_t*>(draws_.mapped);
+  return {h[0], h[1]};
+}
+
+void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> views) {
+  auto* ubo = static_cast<MeshViewStd140*>(view_ubo_.mapped);
+  ubo->counts[1] = uint32_t(std::min<size_t>(views.size(), views_));
+  for (uint32_t v = 0; v < ubo->counts[1]; ++v) {
+    const auto& s = views[v];
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) ubo->view_proj[v][c * 4 + r] = float(s.view_proj[c][r]);
+    ubo->eye[v][0] = float(s.eye.x), ubo->eye[v][1] = float(s.eye.y), ubo->eye[v][2] = float(s.eye.z);
+    ubo->eye[v][3] = s.ortho ? 1.f : 0.f;
+    ubo->forward[v][0] = float(s.forward.x), ubo->forward[v][1] = float(s.forward.y),
+    ubo->forward[v][2] = float(s.forward.z), ubo->forward[v][3] = 0;
+    for (int p = 0; p < 6; ++p)
+      for (int k = 0; k < 4; ++k) ubo->planes[v][p][k] = float(s.planes[size_t(p)][k]);
+  }
+  const uint32_t nm = ubo->counts[0];
+  // Counters to zero, then the cull pass.
+  vkCmdFillBuffer(cmd, draws_.buffer, 0, 16, 0);
+  VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
+  mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT,
+                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, cull_pipeline_);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+  if (nm) vkCmdDispatch(cmd, (nm + SOKUDO_MESH_CULL_LOCAL - 1) / SOKUDO_MESH_CULL_LOCAL, 1, 1);
+  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+  mb.dstAccessMask = VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                       VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
+                       nullptr);
+
+  VkClearValue clear[3] = {};
+  clear[2].depthStencil = {1.0f, 0};
+  VkRenderPassBeginInfo rb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+  rb.renderPass = render_pass_;
+  rb.framebuffer = framebuffer_;
+  rb.renderArea = {{0, 0}, {width_, height_}};
+  rb.clearValueCount = 3;
+  rb.pClearValues = clear;
+  vkCmdBeginRenderPass(cmd, &rb, VK_SUBPASS_CONTENTS_INLINE);
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, draw_pipeline_);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 1, &set_, 0, nullptr);
+  if (nm) {
+    if (compact_)
+      vkCmdDrawIndirectCount(cmd, draws_.buffer, 16, draws_.buffer, 0, nm, 16);
+    else
+      vkCmdDrawIndirect(cmd, draws_.buffer, 16, nm, 16);
+  }
+  vkCmdEndRenderPass(cmd);
+}
+
+}  // namespace sokudo

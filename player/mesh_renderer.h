@@ -1,0 +1,78 @@
+// MeshRenderer: the portable meshlet draw path (no mesh shaders needed, runs on lavapipe).
+//   1. a compute pass (shaders/meshlet_cull.comp.glsl) tests every meshlet whose page is resident
+//      against each view's frustum and normal cone and writes the survivors' indirect draws;
+//   2. a graphics pass draws them with vkCmdDrawIndirectCount (or one command per meshlet where
+//      the device lacks it), pulling vertices from the resident pages (meshlet.vert.glsl), into a
+//      colour target, a scene-space position target (the ray marcher stops there in mixed scenes)
+//      and depth. With two views (--stereo) both eyes render in one pass through VK_KHR_multiview.
+// Pages live in fixed-size slots of one pool buffer; which page has which slot is decided by the
+// session's page cache (the same LRU bookkeeping as bricks), under the same memory tracker.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "formats/mesh_format.h"
+#include "player/mesh_visibility.h"
+#include "player/vk_resources.h"
+
+namespace sokudo {
+
+class MeshRenderer {
+ public:
+  struct Config {
+    uint32_t width = 1, height = 1, views = 1;
+    bool cull = true;
+    uint64_t pool_bytes = 0;  // budget for resident pages
+  };
+  // Device memory besides the page pool (tables, targets, uniforms), with alignment slack.
+  static uint64_t fixed_bytes(const MeshView& mesh, uint32_t width, uint32_t height, uint32_t views);
+  // Bytes of one page slot (the largest decoded page, 16-byte aligned).
+  static uint64_t slot_bytes(const MeshView& mesh);
+
+  MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map, const Config& c);
+  ~MeshRenderer();
+  MeshRenderer(const MeshRenderer&) = delete;
+  MeshRenderer& operator=(const MeshRenderer&) = delete;
+
+  uint32_t capacity() const { return capacity_; }  // page slots
+  // Copies a decoded page into its slot and marks it resident (between frames: the frame loop
+  // waits for each submission, so the GPU is not reading the pool).
+  void place(uint32_t page, uint32_t slot, const std::vector<unsigned char>& bytes);
+  void evict(uint32_t page);
+  bool resident(uint32_t page) const;
+
+  // Records the cull pass and the draw; the colour and position targets end in GENERAL.
+  void record(VkCommandBuffer cmd, std::span<const MeshViewSetup> views);
+  struct Counters {
+    uint32_t meshlets_drawn = 0, triangles_drawn = 0;
+  };
+  Counters counters() const;  // of the last completed submission
+
+  const vk::Image& color() const { return color_; }
+  const vk::Image& position() const { return position_; }
+  uint32_t views() const { return views_; }
+
+ private:
+  const vk::Device& device_;
+  vk::MemoryTracker& tracker_;
+  const MeshView& mesh_;
+  uint32_t width_, height_, views_, capacity_ = 0;
+  uint64_t slot_bytes_ = 0;
+  bool cull_, compact_;
+  vk::Buffer view_ubo_, meshlets_, pages_, slots_, pool_, draws_;
+  vk::Image color_, position_, depth_;
+  VkRenderPass render_pass_ = VK_NULL_HANDLE;
+  VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkDescriptorPool pool_desc_ = VK_NULL_HANDLE;
+  VkDescriptorSet set_ = VK_NULL_HANDLE;
+  VkShaderModule cull_module_ = VK_NULL_HANDLE, vert_module_ = VK_NULL_HANDLE, frag_module_ = VK_NULL_HANDLE;
+  VkPipeline cull_pipeline_ = VK_NULL_HANDLE, draw_pipeline_ = VK_NULL_HANDLE;
+};
+
+}  // namespace sokudo
