@@ -38,7 +38,7 @@ constexpr float kPalette[SOKUDO_MESH_PARTS_PALETTE][3] = {
     {0.75f, 0.60f, 0.90f}, {0.95f, 0.85f, 0.40f}, {0.45f, 0.85f, 0.85f}, {0.80f, 0.80f, 0.80f}};
 
 struct Spec {
-  int32_t q16, oct16, cull, compact;
+  int32_t q16, oct16, cull, write_position;
 };
 
 VkSpecializationInfo spec_info(const Spec& s, VkSpecializationMapEntry (&e)[4]) {
@@ -54,16 +54,17 @@ uint64_t MeshRenderer::slot_bytes(const MeshView& mesh) {
   return (m + 15) & ~uint64_t(15);
 }
 
-uint64_t MeshRenderer::fixed_bytes(const MeshView& mesh, uint32_t w, uint32_t h, uint32_t views) {
+uint64_t MeshRenderer::fixed_bytes(const MeshView& mesh, uint32_t w, uint32_t h, uint32_t views, bool position) {
   const uint64_t meshlets = mesh.meshlets().size(), pages = mesh.pages().size();
-  const uint64_t targets = uint64_t(w) * h * views * (4 + 16 + 4);
-  return meshlets * 64 + pages * (64 + 4) + (meshlets * 16 + 16) + sizeof(MeshViewStd140) + targets + 8 * 65536;
+  const uint64_t targets = uint64_t(w) * h * views * (4 + (position ? 16 : 0) + 4);
+  return meshlets * 64 + pages * (64 + 4) + (meshlets * 4 + SOKUDO_MESH_DRAW_HEADER_BYTES) + sizeof(MeshViewStd140) +
+         targets + 8 * 65536;
 }
 
 MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
                            const Config& c)
     : device_(d), tracker_(t), mesh_(mesh), width_(c.width), height_(c.height), views_(c.views), cull_(c.cull),
-      compact_(d.draw_indirect_count) {
+      position_target_(c.position_target) {
   const auto& prm = mesh.params();
   const uint32_t nm = uint32_t(mesh.meshlets().size()), np = uint32_t(mesh.pages().size());
   slot_bytes_ = slot_bytes(mesh);
@@ -74,7 +75,10 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   // Tables: meshlets in scene space, page decoding rules, slots (all missing), the pool.
   meshlets_ = vk::create_host_buffer(d, t, std::max<uint64_t>(nm, 1) * 64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   auto* mr = static_cast<sok::MeshletRecord*>(meshlets_.mapped);
-  for (uint32_t i = 0; i < nm; ++i) mr[i] = meshlet_in_scene(mesh.meshlets()[i], map);
+  for (uint32_t i = 0; i < nm; ++i) {
+    mr[i] = meshlet_in_scene(mesh.meshlets()[i], map);
+    max_triangles_ = std::max<uint32_t>(max_triangles_, mr[i].triangle_count);
+  }
   pages_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * sizeof(PageInfoStd430), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   auto* pi = static_cast<PageInfoStd430*>(pages_.mapped);
   const bool q16 = prm.position_format == uint8_t(sok::PositionFormat::kQ16);
@@ -95,10 +99,10 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   slots_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(slots_.mapped, 0xff, std::max<uint64_t>(np, 1) * 4);
   pool_ = vk::create_host_buffer(d, t, uint64_t(capacity_) * slot_bytes_, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  draws_ = vk::create_host_buffer(d, t, (uint64_t(std::max<uint32_t>(nm, 1)) + 1) * 16,
+  draws_ = vk::create_host_buffer(d, t, SOKUDO_MESH_DRAW_HEADER_BYTES + uint64_t(std::max<uint32_t>(nm, 1)) * 4,
                                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT);
-  std::memset(draws_.mapped, 0, 16);
+  std::memset(draws_.mapped, 0, SOKUDO_MESH_DRAW_HEADER_BYTES);
   view_ubo_ = vk::create_host_buffer(d, t, sizeof(MeshViewStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
   auto* ubo = static_cast<MeshViewStd140*>(view_ubo_.mapped);
   std::memset(ubo, 0, sizeof(*ubo));
@@ -106,12 +110,14 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
     ubo->palette[i][0] = kPalette[i][0], ubo->palette[i][1] = kPalette[i][1], ubo->palette[i][2] = kPalette[i][2],
     ubo->palette[i][3] = 1;
 
-  // Targets: colour (rgba8), scene position (rgba32f, w = 1 where a surface is), depth.
+  // Targets: colour (rgba8), scene position (rgba32f, w = 1 where a surface is; mixed scenes
+  // only), depth.
   const VkImageUsageFlags color_use = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
                                       VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
   color_ = vk::create_target(d, t, VK_FORMAT_R8G8B8A8_UNORM, width_, height_, views_, color_use);
-  position_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, width_, height_, views_,
-                                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT);
+  if (position_target_)
+    position_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, width_, height_, views_,
+                                  VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT);
   depth_ = vk::create_target(d, t, VK_FORMAT_D32_SFLOAT, width_, height_, views_,
                              VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
 
@@ -126,17 +132,18 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
     a.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
     a.finalLayout = VK_IMAGE_LAYOUT_GENERAL;
   }
+  const uint32_t colors = position_target_ ? 2 : 1, depth_index = colors;
   att[0].format = VK_FORMAT_R8G8B8A8_UNORM;
   att[1].format = VK_FORMAT_R32G32B32A32_SFLOAT;
-  att[2].format = VK_FORMAT_D32_SFLOAT;
-  att[2].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-  att[2].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+  att[depth_index].format = VK_FORMAT_D32_SFLOAT;
+  att[depth_index].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+  att[depth_index].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
   VkAttachmentReference cref[2] = {{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL},
                                    {1, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL}};
-  VkAttachmentReference dref{2, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+  VkAttachmentReference dref{depth_index, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
   VkSubpassDescription sub{};
   sub.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
-  sub.colorAttachmentCount = 2;
+  sub.colorAttachmentCount = colors;
   sub.pColorAttachments = cref;
   sub.pDepthStencilAttachment = &dref;
   VkSubpassDependency dep[2] = {};
@@ -155,7 +162,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   dep[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
   dep[1].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
   VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
-  rp.attachmentCount = 3;
+  rp.attachmentCount = colors + 1;
   rp.pAttachments = att;
   rp.subpassCount = 1;
   rp.pSubpasses = &sub;
@@ -170,9 +177,10 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   if (views_ > 1) rp.pNext = &mv;
   VK_CHECK(vkCreateRenderPass(d.device, &rp, nullptr, &render_pass_));
   VkImageView views[3] = {color_.view, position_.view, depth_.view};
+  if (!position_target_) views[1] = depth_.view;
   VkFramebufferCreateInfo fb{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
   fb.renderPass = render_pass_;
-  fb.attachmentCount = 3;
+  fb.attachmentCount = colors + 1;
   fb.pAttachments = views;
   fb.width = width_, fb.height = height_, fb.layers = 1;
   VK_CHECK(vkCreateFramebuffer(d.device, &fb, nullptr, &framebuffer_));
@@ -185,7 +193,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
       {SOKUDO_MESH_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
       {SOKUDO_MESH_BIND_SLOTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
       {SOKUDO_MESH_BIND_POOL, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
   };
   VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   li.bindingCount = 6;
@@ -220,9 +228,9 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   }
   vkUpdateDescriptorSets(d.device, 6, w, 0, nullptr);
 
-  // Pipelines, specialised for the page formats, culling and compaction.
+  // Pipelines, specialised for the page formats and culling.
   const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
-                  compact_ ? 1 : 0};
+                  position_target_ ? 1 : 0};
   VkSpecializationMapEntry entries[4];
   const VkSpecializationInfo si = spec_info(spec, entries);
   cull_module_ = vk::create_shader_module(d, meshlet_cull_spv, sizeof(meshlet_cull_spv));
@@ -264,7 +272,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   VkPipelineColorBlendAttachmentState blend[2] = {};
   for (auto& x : blend) x.colorWriteMask = 0xf;
   VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
-  cb.attachmentCount = 2;
+  cb.attachmentCount = colors;
   cb.pAttachments = blend;
   VkGraphicsPipelineCreateInfo gp{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
   gp.stageCount = 2;
@@ -315,7 +323,7 @@ bool MeshRenderer::resident(uint32_t page) const {
 
 MeshRenderer::Counters MeshRenderer::counters() const {
   const auto* h = static_cast<const uint32_t*>(draws_.mapped);
-  return {h[0], h[1]};
+  return {h[1], h[4]};  // instance count, triangles drawn
 }
 
 void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> views) {
@@ -333,8 +341,10 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
       for (int k = 0; k < 4; ++k) ubo->planes[v][p][k] = float(s.planes[size_t(p)][k]);
   }
   const uint32_t nm = ubo->counts[0];
-  // Counters to zero, then the cull pass.
-  vkCmdFillBuffer(cmd, draws_.buffer, 0, 16, 0);
+  // The draw command (3 x the largest meshlet's triangles per instance, no instances yet) and the
+  // triangle counter, then the cull pass appends the instances.
+  const uint32_t header[8] = {3 * max_triangles_, 0, 0, 0, 0, 0, 0, 0};
+  vkCmdUpdateBuffer(cmd, draws_.buffer, 0, sizeof(header), header);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
@@ -350,22 +360,18 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
                        nullptr);
 
   VkClearValue clear[3] = {};
-  clear[2].depthStencil = {1.0f, 0};
+  const uint32_t attachments = position_target_ ? 3 : 2;
+  clear[attachments - 1].depthStencil = {1.0f, 0};
   VkRenderPassBeginInfo rb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
   rb.renderPass = render_pass_;
   rb.framebuffer = framebuffer_;
   rb.renderArea = {{0, 0}, {width_, height_}};
-  rb.clearValueCount = 3;
+  rb.clearValueCount = attachments;
   rb.pClearValues = clear;
   vkCmdBeginRenderPass(cmd, &rb, VK_SUBPASS_CONTENTS_INLINE);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, draw_pipeline_);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 1, &set_, 0, nullptr);
-  if (nm) {
-    if (compact_)
-      vkCmdDrawIndirectCount(cmd, draws_.buffer, 16, draws_.buffer, 0, nm, 16);
-    else
-      vkCmdDrawIndirect(cmd, draws_.buffer, 16, nm, 16);
-  }
+  if (nm) vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
   vkCmdEndRenderPass(cmd);
 }
 

@@ -1,10 +1,10 @@
 // MeshRenderer: the portable meshlet draw path (no mesh shaders needed, runs on lavapipe).
 //   1. a compute pass (shaders/meshlet_cull.comp.glsl) tests every meshlet whose page is resident
-//      against each view's frustum and normal cone and writes the survivors' indirect draws;
-//   2. a graphics pass draws them with vkCmdDrawIndirectCount (or one command per meshlet where
-//      the device lacks it), pulling vertices from the resident pages (meshlet.vert.glsl), into a
-//      colour target, a scene-space position target (the ray marcher stops there in mixed scenes)
-//      and depth. With two views (--stereo) both eyes render in one pass through VK_KHR_multiview.
+//      against each view's frustum and normal cone and appends the survivors to a list, counting
+//      them into the instance count of one indirect draw;
+//   2. a graphics pass issues that one draw (an instance per surviving meshlet), pulling vertices
+//      from the resident pages (meshlet.vert.glsl), into a colour target, a scene-space position
+//      target (the ray marcher stops there in mixed scenes) and depth. With two views (--stereo) both eyes render in one pass through VK_KHR_multiview.
 // Pages live in fixed-size slots of one pool buffer; which page has which slot is decided by the
 // session's page cache (the same LRU bookkeeping as bricks), under the same memory tracker.
 #pragma once
@@ -26,10 +26,12 @@ class MeshRenderer {
   struct Config {
     uint32_t width = 1, height = 1, views = 1;
     bool cull = true;
-    uint64_t pool_bytes = 0;  // budget for resident pages
+    bool position_target = true;  // mixed scenes: the ray marcher reads the surface positions
+    uint64_t pool_bytes = 0;      // budget for resident pages
   };
   // Device memory besides the page pool (tables, targets, uniforms), with alignment slack.
-  static uint64_t fixed_bytes(const MeshView& mesh, uint32_t width, uint32_t height, uint32_t views);
+  static uint64_t fixed_bytes(const MeshView& mesh, uint32_t width, uint32_t height, uint32_t views,
+                              bool position_target);
   // Bytes of one page slot (the largest decoded page, 16-byte aligned).
   static uint64_t slot_bytes(const MeshView& mesh);
 
@@ -60,9 +62,9 @@ class MeshRenderer {
   const vk::Device& device_;
   vk::MemoryTracker& tracker_;
   const MeshView& mesh_;
-  uint32_t width_, height_, views_, capacity_ = 0;
+  uint32_t width_, height_, views_, capacity_ = 0, max_triangles_ = 1;
   uint64_t slot_bytes_ = 0;
-  bool cull_, compact_;
+  bool cull_, position_target_;
   vk::Buffer view_ubo_, meshlets_, pages_, slots_, pool_, draws_;
   vk::Image color_, position_, depth_;
   VkRenderPass render_pass_ = VK_NULL_HANDLE;

@@ -163,7 +163,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   }
   uint64_t mesh_all = 0, page_slot = 0;
   if (p->mesh_) {
-    fixed += MeshRenderer::fixed_bytes(*p->mesh_, W, H, p->views_);
+    fixed += MeshRenderer::fixed_bytes(*p->mesh_, W, H, p->views_, p->view_.has_value());
     page_slot = MeshRenderer::slot_bytes(*p->mesh_);
     mesh_all = page_slot * p->mesh_->pages().size();
     fixed += page_slot;  // at least one page
@@ -184,6 +184,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   if (p->mesh_) {
     MeshRenderer::Config c;
     c.width = W, c.height = H, c.views = p->views_, c.cull = s.cull, c.pool_bytes = pool_bytes;
+    c.position_target = p->view_.has_value();
     p->mesh_renderer_ = std::make_unique<MeshRenderer>(p->device_, p->tracker_, *p->mesh_, p->map_, c);
     p->page_cache_ = std::make_unique<BrickCache>(p->mesh_renderer_->capacity());
     p->page_streamer_ = std::make_unique<MeshPageStreamer>(*p->mesh_, threads);

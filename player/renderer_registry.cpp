@@ -20,12 +20,8 @@ const std::vector<RendererEntry>& renderer_registry() {
         {"atlas", "atlas", "portable page table + 3D brick atlas with apron", 10,
          [](const vk::Device&) { return std::string(); }},
         {"meshlet-compute", "page-pool",
-         "portable meshlets: compute frustum + normal-cone cull -> indirect draws -> vertex pulling", 10,
-         [](const vk::Device& d) {
-           return d.multi_draw_indirect ? std::string()
-                                        : std::string("needs multiDrawIndirect and drawIndirectFirstInstance");
-         },
-         RendererKind::kMesh},
+         "portable meshlets: compute frustum + normal-cone cull -> one instanced indirect draw -> vertex pulling", 10,
+         [](const vk::Device&) { return std::string(); }, RendererKind::kMesh},
     };
     std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.priority > b.priority; });
     return v;

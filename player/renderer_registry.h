@@ -6,8 +6,8 @@
 //                                 R16 3D sparse images whose block divides the 64x32x32 brick)
 //   atlas            priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
 //   meshes:
-//   meshlet-compute  priority 10  compute cull -> indirect draws -> vertex pulling (multiDrawIndirect,
-//                                 drawIndirectFirstInstance)
+//   meshlet-compute  priority 10  compute cull -> one instanced indirect draw -> vertex pulling (any
+//                                 Vulkan 1.1 device)
 #pragma once
 
 #include <string>

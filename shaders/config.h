@@ -50,13 +50,12 @@
 #define SOKUDO_MESH_BIND_PAGES 2     // storage: PageInfo[] (decoding rules per page, 64 B)
 #define SOKUDO_MESH_BIND_SLOTS 3     // storage: slot of each page, SOKUDO_MESH_NOT_RESIDENT if none
 #define SOKUDO_MESH_BIND_POOL 4      // storage: resident pages' decoded bytes, one fixed-size slot each
-#define SOKUDO_MESH_BIND_DRAWS 5     // storage: [0..3] counters, then VkDrawIndirectCommand per draw
+#define SOKUDO_MESH_BIND_DRAWS 5     // storage: the one indirect draw + triangle counter, then the meshlet list
 #define SOKUDO_MESH_NOT_RESIDENT 0xffffffffu
 #define SOKUDO_MESH_CULL_LOCAL 64
 #define SOKUDO_MESH_MAX_VIEWS 2
 #define SOKUDO_MESH_PARTS_PALETTE 8
-// Counters at the head of the draw buffer (uints): surviving draws, triangles drawn, then padding
-// so the commands start 16-byte aligned.
-#define SOKUDO_MESH_DRAW_HEADER 4
+// Bytes before the meshlet list in the draw buffer: VkDrawIndirectCommand + triangles drawn + pad.
+#define SOKUDO_MESH_DRAW_HEADER_BYTES 32
 
 #endif

@@ -22,5 +22,5 @@ void main() {
   float spec = pow(max(2.0 * diff * diff - 1.0, 0.0), 32.0);
   vec3 base = V.palette[v_part % uint(SOKUDO_MESH_PARTS_PALETTE)].rgb;
   out_color = vec4(clamp(base * (0.2 + 0.8 * diff) + vec3(0.2 * spec), 0.0, 1.0), 1.0);
-  out_pos = vec4(v_pos, 1.0);
+  if (WRITE_POSITION != 0) out_pos = vec4(v_pos, 1.0);
 }

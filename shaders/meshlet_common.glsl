@@ -12,7 +12,7 @@
 layout(constant_id = 0) const int POSITION_Q16 = 0;  // sok::PositionFormat
 layout(constant_id = 1) const int NORMAL_OCT16 = 0;  // sok::NormalFormat
 layout(constant_id = 2) const int CULL = 1;          // 0: --no-cull, everything is drawn
-layout(constant_id = 3) const int COMPACT = 1;       // 1: draws compacted + count; 0: one per meshlet
+layout(constant_id = 3) const int WRITE_POSITION = 1;  // mixed scenes: the surface position target
 
 layout(std140, binding = SOKUDO_MESH_BIND_VIEW) uniform MeshViewParams {
   mat4 view_proj[SOKUDO_MESH_MAX_VIEWS];           // scene space -> clip space
@@ -42,6 +42,16 @@ struct PageInfo {
 layout(std430, binding = SOKUDO_MESH_BIND_PAGES) readonly buffer Pages { PageInfo pages[]; };
 layout(std430, binding = SOKUDO_MESH_BIND_SLOTS) readonly buffer Slots { uint page_slot[]; };
 layout(std430, binding = SOKUDO_MESH_BIND_POOL) readonly buffer Pool { uint pool[]; };
+// The frame's one indirect draw (VkDrawIndirectCommand, then the triangle counter) and the
+// compacted list of surviving meshlets it draws, one instance each.
+struct DrawHeader {
+  uint vertex_count, instance_count, first_vertex, first_instance;
+  uint triangles_drawn, pad0, pad1, pad2;
+};
+layout(std430, binding = SOKUDO_MESH_BIND_DRAWS) buffer Draws {
+  DrawHeader draw;
+  uint draw_list[];
+};
 
 uint meshlet_page(Meshlet m) { return floatBitsToUint(m.axis.w); }
 uint meshlet_triangles(Meshlet m) { return m.ranges.z >> 16; }
