@@ -5,6 +5,8 @@
 
 #include "meshlet_cull.spv.h"
 #include "meshlet_frag.spv.h"
+#include "meshlet_mesh.spv.h"
+#include "meshlet_task.spv.h"
 #include "meshlet_vert.spv.h"
 #include "player/vk_check.h"
 #include "player/vk_shaders.h"
@@ -64,7 +66,7 @@ uint64_t MeshRenderer::fixed_bytes(const MeshView& mesh, uint32_t w, uint32_t h,
 MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
                            const Config& c)
     : device_(d), tracker_(t), mesh_(mesh), width_(c.width), height_(c.height), views_(c.views), cull_(c.cull),
-      position_target_(c.position_target) {
+      position_target_(c.position_target), mesh_shader_(c.mesh_shader) {
   const auto& prm = mesh.params();
   const uint32_t nm = uint32_t(mesh.meshlets().size()), np = uint32_t(mesh.pages().size());
   slot_bytes_ = slot_bytes(mesh);
@@ -186,7 +188,8 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   VK_CHECK(vkCreateFramebuffer(d.device, &fb, nullptr, &framebuffer_));
 
   // One descriptor set for both pipelines.
-  const VkShaderStageFlags all = VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  VkShaderStageFlags all = VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  if (mesh_shader_) all |= VK_SHADER_STAGE_TASK_BIT_EXT | VK_SHADER_STAGE_MESH_BIT_EXT;
   VkDescriptorSetLayoutBinding b[6] = {
       {SOKUDO_MESH_BIND_VIEW, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, all, nullptr},
       {SOKUDO_MESH_BIND_MESHLETS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
@@ -233,20 +236,32 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
                   position_target_ ? 1 : 0};
   VkSpecializationMapEntry entries[4];
   const VkSpecializationInfo si = spec_info(spec, entries);
-  cull_module_ = vk::create_shader_module(d, meshlet_cull_spv, sizeof(meshlet_cull_spv));
-  vert_module_ = vk::create_shader_module(d, meshlet_vert_spv, sizeof(meshlet_vert_spv));
   frag_module_ = vk::create_shader_module(d, meshlet_frag_spv, sizeof(meshlet_frag_spv));
-  VkComputePipelineCreateInfo cci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-  cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
-               cull_module_, "main", &si};
-  cci.layout = layout_;
-  VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
-
-  VkPipelineShaderStageCreateInfo stages[2] = {
-      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, vert_module_, "main",
-       &si},
-      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, frag_module_,
-       "main", &si}};
+  VkPipelineShaderStageCreateInfo stages[3] = {};
+  for (auto& st : stages) st.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, st.pName = "main",
+                          st.pSpecializationInfo = &si;
+  uint32_t stage_count = 2;
+  if (mesh_shader_) {
+    draw_mesh_tasks_ =
+        reinterpret_cast<PFN_vkCmdDrawMeshTasksEXT>(vkGetDeviceProcAddr(d.device, "vkCmdDrawMeshTasksEXT"));
+    if (!draw_mesh_tasks_) throw vk::VulkanError("vkCmdDrawMeshTasksEXT not found", VK_ERROR_EXTENSION_NOT_PRESENT);
+    task_module_ = vk::create_shader_module(d, meshlet_task_spv, sizeof(meshlet_task_spv));
+    mesh_module_ = vk::create_shader_module(d, meshlet_mesh_spv, sizeof(meshlet_mesh_spv));
+    stages[0].stage = VK_SHADER_STAGE_TASK_BIT_EXT, stages[0].module = task_module_;
+    stages[1].stage = VK_SHADER_STAGE_MESH_BIT_EXT, stages[1].module = mesh_module_;
+    stages[2].stage = VK_SHADER_STAGE_FRAGMENT_BIT, stages[2].module = frag_module_;
+    stage_count = 3;
+  } else {
+    cull_module_ = vk::create_shader_module(d, meshlet_cull_spv, sizeof(meshlet_cull_spv));
+    vert_module_ = vk::create_shader_module(d, meshlet_vert_spv, sizeof(meshlet_vert_spv));
+    VkComputePipelineCreateInfo cci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+    cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
+                 cull_module_, "main", &si};
+    cci.layout = layout_;
+    VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
+    stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT, stages[0].module = vert_module_;
+    stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT, stages[1].module = frag_module_;
+  }
   VkPipelineVertexInputStateCreateInfo vin{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
   VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
   ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
@@ -275,10 +290,10 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   cb.attachmentCount = colors;
   cb.pAttachments = blend;
   VkGraphicsPipelineCreateInfo gp{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
-  gp.stageCount = 2;
+  gp.stageCount = stage_count;
   gp.pStages = stages;
-  gp.pVertexInputState = &vin;
-  gp.pInputAssemblyState = &ia;
+  gp.pVertexInputState = mesh_shader_ ? nullptr : &vin;
+  gp.pInputAssemblyState = mesh_shader_ ? nullptr : &ia;
   gp.pViewportState = &vps;
   gp.pRasterizationState = &rs;
   gp.pMultisampleState = &ms;
@@ -297,9 +312,10 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
 MeshRenderer::~MeshRenderer() {
   VkDevice dev = device_.device;
   vkDeviceWaitIdle(dev);
-  vkDestroyPipeline(dev, cull_pipeline_, nullptr);
+  if (cull_pipeline_) vkDestroyPipeline(dev, cull_pipeline_, nullptr);
   vkDestroyPipeline(dev, draw_pipeline_, nullptr);
-  for (auto m : {cull_module_, vert_module_, frag_module_}) vkDestroyShaderModule(dev, m, nullptr);
+  for (auto m : {cull_module_, vert_module_, frag_module_, task_module_, mesh_module_})
+    if (m) vkDestroyShaderModule(dev, m, nullptr);
   vkDestroyPipelineLayout(dev, layout_, nullptr);
   vkDestroyDescriptorPool(dev, pool_desc_, nullptr);
   vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
@@ -348,16 +364,21 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_INDIRECT_COMMAND_READ_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT,
-                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, cull_pipeline_);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
-  if (nm) vkCmdDispatch(cmd, (nm + SOKUDO_MESH_CULL_LOCAL - 1) / SOKUDO_MESH_CULL_LOCAL, 1, 1);
-  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-  mb.dstAccessMask = VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                       VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
-                       nullptr);
+  const VkPipelineStageFlags cull_stage =
+      mesh_shader_ ? VK_PIPELINE_STAGE_TASK_SHADER_BIT_EXT : VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT;
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT, cull_stage, 0, 1,
+                       &mb, 0, nullptr, 0, nullptr);
+  if (!mesh_shader_) {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, cull_pipeline_);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+    if (nm) vkCmdDispatch(cmd, (nm + SOKUDO_MESH_CULL_LOCAL - 1) / SOKUDO_MESH_CULL_LOCAL, 1, 1);
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                         VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_VERTEX_SHADER_BIT |
+                             VK_PIPELINE_STAGE_HOST_BIT,
+                         0, 1, &mb, 0, nullptr, 0, nullptr);
+  }
 
   VkClearValue clear[3] = {};
   const uint32_t attachments = position_target_ ? 3 : 2;
@@ -371,8 +392,15 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
   vkCmdBeginRenderPass(cmd, &rb, VK_SUBPASS_CONTENTS_INLINE);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, draw_pipeline_);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 1, &set_, 0, nullptr);
-  if (nm) vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
+  if (nm && mesh_shader_) draw_mesh_tasks_(cmd, (nm + SOKUDO_MESH_TASK_GROUP - 1) / SOKUDO_MESH_TASK_GROUP, 1, 1);
+  else if (nm) vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
   vkCmdEndRenderPass(cmd);
+  if (mesh_shader_) {  // the task stage's counters, for stats
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TASK_SHADER_BIT_EXT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr,
+                         0, nullptr);
+  }
 }
 
 }  // namespace sokudo

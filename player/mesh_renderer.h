@@ -4,7 +4,10 @@
 //      them into the instance count of one indirect draw;
 //   2. a graphics pass issues that one draw (an instance per surviving meshlet), pulling vertices
 //      from the resident pages (meshlet.vert.glsl), into a colour target, a scene-space position
-//      target (the ray marcher stops there in mixed scenes) and depth. With two views (--stereo) both eyes render in one pass through VK_KHR_multiview.
+
+// The hardware path (Config::mesh_shader) runs the same test in a task shader and emits each
+// surviving meshlet from a mesh shader (meshlet.task.glsl, meshlet.mesh.glsl): no cull pass, no
+// list, the same tables, pool, targets and fragment shader.
 // Pages live in fixed-size slots of one pool buffer; which page has which slot is decided by the
 // session's page cache (the same LRU bookkeeping as bricks), under the same memory tracker.
 #pragma once
@@ -27,6 +30,7 @@ class MeshRenderer {
     uint32_t width = 1, height = 1, views = 1;
     bool cull = true;
     bool position_target = true;  // mixed scenes: the ray marcher reads the surface positions
+    bool mesh_shader = false;     // task + mesh shaders (VK_EXT_mesh_shader) instead of cull + draw
     uint64_t pool_bytes = 0;      // budget for resident pages
   };
   // Device memory besides the page pool (tables, targets, uniforms), with alignment slack.
@@ -74,6 +78,9 @@ class MeshRenderer {
   VkDescriptorPool pool_desc_ = VK_NULL_HANDLE;
   VkDescriptorSet set_ = VK_NULL_HANDLE;
   VkShaderModule cull_module_ = VK_NULL_HANDLE, vert_module_ = VK_NULL_HANDLE, frag_module_ = VK_NULL_HANDLE;
+  VkShaderModule task_module_ = VK_NULL_HANDLE, mesh_module_ = VK_NULL_HANDLE;
+  bool mesh_shader_ = false;
+  PFN_vkCmdDrawMeshTasksEXT draw_mesh_tasks_ = nullptr;
   VkPipeline cull_pipeline_ = VK_NULL_HANDLE, draw_pipeline_ = VK_NULL_HANDLE;
 };
 

@@ -142,6 +142,12 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
     auto choice = choose_renderer(p->device_, s.renderer, RendererKind::kMesh);
     if (!choice) return choice.status();
     p->mesh_renderer_name_ = choice.value()->name;
+    if (p->mesh_renderer_name_ == "meshlet-mesh-shader" && p->views_ > 1 && !p->device_.mesh_shader_multiview) {
+      if (s.renderer == p->mesh_renderer_name_)
+        return error(ErrorCode::kUnsupported, "--renderer meshlet-mesh-shader --stereo: " +
+                                                  std::string(p->device_.props.deviceName) + " has no multiviewMeshShader");
+      p->mesh_renderer_name_ = "meshlet-compute";
+    }
     if (p->renderer_name_.empty()) p->renderer_name_ = p->mesh_renderer_name_;
     if (p->views_ > 1 && !p->device_.multiview)
       return error(ErrorCode::kUnsupported, std::string("--stereo: ") + p->device_.props.deviceName +
@@ -185,6 +191,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
     MeshRenderer::Config c;
     c.width = W, c.height = H, c.views = p->views_, c.cull = s.cull, c.pool_bytes = pool_bytes;
     c.position_target = p->view_.has_value();
+    c.mesh_shader = p->mesh_renderer_name_ == "meshlet-mesh-shader";
     p->mesh_renderer_ = std::make_unique<MeshRenderer>(p->device_, p->tracker_, *p->mesh_, p->map_, c);
     p->page_cache_ = std::make_unique<BrickCache>(p->mesh_renderer_->capacity());
     p->page_streamer_ = std::make_unique<MeshPageStreamer>(*p->mesh_, threads);

@@ -19,6 +19,12 @@ const std::vector<RendererEntry>& renderer_registry() {
          }},
         {"atlas", "atlas", "portable page table + 3D brick atlas with apron", 10,
          [](const vk::Device&) { return std::string(); }},
+        {"meshlet-mesh-shader", "page-pool",
+         "hardware meshlets: the task shader culls (frustum + normal cone), the mesh shader emits", 20,
+         [](const vk::Device& d) {
+           return d.mesh_shader ? std::string() : std::string("no VK_EXT_mesh_shader with task and mesh shaders");
+         },
+         RendererKind::kMesh},
         {"meshlet-compute", "page-pool",
          "portable meshlets: compute frustum + normal-cone cull -> one instanced indirect draw -> vertex pulling", 10,
          [](const vk::Device&) { return std::string(); }, RendererKind::kMesh},

@@ -6,6 +6,8 @@
 //                                 R16 3D sparse images whose block divides the 64x32x32 brick)
 //   atlas            priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
 //   meshes:
+//   meshlet-mesh-shader  priority 20  task shader culls, mesh shader emits (VK_EXT_mesh_shader;
+//                                 with --stereo also multiviewMeshShader, else the session falls back)
 //   meshlet-compute  priority 10  compute cull -> one instanced indirect draw -> vertex pulling (any
 //                                 Vulkan 1.1 device)
 #pragma once

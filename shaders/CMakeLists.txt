@@ -6,6 +6,8 @@
 #   meshlet_common.glsl  meshlet/page tables, vertex decoding and the cull test, shared by:
 #   meshlet_cull.comp.glsl  portable path: per-meshlet frustum + normal-cone culling -> indirect draws
 #   meshlet.vert.glsl / meshlet.frag.glsl  vertex pulling from resident pages; Phong head light
+#   meshlet.task.glsl / meshlet.mesh.glsl  hardware path (VK_EXT_mesh_shader): the same cull in the
+#                       task stage, one mesh workgroup per surviving meshlet; same fragment shader
 set(SOKUDO_SHADER_OUT ${CMAKE_CURRENT_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${SOKUDO_SHADER_OUT})
 set(sokudo_shader_headers)
@@ -37,6 +39,8 @@ sokudo_shader(raymarch.comp.glsl raymarch_sparse "-DSOKUDO_SPARSE=1")
 sokudo_shader(meshlet_cull.comp.glsl meshlet_cull "")
 sokudo_shader(meshlet.vert.glsl meshlet_vert "")
 sokudo_shader(meshlet.frag.glsl meshlet_frag "")
+sokudo_shader(meshlet.task.glsl meshlet_task "")
+sokudo_shader(meshlet.mesh.glsl meshlet_mesh "")
 add_custom_target(sokudo_shaders DEPENDS ${sokudo_shader_headers})
 add_library(sokudo_shader_blobs INTERFACE)
 target_include_directories(sokudo_shader_blobs INTERFACE ${SOKUDO_SHADER_OUT} ${CMAKE_CURRENT_SOURCE_DIR})

@@ -53,6 +53,8 @@
 #define SOKUDO_MESH_BIND_DRAWS 5     // storage: the one indirect draw + triangle counter, then the meshlet list
 #define SOKUDO_MESH_NOT_RESIDENT 0xffffffffu
 #define SOKUDO_MESH_CULL_LOCAL 64
+#define SOKUDO_MESH_TASK_GROUP 32   // meshlets tested per task workgroup (hardware path)
+#define SOKUDO_MESH_MESH_GROUP 64   // invocations of a mesh workgroup (one meshlet)
 #define SOKUDO_MESH_MAX_VIEWS 2
 #define SOKUDO_MESH_PARTS_PALETTE 8
 // Bytes before the meshlet list in the draw buffer: VkDrawIndirectCommand + triangles drawn + pad.
