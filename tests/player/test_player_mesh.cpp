@@ -6,11 +6,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
 
+#include "formats/mesh_format.h"
 #include "tests/player/player_test_env.h"
+#include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 
 using sokudo::test::RunResult;
@@ -228,4 +231,30 @@ TEST(MeshPlayer, StereoInAWindowIsRefusedClearly) {
   auto r = play({sok, "--stereo"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("--stereo"), std::string::npos) << r.err;
+}
+
+TEST(MeshFaults, DamagedPageIsLeftOutLoggedOnceAndRenderingGoesOn) {
+  TempDir d;
+  const std::string sok = convert_real(d, "glmark2_bunny.obj", "bunny");
+  if (sok.empty()) GTEST_SKIP() << "../shared/data missing";
+  auto a = sokudo::test::load_archive(sok);
+  const auto secs = a.sections_of_type(uint32_t(sokudo::sok::MeshSection::kMeshPages));
+  ASSERT_EQ(secs.size(), 1u);
+  const auto sec = a.section(secs[0]);
+  ASSERT_GE(sec.count, 2u);
+  // Flip a byte inside page 1's payload: its checksum no longer matches.
+  sokudo::sok::MeshPageRecord page;
+  std::memcpy(&page, a.bytes.data() + sec.offset + sizeof(page), sizeof(page));
+  a.bytes[page.offset + page.stored_size / 2] ^= 0x5a;
+  sokudo::test::save_archive(sok, a);
+  auto r = play({"--headless", sok, "--size", "64x64", "--frames", "6", "--orbit", "20", "--out", d.file("m.png"),
+                 "--stats", d.file("m.json")});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  size_t n = 0;
+  for (size_t p = r.err.find("unreadable"); p != std::string::npos; p = r.err.find("unreadable", p + 1)) ++n;
+  EXPECT_EQ(n, 1u) << r.err;
+  EXPECT_NE(r.err.find("mesh page #1 "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("checksum"), std::string::npos) << r.err;
+  const auto j = read_json(d.file("m.json"));
+  EXPECT_EQ(j["pages_resident"].get<uint64_t>() + 1, j["pages_total"].get<uint64_t>());
 }
