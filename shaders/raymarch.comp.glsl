@@ -204,11 +204,16 @@ void main() {
         vec3 blo = vec3(b) * kBrick * inv, bhi = blo + kBrick * inv;
         vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
         float exit_s = min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
-        // Stop where the level changes too: the coarser brick there may not be skippable.
-        // The sample at s lies in the skipped brick: always step past it (rounding can put s
-        // on or past the exit already).
+        // Stop where the level changes too: the coarser brick there may not be skippable. The
+        // level only grows along a ray (perspective footprint), so the walk stops a hair before
+        // the distance where it would change; the outer loop takes over there, on the same
+        // lattice. The sample at s lies in the skipped brick: always step past it (rounding can
+        // put s on or past the exit already).
+        float s_end = min(exit_s, span + 1e-30);
+        if (F.eye.w <= 0.5 && L < int(F.dims.w) - 1)
+          s_end = min(s_end, exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 0.99999 - tn);
         s += dts;
-        for (; k + 1 < max_steps && s < exit_s && s <= span && lod_at(tn + s) == L; ++k) s += dts;
+        for (; k + 1 < max_steps && s < s_end; ++k) s += dts;
         have_prev = false;
         continue;
       }

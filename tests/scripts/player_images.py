@@ -2,7 +2,7 @@
 """Independent references for the sokudo-play tests (numpy only; PNGs decoded here with zlib).
 
   player_images.py volume KIND X Y Z OUT.raw         write a generated u8 volume (z, y, x order)
-  player_images.py big X Y Z OUT.raw                 a large patterned u8 volume, written slab by slab
+  player_images.py big X Y Z OUT.raw [u16]           a large patterned u8 (or u16) volume, written slab by slab
   player_images.py nifti-raw IN.nii OUT.raw           a NIfTI's scaled data as f32 raw, x fastest (nibabel)
   player_images.py mip RAW X Y Z PNG LO HI SCALE TOL  compare a +z ortho MIP PNG with max over z
         (SCALE 1: voxel centres; SCALE 2: bilinear in x-y between voxels, clamp to edge)
@@ -111,11 +111,13 @@ def main():
     cmd = sys.argv[1]
     if cmd == "big":  # KIND-free large u8 volume written slab by slab (stored, non-constant bricks)
         x, y, z, out = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+        wide = len(sys.argv) > 6 and sys.argv[6] == "u16"
         yy, xx = np.meshgrid(np.arange(y), np.arange(x), indexing="ij")
-        base = ((xx // 3 + yy // 5) & 127).astype(np.uint8)
+        base = ((xx // 3 + yy // 5) & 127).astype(np.uint16 if wide else np.uint8)
         with open(out, "wb") as f:
             for k in range(z):
-                f.write((base + np.uint8(k % 97)).tobytes())
+                slab = base + (k % 97)
+                f.write((slab * 257 if wide else slab).astype(base.dtype).tobytes())
         return 0
     if cmd == "volume":
         kind, x, y, z, out = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), sys.argv[6]
