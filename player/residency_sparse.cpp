@@ -188,7 +188,7 @@ void SparseResidency::record_uploads(VkCommandBuffer cmd, VkBuffer staging) {
     for (auto& lv : levels_)
       vk::image_barrier(cmd, lv.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
                         VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
-                        VK_PIPELINE_STAGE_TRANSFER_BIT);
+                        VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
     initialised_ = true;
   }
   if (pending_.empty()) return;

@@ -120,7 +120,7 @@ Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t
   const bool depth = format == VK_FORMAT_D32_SFLOAT || format == VK_FORMAT_D16_UNORM;
   VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   vi.image = img.image;
-  vi.viewType = layers > 1 ? VK_IMAGE_VIEW_TYPE_2D_ARRAY : VK_IMAGE_VIEW_TYPE_2D;
+  vi.viewType = VK_IMAGE_VIEW_TYPE_2D_ARRAY;  // shaders read targets as image2DArray (a layer per eye)
   vi.format = format;
   vi.subresourceRange = {VkImageAspectFlags(depth ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT), 0, 1, 0,
                          layers};

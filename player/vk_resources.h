@@ -41,8 +41,8 @@ void destroy_buffer(const Device& d, MemoryTracker& t, Buffer& b);
 Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat format, VkExtent3D extent,
                    VkImageUsageFlags usage);
 void destroy_image(const Device& d, MemoryTracker& t, Image& img);
-// Device-local 2D render target with `layers` array layers (one per multiview view; a 2D_ARRAY
-// view when layers > 1); depth formats get the depth aspect.
+// Device-local 2D render target with `layers` array layers (one per multiview view) and a
+// 2D_ARRAY view of them all; depth formats get the depth aspect.
 Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t width, uint32_t height,
                     uint32_t layers, VkImageUsageFlags usage);
 // Layout transition of every layer of a render target (colour or depth aspect by `aspect`).
