@@ -258,3 +258,28 @@ TEST(MeshFaults, DamagedPageIsLeftOutLoggedOnceAndRenderingGoesOn) {
   const auto j = read_json(d.file("m.json"));
   EXPECT_EQ(j["pages_resident"].get<uint64_t>() + 1, j["pages_total"].get<uint64_t>());
 }
+
+TEST(MeshPlayer, TheValidationLayerReportsNothing) {
+  // Meshes alone, a mixed scene in every mode, stereo, and page streaming under a small budget,
+  // each with VK_LAYER_KHRONOS_validation (where installed: --validation is a no-op otherwise).
+  TempDir d;
+  const std::string mixed = sphere_in_volume(d, "front", 0, 16, 100);
+  auto r = sokudo::test::run_sokudo({"mesh", d.file("sphere.obj"), "-o", d.file("m.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::vector<std::string>> runs = {
+      {d.file("m.sok")},
+      {d.file("m.sok"), "--stereo", "--no-cull"},
+      {mixed, "--mode", "dvr"},
+      {mixed, "--mode", "mip"},
+      {mixed, "--mode", "iso"},
+      {mixed, "--stereo", "--mode", "mip"},
+      {d.file("m.sok"), "--zoom", "6", "--frames", "8", "--orbit", "40", "--evict-after", "1"},
+  };
+  for (const auto& extra : runs) {
+    std::vector<std::string> args = {"--headless", "--validation", "--size", "48x48", "--out", d.file("v.png")};
+    args.insert(args.end(), extra.begin(), extra.end());
+    r = play(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ((r.out + r.err).find("Validation Error"), std::string::npos) << extra.back() << ": " << r.out << r.err;
+  }
+}
