@@ -83,4 +83,22 @@ RaySetup ray_setup(const Camera& c, uint32_t w, uint32_t h) {
   return s;
 }
 
+RaySetup ray_setup_in_voxels(const Camera& c, uint32_t w, uint32_t h, const glm::dvec3& k) {
+  RaySetup s = ray_setup(c, w, h);
+  if (k == glm::dvec3(1.0)) return s;
+  s.eye *= k;
+  s.corner *= k;  // ortho: a point; perspective: a direction (both scale per axis)
+  s.du *= k;
+  s.dv *= k;
+  s.forward = glm::normalize(s.forward * k);
+  if (s.ortho) {
+    s.footprint = std::max(glm::length(s.du), glm::length(s.dv));
+  } else {
+    // Per unit of voxel-space distance: a pixel's physical size f * D at physical distance D is
+    // f * D * k_across voxels, at a voxel distance of D * k_along.
+    s.footprint *= std::max(glm::length(c.down * k), glm::length(c.right * k)) / glm::length(c.forward * k);
+  }
+  return s;
+}
+
 }  // namespace sokudo

@@ -1,4 +1,6 @@
-// Camera in level-0 voxel space (voxel i spans [i, i+1)). Axis views (+x..-z) look along the
+// Camera in physical units over the volume's box [0, dims * spacing) (voxel i spans [i, i+1) in
+// voxels; with spacing 1 the two spaces coincide); ray_setup_in_voxels hands the ray marcher its
+// rays in voxel space. Axis views (+x..-z) look along the
 // axis; with --ortho they map the volume's two visible extents exactly onto the image
 // (+z: column = +x, row 0 = y 0). iso looks from the (+x,+y,+z) corner. Orbit turns about the
 // image's vertical axis through the target (a turntable); pan moves the target; zoom scales.
@@ -32,5 +34,10 @@ struct RaySetup {
   double footprint = 1;  // ortho: voxels per pixel; perspective: per unit distance
 };
 RaySetup ray_setup(const Camera& c, uint32_t width, uint32_t height);
+// The same rays for a camera in physical units, expressed in voxel space (voxels per physical
+// unit per axis, i.e. 1 / spacing): points and directions scale per axis, the ray direction is
+// renormalised (distances along a ray, and so --step, are in voxels), and the orthographic
+// footprint is the pixel's extent in voxels. With voxels_per_unit 1 it is ray_setup.
+RaySetup ray_setup_in_voxels(const Camera& c, uint32_t width, uint32_t height, const glm::dvec3& voxels_per_unit);
 
 }  // namespace sokudo

@@ -124,7 +124,10 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
     if (!tf) return tf.status();
     p->tf_ = tf.value();
   }
-  auto cam = make_camera(s.view, dims, s.ortho, s.zoom);
+  // The camera lives in physical units (voxel spacing applied, so anisotropic scans keep their
+  // proportions); each frame's rays move to voxel space (ray_setup_in_voxels).
+  const double extent[3] = {dims[0] / p->map_.scale[0], dims[1] / p->map_.scale[1], dims[2] / p->map_.scale[2]};
+  auto cam = make_camera(s.view, extent, s.ortho, s.zoom);
   if (!cam) return cam.status();
   p->camera_ = cam.value();
 
@@ -314,14 +317,13 @@ void PlayerSession::write_page_table() {
 }
 
 std::vector<Camera> PlayerSession::eye_cameras() const {
-  // Model units -> scene units along the camera's right axis (the eye moves in model units).
-  const double k = map_.isotropic() ? map_.scale.x : glm::length(map_.scale * camera_.right);
+  // The camera is in physical (model) units: the eye moves by model units.
   if (views_ == 1) {
     Camera c = camera_;
-    if (settings_.eye_offset != 0) pan(c, settings_.eye_offset * k, 0);
+    if (settings_.eye_offset != 0) pan(c, settings_.eye_offset, 0);
     return {c};
   }
-  const double ipd = settings_.ipd >= 0 ? settings_.ipd * k : scene_radius_ / 20;
+  const double ipd = settings_.ipd >= 0 ? settings_.ipd : camera_.radius / 20;
   Camera l = camera_, r = camera_;
   pan(l, -0.5 * ipd, 0);
   pan(r, 0.5 * ipd, 0);
@@ -513,7 +515,7 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
   ++frame_;
   const uint32_t W = settings_.width, H = settings_.height;
   std::vector<RaySetup> rays;
-  for (const Camera& c : eye_cameras()) rays.push_back(ray_setup(c, W, H));
+  for (const Camera& c : eye_cameras()) rays.push_back(ray_setup_in_voxels(c, W, H, map_.scale));
 
   ViewQuery q;
   std::vector<uint32_t> needed, pages_needed;

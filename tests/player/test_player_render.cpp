@@ -252,3 +252,29 @@ TEST(PlayerTransfer, LutFileDrivesTheColours) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(images({"nonblank", d.file("r.png")}).exit_code, 0);
 }
+
+TEST(PlayerSpacing, AnisotropicVoxelsKeepTheirProportions) {
+  // The same physical ball sampled with cubic voxels and with voxels twice as deep: the rays
+  // are cast in physical units, so both pictures show the same round silhouette (up to the
+  // boundary pixels the coarser z sampling moves).
+  TempDir d;
+  ASSERT_EQ(images({"ball-nifti", "64", "64", "64", "1", d.file("iso.nii")}).exit_code, 0);
+  ASSERT_EQ(images({"ball-nifti", "64", "64", "32", "2", d.file("ani.nii")}).exit_code, 0);
+  for (const std::string n : {"iso", "ani"}) {
+    auto r = sokudo::test::run_sokudo({"volume", d.file(n + ".nii"), "-o", d.file(n + ".sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  for (const std::vector<std::string> view : {std::vector<std::string>{"--view", "iso"},
+                                              std::vector<std::string>{"--view", "+x", "--ortho"},
+                                              std::vector<std::string>{"--view", "-y"}}) {
+    for (const std::string n : {"iso", "ani"}) {
+      std::vector<std::string> args = {"--headless", d.file(n + ".sok"), "--size", "96x96", "--mode", "mip",
+                                       "--window", "0:255", "--out", d.file(n + ".png")};
+      args.insert(args.end(), view.begin(), view.end());
+      auto r = play(args);
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    auto r = images({"silhouettes", d.file("iso.png"), d.file("ani.png"), "0.05"});
+    EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
+  }
+}

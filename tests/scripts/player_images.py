@@ -8,6 +8,10 @@
         (SCALE 1: voxel centres; SCALE 2: bilinear in x-y between voxels, clamp to edge)
   player_images.py diff A.png B.png TOL               max per-channel difference <= TOL
   player_images.py nonblank PNG                       the picture has structure (not one colour)
+  player_images.py ball-nifti NX NY NZ SZ OUT.nii     a ball of radius 20 (physical units) at the centre of
+        an NX x NY x NZ u8 volume with voxel spacing 1 x 1 x SZ, written by nibabel
+  player_images.py silhouettes A.png B.png FRACTION   the bright (> 100) pixel masks of two pictures differ
+        on at most FRACTION of the bright pixels (and both are non-empty)
 Prints a one-line summary; exit status 0 on success, 1 on mismatch.
 """
 import struct
@@ -119,6 +123,20 @@ def main():
                 slab = base + (k % 97)
                 f.write((slab * 257 if wide else slab).astype(base.dtype).tobytes())
         return 0
+    if cmd == "ball-nifti":
+        import nibabel
+        nx, ny, nz, sz, out = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
+        zz, yy, xx = np.meshgrid((np.arange(nz) + 0.5) * sz, np.arange(ny) + 0.5, np.arange(nx) + 0.5, indexing="ij")
+        r = np.sqrt((xx - nx / 2) ** 2 + (yy - ny / 2) ** 2 + (zz - nz * sz / 2) ** 2)
+        v = np.where(r < 20, 200, 0).astype(np.uint8).transpose(2, 1, 0)  # x, y, z for nibabel
+        nibabel.save(nibabel.Nifti1Image(v, np.diag([1.0, 1.0, sz, 1.0])), out)
+        return 0
+    if cmd == "silhouettes":
+        a, b = read_png(sys.argv[2])[..., 0] > 100, read_png(sys.argv[3])[..., 0] > 100
+        diff = int((a ^ b).sum())
+        frac = diff / max(1, int(a.sum()))
+        print("silhouettes: %d and %d bright pixels, %d differ (%.3f)" % (a.sum(), b.sum(), diff, frac))
+        return 0 if a.sum() > 0 and b.sum() > 0 and frac <= float(sys.argv[4]) else 1
     if cmd == "volume":
         kind, x, y, z, out = sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]), sys.argv[6]
         generate(kind, x, y, z).tofile(out)
