@@ -242,8 +242,9 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
 }
 
 // Voxel sizes from 1e-6 to 1e6 (and an origin 1e9 away): the archive records them exactly, extract
-// writes them back (nibabel reads the same zooms and values), and the player, which renders in
-// voxel space, draws the numpy max over z at voxel centres exactly for every spacing.
+// writes them back (nibabel reads the same zooms and values), and the player, whose camera works
+// in physical units and whose rays sample in voxel space, draws the numpy max over z at voxel
+// centres exactly for every spacing (an axis view with --ortho maps each visible extent onto the image).
 TEST(PlayerNumerics, SpacingFromMicroToMegaKeepsMetadataAndPixels) {
   TempDir d;
   for (const char* spacing : {"1e-06,1e-06,1e-06", "1000000,1000000,1000000", "1e-06,1,1000000", "1,1,1"}) {
