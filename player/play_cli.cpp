@@ -56,6 +56,8 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--lut", s.lut_file, "Transfer function from a text LUT file (r g b a per line)");
   app.add_option("--step", s.step, "Sample step in voxels")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_flag("--no-jitter", [&](int64_t) { s.jitter = false; }, "Start every ray at the first voxel centre (half a step in for steps below 1)");
+  app.add_option("--lod-bias", s.lod_bias, "Sample this many levels coarser than the pixel footprint needs")
+      ->check(CLI::Range(0.0, 16.0))->capture_default_str();
   app.add_flag("--no-skip", [&](int64_t) { s.skip = false; }, "Turn empty-space skipping off");
   app.add_option("--clip", clip, "Clip box x0,y0,z0,x1,y1,z1 in voxels");
   app.add_option("--budget", budget_mib, "GPU memory budget in MiB (never exceeded)")->capture_default_str();

@@ -108,6 +108,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   }
   p->time_ = s.time;
   p->mode_ = s.mode;
+  p->lod_bias_ = s.lod_bias;
   if (p->view_) {
     const auto& prm = p->view_->params();
     p->range_ = value_range_of(*p->view_);
@@ -354,16 +355,25 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     }
     return all;
   };
+  // Headroom (90% to coarsen, 85% to refine) only matters when the store cannot hold every brick
+  // of the time step that needs a slot; when it can, the view's own level is always used.
+  uint64_t slot_bricks = 0;
+  for (uint32_t e = 0; e < tab.entries(); ++e) slot_bricks += residency_->contiguous() ? !tab.info(e).uniform2 : !tab.info(e).uniform;
+  const bool everything_fits = cap >= slot_bricks;
+  const uint64_t coarsen_above = everything_fits ? UINT64_MAX : cap * 9ull / 10;
+  const uint64_t refine_within = everything_fits ? UINT64_MAX : cap * 85ull / 100;
   std::vector<uint32_t> needed = select(q);
-  while (needed.size() > cap * 9 / 10 && q.lod_bias < nl - 1) {
+  while (needed.size() > coarsen_above && q.lod_bias < nl - 1) {
     q.lod_bias += 1;
     needed = select(q);
   }
-  if (q.lod_bias > 0 && q.lod_bias == lod_bias_) {
+  while (q.lod_bias > settings_.lod_bias && (q.lod_bias == lod_bias_ || everything_fits)) {
     ViewQuery finer = q;
-    finer.lod_bias -= 1;
+    finer.lod_bias = std::max(settings_.lod_bias, q.lod_bias - 1);
     auto f = select(finer);
-    if (f.size() <= cap * 85 / 100) q = finer, needed = std::move(f);
+    if (f.size() > refine_within) break;
+    q = finer, needed = std::move(f);
+    if (!everything_fits) break;  // one level per frame under pressure
   }
   lod_bias_ = q.lod_bias;
   stats_.bricks_visible = needed.size();

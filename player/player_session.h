@@ -47,6 +47,7 @@ struct PlayerSettings {
   double zoom = 1, orbit_deg = 0;
   uint32_t time = 0;
   double step = 1;
+  double lod_bias = 0;      // levels coarser than the pixels need (the budget may add more)
   bool jitter = true, skip = true;
   bool cull = true;         // meshlet culling (--no-cull draws every resident meshlet)
   bool stereo = false;      // two eyes, side by side
