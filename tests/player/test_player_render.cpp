@@ -278,3 +278,20 @@ TEST(PlayerSpacing, AnisotropicVoxelsKeepTheirProportions) {
     EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
   }
 }
+
+TEST(PlayerLod, AVolumeThatFitsUsesTheViewsOwnLevelAndLodBiasCoarsens) {
+  TempDir d;
+  const std::string sok = make_archive(d, "smooth", 128, 128, 128);  // 2 x 4 x 4 bricks, 3 levels
+  auto r = play({"--headless", sok, "--size", "128x128", "--stats", d.file("b0.json"), "--out", d.file("b0.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto b0 = read_json(d.file("b0.json"));
+  // Every brick fits the default budget: no headroom rule may coarsen the view.
+  EXPECT_EQ(b0["lod_bias"].get<double>(), 0.0);
+  r = play({"--headless", sok, "--size", "128x128", "--lod-bias", "1", "--stats", d.file("b1.json"), "--out",
+            d.file("b1.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto b1 = read_json(d.file("b1.json"));
+  EXPECT_EQ(b1["lod_bias"].get<double>(), 1.0);
+  EXPECT_LT(b1["bricks_visible"].get<uint64_t>(), b0["bricks_visible"].get<uint64_t>());
+  EXPECT_NE(images({"diff", d.file("b0.png"), d.file("b1.png"), "0"}).exit_code, 0) << "a coarser level looks different";
+}
