@@ -295,6 +295,10 @@ void PlayerSession::refresh_skip() {
   r.tf = &tf_;
   r.enabled = settings_.skip;
   skip_ = skip_flags(table(time_), r);
+  // MIP's per-ray test: the largest value a sample inside the brick can take.
+  const BrickTable& tab = table(time_);
+  uint32_t* mx = renderer_->brick_max();
+  for (uint32_t e = 0; e < tab.entries(); ++e) mx[e] = settings_.skip ? range_.to_unorm(tab.info(e).dmax) : 0xffffu;
   skip_dirty_ = false;
 }
 

@@ -30,7 +30,7 @@ void put(float* d, const glm::dvec3& v, double w) {
 uint64_t VolumeRenderer::fixed_bytes(uint32_t entries, uint32_t w, uint32_t h) {
   // Output image + page table + feedback + uniforms + LUT and its staging + the 1x1 mesh
   // placeholders, with allowance for alignment.
-  return uint64_t(w) * h * 4 + 2 * 65536 + uint64_t(entries) * 4 * 2 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
+  return uint64_t(w) * h * 4 + 2 * 65536 + uint64_t(entries) * 4 * 3 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
          6 * 65536;
 }
 
@@ -38,7 +38,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
                                uint32_t entries, uint32_t w, uint32_t h, VkImageView mesh_color, VkImageView mesh_pos)
     : device_(d), tracker_(t), residency_(residency), width_(w), height_(h), entries_(entries) {
   volume_descriptors_ = sparse_shader ? SOKUDO_MAX_LEVELS : 1;
-  VkDescriptorSetLayoutBinding b[8] = {
+  VkDescriptorSetLayoutBinding b[9] = {
       {SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
@@ -48,9 +48,10 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
        nullptr},
       {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
   };
   VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  li.bindingCount = 8;
+  li.bindingCount = 9;
   li.pBindings = b;
   VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
   VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
@@ -76,6 +77,8 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
 
   uniforms_ = vk::create_host_buffer(d, t, sizeof(FrameParamsStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
   pages_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  maxes_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  std::memset(maxes_.mapped, 0xff, entries * 4ull);
   feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(pages_.mapped, 0, entries * 4ull);
   clear_feedback();
@@ -92,7 +95,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   }
 
   VkDescriptorPoolSize sizes[4] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
-                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2},
+                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 3},
                                    {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1 + volume_descriptors_},
                                    {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3}};
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
@@ -106,6 +109,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   ai.pSetLayouts = &set_layout_;
   VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &set_));
 
+  VkDescriptorBufferInfo mxb{maxes_.buffer, 0, VK_WHOLE_SIZE};
   VkDescriptorBufferInfo ub{uniforms_.buffer, 0, VK_WHOLE_SIZE}, pb{pages_.buffer, 0, VK_WHOLE_SIZE},
       fb{feedback_.buffer, 0, VK_WHOLE_SIZE};
   VkDescriptorImageInfo lutinfo{lut_sampler_, lut_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
@@ -113,7 +117,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   auto vol = residency_.descriptors(volume_sampler_);
   VkDescriptorImageInfo mcinfo{VK_NULL_HANDLE, mesh_color, VK_IMAGE_LAYOUT_GENERAL};
   VkDescriptorImageInfo mpinfo{VK_NULL_HANDLE, mesh_pos, VK_IMAGE_LAYOUT_GENERAL};
-  VkWriteDescriptorSet w6[8] = {};
+  VkWriteDescriptorSet w6[9] = {};
   for (auto& x : w6) x.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, x.dstSet = set_, x.descriptorCount = 1;
   w6[0].dstBinding = SOKUDO_BIND_FRAME, w6[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, w6[0].pBufferInfo = &ub;
   w6[1].dstBinding = SOKUDO_BIND_PAGES, w6[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[1].pBufferInfo = &pb;
@@ -127,7 +131,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   w6[6].pImageInfo = &mcinfo;
   w6[7].dstBinding = SOKUDO_BIND_MESH_POS, w6[7].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
   w6[7].pImageInfo = &mpinfo;
-  vkUpdateDescriptorSets(d.device, 8, w6, 0, nullptr);
+  w6[8].dstBinding = SOKUDO_BIND_BRICK_MAX, w6[8].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+  w6[8].pBufferInfo = &mxb;
+  vkUpdateDescriptorSets(d.device, 9, w6, 0, nullptr);
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -142,7 +148,7 @@ VolumeRenderer::~VolumeRenderer() {
   vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
   vkDestroySampler(dev, volume_sampler_, nullptr);
   vkDestroySampler(dev, lut_sampler_, nullptr);
-  for (auto* b : {&uniforms_, &pages_, &feedback_, &lut_staging_}) vk::destroy_buffer(device_, tracker_, *b);
+  for (auto* b : {&uniforms_, &pages_, &maxes_, &feedback_, &lut_staging_}) vk::destroy_buffer(device_, tracker_, *b);
   vk::destroy_image(device_, tracker_, lut_);
   vk::destroy_image(device_, tracker_, output_);
   vk::destroy_image(device_, tracker_, placeholder_color_);

@@ -43,6 +43,9 @@ class VolumeRenderer {
 
   void set_transfer_function(const TransferFunction& tf);
   uint32_t* page_table() { return static_cast<uint32_t*>(pages_.mapped); }
+  // Per page entry: the dilated max as 16-bit unorm of the value range (MIP skips bricks that
+  // cannot raise a ray's maximum); 0xffff disables it.
+  uint32_t* brick_max() { return static_cast<uint32_t*>(maxes_.mapped); }
   // [0] = count of missing lookups in the last frame, then one flag per entry.
   uint32_t* feedback() { return static_cast<uint32_t*>(feedback_.mapped); }
   void clear_feedback();
@@ -65,7 +68,7 @@ class VolumeRenderer {
   VkDescriptorPool pool_ = VK_NULL_HANDLE;
   VkDescriptorSet set_ = VK_NULL_HANDLE;
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
-  vk::Buffer uniforms_, pages_, feedback_, lut_staging_;
+  vk::Buffer uniforms_, pages_, maxes_, feedback_, lut_staging_;
   vk::Image lut_, output_, placeholder_color_, placeholder_pos_;
   bool lut_dirty_ = true, initialised_ = false;
   uint32_t volume_descriptors_ = 1;

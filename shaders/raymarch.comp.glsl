@@ -41,6 +41,9 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
 } F;
 
 layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]; };
+// MIP also skips every brick whose largest sample (its max dilated by the neighbours) cannot beat
+// the ray's running maximum; 0xffff everywhere with --no-skip.
+layout(std430, binding = SOKUDO_BIND_BRICK_MAX) readonly buffer BrickMax { uint brick_max[]; };
 layout(std430, binding = SOKUDO_BIND_FEEDBACK) buffer Feedback { uint missing_count; uint requested[]; };
 layout(binding = SOKUDO_BIND_LUT) uniform sampler1D lut;
 layout(binding = SOKUDO_BIND_OUTPUT, rgba8) uniform writeonly image2D out_image;
@@ -186,34 +189,44 @@ void main() {
     float prev = 0.0;
     bool have_prev = false;
     float iso = F.clip_hi.w;
-    // Samples follow s_{k+1} = s_k + step * 2^lod(s_k): the step grows with the level sampled
-    // (so coarse levels cost coarse work), and skipping walks the same recurrence without
-    // sampling, so the samples that remain are exactly those of an unskipped ray.
+    // Samples sit on one lattice per level: while the level L stays the same, sample j is at
+    // s = seg + j * step * 2^L, and where the level changes a new segment starts at that sample
+    // (so the step grows with the level sampled: coarse levels cost coarse work). Skipping a
+    // brick jumps j over the lattice points inside it in one step, so the samples that remain
+    // are exactly those of an unskipped ray, and a skipped brick costs one iteration however
+    // deep it is.
     int max_steps = int(span / dt) + 2;
-    float s = start, prev_s = start;
+    float seg = start, prev_s = start;
+    int L = lod_at(tn + start);
+    float dts = dt * exp2(float(L));
+    float j = 0.0;
     for (int k = 0; k < max_steps; ++k) {
+      float s = seg + j * dts;
       if (s >= span) break;
+      int Ls = lod_at(tn + s);
+      if (Ls != L) {  // a new segment from this sample on
+        seg = s, j = 0.0, L = Ls, dts = dt * exp2(float(L));
+      }
       vec3 p = po + s * d;
-      float t = tn + s;
-      int L = lod_at(t);
-      float dts = dt * exp2(float(L));
       uvec3 b;
-      uint e = pages[page_index(p, L, b)];
-      if ((e & SOKUDO_PT_SKIP) != 0u) {
+      uint idx = page_index(p, L, b);
+      uint e = pages[idx];
+      bool skip = (e & SOKUDO_PT_SKIP) != 0u;
+      // MIP: neither can a brick whose largest sample cannot beat the ray's maximum so far.
+      if (MODE == SOKUDO_MODE_MIP && !skip) skip = window_of(float(brick_max[idx]) / 65535.0) < mx;
+      if (skip) {
         float inv = 1.0 / F.level_scale[L].w;
         vec3 blo = vec3(b) * kBrick * inv, bhi = blo + kBrick * inv;
         vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
         float exit_s = min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
         // Stop where the level changes too: the coarser brick there may not be skippable. The
-        // level only grows along a ray (perspective footprint), so the walk stops a hair before
-        // the distance where it would change; the outer loop takes over there, on the same
-        // lattice. The sample at s lies in the skipped brick: always step past it (rounding can
-        // put s on or past the exit already).
-        float s_end = min(exit_s, span + 1e-30);
+        // level only grows along a ray (perspective footprint), so the jump stops a hair before
+        // the distance where it would change. Rounding down never passes the first lattice
+        // point beyond the exit; at least one step is taken (s lies in the skipped brick).
+        float s_end = min(exit_s, span);
         if (F.eye.w <= 0.5 && L < int(F.dims.w) - 1)
           s_end = min(s_end, exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 0.99999 - tn);
-        s += dts;
-        for (; k + 1 < max_steps && s < s_end; ++k) s += dts;
+        j += max(1.0, floor((s_end - s) / dts));
         have_prev = false;
         continue;
       }
@@ -248,7 +261,7 @@ void main() {
         prev_s = s;
         have_prev = true;
       }
-      s += dts;
+      j += 1.0;
     }
   }
   vec4 result;
