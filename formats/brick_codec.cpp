@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
 
 namespace sokudo {
 
@@ -52,8 +53,13 @@ Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, voi
       if (ZSTD_isError(frame) || frame != stored_size) {
         return error(ErrorCode::kFormat, what + ": zstd frame is truncated or has trailing bytes");
       }
-      thread_local ZSTD_DCtx* dctx = ZSTD_createDCtx();
-      const size_t r = ZSTD_decompressDCtx(dctx, dst, expected, src, stored_size);
+      // One context per thread, freed when the thread ends (player streamer threads come and go).
+      struct FreeDCtx {
+        void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
+      };
+      thread_local std::unique_ptr<ZSTD_DCtx, FreeDCtx> dctx(ZSTD_createDCtx());
+      if (!dctx) return error(ErrorCode::kInternal, what + ": zstd: cannot create a decompression context");
+      const size_t r = ZSTD_decompressDCtx(dctx.get(), dst, expected, src, stored_size);
       if (ZSTD_isError(r) || r != expected) {
         return error(ErrorCode::kFormat, what + ": zstd: " +
                                              (ZSTD_isError(r) ? ZSTD_getErrorName(r) : "short output"));
