@@ -162,7 +162,9 @@ Status read_ply(const std::string& path, const std::string& stem, MeshInput& mes
       nverts = e.count;
       file_normals = inx >= 0 && iny >= 0 && inz >= 0;
       if (e.count > (uint64_t(1) << 32) - 1 - base) return fail("too many vertices");
-      mesh.positions.reserve(mesh.positions.size() + size_t(e.count) * 3);
+      // The header's count is not trusted for memory: reserve at most 1 Mi vertices up front and
+      // let the arrays grow with what the file really holds.
+      mesh.positions.reserve(mesh.positions.size() + size_t(std::min<uint64_t>(e.count, uint64_t(1) << 20)) * 3);
       if (file_normals) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
     }
     if (is_face) {
