@@ -77,6 +77,18 @@ Status read_stl(const std::string& path, const std::string& stem, MeshInput& mes
     facets = count;
     mesh.description = "STL binary, " + std::to_string(count) + " facets";
   } else {
+    // Not binary by its size. Without "solid" at the start it is not ASCII either: say what the
+    // binary reading would have needed (a face count that does not match the file size).
+    size_t lead = 0;
+    while (head && lead < 84 && text::is_space(char(head[lead]))) ++lead;
+    if (head && (lead + 5 > 84 || std::memcmp(head + lead, "solid", 5) != 0)) {
+      uint32_t count;
+      std::memcpy(&count, head + 80, 4);
+      if (std::endian::native == std::endian::big) count = __builtin_bswap32(count);
+      return fail("neither ASCII (no 'solid' at the start) nor binary STL: the header's face count " +
+                  std::to_string(count) + " needs a file of 84 + 50 x " + std::to_string(count) + " = " +
+                  std::to_string(84 + 50 * uint64_t(count)) + " bytes, the file has " + std::to_string(fsize));
+    }
     std::string_view line;
     uint64_t line_no = 0;
     auto fail_line = [&](const std::string& why) { return fail("line " + std::to_string(line_no) + ": " + why); };
@@ -128,7 +140,11 @@ Status read_stl(const std::string& path, const std::string& stem, MeshInput& mes
         mesh.parts.back().triangle_count++;
         ++facets;
       } else {
-        return fail_line("unknown keyword '" + std::string(kw) + "'");
+        // Binary bytes after a "solid" header land here: show the keyword printable and short.
+        std::string shown;
+        for (char c : kw.substr(0, 32)) shown += (c >= 0x20 && c < 0x7f) ? c : '?';
+        return fail_line("unknown keyword '" + shown + "'" +
+                         (fsize < 84 ? "" : " (not binary STL either: the size does not match 84 + 50 x the face count)"));
       }
     }
     if (!in.status().is_ok()) return in.status();
