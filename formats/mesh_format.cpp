@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 #include "formats/brick_codec.h"
@@ -156,6 +157,12 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
       return fail(at + ": meshlet range out of order or out of range");
     }
     next_meshlet += pg.meshlet_count;
+    // page_layout's offsets are 32-bit: a page whose arrays would not fit is refused before
+    // its layout is compared (a wrapped layout could otherwise match and undersize the page).
+    if (uint64_t(pg.vertex_count) * 24 + uint64_t(pg.triangle_count) * 3 + 48 > UINT32_MAX) {
+      return fail(at + ": " + std::to_string(pg.vertex_count) + " vertices / " + std::to_string(pg.triangle_count) +
+                  " triangles do not fit one page");
+    }
     const PageLayout lay = page_layout(sok::PositionFormat(p.position_format), sok::NormalFormat(p.normal_format),
                                        pg.vertex_count, pg.triangle_count);
     if (pg.normals_offset != lay.normals_offset || pg.indices_offset != lay.indices_offset || pg.decoded_size != lay.size) {
