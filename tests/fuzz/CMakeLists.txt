@@ -24,6 +24,7 @@ function(sokudo_add_fuzzer name)
 endfunction()
 
 sokudo_add_fuzzer(archive SOURCES fuzz_archive.cpp)
+sokudo_add_fuzzer(mesh_tables SOURCES fuzz_archive.cpp)
 sokudo_add_fuzzer(brick_decode SOURCES fuzz_brick_decode.cpp)
 sokudo_add_fuzzer(raw SOURCES fuzz_raw.cpp)
 sokudo_add_fuzzer(nifti SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="nifti" SOKUDO_FUZZ_SUFFIX=".nii")
@@ -32,6 +33,9 @@ sokudo_add_fuzzer(tiff_stack SOURCES fuzz_volume_reader.cpp
                   DEFINES SOKUDO_FUZZ_FORMAT="tiff" SOKUDO_FUZZ_SUFFIX=".tif" SOKUDO_FUZZ_STACK)
 sokudo_add_fuzzer(hdf5 SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="hdf5" SOKUDO_FUZZ_SUFFIX=".h5")
 sokudo_add_fuzzer(vdb SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT="vdb" SOKUDO_FUZZ_SUFFIX=".vdb")
+sokudo_add_fuzzer(obj SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_obj SOKUDO_FUZZ_SUFFIX=".obj")
+sokudo_add_fuzzer(ply SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_ply SOKUDO_FUZZ_SUFFIX=".ply")
+sokudo_add_fuzzer(stl SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_stl SOKUDO_FUZZ_SUFFIX=".stl")
 
 # The list scripts/fuzz runs.
 get_property(SOKUDO_FUZZ_TARGETS GLOBAL PROPERTY SOKUDO_FUZZ_TARGETS)

@@ -1,5 +1,8 @@
-// Fuzz target: archive open and directory validation (Archive::open, VolumeView::open), then a
-// bounded number of brick decodes and a region read through the validated views.
+// Fuzz target: archive open and directory validation (Archive::open, VolumeView::open,
+// MeshView::open), then a bounded number of brick decodes and a region read through the
+// validated volume views, and page decodes through the validated mesh views. Compiled twice
+// (tests/fuzz/CMakeLists.txt): `archive` starts from volume archives, `mesh_tables` from mesh
+// archives (parts, pages and meshlet tables).
 //
 // Input: one mode byte, then the file. Mode bit 0 set: before writing the file, the target
 // recomputes every checksum it can find (brick payloads, sections, table of contents, header)
@@ -13,6 +16,7 @@
 #include "formats/archive_format.h"
 #include "formats/archive_reader.h"
 #include "formats/checksum.h"
+#include "formats/mesh_format.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;
@@ -82,6 +86,31 @@ void exercise_volume(const VolumeView& v) {
   (void)v.read_region(0, 0, lo, hi, region.data());
 }
 
+// What MeshView::open and decode_page accept must be safe to draw: every meshlet inside its
+// page's vertices and triangles, every local index inside its meshlet.
+void exercise_mesh(const MeshView& m) {
+  static DecodedPage page;
+  const auto pages = m.pages();
+  const auto meshlets = m.meshlets();
+  for (uint32_t p = 0; p < pages.size() && p < 8; ++p) {
+    if (!m.decode_page(p, page, (p & 1) == 0).is_ok()) continue;
+    const auto& rec = pages[p];
+    for (uint64_t i = rec.first_meshlet; i < uint64_t(rec.first_meshlet) + rec.meshlet_count; ++i) {
+      const auto& ml = meshlets[i];
+      if (uint64_t(ml.vertex_offset) + ml.vertex_count > rec.vertex_count) __builtin_trap();
+      if (uint64_t(ml.triangle_offset) + ml.triangle_count > rec.triangle_count) __builtin_trap();
+      const uint8_t* idx = page.indices() + size_t(ml.triangle_offset) * 3;
+      for (uint32_t k = 0; k < uint32_t(ml.triangle_count) * 3; ++k) {
+        if (idx[k] >= ml.vertex_count) __builtin_trap();
+      }
+      float v[3];
+      page.position(ml.vertex_offset + ml.vertex_count - 1, v);
+      page.normal(ml.vertex_offset, v);
+    }
+  }
+  for (uint32_t part = 0; part < m.parts().size() && part < 4; ++part) (void)m.part_name(part);
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -98,6 +127,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (ar.object(o).kind == uint32_t(sok::ObjectKind::kVolume)) {
       auto v = VolumeView::open(ar, o);
       if (v) exercise_volume(*v);
+    } else if (ar.object(o).kind == uint32_t(sok::ObjectKind::kMesh)) {
+      auto m = MeshView::open(ar, o);
+      if (m) exercise_mesh(*m);
     }
   }
   (void)ar.default_object(0, "");

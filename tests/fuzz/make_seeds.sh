@@ -124,4 +124,107 @@ vdb_tool -sphere dim=8 -ls2fog -write codec=zip "$tmp/sphere_fog.vdb" >/dev/null
 vdb_tool -sphere dim=6 -write codec=none "$tmp/sphere_raw.vdb" >/dev/null
 for f in sphere_ls.vdb sphere_fog.vdb sphere_raw.vdb; do seed vdb "$f" <"$tmp/$f"; done
 
+# ---- obj, ply, stl: small valid files of every flavour the readers take, plus hostile ones
+"$py" - "$here" <<'PY'
+# Seeds for the obj / ply / stl fuzz targets: small valid files of every flavour the readers
+# take, plus hostile ones (index out of range, NaN, counts that lie).
+import gzip, os, struct, sys
+here = sys.argv[1]
+def w(target, name, data):
+    os.makedirs(f"{here}/{target}", exist_ok=True)
+    open(f"{here}/{target}/{name}", "wb").write(data if isinstance(data, bytes) else data.encode())
+
+# ---- OBJ
+w("obj", "quad_tri.obj", "# quad and triangle\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\nf 1 2 3 4\nf 1 2 5\n")
+w("obj", "slash_forms_groups.obj",
+  "o thing\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\n"
+  "g a\nf 1/1/1 2/2/1 3/3/1\ng b\nusemtl m\nf -4//1 -2//1 -1//1\ns off\nf 1/1 3/3 4/1\n")
+w("obj", "concave_pentagon.obj", "v 0 0 0\nv 2 0 0\nv 2 2 0\nv 1 0.5 0\nv 0 2 0\nf 1 2 3 4 5\n")
+w("obj", "continuation_crlf.obj", "v 0 0 0\r\nv 1 0 0\r\nv 0 1 \\\r\n 0\r\nf 1 2 3")
+w("obj", "index_out_of_range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
+w("obj", "index_zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n")
+w("obj", "nan_vertex.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+w("obj", "huge_negative_index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4000000000\n")
+
+# ---- PLY
+head = ("ply\nformat {fmt} 1.0\ncomment seed\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 2\n"
+        "property uchar flags\nproperty list uchar uint vertex_indices\nelement edge 1\nproperty int a\nproperty int b\nend_header\n")
+verts = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0.5, 0.5, 1)]
+faces = [[0, 1, 2, 3], [0, 1, 4]]
+def ply_bin(big):
+    e = ">" if big else "<"
+    s = head.format(fmt="binary_big_endian" if big else "binary_little_endian").encode()
+    for v in verts:
+        s += struct.pack(e + "fffBfff", *v, 200, 0, 0, 1)
+    for f in faces:
+        s += struct.pack(e + "BB" + "I" * len(f), 7, len(f), *f)
+    return s + struct.pack(e + "ii", 0, 1)
+ascii_body = "".join(f"{v[0]} {v[1]} {v[2]} 200 0 0 1\n" for v in verts) + "7 4 0 1 2 3\n7 3 0 1 4\n0 1\n"
+w("ply", "ascii.ply", head.format(fmt="ascii") + ascii_body)
+w("ply", "binary_le.ply", ply_bin(False))
+w("ply", "binary_be.ply", ply_bin(True))
+w("ply", "binary_le.ply.gz", gzip.compress(ply_bin(False), 9))
+w("ply", "double_short_list.ply",
+  b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
+  b"element face 1\nproperty list ushort int vertex_indices\nend_header\n" +
+  struct.pack("<9d", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<H3i", 3, 0, 1, 2))
+w("ply", "bad_index.ply", head.format(fmt="ascii") + ascii_body.replace("7 3 0 1 4", "7 3 0 1 9"))
+w("ply", "truncated.ply", ply_bin(False)[:-30])
+w("ply", "count_absurd.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+  "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n" + "\0" * 40)
+w("ply", "nonfinite.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+  "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n")
+
+# ---- STL
+def stl_bin(tris, count=None):
+    s = b"binary seed".ljust(80, b" ") + struct.pack("<I", len(tris) if count is None else count)
+    for t in tris:
+        s += struct.pack("<12fH", 0, 0, 1, *t[0], *t[1], *t[2], 0)
+    return s
+tris = [((0, 0, 0), (1, 0, 0), (0, 1, 0)), ((1, 0, 0), (1, 1, 0), (0, 1, 0)), ((0, 0, 0), (0, 1, 0), (0, 0, 1))]
+w("stl", "binary.stl", stl_bin(tris))
+w("stl", "binary_count_too_large.stl", stl_bin(tris, 1000))
+w("stl", "binary_count_too_small.stl", stl_bin(tris, 2))
+w("stl", "binary_nan.stl", stl_bin([((0, 0, 0), (float("nan"), 0, 0), (0, 1, 0))]))
+def stl_ascii(solids):
+    s = ""
+    for name, ts in solids:
+        s += f"solid {name}\n"
+        for t in ts:
+            s += "  facet normal 0 0 1\n    outer loop\n" + "".join(f"      vertex {p[0]} {p[1]} {p[2]}\n" for p in t) + "    endloop\n  endfacet\n"
+        s += f"endsolid {name}\n"
+    return s
+w("stl", "ascii.stl", stl_ascii([("one", tris)]))
+w("stl", "ascii_two_solids.stl", stl_ascii([("a", tris[:1]), ("b", tris[1:])]))
+w("stl", "ascii_solid_header_binary_body.stl", b"solid but binary".ljust(80, b" ") + stl_bin(tris)[80:])
+w("stl", "ascii_truncated.stl", stl_ascii([("one", tris)])[:150])
+PY
+
+# ---- mesh_tables: mode byte (as for archive), then a small mesh archive (parts, pages, meshlets)
+"$py" - "$tmp" <<'PY'
+import sys
+d = sys.argv[1]
+lines = []
+for part in range(2):
+    lines.append(f"g part{part}")
+    for y in range(7):
+        for x in range(7):
+            lines.append(f"v {x} {y} {part * 2 + (x * y) % 3}")
+    base = part * 49
+    for y in range(6):
+        for x in range(6):
+            a = base + y * 7 + x + 1
+            lines.append(f"f {a} {a + 1} {a + 8} {a + 7}")
+open(d + "/grid.obj", "w").write("\n".join(lines) + "\n")
+PY
+"$sokudo" mesh "$tmp/grid.obj" -q --max-vertices 16 --max-triangles 16 -o "$tmp/grid.sok"
+"$sokudo" mesh "$tmp/grid.obj" -q --max-vertices 16 --max-triangles 16 --codec none --positions q16 --normals oct16 -o "$tmp/grid_q16.sok"
+"$sokudo" mesh "$here/stl/ascii_two_solids.stl" -q -o "$tmp/solids.sok"
+for a in grid grid_q16 solids; do
+  prefix 01 "$tmp/$a.sok" | seed mesh_tables "$a-repair.bin"
+done
+prefix 00 "$tmp/grid.sok" | seed mesh_tables grid-asis.bin
+prefix 03 "$tmp/grid_q16.sok" | seed mesh_tables grid_q16-repair-size.bin
+
 du -sh "$here"
