@@ -101,6 +101,109 @@ TEST(DamagedArchive, DirectoryBitFlipsAreRefusedNamingTheSection) {
   }
 }
 
+namespace {
+
+// A small mesh archive (a 12x12 grid of quads, two parts) with tables of several records each.
+std::string make_mesh_archive(const TempDir& d) {
+  std::string obj;
+  for (int part = 0; part < 2; ++part) {
+    obj += "g part" + std::to_string(part) + "\n";
+    const int base = part * 169;
+    for (int y = 0; y <= 12; ++y)
+      for (int x = 0; x <= 12; ++x)
+        obj += "v " + std::to_string(x) + " " + std::to_string(y) + " " + std::to_string(part * 3 + (x * y) % 3) + "\n";
+    for (int y = 0; y < 12; ++y)
+      for (int x = 0; x < 12; ++x) {
+        const int a = base + y * 13 + x + 1;
+        obj += "f " + std::to_string(a) + " " + std::to_string(a + 1) + " " + std::to_string(a + 14) + " " +
+               std::to_string(a + 13) + "\n";
+      }
+  }
+  test::write_file(d.file("m.obj"), obj.data(), obj.size());
+  const std::string out = d.file("m.sok");
+  auto r = test::run_sokudo({"mesh", d.file("m.obj"), "-o", out, "-q", "--max-vertices", "32", "--max-triangles", "32"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return out;
+}
+
+Status open_mesh_archive(const std::string& path) {
+  auto a = Archive::open(path);
+  if (!a) return a.status();
+  auto m = MeshView::open(**a, 0);
+  if (!m) return m.status();
+  return Status::ok();
+}
+
+}  // namespace
+
+TEST(DamagedArchive, MeshTableBitFlipsAreRefusedNamingTheSection) {
+  TempDir d;
+  const std::string path = make_mesh_archive(d);
+  const auto good = test::load_archive(path);
+  ASSERT_TRUE(open_mesh_archive(path).is_ok());
+  for (auto type : {sok::MeshSection::kMeshParts, sok::MeshSection::kMeshPages, sok::MeshSection::kMeshlets}) {
+    const auto secs = good.sections_of_type(uint32_t(type));
+    ASSERT_EQ(secs.size(), 1u) << uint32_t(type);
+    const auto rec = good.section(secs[0]);
+    ASSERT_GE(rec.count, 2u) << uint32_t(type);
+    for (uint64_t off : {uint64_t(0), rec.size / 2, rec.size - 1}) {
+      auto a = good;
+      a.bytes[rec.offset + off] ^= 0x04;
+      test::save_archive(path, a);
+      auto r = Archive::open(path);
+      ASSERT_FALSE(r.is_ok()) << uint32_t(type) << " at " << off;
+      EXPECT_EQ(r.status().code(), ErrorCode::kChecksum);
+      EXPECT_NE(r.status().message().find("section " + std::to_string(secs[0])), std::string::npos) << r.status().message();
+      EXPECT_NE(r.status().message().find("checksum mismatch"), std::string::npos) << r.status().message();
+      auto info = test::run_sokudo({"info", path});
+      EXPECT_EQ(info.exit_code, 3) << info.err;
+      EXPECT_NE(info.err.find("checksum mismatch"), std::string::npos) << info.err;
+    }
+  }
+}
+
+// Table damage behind valid checksums (rehashed): counts, ranges and offsets that do not hold
+// together are refused by MeshView::open with the record named.
+TEST(DamagedArchive, InconsistentMeshTablesAreRefusedByTheValidator) {
+  TempDir d;
+  const std::string path = make_mesh_archive(d);
+  const auto good = test::load_archive(path);
+  const uint32_t pages = good.sections_of_type(uint32_t(sok::MeshSection::kMeshPages))[0];
+  const uint32_t meshlets = good.sections_of_type(uint32_t(sok::MeshSection::kMeshlets))[0];
+  const uint32_t parts = good.sections_of_type(uint32_t(sok::MeshSection::kMeshParts))[0];
+  struct Case {
+    const char* what;
+    uint32_t section;
+    size_t field;  // byte offset inside the first record
+    uint64_t value;
+    int width;
+    const char* expect;
+  };
+  const Case cases[] = {
+      {"page offset past the end", pages, offsetof(sok::MeshPageRecord, offset), uint64_t(1) << 40, 8, "page 0: payload"},
+      {"page offset misaligned", pages, offsetof(sok::MeshPageRecord, offset), 4097, 8, "misaligned"},
+      {"page vertex count huge", pages, offsetof(sok::MeshPageRecord, vertex_count), 0x20000000, 4, "page 0"},
+      {"page unknown codec", pages, offsetof(sok::MeshPageRecord, codec), 9, 1, "unknown codec"},
+      {"meshlet vertex count zero", meshlets, offsetof(sok::MeshletRecord, vertex_count), 0, 2, "meshlet 0"},
+      {"meshlet on another page", meshlets, offsetof(sok::MeshletRecord, page), 7, 4, "meshlet 0"},
+      {"part page range overflowing", parts, offsetof(sok::MeshPartRecord, page_count), 0xffffffffu, 4, "part 0"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    auto a = good;
+    std::memcpy(&a.bytes[a.section(c.section).offset + c.field], &c.value, size_t(c.width));
+    a.rehash();
+    test::save_archive(path, a);
+    Status st = open_mesh_archive(path);
+    ASSERT_FALSE(st.is_ok());
+    EXPECT_NE(st.message().find(c.expect), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
+    auto info = test::run_sokudo({"info", path});
+    EXPECT_NE(info.exit_code, 0) << info.out;
+    EXPECT_LT(info.exit_code, 128) << info.err;
+  }
+}
+
 TEST(DamagedArchive, LevelTableBitFlipIsRefused) {
   TempDir d;
   const std::string path = make_volume_archive(d);

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -232,4 +234,62 @@ TEST(BadInputs, DamagedArchiveGivenToInfoAndExtractIsRefused) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_LT(r.exit_code, 128);
   EXPECT_FALSE(test::file_exists(d.file("out.raw")));
+}
+
+// ---- meshes through `sokudo mesh`: counts that do not match the file, indices out of range,
+// non-finite coordinates; each refused naming the file (and the line or element), nothing written.
+
+namespace {
+
+std::string binary_stl(uint32_t claimed, const std::vector<std::array<float, 9>>& facets) {
+  std::string s(80, ' ');
+  s.append(reinterpret_cast<const char*>(&claimed), 4);
+  for (const auto& f : facets) {
+    const float n[3] = {0, 0, 1};
+    s.append(reinterpret_cast<const char*>(n), 12);
+    s.append(reinterpret_cast<const char*>(f.data()), 36);
+    s.append(2, '\0');
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(BadInputs, MeshInputsThatLieOrHoldNonFiniteValuesAreRefused) {
+  TempDir d;
+  const std::array<float, 9> a = {0, 0, 0, 1, 0, 0, 0, 1, 0}, b = {1, 0, 0, 1, 1, 0, 0, 1, 0};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const std::array<float, 9> with_nan = {0, 0, 0, nan, 0, 0, 0, 1, 0};
+  struct Case {
+    const char* name;
+    std::string bytes;
+    const char* needle;
+  };
+  const Case cases[] = {
+      // A binary STL whose face count says more / fewer facets than the file holds.
+      {"more_facets.stl", binary_stl(3, {a, b}), "face count 3 needs a file of 84 + 50 x 3 = 234 bytes, the file has 184"},
+      {"fewer_facets.stl", binary_stl(1, {a, b}), "face count 1 needs a file of 84 + 50 x 1 = 134 bytes, the file has 184"},
+      {"absurd_facets.stl", binary_stl(0xffffffffu, {a}), "= 214748364834 bytes, the file has 134"},
+      {"nan.stl", binary_stl(2, {a, with_nan}), "facet 1 (byte 134) vertex 1 has a non-finite coordinate"},
+      {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "index.obj:4: vertex index 4 out of range (3 vertices"},
+      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "zero.obj:4:"},
+      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n", "out of range"},
+      {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "vertex 2"},
+      {"inf.ply",
+       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 -inf\n0 1 0\n3 0 1 2\n",
+       "vertex 1 has a non-finite coordinate"},
+      {"index.ply",
+       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+       "out of range"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string in = d.file(c.name);
+    test::write_file(in, c.bytes.data(), c.bytes.size());
+    auto r = test::run_sokudo({"mesh", in, "-q", "-o", d.file("out.sok")});
+    expect_refused(r, d.path(), c.name, c.needle, c.name);
+    EXPECT_FALSE(test::file_exists(d.file("out.sok")));
+  }
 }
