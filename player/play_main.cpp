@@ -30,6 +30,11 @@ int main(int argc, char** argv) {
     return sokudo::run_window(o.settings, start);
   } catch (const sokudo::vk::VulkanError& e) {
     std::fprintf(stderr, "sokudo-play: Vulkan: %s\n", e.what());
+    if (e.result == VK_ERROR_OUT_OF_DEVICE_MEMORY || e.result == VK_ERROR_OUT_OF_HOST_MEMORY) {
+      std::fprintf(stderr, "sokudo-play: out of GPU memory; try a smaller --budget or --size\n");
+    } else if (e.result == VK_ERROR_DEVICE_LOST) {
+      std::fprintf(stderr, "sokudo-play: the GPU device was lost (driver reset, hang or removal); stopping\n");
+    }
     return 5;
   }
 }

@@ -1,6 +1,7 @@
 #include "player/residency_atlas.h"
 
 #include <algorithm>
+#include <memory>
 
 #include "player/vk_check.h"
 #include "shaders/config.h"
@@ -24,15 +25,15 @@ AtlasResidency* AtlasResidency::create(const vk::Device& d, vk::MemoryTracker& t
       else --nx;
     }
     if (nx * ny * nz == 0) return nullptr;
-    auto* a = new AtlasResidency(d, t);
+    std::unique_ptr<AtlasResidency> a(new AtlasResidency(d, t));  // freed if create_image throws
     a->slots_[0] = uint32_t(nx), a->slots_[1] = uint32_t(ny), a->slots_[2] = uint32_t(nz);
     a->capacity_ = uint32_t(nx * ny * nz);
     a->image_ = vk::create_image(d, t, VK_IMAGE_TYPE_3D, VK_FORMAT_R16_UNORM,
                                  {uint32_t(nx * SOKUDO_SLOT_X), uint32_t(ny * SOKUDO_SLOT_Y), uint32_t(nz * SOKUDO_SLOT_Z)},
                                  VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
-    if (a->image_.allocated <= max_bytes) return a;
+    if (a->image_.allocated <= max_bytes) return a.release();
     // Tiling padding made it larger than allowed: shrink and retry.
-    delete a;
+    a.reset();
     n = n * 9 / 10;
   }
 }

@@ -1,8 +1,63 @@
 #include "player/vk_resources.h"
 
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
 #include "player/vk_check.h"
 
 namespace sokudo::vk {
+
+namespace {
+
+// Test-only fault injection (tests/player/test_player_faults.cpp), read once per process:
+// SOKUDO_PLAY_FAULT=oom:N makes the N-th device memory allocation made here and every later one
+// fail with VK_ERROR_OUT_OF_DEVICE_MEMORY; SOKUDO_PLAY_FAULT=lost:N makes the N-th queue
+// submission and every later one fail with VK_ERROR_DEVICE_LOST (N counts from 1). The failures
+// go through VK_CHECK like real ones.
+struct InjectedFault {
+  VkResult result = VK_SUCCESS;
+  bool on_submit = false;
+  uint64_t at = 0;
+};
+
+const InjectedFault& injected_fault() {
+  static const InjectedFault f = [] {
+    InjectedFault f;
+    const char* e = std::getenv("SOKUDO_PLAY_FAULT");
+    if (!e) return f;
+    const char* colon = std::strchr(e, ':');
+    const std::string kind = colon ? std::string(e, colon) : std::string(e);
+    f.at = colon ? std::strtoull(colon + 1, nullptr, 10) : 1;
+    if (f.at == 0) f.at = 1;
+    if (kind == "oom") f.result = VK_ERROR_OUT_OF_DEVICE_MEMORY;
+    if (kind == "lost") {
+      f.result = VK_ERROR_DEVICE_LOST;
+      f.on_submit = true;
+    }
+    return f;
+  }();
+  return f;
+}
+
+std::atomic<uint64_t> g_allocations{0}, g_submits{0};
+
+// vkAllocateMemory / vkQueueSubmit with the injected fault; failures are named after the call.
+VkResult allocate_memory(const Device& d, const VkMemoryAllocateInfo& ai, VkDeviceMemory* out) {
+  const InjectedFault& f = injected_fault();
+  if (f.result != VK_SUCCESS && !f.on_submit && ++g_allocations >= f.at) return f.result;
+  return vkAllocateMemory(d.device, &ai, nullptr, out);
+}
+
+void queue_submit(const Device& d, const VkSubmitInfo& si, VkFence fence, int line) {
+  const InjectedFault& f = injected_fault();
+  VkResult r = f.result != VK_SUCCESS && f.on_submit && ++g_submits >= f.at ? f.result
+                                                                             : vkQueueSubmit(d.queue, 1, &si, fence);
+  if (r != VK_SUCCESS) fail("vkQueueSubmit", r, __FILE__, line);
+}
+
+}  // namespace
 
 uint32_t find_memory_type(const Device& d, uint32_t bits, VkMemoryPropertyFlags want) {
   for (uint32_t i = 0; i < d.memory.memoryTypeCount; ++i)
@@ -24,7 +79,10 @@ Buffer create_host_buffer(const Device& d, MemoryTracker& t, VkDeviceSize size, 
   ai.allocationSize = req.size;
   ai.memoryTypeIndex =
       find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-  VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &b.memory));
+  if (VkResult r = allocate_memory(d, ai, &b.memory); r != VK_SUCCESS) {
+    vkDestroyBuffer(d.device, b.buffer, nullptr);  // nothing of a failed buffer outlives the throw
+    fail("vkAllocateMemory", r, __FILE__, __LINE__);
+  }
   b.allocated = req.size;
   t.add(req.size);
   VK_CHECK(vkBindBufferMemory(d.device, b.buffer, b.memory, 0));
@@ -74,7 +132,10 @@ Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &img.memory));
+  if (VkResult r = allocate_memory(d, ai, &img.memory); r != VK_SUCCESS) {
+    vkDestroyImage(d.device, img.image, nullptr);
+    fail("vkAllocateMemory", r, __FILE__, __LINE__);
+  }
   img.allocated = req.size;
   t.add(req.size);
   VK_CHECK(vkBindImageMemory(d.device, img.image, img.memory, 0));
@@ -199,7 +260,7 @@ void submit_and_wait(const Device& d, Commands& c, VkSemaphore wait, VkPipelineS
     si.signalSemaphoreCount = 1;
     si.pSignalSemaphores = &signal;
   }
-  VK_CHECK(vkQueueSubmit(d.queue, 1, &si, c.fence));
+  queue_submit(d, si, c.fence, __LINE__);
   VK_CHECK(vkWaitForFences(d.device, 1, &c.fence, VK_TRUE, UINT64_MAX));
   VK_CHECK(vkResetFences(d.device, 1, &c.fence));
 }

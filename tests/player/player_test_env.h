@@ -1,5 +1,6 @@
 // Sets the player tests' environment (SOKUDO_PLAY, SOKUDO_PYTHON, SOKUDO_TEST_SCRIPTS, ...) from
 // the compile definition SOKUDO_PLAYER_TEST_ENV ("A=x|B=y") where ctest did not set it.
+// SOKUDO_PLAYER_PRELOAD (sanitizer builds only) is a library preloaded into every child process.
 #pragma once
 
 #include <cstdlib>
@@ -17,6 +18,15 @@ inline bool apply_player_test_env() {
     const std::string kv = all.substr(pos, end - pos);
     if (auto eq = kv.find('='); eq != std::string::npos) setenv(kv.substr(0, eq).c_str(), kv.substr(eq + 1).c_str(), 0);
     pos = end + 1;
+  }
+  // Sanitizer builds (tests/CMakeLists.txt): the Vulkan driver is preloaded into the processes
+  // the tests start so player/lsan.supp can name its leaks; ASan must then accept not being
+  // first in the library list.
+  if (const char* preload = std::getenv("SOKUDO_PLAYER_PRELOAD"); preload && *preload) {
+    const char* ld = std::getenv("LD_PRELOAD");
+    setenv("LD_PRELOAD", (std::string(preload) + (ld && *ld ? std::string(":") + ld : std::string())).c_str(), 1);
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    setenv("ASAN_OPTIONS", ((asan && *asan ? std::string(asan) + ":" : std::string()) + "verify_asan_link_order=0").c_str(), 1);
   }
 #endif
   return true;

@@ -1,6 +1,8 @@
 // Player faults through the built sokudo-play on lavapipe: a damaged brick is shown as missing,
 // logged once, and rendering goes on; the archive replaced on disk while the player has it
-// open keeps rendering from the old mapping. Budgets smaller than the data:
+// open keeps rendering from the old mapping; an out-of-memory allocation or a lost device
+// (injected through SOKUDO_PLAY_FAULT, player/vk_resources.cpp) ends the run with exit code 5,
+// the failing call and a plain explanation, and no image. Budgets smaller than the data:
 // test_player_render.cpp (PlayerBudget.*).
 #include <gtest/gtest.h>
 
@@ -19,8 +21,9 @@ namespace sok = sokudo::sok;
 
 namespace {
 
-RunResult play(const std::vector<std::string>& args) {
+RunResult play(const std::vector<std::string>& args, const std::string& fault = "") {
   std::string cmd = test::shell_quote(test::env_or("SOKUDO_PLAY", "sokudo-play"));
+  if (!fault.empty()) cmd = "SOKUDO_PLAY_FAULT=" + test::shell_quote(fault) + " " + cmd;
   for (const auto& a : args) cmd += " " + test::shell_quote(a);
   return test::run_command(cmd);
 }
@@ -85,4 +88,36 @@ TEST(PlayerFaults, ArchiveReplacedWhileOpenKeepsRendering) {
   EXPECT_EQ(count(r.err, "unreadable"), 0u) << r.err;
   EXPECT_TRUE(test::file_exists(d.file("m.png")));
   (void)other;
+}
+
+TEST(PlayerFaults, OutOfDeviceMemoryIsReportedClearlyAndExitsFive) {
+  TempDir d;
+  const std::string path = make_archive(d, "smooth", 64, 64, 64);
+  // The first allocation (at start-up) and a later one (after the first resources exist).
+  for (const char* fault : {"oom:1", "oom:3"}) {
+    SCOPED_TRACE(fault);
+    auto r = play({"--headless", path, "--size", "32x32", "--frames", "4", "--mode", "mip", "--out", d.file("m.png")}, fault);
+    EXPECT_EQ(r.exit_code, 5) << r.err;
+    EXPECT_NE(r.err.find("vkAllocateMemory"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("VK_ERROR_OUT_OF_DEVICE_MEMORY"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("out of GPU memory"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("m.png")));
+  }
+}
+
+TEST(PlayerFaults, DeviceLostIsReportedClearlyAndExitsFive) {
+  TempDir d;
+  const std::string path = make_archive(d, "smooth", 64, 64, 64);
+  // The first submission, and one after frames have been drawn.
+  for (const char* fault : {"lost:1", "lost:4"}) {
+    SCOPED_TRACE(fault);
+    auto r = play({"--headless", path, "--size", "32x32", "--frames", "8", "--orbit", "8", "--mode", "mip", "--out",
+                   d.file("m.png")},
+                  fault);
+    EXPECT_EQ(r.exit_code, 5) << r.err;
+    EXPECT_NE(r.err.find("vkQueueSubmit"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("VK_ERROR_DEVICE_LOST"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("device was lost"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("m.png")));
+  }
 }
