@@ -88,6 +88,15 @@ add_subdirectory(bench)
 # the player tests also receive their environment as a compile definition (player_test_env.h).
 if(TARGET sokudo-play)
   set(player_env ${SOKUDO_TEST_ENV} "SOKUDO_PLAY=$<TARGET_FILE:sokudo-play>" "XDG_RUNTIME_DIR=/tmp")
+  # Sanitizer builds: lavapipe's own leaks are suppressed by player/lsan.supp, which needs the
+  # driver preloaded so its frames keep their names (see that file).
+  if(SOKUDO_SANITIZE)
+    find_file(SOKUDO_LAVAPIPE_ICD libvulkan_lvp.so PATHS /usr/lib/x86_64-linux-gnu /usr/lib64 /usr/lib NO_DEFAULT_PATH)
+    if(SOKUDO_LAVAPIPE_ICD)
+      list(APPEND player_env "SOKUDO_PLAYER_PRELOAD=${SOKUDO_LAVAPIPE_ICD}"
+           "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/player/lsan.supp")
+    endif()
+  endif()
   list(JOIN player_env "|" player_env_joined)
   sokudo_add_test(test_player_bookkeeping SOURCES player/test_sparse_page_map.cpp player/test_brick_cache.cpp
                   LIBS sokudo_player_core)
@@ -122,7 +131,14 @@ foreach(pipeline_file IN LISTS SOKUDO_PIPELINE_FILES)
            COMMAND ${SOKUDO_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/run-pipeline ${pipeline_file} --generate
                    --workdir ${CMAKE_CURRENT_BINARY_DIR}/pipelines/${pipeline_name}
                    --sokudo $<TARGET_FILE:sokudo> ${SOKUDO_PIPELINE_PLAY})
+  set(pipeline_env "XDG_RUNTIME_DIR=/tmp")
+  if(SOKUDO_SANITIZE)
+    # End to end under ASan + UBSan, without leak detection: the pipelines run their conversions
+    # under mpirun (Open MPI's own leaks have no names to suppress, see test_mpi_convert.cpp) and
+    # render on lavapipe. Each stage is leak-checked by its own tests.
+    list(APPEND pipeline_env "ASAN_OPTIONS=halt_on_error=1:detect_leaks=0:strict_init_order=1")
+  endif()
   set_tests_properties(pipeline_${pipeline_name} PROPERTIES SKIP_RETURN_CODE 77 LABELS pipeline
-                       ENVIRONMENT "XDG_RUNTIME_DIR=/tmp")
+                       ENVIRONMENT "${pipeline_env}")
 endforeach()
 add_subdirectory(fuzz)

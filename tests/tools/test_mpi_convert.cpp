@@ -20,8 +20,18 @@ std::string mpirun() { return test::env_or("SOKUDO_MPIRUN", SOKUDO_MPIRUN); }
 #define SKIP_WITHOUT_MPI()                                                                  \
   if (mpirun().empty()) GTEST_SKIP() << "no MPI in this build or no mpirun: split conversion not tested"
 
+// Open MPI 4.1 (Debian 12) leaks in MPI_Init / MPI_Finalize, mostly inside MCA plugins it has
+// unloaded by exit, so LeakSanitizer cannot name them for a suppression: in sanitizer builds the
+// ranks run with leak detection off (ASan and UBSan stay on). The conversion engine they run is
+// leak-checked by the serial tests.
+std::string rank_sanitizer_env() {
+  const std::string asan = test::env_or("ASAN_OPTIONS", "");
+  return "ASAN_OPTIONS=" + test::shell_quote(asan.empty() ? "detect_leaks=0" : asan + ":detect_leaks=0") + " ";
+}
+
 test::RunResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& env = "") {
-  std::string cmd = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 " + env + " " +
+  std::string cmd = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 " +
+                    rank_sanitizer_env() + env + " " +
                     test::shell_quote(mpirun()) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
                     test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH));
   for (const auto& a : args) cmd += " " + test::shell_quote(a);

@@ -105,6 +105,18 @@ TEST(Publish, FailedConversionKeepsThePreviousArchive) {
   EXPECT_FALSE(has_temporary(d.path()));
 }
 
+// Under ASan freed memory waits in a quarantine (256 MiB by default) before reuse, so the peak RSS
+// grows with the bytes a run has freed, not with what it holds: the memory test turns the
+// quarantine off for the converter it measures (other ASan checks stay on).
+static std::string asan_without_quarantine() {
+#if defined(__SANITIZE_ADDRESS__)
+  const std::string asan = test::env_or("ASAN_OPTIONS", "");
+  return "ASAN_OPTIONS=" + test::shell_quote((asan.empty() ? "" : asan + ":") + "quarantine_size_mb=0:thread_local_quarantine_size_kb=0") + " ";
+#else
+  return "";
+#endif
+}
+
 TEST(Memory, PeakDoesNotGrowWithTheVolumeDepth) {
   TempDir d;
   write_ct_like(d.file("short.raw"), 512, 512, 256);
@@ -114,8 +126,12 @@ TEST(Memory, PeakDoesNotGrowWithTheVolumeDepth) {
   const char* depth[2] = {"512,512,256", "512,512,2048"};
   for (int i = 0; i < 2; ++i) {
     const std::string js = d.file(std::string(names[i]) + ".json");
-    auto r = test::run_sokudo({"volume", d.file(std::string(names[i]) + ".raw"), "--dims", depth[i], "--dtype", "u16", "-q",
-                               "-o", d.file(std::string(names[i]) + ".sok"), "--summary-json", js});
+    std::string cmd = test::shell_quote(test::sokudo_bin());
+    for (const std::string& a : {std::string("volume"), d.file(std::string(names[i]) + ".raw"), std::string("--dims"),
+                                 std::string(depth[i]), std::string("--dtype"), std::string("u16"), std::string("-q"),
+                                 std::string("-o"), d.file(std::string(names[i]) + ".sok"), std::string("--summary-json"), js})
+      cmd += " " + test::shell_quote(a);
+    auto r = test::run_command(asan_without_quarantine() + cmd);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto bytes = test::read_file(js);
     peak[i] = nlohmann::json::parse(std::string(bytes.begin(), bytes.end()))["peak_rss_bytes"];
