@@ -5,6 +5,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include <algorithm>
 #include <cstring>
 #include <ostream>
 #include <string>
@@ -205,4 +206,46 @@ TEST(VdbGrids, NotAVdbFileIsAnInputError) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("x.vdb"), std::string::npos) << r.err;
   EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"x.vdb"});
+}
+
+// Lengths and offsets that run past the end, and files cut inside the header, metadata or grid
+// descriptors, are refused before libopenvdb reads them (it would allocate by them, or use a
+// length it failed to read); the valid file itself still converts.
+TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThem) {
+  TempDir d;
+  write_grids(d.file("ok.vdb"), {box_grid("first", 0, 1, {0, 0, 0}, {5, 4, 3}), box_grid("second", 0, 2, {0, 0, 0}, {3, 3, 3})});
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("ok.vdb"), "-o", d.file("ok.sok"), "-q"}).exit_code, 0);
+  const auto good = test::read_file(d.file("ok.vdb"));
+  // The first grid's name length sits after the header (8 + 4 + 8 + 1 + 36 bytes), the file's
+  // metadata count (4) and the grid count (4), when the file has no metadata.
+  uint32_t meta_count;
+  std::memcpy(&meta_count, &good[57], 4);
+  ASSERT_EQ(meta_count, 0u);
+  const size_t name_len_at = 57 + 4 + 4;
+  const auto refused = [&](const std::vector<unsigned char>& bytes, const std::string& needle, const std::string& what) {
+    test::write_file(d.file("bad.vdb"), bytes.data(), bytes.size());
+    auto r = test::run_sokudo({"volume", d.file("bad.vdb"), "-o", d.file("bad.sok"), "-q"});
+    EXPECT_EQ(r.exit_code, 2) << what << ": " << r.err;
+    EXPECT_NE(r.err.find("bad.vdb"), std::string::npos) << what << ": " << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << what << ": " << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("bad.sok"))) << what;
+  };
+  auto b = good;
+  const uint32_t huge = 0xb0000000u;
+  std::memcpy(&b[name_len_at], &huge, 4);
+  refused(b, "grid 0 name of 2952790016 bytes", "grid name length");
+  // The grid position (after name, type name and the empty instance parent name) past the end.
+  uint32_t name_len, type_len;
+  std::memcpy(&name_len, &good[name_len_at], 4);
+  std::memcpy(&type_len, &good[name_len_at + 4 + name_len], 4);
+  const size_t offsets_at = name_len_at + 4 + name_len + 4 + type_len + 4;
+  b = good;
+  const uint64_t far = uint64_t(1) << 40;
+  std::memcpy(&b[offsets_at], &far, 8);
+  refused(b, "grid 0 offsets", "grid position past the end");
+  // Truncation anywhere up to the first grid's transform.
+  for (size_t cut : {size_t(10), size_t(40), name_len_at + 2, offsets_at + 3, offsets_at + 30, offsets_at + 60}) {
+    std::vector<unsigned char> t(good.begin(), good.begin() + std::min(cut, good.size()));
+    refused(t, "not a valid OpenVDB file", "cut at " + std::to_string(cut));
+  }
 }
