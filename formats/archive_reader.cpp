@@ -110,6 +110,11 @@ Status Archive::validate() {
       return error(ErrorCode::kFormat, where(what + " at offset " + std::to_string(s.offset) + " size " +
                                              std::to_string(s.size) + " lies outside the file's table area"));
     }
+    // Tables are read in place as arrays of 8-byte-aligned records (section_as).
+    if (s.offset % sok::kTableAlignment != 0) {
+      return error(ErrorCode::kFormat, where(what + " at offset " + std::to_string(s.offset) + " is not a multiple of " +
+                                             std::to_string(sok::kTableAlignment)));
+    }
     if (checksum64(base_ + s.offset, size_t(s.size)) != s.checksum) {
       return error(ErrorCode::kChecksum, where(what + " (type " + std::to_string(s.type) + ", offset " +
                                                std::to_string(s.offset) + ") checksum mismatch"));

@@ -311,6 +311,34 @@ TEST(DamagedArchive, BrickOffsetsAndSizesPastTheEndAreRefused) {
   }
 }
 
+// Tables are read in place as arrays of records: a section moved off its 64-byte boundary (its
+// bytes still inside the table area, checksums recomputed) is refused on open, for volume
+// directories and mesh tables alike (fuzz mesh_tables found a page table read misaligned).
+TEST(DamagedArchive, SectionsOffTheirAlignmentAreRefused) {
+  TempDir d;
+  for (const bool mesh : {false, true}) {
+    SCOPED_TRACE(mesh ? "mesh page table" : "brick directory");
+    const std::string path = mesh ? make_mesh_archive(d) : make_volume_archive(d);
+    const auto good = test::load_archive(path);
+    const uint32_t type = mesh ? uint32_t(sok::MeshSection::kMeshPages) : uint32_t(sok::SectionType::kBrickDirectory);
+    const uint32_t sec = good.sections_of_type(type)[0];
+    for (uint64_t shift : {uint64_t(4), uint64_t(8), uint64_t(32)}) {
+      auto a = good;
+      auto s = a.section(sec);
+      s.offset -= shift;  // the bytes before it belong to the previous table or the header padding
+      a.set_section(sec, s);
+      a.rehash();
+      test::save_archive(path, a);
+      auto r = Archive::open(path);
+      ASSERT_FALSE(r.is_ok()) << "shift " << shift;
+      EXPECT_NE(r.status().message().find("section " + std::to_string(sec) + " at offset " + std::to_string(s.offset) +
+                                          " is not a multiple of 64"),
+                std::string::npos)
+          << r.status().message();
+    }
+  }
+}
+
 TEST(DamagedArchive, SectionsPastTheEndAreRefused) {
   TempDir d;
   const std::string path = make_volume_archive(d);
