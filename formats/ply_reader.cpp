@@ -2,6 +2,8 @@
 // compressed or not. The vertex element's x, y, z (any numeric type) and optional nx, ny, nz
 // are used, other properties skipped; the face element's vertex_indices (or vertex_index) list
 // of any length is triangulated, other face properties skipped; other elements are skipped.
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -173,8 +175,13 @@ Status read_ply(const std::string& path, const std::string& stem, MeshInput& mes
       have_faces = true;
       mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
       // One triangle per face as a first guess (saves the copies of doubling growth, which
-      // would briefly hold 1.5x the index array); capped so a header cannot claim the memory.
-      mesh.triangles.reserve(mesh.triangles.size() + size_t(std::min<uint64_t>(e.count, uint64_t(1) << 28)) * 3);
+      // would briefly hold 1.5x the index array); capped so a header cannot claim the memory:
+      // a face takes at least 4 bytes of the file (compressed files: of what gzip stores), and
+      // never more than 2^28 faces up front.
+      struct stat fs{};
+      const uint64_t by_file = stat(path.c_str(), &fs) == 0 ? uint64_t(fs.st_size) / 4 : 0;
+      const uint64_t guess = std::min<uint64_t>({e.count, uint64_t(1) << 28, std::max<uint64_t>(by_file, uint64_t(1) << 20)});
+      mesh.triangles.reserve(mesh.triangles.size() + size_t(guess) * 3);
     }
     // Fixed record size when no list property: lets binary reads take whole records.
     for (uint64_t i = 0; i < e.count; ++i) {
