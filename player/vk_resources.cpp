@@ -23,7 +23,7 @@ struct InjectedFault {
 };
 
 const InjectedFault& injected_fault() {
-  static const InjectedFault f = [] {
+  static const InjectedFault fault = [] {
     InjectedFault f;
     const char* e = std::getenv("SOKUDO_PLAY_FAULT");
     if (!e) return f;
@@ -38,7 +38,7 @@ const InjectedFault& injected_fault() {
     }
     return f;
   }();
-  return f;
+  return fault;
 }
 
 std::atomic<uint64_t> g_allocations{0}, g_submits{0};
