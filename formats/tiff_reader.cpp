@@ -241,6 +241,14 @@ class TiffReader final : public VolumeReader {
       if (tw == 0 || th == 0 || TIFFTileSize64(tif) != tile_bytes) {
         return error(ErrorCode::kFormat, where(z) + ": bad tile size " + std::to_string(tw) + "x" + std::to_string(th));
       }
+      // Tiles are multiples of 16 and need not exceed the image by more than that: a larger one
+      // holds nothing but padding, and its buffer would be sized by the header alone.
+      auto padded = [](uint64_t n) { return std::max<uint64_t>(16, (n + 15) / 16 * 16); };
+      if (tw > padded(w) || th > padded(h)) {
+        return error(ErrorCode::kFormat, where(z) + ": tile size " + std::to_string(tw) + "x" + std::to_string(th) +
+                                             " is larger than the " + std::to_string(w) + "x" + std::to_string(h) +
+                                             " image it tiles");
+      }
       tile_.resize(size_t(tile_bytes));
       for (uint32_t ty = 0; ty < h; ty += th) {
         for (uint32_t tx = 0; tx < w; tx += tw) {
