@@ -21,14 +21,7 @@ void main() {
   uint m = gl_GlobalInvocationID.x;
   if (m < V.counts.x) {
     Meshlet M = meshlets[m];
-    bool visible = page_slot[meshlet_page(M)] != SOKUDO_MESH_NOT_RESIDENT;
-    if (visible && CULL != 0) {
-      bool any = false;
-      for (uint v = 0u; v < V.counts.y; ++v)
-        any = any || meshlet_visible(M.sphere.xyz, M.sphere.w, M.cone.xyz, M.axis.xyz, M.cone.w, v);
-      visible = any;
-    }
-    if (visible) {
+    if (meshlet_survives(M)) {
       uint i = atomicAdd(survivors, 1u);
       payload.meshlets[i] = m;
       atomicAdd(draw.instance_count, 1u);

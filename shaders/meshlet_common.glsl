@@ -106,3 +106,13 @@ bool meshlet_visible(vec3 c, float r, vec3 apex, vec3 axis, float cutoff, uint v
   }
   return true;
 }
+
+// The cull decision both draw paths take (meshlet_cull.comp.glsl, meshlet.task.glsl): the
+// meshlet's page is resident and, unless --no-cull, some view may see it.
+bool meshlet_survives(Meshlet M) {
+  if (page_slot[meshlet_page(M)] == SOKUDO_MESH_NOT_RESIDENT) return false;
+  if (CULL == 0) return true;
+  for (uint v = 0u; v < V.counts.y; ++v)
+    if (meshlet_visible(M.sphere.xyz, M.sphere.w, M.cone.xyz, M.axis.xyz, M.cone.w, v)) return true;
+  return false;
+}

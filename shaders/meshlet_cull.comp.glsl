@@ -14,14 +14,7 @@ void main() {
   uint m = gl_GlobalInvocationID.x;
   if (m >= V.counts.x) return;
   Meshlet M = meshlets[m];
-  bool visible = page_slot[meshlet_page(M)] != SOKUDO_MESH_NOT_RESIDENT;
-  if (visible && CULL != 0) {
-    bool any = false;
-    for (uint v = 0u; v < V.counts.y; ++v)
-      any = any || meshlet_visible(M.sphere.xyz, M.sphere.w, M.cone.xyz, M.axis.xyz, M.cone.w, v);
-    visible = any;
-  }
-  if (!visible) return;
+  if (!meshlet_survives(M)) return;
   uint i = atomicAdd(draw.instance_count, 1u);
   draw_list[i] = m;
   atomicAdd(draw.triangles_drawn, meshlet_triangles(M));
