@@ -42,6 +42,8 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--frames", o.headless.frames, "headless: frames along the camera path")->capture_default_str();
   app.add_option("--max-frames", o.headless.max_frames, "headless: cap while waiting for a complete frame")
       ->capture_default_str();
+  app.add_flag("--settle", o.headless.settle,
+               "headless: render every view of the path until complete before moving on (reproducible streaming)");
   app.add_option("--out", o.headless.out, "headless: write the complete frame as 8-bit RGBA PNG");
   app.add_option("--stats", o.headless.stats, "headless: write frame and streaming stats as JSON");
   app.add_option("--view", s.view, "Camera: +x|-x|+y|-y|+z|-z|iso")->capture_default_str();

@@ -455,6 +455,7 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     if (current) slot_of_[e] = int32_t(a->slot);
     ++staged;
     ++stats_.bricks_uploaded;
+    if (!ever_uploaded_.insert(b.key).second) ++stats_.bricks_reuploaded;
   }
   // Prefetch the next time step's bricks for this view once the current one is satisfied.
   if (wanted.empty() && view_->timesteps() > 1 && residency_->multi_time()) {
@@ -495,6 +496,7 @@ std::vector<uint32_t> PlayerSession::stream_pages(const std::vector<MeshViewSetu
     if (a->evicted) mesh_renderer_->evict(uint32_t(a->evicted->index));
     mesh_renderer_->place(pg.page, a->slot, pg.bytes);
     ++stats_.pages_uploaded;
+    if (!ever_uploaded_pages_.insert(pg.page).second) ++stats_.pages_reuploaded;
   }
   page_streamer_->want(wanted);
   return needed;
@@ -605,8 +607,14 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
     const auto c = mesh_renderer_->counters();
     stats_.meshlets_drawn = c.meshlets_drawn;
     stats_.triangles_drawn = c.triangles_drawn;
-    for (uint32_t pg : pages_needed)
-      if (!page_failed_[pg] && !mesh_renderer_->resident(pg)) all_visible = false, ++r.missing;
+    uint32_t resident = 0;
+    for (uint32_t pg : pages_needed) {
+      if (page_failed_[pg]) continue;
+      if (mesh_renderer_->resident(pg)) ++resident;
+      else all_visible = false, ++r.missing;
+    }
+    // Every page slot holds a page this view draws and more are needed: the budget is full.
+    r.budget_full = r.missing > 0 && resident >= mesh_renderer_->capacity();
   }
   // Complete: no ray met a missing brick and every visible brick and mesh page was resident.
   r.complete = r.missing == 0 && all_visible;
@@ -634,6 +642,7 @@ std::string PlayerSession::stats_json() const {
   j["bricks_visible"] = stats_.bricks_visible;
   j["bricks_resident"] = cache_ ? cache_->resident() : 0;
   j["bricks_uploaded"] = stats_.bricks_uploaded;
+  j["bricks_reuploaded"] = stats_.bricks_reuploaded;
   j["bytes_streamed"] = bytes_streamed();
   j["meshlets_total"] = mesh_ ? mesh_->meshlets().size() : 0;
   j["meshlets_drawn"] = stats_.meshlets_drawn;
@@ -645,6 +654,7 @@ std::string PlayerSession::stats_json() const {
     j["pages_visible"] = stats_.pages_visible;
     j["pages_resident"] = page_cache_->resident();
     j["pages_uploaded"] = stats_.pages_uploaded;
+    j["pages_reuploaded"] = stats_.pages_reuploaded;
     j["page_slot_bytes"] = MeshRenderer::slot_bytes(*mesh_);
     j["pages_capacity"] = mesh_renderer_->capacity();
   }

@@ -71,7 +71,8 @@ struct PlayerStats {
   std::vector<double> frame_ms;
   double first_complete_ms = -1;
   uint64_t bricks_visible = 0, bricks_uploaded = 0;
-  uint64_t meshlets_drawn = 0, triangles_drawn = 0, pages_visible = 0, pages_uploaded = 0;
+  uint64_t bricks_reuploaded = 0;  // uploads of a brick that had been resident before and was evicted
+  uint64_t meshlets_drawn = 0, triangles_drawn = 0, pages_visible = 0, pages_uploaded = 0, pages_reuploaded = 0;
 };
 
 class PlayerSession {
@@ -85,6 +86,7 @@ class PlayerSession {
   struct FrameResult {
     bool complete = false;
     uint32_t missing = 0;
+    bool budget_full = false;  // incomplete because the view needs more mesh pages than the budget holds
     double ms = 0;
   };
   // extra: commands appended after the ray march (window blit); wait/signal: swapchain semaphores.
@@ -172,6 +174,8 @@ class PlayerSession {
   std::vector<uint8_t> skip_;
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
   std::vector<uint8_t> failed_;
+  std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
+  std::unordered_set<uint32_t> ever_uploaded_pages_;           // for pages_reuploaded
   std::unordered_set<uint64_t> logged_failures_;  // (time << 32) | entry of bricks already reported
   std::vector<uint32_t> requested_;  // from the last frame's feedback
   Camera camera_;

@@ -15,19 +15,23 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   }
   PlayerSession& p = *ps.value();
   bool complete = false;
-  uint32_t n = 0;
+  uint32_t n = 0, view = 0;  // frames rendered, index of the current view along the path
   for (; n < h.max_frames; ++n) {
-    if (n > 0 && n < h.frames) orbit(p.camera(), s.orbit_deg, 0);
-    const bool last_view = n + 1 >= h.frames;
+    const bool last_view = view + 1 >= h.frames;
     auto r = p.frame(last_view && !h.out.empty());
     if (last_view && r.complete) {
       complete = true;
       ++n;
       break;
     }
-    // The view is fixed now and incomplete: give the workers a moment instead of re-rendering
-    // an unchanged picture.
-    if (last_view && p.streaming() > 0) p.wait_for_bricks(50);
+    if (!last_view && (r.complete || r.budget_full || !h.settle)) {
+      orbit(p.camera(), s.orbit_deg, 0);
+      ++view;
+      continue;
+    }
+    // The view waits for its bricks: give the workers a moment instead of re-rendering an
+    // unchanged picture.
+    if (p.streaming() > 0) p.wait_for_bricks(50);
   }
   int rc = 0;
   if (!complete) {

@@ -1,7 +1,9 @@
 // Headless presenter: renders without any window system (GLFW is never initialised).
 // Renders `frames` frames (turning the camera by orbit_deg per frame), then keeps rendering the
 // last view until a frame is complete (no requested brick missing), at most max_frames in all,
-// and writes that frame as PNG and the stats as JSON.
+// and writes that frame as PNG and the stats as JSON. With `settle`, every view of the path is
+// rendered until complete (or until the budget is full of pages it draws) before the camera moves
+// on, so what streams (and the stats) follows the camera, not how fast the disk and the workers were.
 #pragma once
 
 #include <string>
@@ -12,6 +14,7 @@ namespace sokudo {
 
 struct HeadlessOptions {
   uint32_t frames = 1, max_frames = 2000;
+  bool settle = false;
   std::string out, stats;
 };
 

@@ -196,11 +196,13 @@ TEST(MeshStreaming, PagesStreamUnderABudgetSmallerThanTheMesh) {
   const int64_t target = int64_t(visible + (total - visible) / 2);
   const uint64_t budget = uint64_t(int64_t(b1) + (target - cap1) * int64_t(slot));
   // Along an orbit that evicts pages unseen for two frames and re-streams them.
-  const auto orbit = run("orbit", {"--budget", mib(budget), "--frames", "25", "--orbit", "15", "--evict-after", "2"});
+  const auto orbit =
+      run("orbit", {"--budget", mib(budget), "--frames", "25", "--orbit", "15", "--evict-after", "2", "--settle"});
   EXPECT_LT(orbit["pages_capacity"].get<uint64_t>(), total);
   EXPECT_GE(orbit["pages_capacity"].get<uint64_t>(), visible);
   EXPECT_LE(orbit["gpu_bytes_peak"].get<uint64_t>(), orbit["budget_bytes"].get<uint64_t>());
   EXPECT_GT(orbit["pages_uploaded"].get<uint64_t>(), orbit["pages_capacity"].get<uint64_t>()) << "nothing re-streamed";
+  EXPECT_GT(orbit["pages_reuploaded"].get<uint64_t>(), 0u) << "nothing re-streamed";
   // After a full turn (frames 2..25 turn 15 degrees each) the view is the first one again.
   auto r = scene({"same", d.file("orbit.png"), d.file("full.png"), "1", "0.001"});
   EXPECT_EQ(r.exit_code, 0) << r.out;

@@ -149,9 +149,11 @@ INSTANTIATE_TEST_SUITE_P(Modes, PlayerSkip,
 TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   TempDir d;
   const std::string sok = make_archive(d, "smooth", 256, 128, 128);
-  // A close orbit under a small budget evicts and re-streams bricks along the path.
-  std::vector<std::string> path = {"--headless", sok, "--size", "64x64", "--zoom", "2.5", "--frames", "24",
-                                   "--orbit", "15", "--mode", "dvr", "--tf", "cool-warm"};
+  // A close full turn under a small budget evicts bricks on the far side and re-streams them on
+  // the way back. --settle completes every view before the camera moves, so what streams follows
+  // the camera, not the speed of the machine.
+  std::vector<std::string> path = {"--headless", sok, "--size", "64x64", "--zoom", "2.5", "--frames", "25",
+                                   "--orbit", "15", "--mode", "dvr", "--tf", "cool-warm", "--settle"};
   auto small = path, big = path;
   small.insert(small.end(), {"--budget", "11", "--evict-after", "2", "--out", d.file("small.png"), "--stats", d.file("small.json")});
   big.insert(big.end(), {"--budget", "256", "--out", d.file("big.png"), "--stats", d.file("big.json")});
@@ -162,8 +164,9 @@ TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   expect_same(d.file("small.png"), d.file("big.png"), 1);
   auto s = read_json(d.file("small.json")), b = read_json(d.file("big.json"));
   EXPECT_LE(s["gpu_bytes_peak"].get<uint64_t>(), s["budget_bytes"].get<uint64_t>());
-  // The small budget had to upload bricks again after evicting them.
-  EXPECT_GT(s["bricks_uploaded"].get<uint64_t>(), b["bricks_uploaded"].get<uint64_t>()) << s.dump() << b.dump();
+  // The small budget had to upload bricks again after evicting them; the big one never did.
+  EXPECT_GT(s["bricks_reuploaded"].get<uint64_t>(), 0u) << s.dump();
+  EXPECT_EQ(b["bricks_reuploaded"].get<uint64_t>(), 0u) << b.dump();
 }
 
 TEST(PlayerBudget, PeakStaysWithinEveryBudgetOverAnOrbit) {
@@ -199,7 +202,7 @@ TEST(PlayerStats, JsonHasEveryField) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = read_json(d.file("s.json"));
   for (const char* k : {"renderer", "residency", "frames", "frame_ms_p50", "frame_ms_p95", "first_complete_frame_ms",
-                        "bricks_visible", "bricks_resident", "bricks_uploaded", "bytes_streamed", "gpu_bytes_peak",
+                        "bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bytes_streamed", "gpu_bytes_peak",
                         "budget_bytes"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_GE(j["frames"].get<int>(), 3);
