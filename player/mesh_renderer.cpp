@@ -198,38 +198,13 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
       {SOKUDO_MESH_BIND_POOL, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
       {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
   };
-  VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  li.bindingCount = 6;
-  li.pBindings = b;
-  VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
-  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
-  pli.setLayoutCount = 1;
-  pli.pSetLayouts = &set_layout_;
-  VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &layout_));
-  VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 5}};
-  VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dpi.maxSets = 1;
-  dpi.poolSizeCount = 2;
-  dpi.pPoolSizes = sizes;
-  VK_CHECK(vkCreateDescriptorPool(d.device, &dpi, nullptr, &pool_desc_));
-  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  ai.descriptorPool = pool_desc_;
-  ai.descriptorSetCount = 1;
-  ai.pSetLayouts = &set_layout_;
-  VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &set_));
-  VkDescriptorBufferInfo bi[6] = {{view_ubo_.buffer, 0, VK_WHOLE_SIZE}, {meshlets_.buffer, 0, VK_WHOLE_SIZE},
-                                  {pages_.buffer, 0, VK_WHOLE_SIZE},    {slots_.buffer, 0, VK_WHOLE_SIZE},
-                                  {pool_.buffer, 0, VK_WHOLE_SIZE},     {draws_.buffer, 0, VK_WHOLE_SIZE}};
-  VkWriteDescriptorSet w[6] = {};
-  for (uint32_t i = 0; i < 6; ++i) {
-    w[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
-    w[i].dstSet = set_;
-    w[i].dstBinding = b[i].binding;
-    w[i].descriptorCount = 1;
-    w[i].descriptorType = b[i].descriptorType;
-    w[i].pBufferInfo = &bi[i];
-  }
-  vkUpdateDescriptorSets(d.device, 6, w, 0, nullptr);
+  desc_ = vk::create_descriptor_set(d, b, 6);
+  const VkDescriptorBufferInfo bi[6] = {{view_ubo_.buffer, 0, VK_WHOLE_SIZE}, {meshlets_.buffer, 0, VK_WHOLE_SIZE},
+                                        {pages_.buffer, 0, VK_WHOLE_SIZE},    {slots_.buffer, 0, VK_WHOLE_SIZE},
+                                        {pool_.buffer, 0, VK_WHOLE_SIZE},     {draws_.buffer, 0, VK_WHOLE_SIZE}};
+  std::vector<vk::Descriptor> w;
+  for (uint32_t i = 0; i < 6; ++i) w.push_back({b[i].binding, b[i].descriptorType, &bi[i]});
+  vk::write_descriptors(d, desc_.set, w.data(), 6);
 
   // Pipelines, specialised for the page formats and culling.
   const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
@@ -257,7 +232,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
     VkComputePipelineCreateInfo cci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
     cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
                  cull_module_, "main", &si};
-    cci.layout = layout_;
+    cci.layout = desc_.layout;
     VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT, stages[0].module = vert_module_;
     stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT, stages[1].module = frag_module_;
@@ -299,7 +274,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   gp.pMultisampleState = &ms;
   gp.pDepthStencilState = &ds;
   gp.pColorBlendState = &cb;
-  gp.layout = layout_;
+  gp.layout = desc_.layout;
   gp.renderPass = render_pass_;
   VK_CHECK(vkCreateGraphicsPipelines(d.device, VK_NULL_HANDLE, 1, &gp, nullptr, &draw_pipeline_));
 
@@ -316,9 +291,7 @@ MeshRenderer::~MeshRenderer() {
   vkDestroyPipeline(dev, draw_pipeline_, nullptr);
   for (auto m : {cull_module_, vert_module_, frag_module_, task_module_, mesh_module_})
     if (m) vkDestroyShaderModule(dev, m, nullptr);
-  vkDestroyPipelineLayout(dev, layout_, nullptr);
-  vkDestroyDescriptorPool(dev, pool_desc_, nullptr);
-  vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+  vk::destroy_descriptor_set(device_, desc_);
   vkDestroyFramebuffer(dev, framebuffer_, nullptr);
   vkDestroyRenderPass(dev, render_pass_, nullptr);
   for (auto* b : {&view_ubo_, &meshlets_, &pages_, &slots_, &pool_, &draws_}) vk::destroy_buffer(device_, tracker_, *b);
@@ -370,7 +343,7 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
                        &mb, 0, nullptr, 0, nullptr);
   if (!mesh_shader_) {
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, cull_pipeline_);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
     if (nm) vkCmdDispatch(cmd, (nm + SOKUDO_MESH_CULL_LOCAL - 1) / SOKUDO_MESH_CULL_LOCAL, 1, 1);
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     mb.dstAccessMask = VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_HOST_READ_BIT;
@@ -391,7 +364,7 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
   rb.pClearValues = clear;
   vkCmdBeginRenderPass(cmd, &rb, VK_SUBPASS_CONTENTS_INLINE);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, draw_pipeline_);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 1, &set_, 0, nullptr);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   if (nm && mesh_shader_) draw_mesh_tasks_(cmd, (nm + SOKUDO_MESH_TASK_GROUP - 1) / SOKUDO_MESH_TASK_GROUP, 1, 1);
   else if (nm) vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
   vkCmdEndRenderPass(cmd);

@@ -73,10 +73,7 @@ class MeshRenderer {
   vk::Image color_, position_, depth_;
   VkRenderPass render_pass_ = VK_NULL_HANDLE;
   VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
-  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
-  VkPipelineLayout layout_ = VK_NULL_HANDLE;
-  VkDescriptorPool pool_desc_ = VK_NULL_HANDLE;
-  VkDescriptorSet set_ = VK_NULL_HANDLE;
+  vk::DescriptorSet desc_;  // set layout, pipeline layout, pool and the one set
   VkShaderModule cull_module_ = VK_NULL_HANDLE, vert_module_ = VK_NULL_HANDLE, frag_module_ = VK_NULL_HANDLE;
   VkShaderModule task_module_ = VK_NULL_HANDLE, mesh_module_ = VK_NULL_HANDLE;
   bool mesh_shader_ = false;

@@ -1,9 +1,11 @@
 #include "player/vk_resources.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "player/vk_check.h"
 
@@ -111,21 +113,13 @@ VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkForm
   return v;
 }
 
-Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat format, VkExtent3D extent,
-                   VkImageUsageFlags usage) {
+namespace {
+
+// Creates ci's image in device-local memory, bound and counted by the tracker.
+Image create_bound_image(const Device& d, MemoryTracker& t, const VkImageCreateInfo& ci) {
   Image img;
-  img.format = format;
-  img.extent = extent;
-  VkImageCreateInfo ci{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-  ci.imageType = type;
-  ci.format = format;
-  ci.extent = extent;
-  ci.mipLevels = 1;
-  ci.arrayLayers = 1;
-  ci.samples = VK_SAMPLE_COUNT_1_BIT;
-  ci.tiling = VK_IMAGE_TILING_OPTIMAL;
-  ci.usage = usage;
-  ci.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  img.format = ci.format;
+  img.extent = ci.extent;
   VK_CHECK(vkCreateImage(d.device, &ci, nullptr, &img.image));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(d.device, img.image, &req);
@@ -139,6 +133,29 @@ Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat
   img.allocated = req.size;
   t.add(req.size);
   VK_CHECK(vkBindImageMemory(d.device, img.image, img.memory, 0));
+  return img;
+}
+
+VkImageCreateInfo image_info(VkImageType type, VkFormat format, VkExtent3D extent, uint32_t layers,
+                             VkImageUsageFlags usage) {
+  VkImageCreateInfo ci{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+  ci.imageType = type;
+  ci.format = format;
+  ci.extent = extent;
+  ci.mipLevels = 1;
+  ci.arrayLayers = layers;
+  ci.samples = VK_SAMPLE_COUNT_1_BIT;
+  ci.tiling = VK_IMAGE_TILING_OPTIMAL;
+  ci.usage = usage;
+  ci.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  return ci;
+}
+
+}  // namespace
+
+Image create_image(const Device& d, MemoryTracker& t, VkImageType type, VkFormat format, VkExtent3D extent,
+                   VkImageUsageFlags usage) {
+  Image img = create_bound_image(d, t, image_info(type, format, extent, 1, usage));
   img.view = create_view(d, img.image, type, format);
   return img;
 }
@@ -155,29 +172,7 @@ void destroy_image(const Device& d, MemoryTracker& t, Image& img) {
 
 Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t w, uint32_t h, uint32_t layers,
                     VkImageUsageFlags usage) {
-  Image img;
-  img.format = format;
-  img.extent = {w, h, 1};
-  VkImageCreateInfo ci{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
-  ci.imageType = VK_IMAGE_TYPE_2D;
-  ci.format = format;
-  ci.extent = img.extent;
-  ci.mipLevels = 1;
-  ci.arrayLayers = layers;
-  ci.samples = VK_SAMPLE_COUNT_1_BIT;
-  ci.tiling = VK_IMAGE_TILING_OPTIMAL;
-  ci.usage = usage;
-  ci.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-  VK_CHECK(vkCreateImage(d.device, &ci, nullptr, &img.image));
-  VkMemoryRequirements req;
-  vkGetImageMemoryRequirements(d.device, img.image, &req);
-  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  ai.allocationSize = req.size;
-  ai.memoryTypeIndex = find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &img.memory));
-  img.allocated = req.size;
-  t.add(req.size);
-  VK_CHECK(vkBindImageMemory(d.device, img.image, img.memory, 0));
+  Image img = create_bound_image(d, t, image_info(VK_IMAGE_TYPE_2D, format, {w, h, 1}, layers, usage));
   const bool depth = format == VK_FORMAT_D32_SFLOAT || format == VK_FORMAT_D16_UNORM;
   VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   vi.image = img.image;
@@ -187,6 +182,59 @@ Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t
                          layers};
   VK_CHECK(vkCreateImageView(d.device, &vi, nullptr, &img.view));
   return img;
+}
+
+DescriptorSet create_descriptor_set(const Device& d, const VkDescriptorSetLayoutBinding* bindings, uint32_t count) {
+  DescriptorSet s;
+  VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  li.bindingCount = count;
+  li.pBindings = bindings;
+  VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &s.set_layout));
+  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  pli.setLayoutCount = 1;
+  pli.pSetLayouts = &s.set_layout;
+  VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &s.layout));
+  // The pool holds exactly this one set: one size entry per descriptor type the bindings use.
+  std::vector<VkDescriptorPoolSize> sizes;
+  for (uint32_t i = 0; i < count; ++i) {
+    auto it = std::find_if(sizes.begin(), sizes.end(), [&](const auto& z) { return z.type == bindings[i].descriptorType; });
+    if (it == sizes.end()) sizes.push_back({bindings[i].descriptorType, bindings[i].descriptorCount});
+    else it->descriptorCount += bindings[i].descriptorCount;
+  }
+  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  pi.maxSets = 1;
+  pi.poolSizeCount = uint32_t(sizes.size());
+  pi.pPoolSizes = sizes.data();
+  VK_CHECK(vkCreateDescriptorPool(d.device, &pi, nullptr, &s.pool));
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = s.pool;
+  ai.descriptorSetCount = 1;
+  ai.pSetLayouts = &s.set_layout;
+  VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &s.set));
+  return s;
+}
+
+void write_descriptors(const Device& d, VkDescriptorSet set, const Descriptor* descriptors, uint32_t count) {
+  std::vector<VkWriteDescriptorSet> w;
+  for (uint32_t i = 0; i < count; ++i) {
+    const Descriptor& x = descriptors[i];
+    VkWriteDescriptorSet ws{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    ws.dstSet = set;
+    ws.dstBinding = x.binding;
+    ws.descriptorCount = x.count;
+    ws.descriptorType = x.type;
+    ws.pBufferInfo = x.buffers;
+    ws.pImageInfo = x.images;
+    w.push_back(ws);
+  }
+  vkUpdateDescriptorSets(d.device, uint32_t(w.size()), w.data(), 0, nullptr);
+}
+
+void destroy_descriptor_set(const Device& d, DescriptorSet& s) {
+  if (s.layout) vkDestroyPipelineLayout(d.device, s.layout, nullptr);
+  if (s.pool) vkDestroyDescriptorPool(d.device, s.pool, nullptr);  // frees the set
+  if (s.set_layout) vkDestroyDescriptorSetLayout(d.device, s.set_layout, nullptr);
+  s = DescriptorSet{};
 }
 
 void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, uint32_t layers, VkImageLayout from,

@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <initializer_list>
 
 #include "player/vk_device.h"
 
@@ -50,6 +51,28 @@ void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspec
                     VkImageLayout from, VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access,
                     VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage);
 VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkFormat format);
+
+// One descriptor set, the pipeline layout made of it, and a pool sized for exactly that set.
+struct DescriptorSet {
+  VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+  VkPipelineLayout layout = VK_NULL_HANDLE;
+  VkDescriptorPool pool = VK_NULL_HANDLE;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+};
+DescriptorSet create_descriptor_set(const Device& d, const VkDescriptorSetLayoutBinding* bindings, uint32_t count);
+void destroy_descriptor_set(const Device& d, DescriptorSet& s);
+// What one binding points at: `count` buffer infos or image infos (the other pointer null).
+struct Descriptor {
+  uint32_t binding;
+  VkDescriptorType type;
+  const VkDescriptorBufferInfo* buffers = nullptr;
+  const VkDescriptorImageInfo* images = nullptr;
+  uint32_t count = 1;
+};
+void write_descriptors(const Device& d, VkDescriptorSet set, const Descriptor* descriptors, uint32_t count);
+inline void write_descriptors(const Device& d, VkDescriptorSet set, std::initializer_list<Descriptor> descriptors) {
+  write_descriptors(d, set, descriptors.begin(), uint32_t(descriptors.size()));
+}
 
 // One-shot layout transition recorded into cmd (whole image, colour aspect).
 void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayout to,

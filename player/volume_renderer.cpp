@@ -50,21 +50,14 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
       {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
   };
-  VkDescriptorSetLayoutCreateInfo li{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
-  li.bindingCount = 9;
-  li.pBindings = b;
-  VK_CHECK(vkCreateDescriptorSetLayout(d.device, &li, nullptr, &set_layout_));
-  VkPipelineLayoutCreateInfo pli{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
-  pli.setLayoutCount = 1;
-  pli.pSetLayouts = &set_layout_;
-  VK_CHECK(vkCreatePipelineLayout(d.device, &pli, nullptr, &layout_));
+  desc_ = vk::create_descriptor_set(d, b, 9);
   module_ = sparse_shader ? vk::create_shader_module(d, raymarch_sparse_spv, sizeof(raymarch_sparse_spv))
                           : vk::create_shader_module(d, raymarch_atlas_spv, sizeof(raymarch_atlas_spv));
   for (int m = 0; m < 3; ++m)
     for (int mesh = 0; mesh < 2; ++mesh) {
       if (mesh && !mesh_color) continue;
       const int32_t spec[2] = {m, mesh};
-      pipelines_[m][mesh] = vk::create_compute_pipeline(d, layout_, module_, spec, 2);
+      pipelines_[m][mesh] = vk::create_compute_pipeline(d, desc_.layout, module_, spec, 2);
     }
 
   VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
@@ -94,21 +87,6 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
     mesh_pos = placeholder_pos_.view;
   }
 
-  VkDescriptorPoolSize sizes[4] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1},
-                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 3},
-                                   {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1 + volume_descriptors_},
-                                   {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3}};
-  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  pi.maxSets = 1;
-  pi.poolSizeCount = 4;
-  pi.pPoolSizes = sizes;
-  VK_CHECK(vkCreateDescriptorPool(d.device, &pi, nullptr, &pool_));
-  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  ai.descriptorPool = pool_;
-  ai.descriptorSetCount = 1;
-  ai.pSetLayouts = &set_layout_;
-  VK_CHECK(vkAllocateDescriptorSets(d.device, &ai, &set_));
-
   VkDescriptorBufferInfo mxb{maxes_.buffer, 0, VK_WHOLE_SIZE};
   VkDescriptorBufferInfo ub{uniforms_.buffer, 0, VK_WHOLE_SIZE}, pb{pages_.buffer, 0, VK_WHOLE_SIZE},
       fb{feedback_.buffer, 0, VK_WHOLE_SIZE};
@@ -117,23 +95,17 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   auto vol = residency_.descriptors(volume_sampler_);
   VkDescriptorImageInfo mcinfo{VK_NULL_HANDLE, mesh_color, VK_IMAGE_LAYOUT_GENERAL};
   VkDescriptorImageInfo mpinfo{VK_NULL_HANDLE, mesh_pos, VK_IMAGE_LAYOUT_GENERAL};
-  VkWriteDescriptorSet w6[9] = {};
-  for (auto& x : w6) x.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET, x.dstSet = set_, x.descriptorCount = 1;
-  w6[0].dstBinding = SOKUDO_BIND_FRAME, w6[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, w6[0].pBufferInfo = &ub;
-  w6[1].dstBinding = SOKUDO_BIND_PAGES, w6[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[1].pBufferInfo = &pb;
-  w6[2].dstBinding = SOKUDO_BIND_FEEDBACK, w6[2].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, w6[2].pBufferInfo = &fb;
-  w6[3].dstBinding = SOKUDO_BIND_LUT, w6[3].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
-  w6[3].pImageInfo = &lutinfo;
-  w6[4].dstBinding = SOKUDO_BIND_OUTPUT, w6[4].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, w6[4].pImageInfo = &outinfo;
-  w6[5].dstBinding = SOKUDO_BIND_VOLUME, w6[5].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
-  w6[5].descriptorCount = uint32_t(vol.size()), w6[5].pImageInfo = vol.data();
-  w6[6].dstBinding = SOKUDO_BIND_MESH_COLOR, w6[6].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
-  w6[6].pImageInfo = &mcinfo;
-  w6[7].dstBinding = SOKUDO_BIND_MESH_POS, w6[7].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
-  w6[7].pImageInfo = &mpinfo;
-  w6[8].dstBinding = SOKUDO_BIND_BRICK_MAX, w6[8].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-  w6[8].pBufferInfo = &mxb;
-  vkUpdateDescriptorSets(d.device, 9, w6, 0, nullptr);
+  vk::write_descriptors(d, desc_.set,
+                        {{SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &ub},
+                         {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &pb},
+                         {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &fb},
+                         {SOKUDO_BIND_LUT, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &lutinfo},
+                         {SOKUDO_BIND_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &outinfo},
+                         {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, vol.data(),
+                          uint32_t(vol.size())},
+                         {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mcinfo},
+                         {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mpinfo},
+                         {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb}});
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -143,9 +115,7 @@ VolumeRenderer::~VolumeRenderer() {
     for (auto p : pm)
       if (p) vkDestroyPipeline(dev, p, nullptr);
   vkDestroyShaderModule(dev, module_, nullptr);
-  vkDestroyPipelineLayout(dev, layout_, nullptr);
-  vkDestroyDescriptorPool(dev, pool_, nullptr);
-  vkDestroyDescriptorSetLayout(dev, set_layout_, nullptr);
+  vk::destroy_descriptor_set(device_, desc_);
   vkDestroySampler(dev, volume_sampler_, nullptr);
   vkDestroySampler(dev, lut_sampler_, nullptr);
   for (auto* b : {&uniforms_, &pages_, &maxes_, &feedback_, &lut_staging_}) vk::destroy_buffer(device_, tracker_, *b);
@@ -209,7 +179,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
   const bool mesh = mesh_layer >= 0 && pipelines_[mode][1];
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode][mesh ? 1 : 0]);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 1, &set_, 0, nullptr);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y, 1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;

@@ -61,12 +61,9 @@ class VolumeRenderer {
   vk::MemoryTracker& tracker_;
   Residency& residency_;
   uint32_t width_, height_, entries_;
-  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
-  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  vk::DescriptorSet desc_;  // set layout, pipeline layout, pool and the one set
   VkShaderModule module_ = VK_NULL_HANDLE;
   VkPipeline pipelines_[3][2] = {};  // [mode][mesh]
-  VkDescriptorPool pool_ = VK_NULL_HANDLE;
-  VkDescriptorSet set_ = VK_NULL_HANDLE;
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
   vk::Buffer uniforms_, pages_, maxes_, feedback_, lut_staging_;
   vk::Image lut_, output_, placeholder_color_, placeholder_pos_;

@@ -1,10 +1,17 @@
 // Sets the player tests' environment (SOKUDO_PLAY, SOKUDO_PYTHON, SOKUDO_TEST_SCRIPTS, ...) from
 // the compile definition SOKUDO_PLAYER_TEST_ENV ("A=x|B=y") where ctest did not set it.
 // SOKUDO_PLAYER_PRELOAD (sanitizer builds only) is a library preloaded into every child process.
+// Also the helpers every player test uses: play() runs the built sokudo-play, read_json() its stats.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <cstdlib>
+#include <fstream>
 #include <string>
+#include <vector>
+
+#include "tests/support/test_support.h"
 
 namespace sokudo::test {
 
@@ -32,5 +39,18 @@ inline bool apply_player_test_env() {
   return true;
 }
 inline const bool kPlayerTestEnvApplied = apply_player_test_env();
+
+// Runs sokudo-play (SOKUDO_PLAY) with args; `fault` sets SOKUDO_PLAY_FAULT for that run only.
+inline RunResult play(const std::vector<std::string>& args, const std::string& fault = "") {
+  std::string cmd = shell_quote(env_or("SOKUDO_PLAY", "sokudo-play"));
+  if (!fault.empty()) cmd = "SOKUDO_PLAY_FAULT=" + shell_quote(fault) + " " + cmd;
+  for (const auto& a : args) cmd += " " + shell_quote(a);
+  return run_command(cmd);
+}
+
+inline nlohmann::json read_json(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
 
 }  // namespace sokudo::test

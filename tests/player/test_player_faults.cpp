@@ -16,17 +16,11 @@
 
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
+using sokudo::test::play;
 namespace test = sokudo::test;
 namespace sok = sokudo::sok;
 
 namespace {
-
-RunResult play(const std::vector<std::string>& args, const std::string& fault = "") {
-  std::string cmd = test::shell_quote(test::env_or("SOKUDO_PLAY", "sokudo-play"));
-  if (!fault.empty()) cmd = "SOKUDO_PLAY_FAULT=" + test::shell_quote(fault) + " " + cmd;
-  for (const auto& a : args) cmd += " " + test::shell_quote(a);
-  return test::run_command(cmd);
-}
 
 std::string make_archive(const TempDir& d, const std::string& kind, int x, int y, int z) {
   const std::string raw = d.file(kind + ".raw"), out = d.file(kind + ".sok");

@@ -18,27 +18,20 @@
 
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
+using sokudo::test::play;
+using sokudo::test::read_json;
 
 namespace {
 
-RunResult play(const std::vector<std::string>& args) {
-  std::string cmd = sokudo::test::shell_quote(sokudo::test::env_or("SOKUDO_PLAY", "sokudo-play"));
-  for (const auto& a : args) cmd += " " + sokudo::test::shell_quote(a);
-  return sokudo::test::run_command(cmd);
-}
-
 RunResult scene(const std::vector<std::string>& args) { return sokudo::test::run_python("mesh_scene.py", args); }
-
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream f(path);
-  return nlohmann::json::parse(f);
-}
 
 // A sphere (radius 12 at the centre of a 64^3 volume) inside a u8 volume that holds `value` in
 // z0 <= z < z1 (and an empty margin x < 4), in one archive.
 std::string sphere_in_volume(const TempDir& d, const std::string& name, int z0, int z1, int value) {
   const std::string raw = d.file(name + ".raw"), obj = d.file("sphere.obj"), sok = d.file(name + ".sok");
-  if (!sokudo::test::file_exists(obj)) EXPECT_EQ(scene({"sphere", "32", "32", "32", "12", obj}).exit_code, 0);
+  if (!sokudo::test::file_exists(obj)) {
+    EXPECT_EQ(scene({"sphere", "32", "32", "32", "12", obj}).exit_code, 0);
+  }
   auto r = scene({"slabs", "64", std::to_string(z0), std::to_string(z1), std::to_string(value), raw});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   r = sokudo::test::run_sokudo({"volume", raw, "--dims", "64,64,64", "--dtype", "u8", "-o", sok, "-q"});
@@ -96,9 +89,10 @@ TEST(MeshCulling, ChangesNothingOnTheRealMeshesFromFarCloseAndInside) {
         }
         EXPECT_LE(culled["meshlets_drawn"].get<uint64_t>(), all["meshlets_drawn"].get<uint64_t>()) << name;
         // Close up, frustum and normal-cone culling remove at least half of a large model's meshlets.
-        if (zoom == "3" && view == "iso" && (name == "bunny" || name == "dragon"))
+        if (zoom == "3" && view == "iso" && (name == "bunny" || name == "dragon")) {
           EXPECT_LE(2 * culled["meshlets_drawn"].get<uint64_t>(), culled["meshlets_total"].get<uint64_t>())
               << name << " view " << view;
+        }
       }
     }
   }

@@ -28,14 +28,9 @@
 using namespace sokudo;
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
+using sokudo::test::play;
 
 namespace {
-
-RunResult play(const std::vector<std::string>& args) {
-  std::string cmd = test::shell_quote(test::env_or("SOKUDO_PLAY", "sokudo-play"));
-  for (const auto& a : args) cmd += " " + test::shell_quote(a);
-  return test::run_command(cmd);
-}
 
 RunResult reference(const std::vector<std::string>& args) { return test::run_python("numerics_reference.py", args); }
 

@@ -13,14 +13,10 @@
 
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
+using sokudo::test::play;
+using sokudo::test::read_json;
 
 namespace {
-
-RunResult play(const std::vector<std::string>& args) {
-  std::string cmd = sokudo::test::shell_quote(sokudo::test::env_or("SOKUDO_PLAY", "sokudo-play"));
-  for (const auto& a : args) cmd += " " + sokudo::test::shell_quote(a);
-  return sokudo::test::run_command(cmd);
-}
 
 RunResult images(const std::vector<std::string>& args) { return sokudo::test::run_python("player_images.py", args); }
 
@@ -37,11 +33,6 @@ std::string make_archive(const TempDir& d, const std::string& kind, int x, int y
   r = sokudo::test::run_sokudo(args);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   return sok;
-}
-
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream f(path);
-  return nlohmann::json::parse(f);
 }
 
 void expect_same(const std::string& a, const std::string& b, int tol) {
@@ -267,7 +258,7 @@ TEST(PlayerSpacing, AnisotropicVoxelsKeepTheirProportions) {
     auto r = sokudo::test::run_sokudo({"volume", d.file(n + ".nii"), "-o", d.file(n + ".sok"), "-q"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  for (const std::vector<std::string> view : {std::vector<std::string>{"--view", "iso"},
+  for (const std::vector<std::string>& view : {std::vector<std::string>{"--view", "iso"},
                                               std::vector<std::string>{"--view", "+x", "--ortho"},
                                               std::vector<std::string>{"--view", "-y"}}) {
     for (const std::string n : {"iso", "ani"}) {
