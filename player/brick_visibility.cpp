@@ -57,6 +57,7 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
     for (uint32_t n : nb)
       if (!info_[n].uniform) info_[e].uniform2 = false;
   }
+  for (const BrickInfo& b : info_) slot_bricks_[0] += !b.uniform, slot_bricks_[1] += !b.uniform2;
 }
 
 void BrickTable::neighbours(uint32_t entry, std::vector<uint32_t>& out) const {

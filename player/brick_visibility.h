@@ -43,9 +43,12 @@ class BrickTable {
   void brick_coords(uint32_t entry, uint32_t out[3]) const;
   // Entries of the (up to 26) neighbours of an entry within its level.
   void neighbours(uint32_t entry, std::vector<uint32_t>& out) const;
+  // Bricks that need a slot: not uniform (atlas), or not uniform2 (contiguous, sparse).
+  uint64_t slot_bricks(bool contiguous) const { return slot_bricks_[contiguous ? 1 : 0]; }
 
  private:
   uint32_t t_;
+  uint64_t slot_bricks_[2] = {0, 0};
   std::vector<LevelLayout> levels_;
   std::vector<BrickInfo> info_;
 };

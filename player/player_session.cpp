@@ -361,9 +361,7 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
   };
   // Headroom (90% to coarsen, 85% to refine) only matters when the store cannot hold every brick
   // of the time step that needs a slot; when it can, the view's own level is always used.
-  uint64_t slot_bricks = 0;
-  for (uint32_t e = 0; e < tab.entries(); ++e) slot_bricks += residency_->contiguous() ? !tab.info(e).uniform2 : !tab.info(e).uniform;
-  const bool everything_fits = cap >= slot_bricks;
+  const bool everything_fits = cap >= tab.slot_bricks(residency_->contiguous());
   const uint64_t coarsen_above = everything_fits ? UINT64_MAX : cap * 9ull / 10;
   const uint64_t refine_within = everything_fits ? UINT64_MAX : cap * 85ull / 100;
   std::vector<uint32_t> needed = select(q);
