@@ -4,6 +4,7 @@
 //    analytic transmittance for every step from 1/16 to 4 voxels;
 //  - a 60000 x 60000 x 32 volume with a few stored bricks 30000 voxels from the origin: MIP
 //    pixels exact inside and outside each box, no cracks between bricks;
+//  - the same volume seen obliquely: a plate across brick borders shows no crack;
 //  - rays 60000 voxels long: samples on voxel centres, nothing skipped;
 //  - spacing from 1e-6 to 1e6: recorded, extracted, and without effect on the pixels.
 #include <gtest/gtest.h>
@@ -234,6 +235,39 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
     EXPECT_EQ(r.exit_code, 0) << "scale " << scale << ": " << r.out << r.err;
     std::printf("scale %d: %s", scale, r.out.c_str());
   }
+}
+
+// The same 60000 x 60000 x 32 volume seen obliquely (iso view, orthographic and perspective,
+// jittered and not, steps 1 and 1/2): a plate 3 voxels thick and 200 x 120 voxels wide, 30000
+// voxels from the origin, across 4 brick borders in x and 4 in y. Rays cross it at a slant, so
+// every sample position, brick entry and exit and skip lies off the voxel lattice; a sample step
+// of at most one voxel always puts a sample where the plate's trilinear value is exact (the
+// 2 voxels between the centres of its outer layers), so every pixel whose ray crosses the plate
+// away from its rim must be exactly the plate's value: a crack between bricks, a skipped brick
+// that was not empty or a sample position off by more than half a voxel shows as a darker pixel.
+TEST(PlayerNumerics, FarFromTheOriginObliqueRaysCrossBrickBordersWithoutCracks) {
+  TempDir d;
+  const std::array<uint64_t, 3> dims{60000, 60000, 32};
+  const std::vector<Box> plate = {{{29900, 29940, 15}, {30100, 30060, 18}, 200}};
+  write_sparse_archive(d.file("plate.sok"), dims, plate);
+  int runs = 0;
+  for (const char* projection : {"--ortho", ""})
+    for (const char* step : {"1", "0.5"})
+      for (const char* jitter : {"--no-jitter", ""}) {
+        std::vector<std::string> args = {"--headless", d.file("plate.sok"), "--view", "iso", "--mode", "mip",
+                                         "--step", step, "--window", "0:200", "--zoom", fmt(60000.0 / 160), "--size",
+                                         "160x160", "--out", d.file("p.png"), "--stats", d.file("p.json")};
+        if (*projection) args.push_back(projection);
+        if (*jitter) args.push_back(jitter);
+        auto r = play(args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_EQ(sokudo::test::read_json(d.file("p.json"))["lod_bias"].get<double>(), 0.0);
+        r = reference({"solid-interior", d.file("p.png"), "3", "2000"});
+        EXPECT_EQ(r.exit_code, 0) << projection << " step " << step << " " << jitter << ": " << r.out << r.err;
+        std::printf("%s step %s %s: %s", projection, step, jitter, r.out.c_str());
+        ++runs;
+      }
+  EXPECT_EQ(runs, 8);
 }
 
 // Voxel sizes from 1e-6 to 1e6 (and an origin 1e9 away): the archive records them exactly, extract

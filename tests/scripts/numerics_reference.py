@@ -12,6 +12,11 @@
         (so bilinear filtering sees only that box's voxels) must be exactly the largest value of
         the boxes they are inside (as 255 * value / max value), or 0; prints the counts and the
         cracks (pixels darker than the boxes they are inside)
+  numerics_reference.py solid-interior PNG ERODE MINPIXELS
+        an image of one constant feature (a MIP of a plate of one value, window LO at 0 and HI at
+        that value): every pixel farther than ERODE pixels from the background (value 0) must be
+        exactly 255, and there must be at least MINPIXELS of them; a crack between bricks or a
+        sample position off by more than the plate allows shows as a darker pixel inside
   numerics_reference.py nifti-scaled OUT.nii DTYPE SLOPE INTER
         a NIfTI-2 file (double scl_slope / scl_inter) of 70 x 40 x 33 integers of numpy DTYPE
         covering its full range (both extremes included), written by nibabel; the scaling is then
@@ -74,6 +79,25 @@ def sparse_mip(png, x0, y0, w, h, scale, boxes):
     print("sparse-mip checked=%d inside=%d max_diff=%d cracks=%d" %
           (int(checked.sum()), int((checked & inside).sum()), int(d.max()) if d.size else 0, cracks))
     return 0 if d.size and d.max() == 0 and (checked & inside).sum() > 0 else 1
+
+
+def solid_interior(png, erode, min_pixels):
+    img = read_png(png)[:, :, 0].astype(np.int64)
+    h, w = img.shape
+    inner = img > 0
+    # Square erosion: a pixel stays when every pixel within `erode` of it is lit (outside the
+    # image counts as background).
+    pad = np.pad(img > 0, erode, constant_values=False)
+    for dy in range(-erode, erode + 1):
+        for dx in range(-erode, erode + 1):
+            inner &= pad[erode + dy:erode + dy + h, erode + dx:erode + dx + w]
+    lit, n = int((img > 0).sum()), int(inner.sum())
+    dark = inner & (img != 255)
+    ys, xs = np.nonzero(dark)
+    print("solid-interior lit=%d interior=%d off=%d min=%d%s" %
+          (lit, n, int(dark.sum()), int(img[inner].min()) if n else -1,
+           (" first_off=(%d,%d)" % (xs[0], ys[0])) if len(xs) else ""))
+    return 0 if n >= min_pixels and not dark.any() else 1
 
 
 def nifti_scaled(out, dtype, slope, inter):
@@ -157,6 +181,8 @@ def main():
         png, x0, y0, w, h, scale = sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
         boxes = [tuple(float(v) for v in b.split(",")) for b in sys.argv[8].split(";") if b]
         return sparse_mip(png, x0, y0, w, h, scale, boxes)
+    if cmd == "solid-interior":
+        return solid_interior(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
     if cmd == "nifti-scaled":
         return nifti_scaled(sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5]))
     if cmd == "nifti-scaled-check":
