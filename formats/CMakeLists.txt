@@ -34,6 +34,7 @@ target_link_libraries(sokudo_formats PUBLIC sokudo_sanitize)
 
 # OpenVDB costs ~9 s and ~450 MB per translation unit: its files live in their own library.
 add_library(sokudo_formats_vdb STATIC
+  vdb_file_check.cpp
   vdb_reader.cpp
   vdb_writer.cpp
 )

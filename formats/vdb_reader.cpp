@@ -14,6 +14,9 @@
 // The grid is read with OpenVDB's delayed loading (leaf buffers come from the file on first
 // touch); read_slab() copies a sub-box with tools::copyToDense straight into the caller's slab
 // (LayoutXYZ is x fastest, as the slab is).
+//
+// libopenvdb trusts the file's lengths, counts and masks; check_vdb_file
+// (formats/vdb_file_check.cpp) walks the file first and refuses what its bytes cannot back.
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 
@@ -26,6 +29,7 @@
 #include <memory>
 #include <mutex>
 
+#include "formats/vdb_file_check.h"
 #include "formats/volume_readers_builtin.h"
 
 namespace sokudo {
@@ -78,102 +82,6 @@ bool is_scalar_float(const openvdb::GridBase& g) {
   return g.isType<openvdb::FloatGrid>() || g.isType<openvdb::DoubleGrid>();
 }
 
-// libopenvdb trusts a file's length fields and offsets: a string length or metadata size is
-// allocated (and a string filled) before its bytes are read, and a length read past the end of
-// the file is used uninitialised, so a 400-byte file can make it build a 2.9 GB string
-// (tests/fuzz/vdb/oom-grid-offset-past-the-end.vdb). Before io::File sees the file, this walks
-// what it reads on open and on readGrid up to the transform - header, file metadata, grid
-// descriptors and their offsets, each grid's compression flags, metadata and transform type
-// name - and refuses a length or offset that runs past the end of the file, or a file that
-// ends inside these parts. Valid files always pass. Layouts it does not know (versions before
-// 222 or after 224, no grid offsets) are left to OpenVDB; instanced grids are not walked.
-Status check_vdb_lengths(const std::string& path, uint64_t file_size) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return error(ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> closer(f, std::fclose);
-  uint64_t pos = 0;
-  auto fail = [&](const std::string& why) {
-    return error(ErrorCode::kFormat, path + ": not a valid OpenVDB file: " + why);
-  };
-  auto left = [&] { return file_size - std::min(pos, file_size); };
-  auto read = [&](void* dst, size_t n, const char* what) -> Status {
-    if (n > left() || std::fread(dst, 1, n, f) != n) {
-      return fail(std::string("the file ends inside the ") + what + " at byte " + std::to_string(pos) + " (" +
-                  std::to_string(file_size) + " bytes)");
-    }
-    pos += n;
-    return Status::ok();
-  };
-  auto seek = [&](uint64_t to) -> Status {
-    if (to > file_size || std::fseek(f, long(to), SEEK_SET) != 0) return fail("cannot seek to byte " + std::to_string(to));
-    pos = to;
-    return Status::ok();
-  };
-  auto sized = [&](const std::string& what) -> Status {  // u32 length, then that many bytes
-    uint32_t n = 0;
-    SOKUDO_TRY(read(&n, 4, "length of a string or value"));
-    if (n > left()) {
-      return fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos - 4) +
-                  " runs past the end of the file (" + std::to_string(file_size) + " bytes)");
-    }
-    return seek(pos + n);
-  };
-  auto metadata = [&](const std::string& where) -> Status {
-    uint32_t count = 0;
-    SOKUDO_TRY(read(&count, 4, "metadata count"));
-    if (uint64_t(count) * 12 > left()) {
-      return fail(where + " metadata count " + std::to_string(count) + " at byte " + std::to_string(pos - 4) +
-                  " needs more bytes than the file has left");
-    }
-    for (uint32_t i = 0; i < count; ++i) {
-      SOKUDO_TRY(sized(where + " metadata name"));
-      SOKUDO_TRY(sized(where + " metadata type name"));
-      SOKUDO_TRY(sized(where + " metadata value"));
-    }
-    return Status::ok();
-  };
-
-  unsigned char magic[8];
-  uint32_t version = 0, library[2];
-  unsigned char has_offsets = 0;
-  char uuid[36];
-  SOKUDO_TRY(read(magic, 8, "header"));
-  SOKUDO_TRY(read(&version, 4, "header"));
-  if (version < 222 || version > 224) return Status::ok();
-  SOKUDO_TRY(read(library, 8, "header"));
-  SOKUDO_TRY(read(&has_offsets, 1, "header"));
-  if (!has_offsets) return Status::ok();
-  SOKUDO_TRY(read(uuid, 36, "header"));
-  SOKUDO_TRY(metadata("file"));
-  uint32_t grids = 0;
-  SOKUDO_TRY(read(&grids, 4, "grid count"));
-  for (uint32_t g = 0; g < grids; ++g) {
-    const std::string grid = "grid " + std::to_string(g);
-    SOKUDO_TRY(sized(grid + " name"));
-    SOKUDO_TRY(sized(grid + " type name"));
-    uint32_t parent = 0;
-    SOKUDO_TRY(read(&parent, 4, "grid descriptor"));
-    if (parent > left()) return fail(grid + " instance parent name runs past the end of the file");
-    SOKUDO_TRY(seek(pos + parent));
-    uint64_t offsets[3];  // grid, block and end positions
-    SOKUDO_TRY(read(offsets, sizeof offsets, "grid descriptor"));
-    if (offsets[0] < pos || offsets[0] > offsets[1] || offsets[1] > offsets[2] || offsets[2] > file_size) {
-      return fail(grid + " offsets " + std::to_string(offsets[0]) + ", " + std::to_string(offsets[1]) + ", " +
-                  std::to_string(offsets[2]) + " are out of order or past the end of the file (" +
-                  std::to_string(file_size) + " bytes)");
-    }
-    if (parent == 0) {
-      SOKUDO_TRY(seek(offsets[0]));
-      uint32_t compression = 0;
-      SOKUDO_TRY(read(&compression, 4, "grid compression flags"));
-      SOKUDO_TRY(metadata(grid));
-      SOKUDO_TRY(sized(grid + " transform type name"));
-    }
-    SOKUDO_TRY(seek(offsets[2]));
-  }
-  return Status::ok();
-}
-
 Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const ReaderOptions& options) {
   openvdb::io::File file(path);
   file.open();  // delayed loading: leaf data stays in the file until touched
@@ -194,6 +102,14 @@ Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const Re
     name = float_names.front();
   } else if (!file.hasGrid(name)) {
     return error(ErrorCode::kNotFound, path + ": no grid named '" + name + "'; grids: " + all);
+  }
+  // Refused by its metadata, before its tree is read: check_vdb_file walks only the trees of
+  // float and double grids.
+  for (const auto& g : *grids) {
+    if (g->getName() == name && !is_scalar_float(*g)) {
+      return error(ErrorCode::kUnsupported, path + ": grid '" + name + "' holds " + g->valueType() +
+                                                " values; only float and double grids are read (grids: " + all + ")");
+    }
   }
   openvdb::GridBase::Ptr base = file.readGrid(name);
   file.close();
@@ -261,7 +177,7 @@ Result<std::unique_ptr<VolumeReader>> open_vdb_volume(const PathList& paths, con
   if (stat(paths[0].c_str(), &st) != 0) {
     return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, paths[0] + ": cannot open: " + std::strerror(errno));
   }
-  SOKUDO_TRY(check_vdb_lengths(paths[0], uint64_t(st.st_size)));
+  SOKUDO_TRY(check_vdb_file(paths[0], uint64_t(st.st_size)));
   try {
     return open_vdb(paths[0], options);
   } catch (const openvdb::IoError& e) {

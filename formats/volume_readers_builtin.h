@@ -4,6 +4,7 @@
 //   nifti_reader.cpp  NIfTI-1/2, .nii/.nii.gz, 3D and 4D, scl_slope/scl_inter
 //   tiff_reader.cpp   TIFF slice stacks (directory, glob, list) and multi-page TIFF
 //   vdb_reader.cpp    OpenVDB float grids, active bounding box, background as empty
+//     vdb_file_check.cpp  its pre-validation: every length, count and tree node backed by the file
 #pragma once
 
 #include <memory>

@@ -249,3 +249,213 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
     refused(t, "not a valid OpenVDB file", "cut at " + std::to_string(cut));
   }
 }
+
+namespace {
+
+// Where the tree of a file's first grid sits, for a grid written with a UniformScaleMap
+// transform and one root child: the layout formats/vdb_file_check.cpp walks, found here from
+// the transform's type name (the map is five Vec3d).
+struct TreeLayout {
+  size_t root_counts = 0;    // tile count u32, child count u32 (after buffer count and background)
+  size_t l2_child_mask = 0;  // the 32^3 node's child mask (after the child's origin)
+  size_t l2_values = 0;      // its tile values (after both 4096-byte masks)
+  size_t l1_child_mask = 0;  // the first 16^3 node's child mask, when the 32^3 node's values are raw
+};
+
+TreeLayout locate_tree(const std::vector<unsigned char>& b) {
+  const std::string map = "UniformScaleMap";
+  const auto it = std::search(b.begin(), b.end(), map.begin(), map.end());
+  TreeLayout t;
+  if (it == b.end()) return t;
+  t.root_counts = size_t(it - b.begin()) + map.size() + 5 * 24 + 4 + 4;
+  t.l2_child_mask = t.root_counts + 8 + 12;
+  t.l2_values = t.l2_child_mask + 2 * 4096;
+  t.l1_child_mask = t.l2_values + 1 + 32768 * 4;  // metadata byte 6, raw values
+  return t;
+}
+
+uint32_t u32_at(const std::vector<unsigned char>& b, size_t at) {
+  uint32_t v;
+  std::memcpy(&v, &b[at], 4);
+  return v;
+}
+
+size_t bits_set(const std::vector<unsigned char>& b, size_t at, size_t bytes) {
+  size_t n = 0;
+  for (size_t i = 0; i < bytes; ++i) n += size_t(__builtin_popcount(b[at + i]));
+  return n;
+}
+
+void write_grids_compressed(const std::string& path, const openvdb::GridPtrVec& grids, uint32_t compression) {
+  openvdb::io::File f(path);
+  f.setCompression(compression);
+  f.write(grids);
+  f.close();
+}
+
+}  // namespace
+
+// A file whose tree claims more nodes than its bytes hold (the fuzz finding: one changed byte of
+// a child count made libopenvdb build ~10,700 nodes, 2.9 GB, from a 614-byte file) is refused
+// before libopenvdb reads the tree; so are masks, compression bytes, size prefixes, origins and
+// map types that the walk of the file cannot follow. Each case is one mutation of a file
+// openvdb wrote, and the unmutated file converts.
+TEST(VdbGrids, TreeNodesTheFileCannotBackAreRefusedBeforeOpenVdbAllocatesThem) {
+  TempDir d;
+  auto grid = box_grid("box", 0, 1, {3, 5, 7}, {40, 20, 25});
+  write_grids_compressed(d.file("raw.vdb"), {grid}, openvdb::io::COMPRESS_NONE);
+  write_grids_compressed(d.file("zip.vdb"), {grid}, openvdb::io::COMPRESS_ZIP);
+  for (const char* f : {"raw.vdb", "zip.vdb"}) {
+    auto r = test::run_sokudo({"volume", d.file(f), "-o", d.file("ok.sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << f << ": " << r.err;
+  }
+  const auto raw = test::read_file(d.file("raw.vdb"));
+  const auto zip = test::read_file(d.file("zip.vdb"));
+  const TreeLayout t = locate_tree(raw), tz = locate_tree(zip);
+  ASSERT_NE(t.root_counts, 0u);
+  ASSERT_NE(tz.root_counts, 0u);
+  // The positions are right: no tiles, one root child, one 16^3 node below it, and the leaves
+  // openvdb counts below that.
+  ASSERT_EQ(u32_at(raw, t.root_counts), 0u);
+  ASSERT_EQ(u32_at(raw, t.root_counts + 4), 1u);
+  ASSERT_EQ(bits_set(raw, t.l2_child_mask, 4096), 1u);
+  ASSERT_EQ(raw[t.l2_values], 6);  // no active-mask compression: all values follow
+  ASSERT_EQ(bits_set(raw, t.l1_child_mask, 512), size_t(grid->tree().leafCount()));
+
+  const auto refused = [&](std::vector<unsigned char> bytes, const std::string& needle, const std::string& what) {
+    test::write_file(d.file("bad.vdb"), bytes.data(), bytes.size());
+    auto r = test::run_sokudo({"volume", d.file("bad.vdb"), "-o", d.file("bad.sok"), "-q"});
+    EXPECT_EQ(r.exit_code, 2) << what << ": " << r.err;
+    for (const std::string& s : {std::string("bad.vdb"), std::string("grid 0 'box'"), needle}) {
+      EXPECT_NE(r.err.find(s), std::string::npos) << what << ": '" << s << "' not in " << r.err;
+    }
+    EXPECT_FALSE(test::file_exists(d.file("bad.sok"))) << what;
+  };
+  const auto with_u32 = [](std::vector<unsigned char> b, size_t at, uint32_t v) {
+    std::memcpy(&b[at], &v, 4);
+    return b;
+  };
+  refused(with_u32(raw, t.root_counts + 4, 0x8d000000u), "claims 0 tiles and 2365587456 child nodes", "root child count");
+  // Two children: the count fits the bytes, the second child's origin does not.
+  refused(with_u32(raw, t.root_counts + 4, 2), "root child origin of 12 bytes", "one root child more");
+  refused(with_u32(raw, t.root_counts, 1u << 30), "claims 1073741824 tiles", "root tile count");
+  auto b = raw;
+  std::fill(b.begin() + long(t.l2_child_mask), b.begin() + long(t.l2_child_mask + 4096), 0xff);
+  refused(b, "has 32768 child bits set", "32^3 child mask all set");
+  b = raw;
+  std::fill(b.begin() + long(t.l1_child_mask), b.begin() + long(t.l1_child_mask + 512), 0xff);
+  refused(b, "has 4096 child bits set", "16^3 child mask all set");
+  b = raw;  // one leaf more than the topology holds
+  size_t clear = t.l1_child_mask;
+  while (b[clear] == 0xff) ++clear;
+  b[clear] = uint8_t(b[clear] | (b[clear] + 1));
+  refused(b, "topology", "one child bit more");
+  b = raw;
+  b[t.l2_values] = 9;
+  refused(b, "compression byte 9", "metadata byte past the defined values");
+  b = raw;
+  b[t.l2_values] = 2;  // an inactive value follows only with active-mask compression
+  refused(b, "compression byte 2 (6 without active-mask compression)", "metadata byte without mask compression");
+  // The zip file's 32^3 node values: metadata byte, then the i64 size prefix.
+  ASSERT_EQ(zip[tz.l2_values], 6);
+  int64_t size = int64_t(1) << 40;
+  b = zip;
+  std::memcpy(&b[tz.l2_values + 1], &size, 8);
+  refused(b, "runs past the end of the topology of grid 0 'box'", "zip size past the topology");
+  size = -12345;
+  std::memcpy(&b[tz.l2_values + 1], &size, 8);
+  refused(b, "states 12345 uncompressed bytes; the node stores 131072", "raw size not the node's");
+  b = raw;
+  b[t.root_counts - 8 - 5 * 24 - 1] = 'X';  // the last letter of the map type name
+  refused(b, "unknown transform map type 'UniformScaleMaX'", "map type");
+}
+
+// Root tiles: out of order or repeated origins (a repeated child origin would leak the node it
+// replaces), origins off the 4096-voxel grid and active flags other than 0 and 1 are refused.
+TEST(VdbGrids, RootTilesOutOfOrderOffTheGridOrWithABadFlagAreRefused) {
+  TempDir d;
+  auto g = openvdb::FloatGrid::create(0.f);
+  g->setName("tiles");
+  g->tree().addTile(3, openvdb::Coord(0, 0, 0), 1.f, true);
+  g->tree().addTile(3, openvdb::Coord(4096, 0, 0), 2.f, false);
+  g->setTransform(openvdb::math::Transform::createLinearTransform(0.5));
+  write_grids(d.file("t.vdb"), {g});
+  const auto good = test::read_file(d.file("t.vdb"));
+  const TreeLayout t = locate_tree(good);
+  ASSERT_NE(t.root_counts, 0u);
+  ASSERT_EQ(u32_at(good, t.root_counts), 2u);
+  ASSERT_EQ(u32_at(good, t.root_counts + 4), 0u);
+  const size_t tile0 = t.root_counts + 8, tile1 = tile0 + 17;  // origin i32 x3, float, active u8
+  ASSERT_EQ(u32_at(good, tile1), 4096u);
+  const auto refused = [&](const std::vector<unsigned char>& bytes, const std::string& needle) {
+    test::write_file(d.file("bad.vdb"), bytes.data(), bytes.size());
+    auto r = test::run_sokudo({"volume", d.file("bad.vdb"), "-o", d.file("bad.sok"), "-q"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("bad.vdb"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << needle << " not in " << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("bad.sok")));
+  };
+  auto b = good;
+  std::memset(&b[tile1], 0, 4);
+  refused(b, "root tile origins at byte " + std::to_string(tile1) + " are repeated or out of order");
+  b = good;
+  b[tile1] = 5;
+  refused(b, "root tile origin 4101,0,0 at byte " + std::to_string(tile1) + " is not a multiple of 4096");
+  b = good;
+  b[tile0 + 16] = 2;
+  refused(b, "root tile at byte " + std::to_string(tile0) + " has active flag 2");
+}
+
+// Every compression the writer offers, half floats, doubles, several root children at
+// negative origins, and every .vdb in ../shared/data pass the walk and convert exactly.
+TEST(VdbGrids, ValidFilesOfEveryFlavourPassTheChecksAndConvertExactly) {
+  TempDir d;
+  std::vector<std::string> files;
+  auto box = box_grid("box", 0, 1, {-20, -3, -5}, {30, 9, 12});  // eight root children
+  box->tree().addTile(1, openvdb::Coord(64, 64, 64), 3.f, true);  // an active 8^3 tile
+  using namespace openvdb::io;
+  const std::pair<const char*, uint32_t> flavours[] = {
+      {"none", COMPRESS_NONE},        {"zip", COMPRESS_ZIP},
+      {"active", COMPRESS_ACTIVE_MASK}, {"zip_active", COMPRESS_ZIP | COMPRESS_ACTIVE_MASK},
+      {"blosc", COMPRESS_BLOSC},      {"blosc_active", COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK}};
+  for (bool as_half : {false, true}) {
+    box->setSaveFloatAsHalf(as_half);
+    for (const auto& [name, compression] : flavours) {
+      files.push_back(d.file(std::string(as_half ? "half_" : "") + name + ".vdb"));
+      write_grids_compressed(files.back(), {box}, compression);
+    }
+  }
+  auto dbl = openvdb::DoubleGrid::create(-1.0);
+  dbl->setName("d");
+  auto acc = dbl->getAccessor();
+  for (int z = -9; z < 9; ++z)
+    for (int y = 0; y < 5; ++y)
+      for (int x = 0; x < 20; ++x) acc.setValue(openvdb::Coord(x, y, z), 1.0 / double(30 + x + 3 * y + 7 * z));
+  files.push_back(d.file("double.vdb"));
+  write_grids(files.back(), {dbl});
+  const std::string shared = test::shared_data("vdb");
+  if (!shared.empty()) {
+    for (const std::string& n : test::list_dir(shared)) {
+      if (n.size() > 4 && n.compare(n.size() - 4, 4, ".vdb") == 0) files.push_back(shared + "/" + n);
+    }
+  }
+  for (const std::string& f : files) {
+    SCOPED_TRACE(f);
+    auto r = test::run_sokudo({"volume", f, "-o", d.file("a.sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("a.raw")}).exit_code, 0);
+    openvdb::io::File in(f);
+    in.open();
+    openvdb::GridBase::Ptr g = in.getGrids()->front();
+    in.close();
+    if (auto fg = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) {
+      EXPECT_EQ(read_values<float>(d.file("a.raw")), dense_by_accessor(*fg, fg->evalActiveVoxelBoundingBox()));
+    } else {
+      auto dg = openvdb::gridPtrCast<openvdb::DoubleGrid>(g);
+      ASSERT_TRUE(dg);
+      EXPECT_EQ(read_values<double>(d.file("a.raw")), dense_by_accessor(*dg, dg->evalActiveVoxelBoundingBox()));
+    }
+    std::remove(d.file("a.sok").c_str());
+    std::remove(d.file("a.raw").c_str());
+  }
+}

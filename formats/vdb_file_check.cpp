@@ -1,0 +1,423 @@
+// Pre-validation of OpenVDB files (file versions 222..224, what libopenvdb 10 writes).
+//
+// libopenvdb trusts a file's lengths, counts and masks: a string length or metadata size is
+// allocated before its bytes are read, a value read past the end of the file is used
+// uninitialised, and a tree node is allocated for every child the file claims whether or not
+// its bytes follow. A 395-byte file made it build a 2.9 GB string
+// (tests/fuzz/vdb/oom-grid-offset-past-the-end.vdb); a 614-byte file with one changed child
+// count made it build ~10,700 internal nodes, 2.9 GB (tests/fuzz/vdb/oom-root-child-count.vdb).
+// Before io::File sees the file, this walks the bytes the way libopenvdb's read functions do
+// (the inline code in the installed headers) and refuses anything the file cannot back:
+//
+//   header      magic u64, version u32, library major/minor u32 x2, has-offsets u8, uuid [36]
+//   metadata    count u32, then per entry: name, type name, value (each u32 length + bytes)
+//   grids       count u32, then per grid a descriptor: name, type name (a "_HalfFloat" suffix
+//               means values are stored as 16-bit halves), instance parent name, and the grid,
+//               block and end positions (u64 x3). At the grid position:
+//   grid        compression flags u32 (io/Compression.h COMPRESS_*), metadata, transform:
+//               map type name, then the map's read() (math/Maps.h): AffineMap and UnitaryMap a
+//               4x4 double matrix (128 bytes), ScaleMap and UniformScaleMap five Vec3d (120),
+//               TranslationMap one Vec3d (24), ScaleTranslateMap and UniformScaleTranslateMap six
+//               Vec3d (144), NonlinearFrustumMap a BBoxd, taper and depth (64) then a second map
+//               (type name + map). Any other type name is refused (libopenvdb would too).
+//   topology    (Tree.h, RootNode.h) buffer count i32, background value, tile count u32, child
+//               count u32; tiles (origin i32 x3, value, active u8); children (origin i32 x3, then
+//               the node). An internal node (InternalNode.h; 32^3 below the root, 16^3 below
+//               that) is its child mask, its value mask, its values as io::readCompressedValues
+//               reads them, then each child in mask order; a leaf (LeafNode.h, 8^3) is its value
+//               mask. The topology must end exactly at the block position.
+//   buffers     per leaf in the same order: value mask, then readCompressedValues of 512 values.
+//   values      (io::readCompressedValues) a metadata byte 0..6; one or two inactive values for
+//               2, 4 and 5; a selection mask for 3, 4 and 5; then the values - with active-mask
+//               compression and metadata != 6 only the active ones - either raw, or with zip or
+//               blosc an i64 size prefix: > 0 that many compressed bytes, <= 0 minus the raw size.
+//
+// The rule: every node libopenvdb will allocate must be backed by at least its serialized
+// minimum inside the grid's own byte range (topology: grid position .. block position, buffers:
+// block position .. end position). A count is checked against the bytes left before a single
+// node is walked, and the walk then reads every mask and skips every value payload by its stated
+// size. A node's serialized minimum is 8,193 bytes for a 32^3 node (two masks and a metadata
+// byte) against ~270 KB of memory, 1,025 bytes for a 16^3 node against ~34 KB, and 129 bytes
+// (topology and buffer masks, metadata byte) for a leaf against ~2.2 KB (float) or ~4.2 KB
+// (double) once its values are loaded; so the tree's node memory stays under 34 times the bytes
+// of the grid. No cap from the grid's active box is applied: one active root tile (17 bytes)
+// widens that box to 4096^3 voxels, so it bounds nothing a hostile file could not widen, and a
+// fixed cap of a few GiB would refuse valid grids (the leaves of a dense 1024^3 float fog alone
+// take 4.3 GB).
+//
+// Besides the counts, the walk refuses what makes libopenvdb misbehave rather than allocate:
+// root tiles and children out of the sorted order the writer uses (a repeated child origin
+// leaks the node it replaces, and buffers are read back in sorted order), origins not on the
+// 4096-voxel root grid, a tile's active flag other than 0 or 1 (read into a bool), metadata
+// bytes above 6 or other than 6 without active-mask compression (libopenvdb's seek and read
+// paths would then disagree on the layout), and a raw size prefix that is not the node's size.
+// Not walked: grids of other value types (sokudo never reads their trees) and the
+// "file_delayed_load" metadata libopenvdb may use to seek over leaf buffers.
+#include "formats/vdb_file_check.h"
+
+#include <algorithm>
+#include <bit>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace sokudo {
+
+namespace {
+
+constexpr uint32_t kCompressZip = 0x1;
+constexpr uint32_t kCompressActiveMask = 0x2;
+constexpr uint32_t kCompressBlosc = 0x4;
+constexpr int8_t kNoMaskAndAllVals = 6;  // io/Compression.h: the last metadata value
+
+// The standard 5-4-3 tree below the root: log2 of each node's side, level 2 under the root.
+constexpr int kLog2Dim[3] = {3, 4, 5};
+constexpr uint32_t kRootChildSide = 1u << (5 + 4 + 3);
+// Serialized minimum of a node: internal nodes two masks and a metadata byte, a leaf's
+// topology its value mask.
+constexpr uint64_t mask_bytes(int level) { return (uint64_t(1) << (3 * kLog2Dim[level])) / 8; }
+constexpr uint64_t min_node_bytes(int level) { return level == 0 ? mask_bytes(0) : 2 * mask_bytes(level) + 1; }
+// Memory of a node (sizeof-like: the table of 8-byte child-or-value unions and both masks for
+// an internal node; the loaded value buffer and mask for a leaf), and of a root map entry.
+uint64_t node_memory(int level, uint64_t value_size) {
+  const uint64_t n = uint64_t(1) << (3 * kLog2Dim[level]);
+  return level == 0 ? n * value_size + mask_bytes(0) + 32 : n * 8 + 2 * mask_bytes(level) + 32;
+}
+constexpr uint64_t kRootEntryMemory = 64;
+
+std::string memory_text(uint64_t bytes) {
+  char s[32];
+  if (bytes >= 1000000000) {
+    std::snprintf(s, sizeof s, "%.1f GB", double(bytes) / 1e9);
+  } else {
+    std::snprintf(s, sizeof s, "%.1f MB", double(bytes) / 1e6);
+  }
+  return s;
+}
+
+uint64_t popcount(const std::vector<uint64_t>& words) {
+  uint64_t n = 0;
+  for (uint64_t w : words) n += uint64_t(std::popcount(w));
+  return n;
+}
+
+// What a float or double grid being walked needs to know.
+struct GridWalk {
+  std::string label;       // "grid 0 'density'"
+  uint32_t compression = 0;
+  uint64_t value_size = 4;  // in memory and for background, tile and inactive values
+  uint64_t data_size = 4;   // per stored voxel value: 2 when saved as half floats
+  bool half = false;
+  std::vector<uint16_t> leaf_active;  // active voxels of each leaf, in file order
+  uint64_t nodes[3] = {};             // leaves, 16^3 nodes, 32^3 nodes
+  uint64_t memory = 0;
+};
+
+class Walker {
+ public:
+  Walker(std::FILE* f, std::string path, uint64_t file_size)
+      : f_(f), path_(std::move(path)), file_size_(file_size), end_(file_size), region_("the file") {}
+
+  Status fail(const std::string& why) const {
+    return error(ErrorCode::kFormat, path_ + ": not a valid OpenVDB file: " + why);
+  }
+  uint64_t pos() const { return pos_; }
+  uint64_t left() const { return end_ - std::min(pos_, end_); }
+  // Reads and skips stay inside [pos, end); `region` names the range for messages.
+  void set_region(uint64_t end, std::string region) {
+    end_ = std::min(end, file_size_);
+    region_ = std::move(region);
+  }
+  Status past_end(const std::string& what, uint64_t n) const {
+    if (end_ == file_size_) {
+      return fail("the file ends inside the " + what + " at byte " + std::to_string(pos_) + " (" +
+                  std::to_string(file_size_) + " bytes)");
+    }
+    return fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_) + " runs past the end of " +
+                region_ + " (byte " + std::to_string(end_) + ")");
+  }
+  Status read(void* dst, uint64_t n, const std::string& what) {
+    if (n > left()) return past_end(what, n);
+    if (std::fread(dst, 1, size_t(n), f_) != n) return fail("cannot read the " + what + " at byte " + std::to_string(pos_));
+    pos_ += n;
+    return Status::ok();
+  }
+  Status seek(uint64_t to) {
+    if (to > file_size_ || to > uint64_t(std::numeric_limits<long>::max()) || std::fseek(f_, long(to), SEEK_SET) != 0) {
+      return fail("cannot seek to byte " + std::to_string(to));
+    }
+    pos_ = to;
+    return Status::ok();
+  }
+  Status skip(uint64_t n, const std::string& what) {
+    if (n > left()) return past_end(what, n);
+    return seek(pos_ + n);
+  }
+  // A u32 length, then that many bytes; the first `keep` of them are returned in `text`.
+  Status sized(const std::string& what, std::string* text = nullptr, uint32_t keep = 256) {
+    uint32_t n = 0;
+    SOKUDO_TRY(read(&n, 4, "length of the " + what));
+    if (n > left()) {
+      return fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_ - 4) +
+                  " runs past the end of the file (" + std::to_string(file_size_) + " bytes)");
+    }
+    if (text && n <= keep) {
+      text->assign(n, '\0');
+      return read(text->data(), n, what);
+    }
+    return seek(pos_ + n);
+  }
+  Status metadata(const std::string& where) {
+    uint32_t count = 0;
+    SOKUDO_TRY(read(&count, 4, "metadata count"));
+    if (uint64_t(count) * 12 > left()) {
+      return fail(where + " metadata count " + std::to_string(count) + " at byte " + std::to_string(pos_ - 4) +
+                  " needs more bytes than the file has left");
+    }
+    for (uint32_t i = 0; i < count; ++i) {
+      SOKUDO_TRY(sized(where + " metadata name"));
+      SOKUDO_TRY(sized(where + " metadata type name"));
+      SOKUDO_TRY(sized(where + " metadata value"));
+    }
+    return Status::ok();
+  }
+
+  // math::Transform::read: the map type name, then the map (a frustum nests a second map).
+  Status transform(const std::string& grid, int depth = 0) {
+    std::string type;
+    const uint64_t at = pos_;
+    SOKUDO_TRY(sized(grid + " transform type name", &type, 64));
+    uint64_t bytes = 0;
+    if (type == "AffineMap" || type == "UnitaryMap") {
+      bytes = 16 * 8;
+    } else if (type == "ScaleMap" || type == "UniformScaleMap") {
+      bytes = 5 * 24;
+    } else if (type == "TranslationMap") {
+      bytes = 24;
+    } else if (type == "ScaleTranslateMap" || type == "UniformScaleTranslateMap") {
+      bytes = 6 * 24;
+    } else if (type == "NonlinearFrustumMap" && depth < 2) {
+      SOKUDO_TRY(skip(48 + 8 + 8, grid + " frustum map"));
+      return transform(grid, depth + 1);
+    } else {
+      return fail(grid + " has an unknown transform map type '" + type.substr(0, 64) + "' at byte " + std::to_string(at) +
+                  " (known: AffineMap, UnitaryMap, ScaleMap, UniformScaleMap, TranslationMap, ScaleTranslateMap, "
+                  "UniformScaleTranslateMap, NonlinearFrustumMap)");
+    }
+    return skip(bytes, grid + " " + type);
+  }
+
+  // io::readCompressedValues for a node of `count` values with `active` of them active.
+  Status values(const GridWalk& g, uint64_t count, uint64_t active, const std::string& what) {
+    const uint64_t at = pos_;
+    int8_t meta = kNoMaskAndAllVals;
+    SOKUDO_TRY(read(&meta, 1, what + " compression byte"));
+    const bool mask_compressed = g.compression & kCompressActiveMask;
+    if (meta < 0 || meta > kNoMaskAndAllVals || (!mask_compressed && meta != kNoMaskAndAllVals)) {
+      return fail(g.label + ": " + what + " at byte " + std::to_string(at) + " has compression byte " + std::to_string(meta) +
+                  (mask_compressed ? " (0..6 are defined)" : " (6 without active-mask compression)"));
+    }
+    uint64_t extra = 0;
+    if (meta == 2 || meta == 4) extra = g.value_size;  // one inactive value
+    if (meta == 5) extra = 2 * g.value_size;           // two inactive values
+    if (meta >= 3 && meta <= 5) extra += count / 8;    // selection mask
+    SOKUDO_TRY(skip(extra, what + " inactive values"));
+    const uint64_t n = (mask_compressed && meta != kNoMaskAndAllVals) ? active : count;
+    if (g.half && n == 0) return Status::ok();  // io::HalfReader reads nothing for no values
+    const uint64_t raw = n * g.data_size;
+    if (!(g.compression & (kCompressZip | kCompressBlosc))) return skip(raw, what);
+    int64_t stated = 0;
+    SOKUDO_TRY(read(&stated, 8, what + " size"));
+    if (stated <= 0) {
+      if (stated == std::numeric_limits<int64_t>::min() || uint64_t(-stated) != raw) {
+        return fail(g.label + ": " + what + " at byte " + std::to_string(pos_ - 8) + " states " +
+                    std::to_string(stated == std::numeric_limits<int64_t>::min() ? 0 : -stated) +
+                    " uncompressed bytes; the node stores " + std::to_string(raw));
+      }
+      return skip(raw, what);
+    }
+    return skip(uint64_t(stated), what + " (compressed)");
+  }
+
+  // An internal node of `level` (2: 32^3 under the root, 1: 16^3) and everything below it.
+  Status internal(GridWalk& g, int level) {
+    const uint64_t words = mask_bytes(level) / 8, at = pos_;
+    std::vector<uint64_t> child(words), value(words);
+    const std::string node = std::to_string(1 << kLog2Dim[level]) + "^3 node";
+    SOKUDO_TRY(read(child.data(), words * 8, node + " child mask"));
+    SOKUDO_TRY(read(value.data(), words * 8, node + " value mask"));
+    SOKUDO_TRY(values(g, words * 64, popcount(value), node + " tile values"));
+    g.nodes[level] += 1;
+    g.memory += node_memory(level, g.value_size);
+    const uint64_t children = popcount(child);
+    if (children * min_node_bytes(level - 1) > left()) {
+      return fail(g.label + ": the " + node + " at byte " + std::to_string(at) + " has " + std::to_string(children) +
+                  " child bits set; they need at least " + std::to_string(children * min_node_bytes(level - 1)) +
+                  " bytes (" + memory_text(children * node_memory(level - 1, g.value_size)) +
+                  " of nodes) but the topology has " + std::to_string(left()) + " bytes left");
+    }
+    for (uint64_t w = 0; w < words; ++w) {
+      for (uint64_t bits = child[w]; bits; bits &= bits - 1) {
+        if (level > 1) {
+          SOKUDO_TRY(internal(g, level - 1));
+          continue;
+        }
+        uint64_t mask[8];
+        SOKUDO_TRY(read(mask, sizeof mask, "leaf value mask"));
+        uint64_t on = 0;
+        for (uint64_t m : mask) on += uint64_t(std::popcount(m));
+        g.leaf_active.push_back(uint16_t(on));
+        g.nodes[0] += 1;
+        g.memory += node_memory(0, g.value_size);
+      }
+    }
+    return Status::ok();
+  }
+
+  // RootNode::readTopology (current format) and what follows it.
+  Status root(GridWalk& g) {
+    int32_t buffer_count = 0;
+    SOKUDO_TRY(read(&buffer_count, 4, "tree buffer count"));
+    std::vector<unsigned char> background(g.value_size);
+    SOKUDO_TRY(read(background.data(), g.value_size, "root background"));
+    uint32_t counts[2] = {};  // tiles, children
+    const uint64_t at = pos_;
+    SOKUDO_TRY(read(counts, sizeof counts, "root tile and child counts"));
+    const uint64_t tile_bytes = 12 + g.value_size + 1, child_bytes = 12 + min_node_bytes(2);
+    const uint64_t need = counts[0] * tile_bytes + counts[1] * child_bytes;
+    if (need > left()) {
+      return fail(g.label + ": the root at byte " + std::to_string(at) + " claims " + std::to_string(counts[0]) + " tiles and " +
+                  std::to_string(counts[1]) + " child nodes; they need at least " + std::to_string(need) + " bytes (" +
+                  memory_text(counts[0] * kRootEntryMemory + counts[1] * node_memory(2, g.value_size)) +
+                  " of nodes) but the topology has " + std::to_string(left()) + " bytes left");
+    }
+    std::vector<unsigned char> tile(tile_bytes);
+    for (int list = 0; list < 2; ++list) {
+      int32_t prev[3] = {};
+      for (uint32_t i = 0; i < counts[list]; ++i) {
+        const uint64_t origin_at = pos_;
+        int32_t c[3];
+        SOKUDO_TRY(read(c, sizeof c, list ? "root child origin" : "root tile"));
+        const char* kind = list ? "child" : "tile";
+        for (int32_t v : c) {
+          if (uint32_t(v) % kRootChildSide != 0) {
+            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
+                        std::to_string(c[2]) + " at byte " + std::to_string(origin_at) + " is not a multiple of " +
+                        std::to_string(kRootChildSide));
+          }
+        }
+        if (i > 0 && !std::lexicographical_compare(prev, prev + 3, c, c + 3)) {
+          return fail(g.label + ": root " + kind + " origins at byte " + std::to_string(origin_at) +
+                      " are repeated or out of order (the writer stores them sorted)");
+        }
+        std::copy(c, c + 3, prev);
+        g.memory += kRootEntryMemory;
+        if (list == 1) {
+          SOKUDO_TRY(internal(g, 2));
+          continue;
+        }
+        SOKUDO_TRY(read(tile.data(), g.value_size + 1, "root tile"));
+        if (tile[g.value_size] > 1) {
+          return fail(g.label + ": root tile at byte " + std::to_string(origin_at) + " has active flag " +
+                      std::to_string(tile[g.value_size]) + " (0 or 1)");
+        }
+      }
+    }
+    return Status::ok();
+  }
+
+  // A float or double grid from its grid position (after the compression flags and metadata
+  // walk, the transform) through its topology and leaf buffers.
+  Status tree(GridWalk& g, uint64_t block, uint64_t end) {
+    set_region(block, "the topology of " + g.label);
+    SOKUDO_TRY(root(g));
+    if (pos_ != block) {
+      return fail(g.label + ": the topology ends at byte " + std::to_string(pos_) + ", not at the block position " +
+                  std::to_string(block) + " the grid descriptor states");
+    }
+    set_region(end, "the leaf buffers of " + g.label);
+    for (size_t i = 0; i < g.leaf_active.size(); ++i) {
+      SOKUDO_TRY(skip(mask_bytes(0), "leaf buffer value mask"));
+      SOKUDO_TRY(values(g, 512, g.leaf_active[i], "leaf " + std::to_string(i) + " values"));
+    }
+    assert(g.memory <= 34 * (end - first_grid_byte_) + kRootEntryMemory * 2);
+    set_region(file_size_, "the file");
+    return Status::ok();
+  }
+
+  uint64_t first_grid_byte_ = 0;
+
+ private:
+  std::FILE* f_;
+  std::string path_;
+  uint64_t file_size_, end_, pos_ = 0;
+  std::string region_;
+};
+
+}  // namespace
+
+Status check_vdb_file(const std::string& path, uint64_t file_size) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return error(ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> closer(f, std::fclose);
+  Walker w(f, path, file_size);
+
+  unsigned char magic[8];
+  uint32_t version = 0, library[2];
+  unsigned char has_offsets = 0;
+  char uuid[36];
+  SOKUDO_TRY(w.read(magic, 8, "header"));
+  SOKUDO_TRY(w.read(&version, 4, "header"));
+  if (version < 222 || version > 224) return Status::ok();
+  SOKUDO_TRY(w.read(library, 8, "header"));
+  SOKUDO_TRY(w.read(&has_offsets, 1, "header"));
+  if (!has_offsets) return Status::ok();
+  SOKUDO_TRY(w.read(uuid, 36, "header"));
+  SOKUDO_TRY(w.metadata("file"));
+  uint32_t grids = 0;
+  SOKUDO_TRY(w.read(&grids, 4, "grid count"));
+  for (uint32_t i = 0; i < grids; ++i) {
+    const std::string grid = "grid " + std::to_string(i);
+    std::string name, type;
+    SOKUDO_TRY(w.sized(grid + " name", &name));
+    SOKUDO_TRY(w.sized(grid + " type name", &type));
+    uint32_t parent = 0;
+    SOKUDO_TRY(w.read(&parent, 4, "grid descriptor"));
+    if (parent > w.left()) return w.fail(grid + " instance parent name runs past the end of the file");
+    SOKUDO_TRY(w.seek(w.pos() + parent));
+    uint64_t offsets[3];  // grid, block and end positions
+    SOKUDO_TRY(w.read(offsets, sizeof offsets, "grid descriptor"));
+    if (offsets[0] < w.pos() || offsets[0] > offsets[1] || offsets[1] > offsets[2] || offsets[2] > file_size) {
+      return w.fail(grid + " offsets " + std::to_string(offsets[0]) + ", " + std::to_string(offsets[1]) + ", " +
+                    std::to_string(offsets[2]) + " are out of order or past the end of the file (" +
+                    std::to_string(file_size) + " bytes)");
+    }
+    GridWalk g;
+    g.label = grid + " '" + name + "'";
+    const std::string kHalf = "_HalfFloat";
+    g.half = type.size() > kHalf.size() && type.compare(type.size() - kHalf.size(), kHalf.size(), kHalf) == 0;
+    if (g.half) type.resize(type.size() - kHalf.size());
+    const bool scalar_float = type == "Tree_float_5_4_3" || type == "Tree_double_5_4_3";
+    g.value_size = type == "Tree_double_5_4_3" ? 8 : 4;
+    g.data_size = g.half ? 2 : g.value_size;
+    if (parent == 0) {
+      SOKUDO_TRY(w.seek(offsets[0]));
+      w.first_grid_byte_ = offsets[0];
+      SOKUDO_TRY(w.read(&g.compression, 4, "grid compression flags"));
+      SOKUDO_TRY(w.metadata(grid));
+      if (scalar_float) {
+        SOKUDO_TRY(w.transform(g.label));
+        SOKUDO_TRY(w.tree(g, offsets[1], offsets[2]));
+      } else {
+        SOKUDO_TRY(w.sized(grid + " transform type name"));
+      }
+    }
+    SOKUDO_TRY(w.seek(offsets[2]));
+  }
+  return Status::ok();
+}
+
+}  // namespace sokudo
