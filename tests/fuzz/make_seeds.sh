@@ -123,6 +123,14 @@ vdb_tool -sphere dim=8 -write codec=zip "$tmp/sphere_ls.vdb" >/dev/null
 vdb_tool -sphere dim=8 -ls2fog -write codec=zip "$tmp/sphere_fog.vdb" >/dev/null
 vdb_tool -sphere dim=6 -write codec=none "$tmp/sphere_raw.vdb" >/dev/null
 for f in sphere_ls.vdb sphere_fog.vdb sphere_raw.vdb; do seed vdb "$f" <"$tmp/$f"; done
+# The spheres above have empty trees (no voxel within the band at that resolution); these have
+# one root child, a 32^3 and a 16^3 node and eight leaves, with zip, blosc + half floats and
+# active-mask compression alone.
+c='center=(1.5,1.5,1.5)'
+vdb_tool -sphere voxel=0.2 width=2 "$c" -write codec=zip "$tmp/tree_ls_zip.vdb" >/dev/null
+vdb_tool -sphere voxel=0.2 width=2 "$c" -ls2fog -write codec=blosc bits=16 "$tmp/tree_fog_blosc_half.vdb" >/dev/null
+vdb_tool -sphere voxel=0.2 width=2 "$c" -ls2fog -write codec=active "$tmp/tree_fog_active.vdb" >/dev/null
+for f in tree_ls_zip.vdb tree_fog_blosc_half.vdb tree_fog_active.vdb; do seed vdb "$f" <"$tmp/$f"; done
 
 # ---- obj, ply, stl: small valid files of every flavour the readers take, plus hostile ones
 "$py" - "$here" <<'PY'
