@@ -51,6 +51,8 @@
 // 4096-voxel root grid, a tile's active flag other than 0 or 1 (read into a bool), metadata
 // bytes above 6 or other than 6 without active-mask compression (libopenvdb's seek and read
 // paths would then disagree on the layout), and a raw size prefix that is not the node's size.
+// Files of other versions (libopenvdb reads on after a warning) and files without grid offsets
+// (written as a stream; their grids follow each other unindexed) are refused as unsupported.
 // Not walked: grids of other value types (sokudo never reads their trees) and the
 // "file_delayed_load" metadata libopenvdb may use to seek over leaf buffers.
 #include "formats/vdb_file_check.h"
@@ -371,10 +373,19 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
   char uuid[36];
   SOKUDO_TRY(w.read(magic, 8, "header"));
   SOKUDO_TRY(w.read(&version, 4, "header"));
-  if (version < 222 || version > 224) return Status::ok();
+  // libopenvdb only warns about a version it does not know and reads on, trusting the lengths
+  // (a 174-byte file with version 167772384 made it build a 3.5 GB string); older layouts differ
+  // in ways this walk does not follow.
+  if (version < 222 || version > 224) {
+    return error(ErrorCode::kUnsupported, path + ": OpenVDB file version " + std::to_string(version) +
+                                              " is not read (versions 222..224, OpenVDB 2.0 to 10, are)");
+  }
   SOKUDO_TRY(w.read(library, 8, "header"));
   SOKUDO_TRY(w.read(&has_offsets, 1, "header"));
-  if (!has_offsets) return Status::ok();
+  if (!has_offsets) {
+    return error(ErrorCode::kUnsupported, path + ": OpenVDB file without grid offsets (written as a stream) is not "
+                                              "read");
+  }
   SOKUDO_TRY(w.read(uuid, 36, "header"));
   SOKUDO_TRY(w.metadata("file"));
   uint32_t grids = 0;

@@ -14,8 +14,8 @@ namespace sokudo {
 // every float and double grid its metadata, transform, tree topology and leaf buffers. Returns
 // kFormat naming the file, the grid and the cause for a length, offset, count or mask that the
 // file's bytes cannot back; kIo when the file cannot be read. Every file libopenvdb 10 writes
-// passes. Layouts it does not know (file versions before 222 or after 224, no grid offsets)
-// are left to libopenvdb.
+// passes. Layouts it does not walk (file versions before 222 or after 224, no grid offsets)
+// are kUnsupported.
 Status check_vdb_file(const std::string& path, uint64_t file_size);
 
 }  // namespace sokudo

@@ -221,6 +221,8 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
   uint32_t meta_count;
   std::memcpy(&meta_count, &good[57], 4);
   ASSERT_EQ(meta_count, 0u);
+  ASSERT_EQ(good[8], 224);  // the version
+  ASSERT_EQ(good[20], 1);   // has grid offsets
   const size_t name_len_at = 57 + 4 + 4;
   const auto refused = [&](const std::vector<unsigned char>& bytes, const std::string& needle, const std::string& what) {
     test::write_file(d.file("bad.vdb"), bytes.data(), bytes.size());
@@ -243,6 +245,14 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
   const uint64_t far = uint64_t(1) << 40;
   std::memcpy(&b[offsets_at], &far, 8);
   refused(b, "grid 0 offsets", "grid position past the end");
+  // Versions libopenvdb only warns about (it reads on, trusting the lengths), and files without
+  // grid offsets, are not walked and so not read.
+  b = good;
+  b[8] = 225;
+  refused(b, "OpenVDB file version 225 is not read", "version 225");
+  b = good;
+  b[20] = 0;
+  refused(b, "without grid offsets", "no grid offsets");
   // Truncation anywhere up to the first grid's transform.
   for (size_t cut : {size_t(10), size_t(40), name_len_at + 2, offsets_at + 3, offsets_at + 30, offsets_at + 60}) {
     std::vector<unsigned char> t(good.begin(), good.begin() + std::min(cut, good.size()));
