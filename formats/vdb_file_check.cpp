@@ -53,8 +53,9 @@
 // paths would then disagree on the layout), and a raw size prefix that is not the node's size.
 // Files of other versions (libopenvdb reads on after a warning) and files without grid offsets
 // (written as a stream; their grids follow each other unindexed) are refused as unsupported.
-// Not walked: grids of other value types (sokudo never reads their trees) and the
-// "file_delayed_load" metadata libopenvdb may use to seek over leaf buffers.
+// Not walked: grids of other value types (sokudo never reads their trees), and the
+// "file_delayed_load" metadata, which libopenvdb only uses to seek over leaf buffers when it
+// loads them lazily (formats/vdb_reader.cpp does not).
 #include "formats/vdb_file_check.h"
 
 #include <algorithm>

@@ -11,12 +11,18 @@
 // space outside a level set's band, a fog volume's zero) become empty bricks; a level set's
 // inside is the constant -background, which stores as constant bricks and reads back exactly.
 //
-// The grid is read with OpenVDB's delayed loading (leaf buffers come from the file on first
-// touch); read_slab() copies a sub-box with tools::copyToDense straight into the caller's slab
-// (LayoutXYZ is x fastest, as the slab is).
+// The grid is read whole on open, without OpenVDB's delayed loading: a leaf whose delayed load
+// fails (a corrupt blosc or zip payload) is left with its value array where libopenvdb 10
+// expects its file record, and destroying the tree then frees the array as that record (a
+// fuzz find, tests/fuzz/vdb/crash-delayed-load-then-destroy.vdb); read on open, the failure is an
+// exception from readGrid and the tree is freed cleanly. The conversion touches every leaf
+// anyway, so the memory at the end is the same. read_slab() copies a sub-box with
+// tools::copyToDense straight into the caller's slab (LayoutXYZ is x fastest, as the slab is).
 //
 // libopenvdb trusts the file's lengths, counts and masks; check_vdb_file
 // (formats/vdb_file_check.cpp) walks the file first and refuses what its bytes cannot back.
+// Without delayed loading libopenvdb reads every leaf buffer the way that walk does (it never
+// seeks by the file's "file_delayed_load" metadata).
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 
@@ -84,7 +90,7 @@ bool is_scalar_float(const openvdb::GridBase& g) {
 
 Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const ReaderOptions& options) {
   openvdb::io::File file(path);
-  file.open();  // delayed loading: leaf data stays in the file until touched
+  file.open(/*delayLoad=*/false);
   openvdb::GridPtrVecPtr grids = file.readAllGridMetadata();
   std::string all, floats;
   std::vector<std::string> float_names;
