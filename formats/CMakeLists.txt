@@ -38,7 +38,12 @@ add_library(sokudo_formats_vdb STATIC
   vdb_reader.cpp
   vdb_writer.cpp
 )
-target_link_libraries(sokudo_formats_vdb PUBLIC sokudo_formats PRIVATE sokudo_warnings OpenVDB::openvdb)
+# vdb_file_check.cpp decompresses internal-node values as libopenvdb will (zlib, blosc).
+find_path(SOKUDO_BLOSC_INCLUDE_DIR blosc.h REQUIRED)
+find_library(SOKUDO_BLOSC_LIBRARY blosc REQUIRED)
+target_include_directories(sokudo_formats_vdb PRIVATE ${SOKUDO_BLOSC_INCLUDE_DIR})
+target_link_libraries(sokudo_formats_vdb PUBLIC sokudo_formats PRIVATE sokudo_warnings OpenVDB::openvdb ZLIB::ZLIB
+                      ${SOKUDO_BLOSC_LIBRARY})
 target_link_libraries(sokudo_formats PUBLIC sokudo_formats_vdb)
 
 # Layering: formats/ must never reach Vulkan or GLFW.

@@ -12,8 +12,9 @@
 //   header      magic u64, version u32, library major/minor u32 x2, has-offsets u8, uuid [36]
 //   metadata    count u32, then per entry: name, type name, value (each u32 length + bytes)
 //   grids       count u32, then per grid a descriptor: name, type name (a "_HalfFloat" suffix
-//               means values are stored as 16-bit halves), instance parent name, and the grid,
-//               block and end positions (u64 x3). At the grid position:
+//               says values are stored as 16-bit halves; libopenvdb reads them so by the grid's
+//               bool metadata "is_saved_as_half_float", which must agree), instance parent name,
+//               and the grid, block and end positions (u64 x3). At the grid position:
 //   grid        compression flags u32 (io/Compression.h COMPRESS_*), metadata, transform:
 //               map type name, then the map's read() (math/Maps.h): AffineMap and UnitaryMap a
 //               4x4 double matrix (128 bytes), ScaleMap and UniformScaleMap five Vec3d (120),
@@ -50,13 +51,20 @@
 // leaks the node it replaces, and buffers are read back in sorted order), origins not on the
 // 4096-voxel root grid, a tile's active flag other than 0 or 1 (read into a bool), metadata
 // bytes above 6 or other than 6 without active-mask compression (libopenvdb's seek and read
-// paths would then disagree on the layout), and a raw size prefix that is not the node's size.
+// paths would then disagree on the layout), a raw size prefix that is not the node's size, a
+// compressed payload larger than the writer ever stores (the raw size plus blosc's 16-byte
+// header), a blosc header whose sizes do not match its prefix and node (libblosc trusts them),
+// and internal-node tile values that do not decompress to the node's size (libopenvdb would
+// throw from InternalNode::readTopology and leak the node).
 // Files of other versions (libopenvdb reads on after a warning) and files without grid offsets
 // (written as a stream; their grids follow each other unindexed) are refused as unsupported.
 // Not walked: grids of other value types (sokudo never reads their trees), and the
 // "file_delayed_load" metadata, which libopenvdb only uses to seek over leaf buffers when it
 // loads them lazily (formats/vdb_reader.cpp does not).
 #include "formats/vdb_file_check.h"
+
+#include <blosc.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <bit>
@@ -173,7 +181,9 @@ class Walker {
     }
     return seek(pos_ + n);
   }
-  Status metadata(const std::string& where) {
+  // A metadata map. `half`, when given, receives the value of the grid's
+  // "is_saved_as_half_float" entry (GridBase::saveFloatAsHalf() reads it; the last entry wins).
+  Status metadata(const std::string& where, int* half = nullptr) {
     uint32_t count = 0;
     SOKUDO_TRY(read(&count, 4, "metadata count"));
     if (uint64_t(count) * 12 > left()) {
@@ -181,9 +191,22 @@ class Walker {
                   " needs more bytes than the file has left");
     }
     for (uint32_t i = 0; i < count; ++i) {
-      SOKUDO_TRY(sized(where + " metadata name"));
-      SOKUDO_TRY(sized(where + " metadata type name"));
-      SOKUDO_TRY(sized(where + " metadata value"));
+      std::string name, type;
+      SOKUDO_TRY(sized(where + " metadata name", &name, 64));
+      SOKUDO_TRY(sized(where + " metadata type name", &type, 64));
+      if (!half || name != "is_saved_as_half_float") {
+        SOKUDO_TRY(sized(where + " metadata value"));
+        continue;
+      }
+      uint32_t n = 0;
+      unsigned char value = 0;
+      SOKUDO_TRY(read(&n, 4, "length of the " + where + " metadata value"));
+      if (type != "bool" || n != 1) {
+        return fail(where + " metadata is_saved_as_half_float at byte " + std::to_string(pos_ - 4) + " is a " +
+                    type.substr(0, 64) + " of " + std::to_string(n) + " bytes, not a bool");
+      }
+      SOKUDO_TRY(read(&value, 1, where + " metadata value"));
+      *half = value != 0;
     }
     return Status::ok();
   }
@@ -213,8 +236,10 @@ class Walker {
     return skip(bytes, grid + " " + type);
   }
 
-  // io::readCompressedValues for a node of `count` values with `active` of them active.
-  Status values(const GridWalk& g, uint64_t count, uint64_t active, const std::string& what) {
+  // io::readCompressedValues for a node of `count` values with `active` of them active. With
+  // `decompress` a zip or blosc payload is decompressed here as libopenvdb will (it must give
+  // exactly the node's bytes); otherwise only a blosc header is checked against its size prefix.
+  Status values(const GridWalk& g, uint64_t count, uint64_t active, const std::string& what, bool decompress) {
     const uint64_t at = pos_;
     int8_t meta = kNoMaskAndAllVals;
     SOKUDO_TRY(read(&meta, 1, what + " compression byte"));
@@ -242,7 +267,37 @@ class Walker {
       }
       return skip(raw, what);
     }
-    return skip(uint64_t(stated), what + " (compressed)");
+    const uint64_t payload = uint64_t(stated), payload_at = pos_;
+    const bool blosc = g.compression & kCompressBlosc;  // libopenvdb tries blosc before zip
+    if (payload > raw + BLOSC_MAX_OVERHEAD) {
+      return fail(g.label + ": " + what + " at byte " + std::to_string(pos_ - 8) + " states " + std::to_string(payload) +
+                  " compressed bytes for " + std::to_string(raw) + " bytes of values (the writer stores at most " +
+                  std::to_string(raw + BLOSC_MAX_OVERHEAD) + ")");
+    }
+    if (!decompress && !blosc) return skip(payload, what + " (compressed)");
+    std::vector<unsigned char> in(decompress ? payload : std::min<uint64_t>(payload, BLOSC_MIN_HEADER_LENGTH));
+    SOKUDO_TRY(read(in.data(), in.size(), what + " (compressed)"));
+    const auto corrupt = [&](const char* why) {
+      return fail(g.label + ": " + what + " at byte " + std::to_string(payload_at) + ": " + why);
+    };
+    size_t nbytes = 0;
+    // blosc_decompress_ctx trusts the header's own sizes: they must match the prefix and the node.
+    if (blosc && (in.size() < BLOSC_MIN_HEADER_LENGTH || blosc_cbuffer_validate(in.data(), payload, &nbytes) != 0 ||
+                  nbytes != raw)) {
+      return corrupt("the blosc header does not describe this payload and node");
+    }
+    if (!decompress) return skip(payload - in.size(), what + " (compressed)");
+    std::vector<unsigned char> out(raw);
+    if (blosc) {
+      if (blosc_decompress_ctx(in.data(), out.data(), raw, 1) != int64_t(raw)) {
+        return corrupt("blosc data does not decompress to the node's values");
+      }
+    } else {
+      uLongf unzipped = uLongf(raw);
+      uncompress(out.data(), &unzipped, in.data(), uLong(payload));  // libopenvdb checks only the size
+      if (unzipped != raw) return corrupt("zip data does not decompress to the node's values");
+    }
+    return Status::ok();
   }
 
   // An internal node of `level` (2: 32^3 under the root, 1: 16^3) and everything below it.
@@ -252,7 +307,9 @@ class Walker {
     const std::string node = std::to_string(1 << kLog2Dim[level]) + "^3 node";
     SOKUDO_TRY(read(child.data(), words * 8, node + " child mask"));
     SOKUDO_TRY(read(value.data(), words * 8, node + " value mask"));
-    SOKUDO_TRY(values(g, words * 64, popcount(value), node + " tile values"));
+    // A failure decompressing these would throw out of InternalNode::readTopology before the
+    // node is linked into its parent, leaking it: they are decompressed here first.
+    SOKUDO_TRY(values(g, words * 64, popcount(value), node + " tile values", /*decompress=*/true));
     g.nodes[level] += 1;
     g.memory += node_memory(level, g.value_size);
     const uint64_t children = popcount(child);
@@ -344,7 +401,7 @@ class Walker {
     set_region(end, "the leaf buffers of " + g.label);
     for (size_t i = 0; i < g.leaf_active.size(); ++i) {
       SOKUDO_TRY(skip(mask_bytes(0), "leaf buffer value mask"));
-      SOKUDO_TRY(values(g, 512, g.leaf_active[i], "leaf " + std::to_string(i) + " values"));
+      SOKUDO_TRY(values(g, 512, g.leaf_active[i], "leaf " + std::to_string(i) + " values", /*decompress=*/false));
     }
     assert(g.memory <= 34 * (end - first_grid_byte_) + kRootEntryMemory * 2);
     set_region(file_size_, "the file");
@@ -419,7 +476,12 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
       SOKUDO_TRY(w.seek(offsets[0]));
       w.first_grid_byte_ = offsets[0];
       SOKUDO_TRY(w.read(&g.compression, 4, "grid compression flags"));
-      SOKUDO_TRY(w.metadata(grid));
+      int half = 0;  // libopenvdb reads half floats by this metadata, the descriptor names them
+      SOKUDO_TRY(w.metadata(grid, &half));
+      if (scalar_float && bool(half) != g.half) {
+        return w.fail(g.label + ": the type name " + (g.half ? "says" : "does not say") +
+                      " half floats but the metadata is_saved_as_half_float " + (half ? "does" : "does not"));
+      }
       if (scalar_float) {
         SOKUDO_TRY(w.transform(g.label));
         SOKUDO_TRY(w.tree(g, offsets[1], offsets[2]));

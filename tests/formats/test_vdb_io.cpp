@@ -371,7 +371,10 @@ TEST(VdbGrids, TreeNodesTheFileCannotBackAreRefusedBeforeOpenVdbAllocatesThem) {
   int64_t size = int64_t(1) << 40;
   b = zip;
   std::memcpy(&b[tz.l2_values + 1], &size, 8);
-  refused(b, "runs past the end of the topology of grid 0 'box'", "zip size past the topology");
+  refused(b, "states 1099511627776 compressed bytes for 131072 bytes of values", "zip size past the node");
+  b = zip;  // a zip payload that does not inflate (libopenvdb would throw and leak the node)
+  std::fill(b.begin() + long(tz.l2_values + 9), b.begin() + long(tz.l2_values + 13), 0xff);
+  refused(b, "zip data does not decompress to the node's values", "corrupt zip payload");
   size = -12345;
   std::memcpy(&b[tz.l2_values + 1], &size, 8);
   refused(b, "states 12345 uncompressed bytes; the node stores 131072", "raw size not the node's");
