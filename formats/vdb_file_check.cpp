@@ -194,13 +194,29 @@ class Walker {
       std::string name, type;
       SOKUDO_TRY(sized(where + " metadata name", &name, 64));
       SOKUDO_TRY(sized(where + " metadata type name", &type, 64));
-      if (!half || name != "is_saved_as_half_float") {
-        SOKUDO_TRY(sized(where + " metadata value"));
+      const uint64_t at = pos_;
+      uint32_t n = 0;
+      SOKUDO_TRY(read(&n, 4, "length of the " + where + " metadata value"));
+      if (n > left()) {
+        return fail(where + " metadata value of " + std::to_string(n) + " bytes at byte " + std::to_string(at) +
+                    " runs past the end of the file (" + std::to_string(file_size_) + " bytes)");
+      }
+      // Registered fixed-size types are read by their own size (TypedMetadata::readValue), the
+      // stated length ignored: a mismatch would shift every later field.
+      const uint32_t fixed = fixed_metadata_size(type);
+      if (fixed && n != fixed) {
+        return fail(where + " metadata '" + name.substr(0, 64) + "' at byte " + std::to_string(at) + " is a " + type +
+                    " (" + std::to_string(fixed) + " bytes) stated as " + std::to_string(n) + " bytes");
+      }
+      if (type == "__delayedload") {
+        SOKUDO_TRY(delayed_load(where, n));
         continue;
       }
-      uint32_t n = 0;
+      if (!half || name != "is_saved_as_half_float") {
+        SOKUDO_TRY(seek(pos_ + n));
+        continue;
+      }
       unsigned char value = 0;
-      SOKUDO_TRY(read(&n, 4, "length of the " + where + " metadata value"));
       if (type != "bool" || n != 1) {
         return fail(where + " metadata is_saved_as_half_float at byte " + std::to_string(pos_ - 4) + " is a " +
                     type.substr(0, 64) + " of " + std::to_string(n) + " bytes, not a bool");
@@ -209,6 +225,63 @@ class Walker {
       *half = value != 0;
     }
     return Status::ok();
+  }
+
+  static uint32_t fixed_metadata_size(const std::string& type) {
+    static const std::pair<const char*, uint32_t> sizes[] = {
+        {"bool", 1},   {"double", 8}, {"float", 4},  {"int32", 4},  {"int64", 8},  {"vec2i", 8},
+        {"vec2s", 8},  {"vec2d", 16}, {"vec3i", 12}, {"vec3s", 12}, {"vec3d", 24}, {"vec4i", 16},
+        {"vec4s", 16}, {"vec4d", 32}, {"mat4s", 64}, {"mat4d", 128}};
+    for (const auto& [name, size] : sizes) {
+      if (type == name) return size;
+    }
+    return 0;
+  }
+
+  // io::DelayedLoadMetadata::readValue, `n` stated bytes: a leaf count, then a per-leaf mask
+  // (u32 byte count: 0 raw count bytes follow, else that many blosc bytes) and optionally per-leaf
+  // i64 compressed sizes (the same, 0xffffffff for none). libopenvdb sizes its vectors by the
+  // count and its buffers by the blosc headers: the count is bounded by the leaves the file can
+  // hold (64 bytes each at least), the headers must match their byte counts and (up to the
+  // writer's padding) the count.
+  Status delayed_load(const std::string& where, uint32_t n) {
+    if (n == 0) return Status::ok();
+    const uint64_t at = pos_, end = pos_ + n;
+    const auto bad = [&](const std::string& why) {
+      return fail(where + " metadata file_delayed_load at byte " + std::to_string(at) + ": " + why);
+    };
+    uint32_t count = 0;
+    if (n < 8) return bad("shorter than its leaf count and mask size");
+    SOKUDO_TRY(read(&count, 4, "delayed-load leaf count"));
+    if (uint64_t(count) * mask_bytes(0) > file_size_) {
+      return bad(std::to_string(count) + " leaves cannot fit in a file of " + std::to_string(file_size_) + " bytes");
+    }
+    for (uint64_t element : {uint64_t(1), uint64_t(8)}) {
+      uint32_t bytes = 0;
+      if (end - std::min(pos_, end) < 4) return bad("ends before its " + std::string(element == 1 ? "mask" : "sizes"));
+      SOKUDO_TRY(read(&bytes, 4, "delayed-load block size"));
+      if (element == 8 && bytes == 0xffffffffu) break;
+      const uint64_t want = bytes ? bytes : count * element;
+      if (want > end - std::min(pos_, end)) return bad("a block of " + std::to_string(want) + " bytes runs past its end");
+      if (bytes) {
+        unsigned char header[BLOSC_MIN_HEADER_LENGTH] = {};
+        size_t nbytes = 0;
+        if (bytes < BLOSC_MIN_HEADER_LENGTH) return bad("a blosc block shorter than its header");
+        SOKUDO_TRY(read(header, sizeof header, "delayed-load blosc header"));
+        // The writer pads short blocks before compressing (points/StreamCompression: up to 128
+        // bytes): the header may state a little more than the leaves need, never less.
+        if (blosc_cbuffer_validate(header, bytes, &nbytes) != 0 || nbytes < count * element ||
+            nbytes > count * element + 256) {
+          return bad("a blosc header does not describe its " + std::to_string(bytes) + " bytes and " +
+                     std::to_string(count) + " leaves");
+        }
+        SOKUDO_TRY(seek(pos_ + bytes - sizeof header));
+      } else {
+        SOKUDO_TRY(seek(pos_ + want));
+      }
+    }
+    if (pos_ > end) return bad("runs past its stated " + std::to_string(n) + " bytes");
+    return seek(end);
   }
 
   // math::Transform::read: the map type name, then the map (a frustum nests a second map).

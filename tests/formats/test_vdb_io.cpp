@@ -253,6 +253,22 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
   b = good;
   b[20] = 0;
   refused(b, "without grid offsets", "no grid offsets");
+  // Metadata libopenvdb reads by its own rules: a fixed-size type stated at another length (it
+  // reads its own size and the rest of the file shifts), and the delayed-load metadata's leaf
+  // count (it sizes vectors by it).
+  const auto find = [&](const std::string& s) {
+    return size_t(std::search(good.begin(), good.end(), s.begin(), s.end()) - good.begin());
+  };
+  const size_t vec3i = find("vec3i"), delayed = find("__delayedload");
+  ASSERT_LT(vec3i, good.size());
+  ASSERT_LT(delayed, good.size());
+  b = good;
+  b[vec3i + 3] = '2';  // vec2i, 8 bytes, stated as 12
+  refused(b, "is a vec2i (8 bytes) stated as 12 bytes", "metadata size");
+  b = good;
+  const uint32_t leaves = 0x7fffffffu;
+  std::memcpy(&b[delayed + 13 + 4], &leaves, 4);
+  refused(b, "2147483647 leaves cannot fit", "delayed-load leaf count");
   // Truncation anywhere up to the first grid's transform.
   for (size_t cut : {size_t(10), size_t(40), name_len_at + 2, offsets_at + 3, offsets_at + 30, offsets_at + 60}) {
     std::vector<unsigned char> t(good.begin(), good.begin() + std::min(cut, good.size()));
