@@ -47,7 +47,8 @@
 // take 4.3 GB).
 //
 // Besides the counts, the walk refuses what makes libopenvdb misbehave rather than allocate:
-// root tiles and children out of the sorted order the writer uses (a repeated child origin
+// root origins beyond +-2^29 voxels (its int arithmetic on boxes overflows near 2^30), root
+// tiles and children out of the sorted order the writer uses (a repeated child origin
 // leaks the node it replaces, and buffers are read back in sorted order), origins not on the
 // 4096-voxel root grid, a tile's active flag other than 0 or 1 (read into a bool), metadata
 // bytes above 6 or other than 6 without active-mask compression (libopenvdb's seek and read
@@ -87,6 +88,9 @@ constexpr int8_t kNoMaskAndAllVals = 6;  // io/Compression.h: the last metadata 
 // The standard 5-4-3 tree below the root: log2 of each node's side, level 2 under the root.
 constexpr int kLog2Dim[3] = {3, 4, 5};
 constexpr uint32_t kRootChildSide = 1u << (5 + 4 + 3);
+// Index coordinates stay within +-2^29: libopenvdb adds and subtracts them in int (CoordBBox
+// splitting in copyToDense, dim()), which overflows for boxes near +-2^30.
+constexpr int32_t kMaxIndex = 1 << 29;
 // Serialized minimum of a node: internal nodes two masks and a metadata byte, a leaf's
 // topology its value mask.
 constexpr uint64_t mask_bytes(int level) { return (uint64_t(1) << (3 * kLog2Dim[level])) / 8; }
@@ -436,6 +440,10 @@ class Walker {
         SOKUDO_TRY(read(c, sizeof c, list ? "root child origin" : "root tile"));
         const char* kind = list ? "child" : "tile";
         for (int32_t v : c) {
+          if (v < -kMaxIndex || v > kMaxIndex - int32_t(kRootChildSide)) {
+            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
+                        std::to_string(c[2]) + " at byte " + std::to_string(origin_at) + " lies beyond +-2^29 voxels");
+          }
           if (uint32_t(v) % kRootChildSide != 0) {
             return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
                         std::to_string(c[2]) + " at byte " + std::to_string(origin_at) + " is not a multiple of " +

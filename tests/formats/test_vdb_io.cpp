@@ -431,6 +431,10 @@ TEST(VdbGrids, RootTilesOutOfOrderOffTheGridOrWithABadFlagAreRefused) {
   b[tile1] = 5;
   refused(b, "root tile origin 4101,0,0 at byte " + std::to_string(tile1) + " is not a multiple of 4096");
   b = good;
+  const int32_t far_out = 1 << 30;  // copyToDense's box splitting would overflow int
+  std::memcpy(&b[tile1 + 4], &far_out, 4);
+  refused(b, "root tile origin 4096,1073741824,0 at byte " + std::to_string(tile1) + " lies beyond +-2^29 voxels");
+  b = good;
   b[tile0 + 16] = 2;
   refused(b, "root tile at byte " + std::to_string(tile0) + " has active flag 2");
 }
