@@ -199,11 +199,12 @@ bool is_dataset_at(hid_t file, const std::string& path) {
 struct DatasetScan {
   std::vector<std::string> candidates;  // 3D/4D numeric datasets
   std::vector<std::string> others;      // every other dataset, described
+  bool complete = true;                 // false: libhdf5 failed part-way through the file's objects
 };
 
 DatasetScan scan_datasets(hid_t file) {
   DatasetScan scan;
-  H5Ovisit2(
+  const herr_t visited = H5Ovisit2(
       file, H5_INDEX_NAME, H5_ITER_INC,
       [](hid_t obj, const char* name, const H5O_info_t* info, void* data) -> herr_t {
         if (info->type != H5O_TYPE_DATASET) return 0;
@@ -226,8 +227,18 @@ DatasetScan scan_datasets(hid_t file) {
         return 0;
       },
       &scan, H5O_INFO_BASIC);
+  scan.complete = visited >= 0;
   H5Eclear2(H5E_DEFAULT);
   return scan;
+}
+
+// The error for a file whose object tree libhdf5 could not walk (damaged metadata: a mutated
+// file made its metadata cache ask malloc for 2^48 bytes, which failed), instead of a misleading
+// "no datasets".
+Status incomplete_scan(const std::string& path, const DatasetScan& scan) {
+  const size_t found = scan.candidates.size() + scan.others.size();
+  return error(ErrorCode::kFormat, path + ": libhdf5 failed while listing the file's objects (damaged metadata)" +
+                                       (found ? "; " + std::to_string(found) + " dataset(s) were listed before that" : ""));
 }
 
 std::string join_described(hid_t file, const std::vector<std::string>& paths) {
@@ -366,6 +377,7 @@ Result<std::string> pick_dataset(hid_t file, const std::string& path, const std:
     const std::string p = asked[0] == '/' ? asked : "/" + asked;
     if (is_dataset_at(file, p)) return p;
     const DatasetScan scan = scan_datasets(file);
+    if (!scan.complete) return incomplete_scan(path, scan);
     std::vector<std::string> all = scan.candidates;
     all.insert(all.end(), scan.others.begin(), scan.others.end());
     return error(ErrorCode::kNotFound, path + ": no dataset '" + p + "' (--dataset)" +
@@ -376,6 +388,7 @@ Result<std::string> pick_dataset(hid_t file, const std::string& path, const std:
     if (is_dataset_at(file, p)) return std::string(p);
   }
   const DatasetScan scan = scan_datasets(file);
+  if (!scan.complete) return incomplete_scan(path, scan);
   if (scan.candidates.size() == 1) return scan.candidates[0];
   if (scan.candidates.empty()) {
     return error(ErrorCode::kNotFound, path + ": no 3D or 4D numeric dataset (and no /exchange/data)" +

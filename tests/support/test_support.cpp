@@ -60,6 +60,8 @@ RunResult run_command(const std::string& cmd) {
 
 std::string sokudo_bin() { return env_or("SOKUDO_BIN", SOKUDO_DEFAULT_BIN); }
 
+std::string test_scripts_dir() { return env_or("SOKUDO_TEST_SCRIPTS", SOKUDO_DEFAULT_TEST_SCRIPTS); }
+
 RunResult run_sokudo(const std::vector<std::string>& args) {
   std::string cmd = shell_quote(sokudo_bin());
   for (const auto& a : args) cmd += " " + shell_quote(a);

@@ -38,6 +38,8 @@ std::string shared_data(const std::string& relative);
 std::string env_or(const char* name, const std::string& fallback);
 // The sokudo binary under test.
 std::string sokudo_bin();
+// tests/scripts in the source tree ($SOKUDO_TEST_SCRIPTS); its parent holds tests/fuzz.
+std::string test_scripts_dir();
 
 std::vector<unsigned char> read_file(const std::string& path);
 void write_file(const std::string& path, const void* data, size_t size);

@@ -175,6 +175,20 @@ TEST(BadInputs, HostileHdf5FilesAreRefused) {
   }
 }
 
+// A mutated header (a fuzz find, tests/fuzz/hdf5/oom-h5c-protect-huge-malloc.h5) makes libhdf5's
+// metadata cache ask malloc for 2^48 bytes. Without a sanitizer the request returns NULL, libhdf5
+// fails the object walk, and the file is refused as damaged; the fuzz target and its ASan replay
+// run with allocator_may_return_null=1 to see the same.
+TEST(BadInputs, Hdf5MetadataAskingForAnImpossibleAllocationIsRefused) {
+  const std::string in = test::test_scripts_dir() + "/../fuzz/hdf5/oom-h5c-protect-huge-malloc.h5";
+  ASSERT_TRUE(test::file_exists(in)) << in;
+  TempDir d;
+  expect_refused(volume({in}, d.file("a.sok")), d.path(), "oom-h5c-protect-huge-malloc.h5",
+                 "libhdf5 failed while listing the file's objects", "huge metadata allocation");
+  expect_refused(volume({in, "--dataset", "/data"}, d.file("a.sok")), d.path(), "oom-h5c-protect-huge-malloc.h5",
+                 "libhdf5 failed while listing the file's objects", "huge metadata allocation, --dataset");
+}
+
 TEST(BadInputs, HostileTiffFilesAreRefused) {
   TempDir d;
   for (const char* name : {"tiff_garbage.tif", "tiff_ifd_loop.tif"}) {
