@@ -177,16 +177,21 @@ TEST(BadInputs, HostileHdf5FilesAreRefused) {
 
 // A mutated header (a fuzz find, tests/fuzz/hdf5/oom-h5c-protect-huge-malloc.h5) makes libhdf5's
 // metadata cache ask malloc for 2^48 bytes. Without a sanitizer the request returns NULL, libhdf5
-// fails the object walk, and the file is refused as damaged; the fuzz target and its ASan replay
-// run with allocator_may_return_null=1 to see the same.
+// fails the object walk, and the file is refused as damaged. Under ASan the CLI runs with
+// allocator_may_return_null=1 (as the fuzz target and its replay do), so it sees the same NULL
+// instead of aborting on the request; other builds ignore the variable.
 TEST(BadInputs, Hdf5MetadataAskingForAnImpossibleAllocationIsRefused) {
   const std::string in = test::test_scripts_dir() + "/../fuzz/hdf5/oom-h5c-protect-huge-malloc.h5";
   ASSERT_TRUE(test::file_exists(in)) << in;
   TempDir d;
-  expect_refused(volume({in}, d.file("a.sok")), d.path(), "oom-h5c-protect-huge-malloc.h5",
-                 "libhdf5 failed while listing the file's objects", "huge metadata allocation");
-  expect_refused(volume({in, "--dataset", "/data"}, d.file("a.sok")), d.path(), "oom-h5c-protect-huge-malloc.h5",
-                 "libhdf5 failed while listing the file's objects", "huge metadata allocation, --dataset");
+  for (const bool by_name : {false, true}) {
+    std::string cmd = "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}allocator_may_return_null=1 " +
+                      test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(in) + " -q -o " +
+                      test::shell_quote(d.file("a.sok"));
+    if (by_name) cmd += " --dataset /data";
+    expect_refused(test::run_command(cmd), d.path(), "oom-h5c-protect-huge-malloc.h5",
+                   "libhdf5 failed while listing the file's objects", by_name ? "--dataset /data" : "default dataset");
+  }
 }
 
 TEST(BadInputs, HostileTiffFilesAreRefused) {
