@@ -472,8 +472,8 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
     return error(ErrorCode::kUnsupported, where + ": is " + describe_dataset(dset) +
                                               "; only 3D (z, y, x) and 4D (t, z, y, x) datasets are volumes");
   }
-  hsize_t dims[4] = {};
-  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  hsize_t dims[4] = {}, maxdims[4] = {};
+  H5Sget_simple_extent_dims(space.get(), dims, maxdims);
   for (int i = 0; i < rank; ++i) {
     if (dims[i] == 0) return error(ErrorCode::kFormat, where + ": is " + describe_dataset(dset) + ", an empty dataset (a dimension is 0)");
   }
@@ -508,6 +508,14 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
     }
     for (int i = 0; i < rank; ++i) {
       if (r->chunk_[i] == 0) return error(ErrorCode::kFormat, where + ": has a zero chunk extent");
+      // libhdf5 never creates such a chunk along a fixed-size dimension, and reading one from a
+      // damaged file overruns its own buffer (the decompressed chunk is shorter than it assumes;
+      // a fuzz find, tests/fuzz/hdf5/crash-chunk-larger-than-fixed-dims.h5).
+      if (maxdims[i] != H5S_UNLIMITED && r->chunk_[i] > maxdims[i]) {
+        return error(ErrorCode::kFormat, where + ": chunk extent " + std::to_string(r->chunk_[i]) + " in dimension " +
+                                             std::to_string(i) + " exceeds the fixed dataset extent " +
+                                             std::to_string(maxdims[i]) + " (a damaged file)");
+      }
     }
     r->chunked_ = true;
     layout = "chunks ";

@@ -194,6 +194,17 @@ TEST(BadInputs, Hdf5MetadataAskingForAnImpossibleAllocationIsRefused) {
   }
 }
 
+// A chunk larger than a fixed dimension (libhdf5 never writes one; a fuzz find made from a valid
+// file, tests/fuzz/hdf5/crash-chunk-larger-than-fixed-dims.h5): libhdf5 would copy a whole chunk
+// out of a shorter decompressed buffer, so the file is refused before any read.
+TEST(BadInputs, Hdf5ChunkLargerThanAFixedDimensionIsRefused) {
+  const std::string in = test::test_scripts_dir() + "/../fuzz/hdf5/crash-chunk-larger-than-fixed-dims.h5";
+  ASSERT_TRUE(test::file_exists(in)) << in;
+  TempDir d;
+  expect_refused(volume({in}, d.file("a.sok")), d.path(), "crash-chunk-larger-than-fixed-dims.h5",
+                 "chunk extent 10 in dimension 0 exceeds the fixed dataset extent 6", "chunk past the extent");
+}
+
 TEST(BadInputs, HostileTiffFilesAreRefused) {
   TempDir d;
   for (const char* name : {"tiff_garbage.tif", "tiff_ifd_loop.tif"}) {
