@@ -10,7 +10,10 @@
 // (the inline code in the installed headers) and refuses anything the file cannot back:
 //
 //   header      magic u64, version u32, library major/minor u32 x2, has-offsets u8, uuid [36]
-//   metadata    count u32, then per entry: name, type name, value (each u32 length + bytes)
+//   metadata    count u32, then per entry: name, type name, value (each u32 length + bytes);
+//               libopenvdb reads the value of a registered fixed-size type (bool .. mat4d) by
+//               the type's size, so the length must be that size, and "__delayedload" values
+//               by their own layout (delayed_load() below)
 //   grids       count u32, then per grid a descriptor: name, type name (a "_HalfFloat" suffix
 //               says values are stored as 16-bit halves; libopenvdb reads them so by the grid's
 //               bool metadata "is_saved_as_half_float", which must agree), instance parent name,
@@ -59,9 +62,10 @@
 // throw from InternalNode::readTopology and leak the node).
 // Files of other versions (libopenvdb reads on after a warning) and files without grid offsets
 // (written as a stream; their grids follow each other unindexed) are refused as unsupported.
-// Not walked: grids of other value types (sokudo never reads their trees), and the
-// "file_delayed_load" metadata, which libopenvdb only uses to seek over leaf buffers when it
-// loads them lazily (formats/vdb_reader.cpp does not).
+// Not walked: the trees of grids of other value types (sokudo refuses them by their metadata
+// before reading a tree), and the per-leaf entries of the delayed-load metadata beyond their
+// sizes (libopenvdb only seeks by them when it loads lazily, which formats/vdb_reader.cpp does
+// not).
 #include "formats/vdb_file_check.h"
 
 #include <blosc.h>
