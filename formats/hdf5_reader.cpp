@@ -16,11 +16,16 @@
 // (De Carlo et al., J. Synchrotron Rad. 21, 2014); MINC2 file layout (McConnell Brain Imaging
 // Centre, minc-2.0 group structure).
 #include <hdf5.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
+#include <thread>
 #include <utility>
 
 #include "formats/volume_readers_builtin.h"
@@ -440,6 +445,58 @@ bool probe_hdf5(const unsigned char* head, size_t n) {
   return false;
 }
 
+namespace {
+
+Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, const ReaderOptions& options);
+
+// libhdf5 trusts the metadata it parses: a damaged or hostile file can make it crash (a fuzz find:
+// a local heap at an undefined address makes it memcpy to address 0, tests/fuzz/hdf5/) where no
+// check of ours can reach first, since the metadata is parsed lazily inside its cache. So the file
+// is opened once in a child process (fork) that does everything opening does (superblock, object
+// walk, dataset, dataspace, type, layout, filters) and exits; only if the child finished is the
+// file opened here. A child killed by a signal, or still busy after kMetadataSeconds, makes the
+// file a clear error instead of a crash or a hang. (At open no other thread is inside libhdf5,
+// whose global lock the child inherits.)
+constexpr int kMetadataSeconds = 120;
+constexpr int kChildOpenFailed = 3;  // the child's exit status when opening returned an error
+
+Status open_in_child(const std::string& path, const ReaderOptions& options) {
+  const pid_t pid = fork();
+  if (pid < 0) return Status();  // cannot fork: open in process as before
+  if (pid == 0) {
+    // The default action for faults, so a crash ends the child quietly (MPI runtimes install
+    // handlers that print a backtrace) and the parent reports it once.
+    for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) signal(sig, SIG_DFL);
+    auto r = open_in_process(path, options);
+    // Not 1: a sanitizer reporting a crash exits with 1. No atexit handlers, no stdio flushing:
+    // the parent owns both.
+    _exit(r ? 0 : kChildOpenFailed);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(kMetadataSeconds);
+  int status = 0;
+  for (auto wait = std::chrono::microseconds(200);; wait = std::min(wait * 2, std::chrono::microseconds(100000))) {
+    const pid_t w = waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) return Status();
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return error(ErrorCode::kFormat, path + ": libhdf5 did not finish reading the file's metadata within " +
+                                           std::to_string(kMetadataSeconds) + " s (a damaged file?)");
+    }
+    std::this_thread::sleep_for(wait);
+  }
+  const bool finished = WIFEXITED(status) && (WEXITSTATUS(status) == 0 || WEXITSTATUS(status) == kChildOpenFailed);
+  if (!finished) {
+    const std::string how = WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) + ", " + strsignal(WTERMSIG(status))
+                                                : "exit status " + std::to_string(WEXITSTATUS(status));
+    return error(ErrorCode::kFormat, path + ": libhdf5 crashed reading the file's metadata (" + how + "): the file is damaged");
+  }
+  return Status();  // it finished: opening here gives the same result, and the same error if any
+}
+
+}  // namespace
+
 Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, const ReaderOptions& options) {
   if (paths.size() != 1) return error(ErrorCode::kInvalidArgument, "HDF5 input takes exactly one file");
   silence_hdf5();
@@ -448,6 +505,14 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
   if (stat(path.c_str(), &st) != 0) {
     return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
   }
+  SOKUDO_TRY(open_in_child(path, options));
+  return open_in_process(path, options);
+}
+
+namespace {
+
+Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, const ReaderOptions& options) {
+  silence_hdf5();
   auto r = std::make_unique<Hdf5Reader>();
   r->path_ = path;
   r->file_ = H5Id(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
@@ -535,5 +600,7 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
                          ", " + layout;
   return std::unique_ptr<VolumeReader>(std::move(r));
 }
+
+}  // namespace
 
 }  // namespace sokudo

@@ -205,6 +205,23 @@ TEST(BadInputs, Hdf5ChunkLargerThanAFixedDimensionIsRefused) {
                  "chunk extent 10 in dimension 0 exceeds the fixed dataset extent 6", "chunk past the extent");
 }
 
+// A local heap at an undefined address (a fuzz find, tests/fuzz/hdf5/crash-local-heap-null-memcpy.h5)
+// makes libhdf5 1.10 memcpy to address 0 while it looks the dataset up: no check of ours sees that
+// heap first, so the metadata is read in a child process, whose crash becomes this error.
+TEST(BadInputs, Hdf5MetadataThatCrashesLibhdf5IsRefusedWithoutACrash) {
+  const std::string in = test::test_scripts_dir() + "/../fuzz/hdf5/crash-local-heap-null-memcpy.h5";
+  ASSERT_TRUE(test::file_exists(in)) << in;
+  TempDir d;
+  for (const bool by_name : {false, true}) {
+    std::vector<std::string> args = {in};
+    auto r = by_name ? test::run_sokudo({"volume", in, "--dataset", "/exchange/data", "-q", "-o", d.file("a.sok")})
+                     : volume(args, d.file("a.sok"));
+    expect_refused(r, d.path(), "crash-local-heap-null-memcpy.h5", "the file is damaged",
+                   by_name ? "--dataset" : "default dataset");
+    EXPECT_NE(r.err.find("libhdf5 crashed reading the file's metadata"), std::string::npos) << r.err;
+  }
+}
+
 TEST(BadInputs, HostileTiffFilesAreRefused) {
   TempDir d;
   for (const char* name : {"tiff_garbage.tif", "tiff_ifd_loop.tif"}) {
