@@ -17,6 +17,8 @@
 // Centre, minc-2.0 group structure).
 #include <hdf5.h>
 #include <signal.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -467,6 +469,9 @@ Status open_in_child(const std::string& path, const ReaderOptions& options) {
     // The default action for faults, so a crash ends the child quietly (MPI runtimes install
     // handlers that print a backtrace) and the parent reports it once.
     for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) signal(sig, SIG_DFL);
+    const rlimit no_core{0, 0};  // a crash on a hostile file leaves no core file behind
+    setrlimit(RLIMIT_CORE, &no_core);
+    prctl(PR_SET_PDEATHSIG, SIGKILL);  // and no child outlives a killed conversion
     auto r = open_in_process(path, options);
     // Not 1: a sanitizer reporting a crash exits with 1. No atexit handlers, no stdio flushing:
     // the parent owns both.
@@ -486,11 +491,14 @@ Status open_in_child(const std::string& path, const ReaderOptions& options) {
     }
     std::this_thread::sleep_for(wait);
   }
-  const bool finished = WIFEXITED(status) && (WEXITSTATUS(status) == 0 || WEXITSTATUS(status) == kChildOpenFailed);
-  if (!finished) {
-    const std::string how = WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) + ", " + strsignal(WTERMSIG(status))
-                                                : "exit status " + std::to_string(WEXITSTATUS(status));
-    return error(ErrorCode::kFormat, path + ": libhdf5 crashed reading the file's metadata (" + how + "): the file is damaged");
+  // Only a signal is libhdf5 crashing: any exit status (0, kChildOpenFailed, or a sanitizer's
+  // report of a bug in sokudo's own code, which must not pass for a damaged file) is reproduced
+  // by opening in process.
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    return error(ErrorCode::kFormat, path + ": libhdf5 crashed reading the file's metadata (signal " + std::to_string(sig) +
+                                         ", " + strsignal(sig) + "): the file is damaged" +
+                                         (sig == SIGKILL ? ", or the machine ran out of memory" : ""));
   }
   return Status();  // it finished: opening here gives the same result, and the same error if any
 }

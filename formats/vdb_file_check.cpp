@@ -77,6 +77,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -533,17 +534,18 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
   SOKUDO_TRY(w.metadata("file"));
   uint32_t grids = 0;
   SOKUDO_TRY(w.read(&grids, 4, "grid count"));
+  std::map<std::string, std::string> walked;  // unique name -> type of every float grid whose tree was walked
   for (uint32_t i = 0; i < grids; ++i) {
     const std::string grid = "grid " + std::to_string(i);
     std::string name, type;
     SOKUDO_TRY(w.sized(grid + " name", &name));
     SOKUDO_TRY(w.sized(grid + " type name", &type));
-    uint32_t parent = 0;
-    SOKUDO_TRY(w.read(&parent, 4, "grid descriptor"));
-    if (parent > w.left()) return w.fail(grid + " instance parent name runs past the end of the file");
-    SOKUDO_TRY(w.seek(w.pos() + parent));
+    std::string parent;  // an instance shares the tree of the grid of this (unique) name
+    SOKUDO_TRY(w.sized(grid + " instance parent name", &parent, 1u << 16));
     uint64_t offsets[3];  // grid, block and end positions
     SOKUDO_TRY(w.read(offsets, sizeof offsets, "grid descriptor"));
+    // An instance has no tree of its own: libopenvdb writes its block position as 0.
+    if (!parent.empty() && offsets[1] == 0) offsets[1] = offsets[0];
     if (offsets[0] < w.pos() || offsets[0] > offsets[1] || offsets[1] > offsets[2] || offsets[2] > file_size) {
       return w.fail(grid + " offsets " + std::to_string(offsets[0]) + ", " + std::to_string(offsets[1]) + ", " +
                     std::to_string(offsets[2]) + " are out of order or past the end of the file (" +
@@ -557,23 +559,32 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
     const bool scalar_float = type == "Tree_float_5_4_3" || type == "Tree_double_5_4_3";
     g.value_size = type == "Tree_double_5_4_3" ? 8 : 4;
     g.data_size = g.half ? 2 : g.value_size;
-    if (parent == 0) {
-      SOKUDO_TRY(w.seek(offsets[0]));
-      w.first_grid_byte_ = offsets[0];
-      SOKUDO_TRY(w.read(&g.compression, 4, "grid compression flags"));
-      int half = 0;  // libopenvdb reads half floats by this metadata, the descriptor names them
-      SOKUDO_TRY(w.metadata(grid, &half));
-      if (scalar_float && bool(half) != g.half) {
-        return w.fail(g.label + ": the type name " + (g.half ? "says" : "does not say") +
-                      " half floats but the metadata is_saved_as_half_float " + (half ? "does" : "does not"));
-      }
-      if (scalar_float) {
-        SOKUDO_TRY(w.transform(g.label));
-        SOKUDO_TRY(w.tree(g, offsets[1], offsets[2]));
-      } else {
-        SOKUDO_TRY(w.sized(grid + " transform type name"));
-      }
+    // Every grid's compression flags, metadata and transform: libopenvdb reads them for all
+    // descriptors on open (readAllGridMetadata), instances and other value types included.
+    SOKUDO_TRY(w.seek(offsets[0]));
+    w.first_grid_byte_ = offsets[0];
+    SOKUDO_TRY(w.read(&g.compression, 4, "grid compression flags"));
+    int half = 0;  // libopenvdb reads half floats by this metadata, the descriptor names them
+    SOKUDO_TRY(w.metadata(grid, &half));
+    if (scalar_float && bool(half) != g.half) {
+      return w.fail(g.label + ": the type name " + (g.half ? "says" : "does not say") +
+                    " half floats but the metadata is_saved_as_half_float " + (half ? "does" : "does not"));
     }
+    SOKUDO_TRY(w.transform(g.label));
+    const std::string full_type = type + (g.half ? kHalf : "");
+    if (!parent.empty()) {
+      // Reading an instance reads its parent's tree: it must be one walked here, of the same type.
+      auto it = walked.find(parent);
+      if (it == walked.end() || it->second != full_type) {
+        return error(ErrorCode::kUnsupported, path + ": " + g.label + " is an instance of '" + parent +
+                                                  "', which is not an earlier float or double grid of its type");
+      }
+    } else if (scalar_float) {
+      SOKUDO_TRY(w.tree(g, offsets[1], offsets[2]));
+      walked[name] = full_type;
+    }
+    // Trees of other value types are not walked: sokudo refuses those grids by their type before
+    // libopenvdb reads a tree (vdb_reader.cpp), and an instance of one is refused above.
     SOKUDO_TRY(w.seek(offsets[2]));
   }
   return Status::ok();

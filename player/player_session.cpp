@@ -340,6 +340,7 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
   const BrickTable& tab = table(time_);
   const int nl = int(tab.levels().size());
   const uint32_t W = settings_.width, H = settings_.height;
+  slots_exhausted_ = false;
   // Visibility, coarsening the LOD while the working set does not fit the residency.
   q.rays = rays[0];
   q.width = W, q.height = H;
@@ -434,7 +435,11 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     const bool current = b.key.t == time_;
     if (!current && (!residency_->multi_time() || cache_->resident() >= cache_->capacity())) continue;
     auto a = cache_->allocate(b.key, current ? frame_ : 0, frame_);
-    if (!a) continue;  // everything resident is in use this frame
+    if (!a) {  // everything resident is in use this frame
+      // At the coarsest level nothing can make room: the view needs more than the budget holds.
+      if (lod_bias_ >= nl - 1) slots_exhausted_ = true;
+      continue;
+    }
     if (a->evicted) {
       const BrickTable& et = table(a->evicted->t);
       const uint32_t ee = et.levels()[a->evicted->level].first + uint32_t(a->evicted->index);
@@ -605,15 +610,18 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
     const auto c = mesh_renderer_->counters();
     stats_.meshlets_drawn = c.meshlets_drawn;
     stats_.triangles_drawn = c.triangles_drawn;
-    uint32_t resident = 0;
+    uint32_t resident = 0, missing = 0;
     for (uint32_t pg : pages_needed) {
       if (page_failed_[pg]) continue;
       if (mesh_renderer_->resident(pg)) ++resident;
-      else all_visible = false, ++r.missing;
+      else ++missing;
     }
+    r.missing += missing;
+    if (missing) all_visible = false;
     // Every page slot holds a page this view draws and more are needed: the budget is full.
-    r.budget_full = r.missing > 0 && resident >= mesh_renderer_->capacity();
+    if (missing > 0 && resident >= mesh_renderer_->capacity()) r.budget_full = true;
   }
+  if (view_ && slots_exhausted_) r.budget_full = true;
   // Complete: no ray met a missing brick and every visible brick and mesh page was resident.
   r.complete = r.missing == 0 && all_visible;
   r.ms = ms_since(t0);

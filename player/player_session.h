@@ -86,7 +86,9 @@ class PlayerSession {
   struct FrameResult {
     bool complete = false;
     uint32_t missing = 0;
-    bool budget_full = false;  // incomplete because the view needs more mesh pages than the budget holds
+    // Incomplete because the view needs more than the budget holds: more mesh pages than the pool
+    // has slots, or more bricks of the coarsest level than the residency has slots.
+    bool budget_full = false;
     double ms = 0;
   };
   // extra: commands appended after the ray march (window blit); wait/signal: swapchain semaphores.
@@ -176,6 +178,7 @@ class PlayerSession {
   std::vector<uint8_t> failed_;
   std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
   std::unordered_set<uint32_t> ever_uploaded_pages_;           // for pages_reuploaded
+  bool slots_exhausted_ = false;  // this frame a brick found no slot, at the coarsest level
   std::unordered_set<uint64_t> logged_failures_;  // (time << 32) | entry of bricks already reported
   std::vector<uint32_t> requested_;  // from the last frame's feedback
   Camera camera_;

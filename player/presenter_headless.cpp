@@ -16,9 +16,11 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   PlayerSession& p = *ps.value();
   bool complete = false;
   uint32_t n = 0, view = 0;  // frames rendered, index of the current view along the path
+  bool read_back = false;    // a frame was copied out for --out
   for (; n < h.max_frames; ++n) {
     const bool last_view = view + 1 >= h.frames;
     auto r = p.frame(last_view && !h.out.empty());
+    read_back |= last_view && !h.out.empty();
     if (last_view && r.complete) {
       complete = true;
       ++n;
@@ -39,6 +41,7 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
     rc = 6;
   }
   if (!h.out.empty()) {
+    if (!read_back) p.frame(true);  // --max-frames ended the path early: write what this view shows
     Status st = write_png_rgba(h.out, p.readback(), p.width(), p.height());
     if (!st) {
       std::fprintf(stderr, "sokudo-play: %s\n", st.to_string().c_str());

@@ -184,6 +184,43 @@ TEST(VdbGrids, NonFloatGridIsRefused) {
   EXPECT_NE(r.err.find("only float and double"), std::string::npos) << r.err;
 }
 
+// An instance (a grid sharing another's tree, as openvdb writes a shallow copy) converts like the
+// grid it shares; an instance whose parent is a grid of another value type, whose tree is not
+// walked before libopenvdb reads it, is refused. libopenvdb reads every grid's metadata and
+// transform on open, so those of the instance and of the vec3 grid are walked too.
+TEST(VdbGrids, InstancedGridsConvertLikeTheirParentAndHostileParentsAreRefused) {
+  TempDir d;
+  auto a = box_grid("a", 0, 3, {-4, 0, 2}, {30, 9, 12});
+  auto b = a->copyGrid();  // shares a's tree: written as an instance of "a"
+  b->setName("b");
+  auto vel = openvdb::Vec3SGrid::create();
+  vel->setName("v");
+  vel->tree().setValue(openvdb::Coord(1, 2, 3), openvdb::Vec3s(1, 0, 0));
+  write_grids(d.file("i.vdb"), {a, vel, b});
+  const auto bytes = test::read_file(d.file("i.vdb"));
+  // The instance's descriptor: name "b", its type name, then its parent name "a" (u32 length 1).
+  const std::string type = "Tree_float_5_4_3";
+  std::string needle = std::string("\x01\0\0\0b", 5) + std::string("\x10\0\0\0", 4) + type + std::string("\x01\0\0\0a", 5);
+  const size_t at = std::string(bytes.begin(), bytes.end()).find(needle);
+  ASSERT_NE(at, std::string::npos) << "no descriptor of an instance of 'a'";
+  for (const char* grid : {"a", "b"}) {
+    auto r = test::run_sokudo({"volume", d.file("i.vdb"), "--grid", grid, "-o", d.file(std::string(grid) + ".sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << grid << ": " << r.err;
+    ASSERT_EQ(test::run_sokudo({"extract", d.file(std::string(grid) + ".sok"), "-o", d.file(std::string(grid) + ".raw")}).exit_code, 0);
+  }
+  EXPECT_EQ(read_values<float>(d.file("b.raw")), read_values<float>(d.file("a.raw")));
+  EXPECT_EQ(read_values<float>(d.file("a.raw")), dense_by_accessor(*a, a->evalActiveVoxelBoundingBox()));
+  // The parent renamed to the vec3 grid "v": refused before libopenvdb reads v's tree for it.
+  auto hostile = bytes;
+  hostile[at + needle.size() - 1] = 'v';
+  test::write_file(d.file("h.vdb"), hostile.data(), hostile.size());
+  auto r = test::run_sokudo({"volume", d.file("h.vdb"), "--grid", "a", "-o", d.file("h.sok"), "-q"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("h.vdb"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("is an instance of 'v'"), std::string::npos) << r.err;
+  EXPECT_FALSE(test::file_exists(d.file("h.sok")));
+}
+
 TEST(VdbGrids, DoubleGridRoundTripsAsF64) {
   TempDir d;
   auto g = openvdb::DoubleGrid::create(-1.0);

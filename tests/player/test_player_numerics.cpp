@@ -239,8 +239,8 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
 
 // The same 60000 x 60000 x 32 volume seen obliquely (iso view, orthographic and perspective,
 // jittered and not, steps 1 and 1/2): a plate 3 voxels thick and 200 x 120 voxels wide, 30000
-// voxels from the origin, across 4 brick borders in x and 4 in y. Rays cross it at a slant, so
-// every sample position, brick entry and exit and skip lies off the voxel lattice; a sample step
+// voxels from the origin, across 3 brick borders in x (64-voxel bricks) and 4 in y (32). Rays
+// cross it at a slant, so every sample position, brick entry and exit and skip lies off the voxel lattice; a sample step
 // of at most one voxel always puts a sample where the plate's trilinear value is exact (the
 // 2 voxels between the centres of its outer layers), so every pixel whose ray crosses the plate
 // away from its rim must be exactly the plate's value: a crack between bricks, a skipped brick
@@ -250,7 +250,6 @@ TEST(PlayerNumerics, FarFromTheOriginObliqueRaysCrossBrickBordersWithoutCracks) 
   const std::array<uint64_t, 3> dims{60000, 60000, 32};
   const std::vector<Box> plate = {{{29900, 29940, 15}, {30100, 30060, 18}, 200}};
   write_sparse_archive(d.file("plate.sok"), dims, plate);
-  int runs = 0;
   for (const char* projection : {"--ortho", ""})
     for (const char* step : {"1", "0.5"})
       for (const char* jitter : {"--no-jitter", ""}) {
@@ -265,9 +264,7 @@ TEST(PlayerNumerics, FarFromTheOriginObliqueRaysCrossBrickBordersWithoutCracks) 
         r = reference({"solid-interior", d.file("p.png"), "3", "2000"});
         EXPECT_EQ(r.exit_code, 0) << projection << " step " << step << " " << jitter << ": " << r.out << r.err;
         std::printf("%s step %s %s: %s", projection, step, jitter, r.out.c_str());
-        ++runs;
       }
-  EXPECT_EQ(runs, 8);
 }
 
 // Voxel sizes from 1e-6 to 1e6 (and an origin 1e9 away): the archive records them exactly, extract
