@@ -72,6 +72,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cctype>
 #include <bit>
 #include <cerrno>
 #include <cstdio>
@@ -531,6 +532,15 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
                                               "read");
   }
   SOKUDO_TRY(w.read(uuid, 36, "header"));
+  // libopenvdb parses the uuid as text (operator>> of boost::uuids::uuid): anything but the
+  // canonical 8-4-4-4-12 hex form leaves its stream failed, and every later length it reads is
+  // then uninitialised memory (a fuzz find: 1.6 GB strings from a 3.6 KB file).
+  for (int i = 0; i < 36; ++i) {
+    const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash ? uuid[i] != '-' : !std::isxdigit(static_cast<unsigned char>(uuid[i]))) {
+      return w.fail("the header's uuid is not 36 characters of the form 8-4-4-4-12 hex digits");
+    }
+  }
   SOKUDO_TRY(w.metadata("file"));
   uint32_t grids = 0;
   SOKUDO_TRY(w.read(&grids, 4, "grid count"));

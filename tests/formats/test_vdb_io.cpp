@@ -221,6 +221,32 @@ TEST(VdbGrids, InstancedGridsConvertLikeTheirParentAndHostileParentsAreRefused) 
   EXPECT_FALSE(test::file_exists(d.file("h.sok")));
 }
 
+// libopenvdb parses the header's uuid as text; a uuid it cannot parse leaves its stream failed
+// and every later length uninitialised (a fuzz find: tests/fuzz/vdb/oom-uuid-not-canonical.vdb
+// made it build 1.6 GB strings). Such a header is refused before libopenvdb reads it.
+TEST(VdbGrids, AUuidLibopenvdbCannotParseIsRefused) {
+  TempDir d;
+  write_grids(d.file("g.vdb"), {box_grid("g", 0, 1, {0, 0, 0}, {5, 5, 5})});
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("g.vdb"), "-o", d.file("g.sok"), "-q"}).exit_code, 0);
+  auto bytes = test::read_file(d.file("g.vdb"));
+  const size_t uuid_at = 8 + 4 + 8 + 1;  // magic, file version, library version, has-offsets flag
+  for (const auto& [at, c] : std::vector<std::pair<size_t, char>>{{0, ' '}, {8, '0'}, {35, 'g'}}) {
+    auto bad = bytes;
+    bad[uuid_at + at] = static_cast<unsigned char>(c);
+    test::write_file(d.file("u.vdb"), bad.data(), bad.size());
+    auto r = test::run_sokudo({"volume", d.file("u.vdb"), "-o", d.file("u.sok"), "-q"});
+    EXPECT_EQ(r.exit_code, 2) << at;
+    EXPECT_NE(r.err.find("u.vdb"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("uuid"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("u.sok")));
+  }
+  const std::string found = test::test_scripts_dir() + "/../fuzz/vdb/oom-uuid-not-canonical.vdb";
+  ASSERT_TRUE(test::file_exists(found)) << found;
+  auto r = test::run_sokudo({"volume", found, "-o", d.file("f.sok"), "-q"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("uuid"), std::string::npos) << r.err;
+}
+
 TEST(VdbGrids, DoubleGridRoundTripsAsF64) {
   TempDir d;
   auto g = openvdb::DoubleGrid::create(-1.0);
