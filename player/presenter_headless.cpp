@@ -19,8 +19,9 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   bool read_back = false;    // a frame was copied out for --out
   for (; n < h.max_frames; ++n) {
     const bool last_view = view + 1 >= h.frames;
-    auto r = p.frame(last_view && !h.out.empty());
-    read_back |= last_view && !h.out.empty();
+    const bool copy_out = last_view && !h.out.empty();
+    auto r = p.frame(copy_out);
+    read_back |= copy_out;
     if (last_view && r.complete) {
       complete = true;
       ++n;
