@@ -1,16 +1,16 @@
 # Tests mirror the tree: tests/formats, tests/tools, tests/player. GoogleTest suites run by ctest.
 # Environment every test sees:
 #   SOKUDO_BIN          the built `sokudo` CLI (tool tests run the binary)
-#   SOKUDO_SHARED_DATA  ../shared/data beside the checkout (tests skip with a message without it)
+#   SOKUDO_TEST_DATA    tests/data: real third-party files with provenance (a missing file fails)
 #   SOKUDO_PYTHON       Debian's python3 with h5py, nibabel and numpy (independent references)
 #   SOKUDO_TEST_SCRIPTS tests/scripts (Python helpers that write inputs and compute references)
 find_package(GTest CONFIG REQUIRED)
 include(GoogleTest)
 
-get_filename_component(SOKUDO_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(SOKUDO_TEST_DATA "${CMAKE_CURRENT_SOURCE_DIR}/data")
 set(SOKUDO_TEST_ENV
   "SOKUDO_BIN=$<TARGET_FILE:sokudo>"
-  "SOKUDO_SHARED_DATA=${SOKUDO_SHARED_DATA}"
+  "SOKUDO_TEST_DATA=${SOKUDO_TEST_DATA}"
   "SOKUDO_PYTHON=${SOKUDO_PYTHON}"
   "SOKUDO_TEST_SCRIPTS=${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 # Under SOKUDO_SANITIZE every finding fails the test: ASan and UBSan halt at the first report
@@ -19,8 +19,8 @@ set(SOKUDO_TEST_ENV
 # SOKUDO_SANITIZER_ENV for stack traces; the fuzz replays get it here. The write-fault tests add
 # verify_asan_link_order=0 themselves to LD_PRELOAD their shim in front of the ASan runtime.
 set(SOKUDO_SANITIZER_ENV
-  "ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:strict_init_order=1"
-  "UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+  "ASAN_OPTIONS=exitcode=86:halt_on_error=1:detect_leaks=1:strict_init_order=1"
+  "UBSAN_OPTIONS=exitcode=86:halt_on_error=1:print_stacktrace=1")
 
 
 add_library(sokudo_test_support STATIC support/test_support.cpp)
@@ -29,7 +29,7 @@ target_link_libraries(sokudo_test_support PUBLIC sokudo_formats GTest::gtest PRI
 # The same paths as defaults, so a test binary also runs on its own outside ctest.
 target_compile_definitions(sokudo_test_support PRIVATE
   SOKUDO_DEFAULT_BIN="$<TARGET_FILE:sokudo>"
-  SOKUDO_DEFAULT_SHARED_DATA="${SOKUDO_SHARED_DATA}"
+  SOKUDO_DEFAULT_TEST_DATA="${SOKUDO_TEST_DATA}"
   SOKUDO_DEFAULT_PYTHON="${SOKUDO_PYTHON}"
   SOKUDO_DEFAULT_TEST_SCRIPTS="${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 
@@ -136,7 +136,7 @@ foreach(pipeline_file IN LISTS SOKUDO_PIPELINE_FILES)
     # End to end under ASan + UBSan, without leak detection: the pipelines run their conversions
     # under mpirun (Open MPI's own leaks have no names to suppress, see test_mpi_convert.cpp) and
     # render on lavapipe. Each stage is leak-checked by its own tests.
-    list(APPEND pipeline_env "ASAN_OPTIONS=halt_on_error=1:detect_leaks=0:strict_init_order=1")
+    list(APPEND pipeline_env "ASAN_OPTIONS=exitcode=86:halt_on_error=1:detect_leaks=0:strict_init_order=1")
   endif()
   set_tests_properties(pipeline_${pipeline_name} PROPERTIES SKIP_RETURN_CODE 77 LABELS pipeline
                        ENVIRONMENT "${pipeline_env}")

@@ -199,8 +199,7 @@ TEST(DamagedArchive, InconsistentMeshTablesAreRefusedByTheValidator) {
     EXPECT_NE(st.message().find(c.expect), std::string::npos) << st.message();
     EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
     auto info = test::run_sokudo({"info", path});
-    EXPECT_NE(info.exit_code, 0) << info.out;
-    EXPECT_LT(info.exit_code, 128) << info.err;
+    EXPECT_EQ(info.exit_code, 2) << info.err;  // info cannot open it: exactly 2, never a crash or a sanitizer finding (86)
   }
 }
 
@@ -417,7 +416,7 @@ TEST(DamagedArchive, OverlappingPayloadsAreListedByVerify) {
 
 // A volume archive with a mesh appended (the bunny: many pages), or "" without the shared data.
 std::string make_volume_and_mesh_archive(const TempDir& d) {
-  const std::string bunny = test::shared_data("meshes/glmark2_bunny.obj");
+  const std::string bunny = test::test_data("meshes/glmark2_bunny.obj");
   if (bunny.empty()) return "";
   const std::string path = make_volume_archive(d);
   auto r = test::run_sokudo({"mesh", bunny, "-o", path, "--append", "-q"});
@@ -435,7 +434,7 @@ uint32_t mesh_pages_section(const test::ArchiveBytes& a) {
 TEST(DamagedArchive, MeshPageOverlappingABrickIsListedByVerify) {
   TempDir d;
   const std::string path = make_volume_and_mesh_archive(d);
-  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  if (path.empty()) FAIL() << "tests/data/meshes missing";
   auto a = test::load_archive(path);
   const auto [bs, bi] = first_stored(a);
   const auto brick = a.brick(bs, bi);
@@ -457,7 +456,7 @@ TEST(DamagedArchive, MeshPageOverlappingABrickIsListedByVerify) {
 TEST(DamagedArchive, MeshPagesSharingAPayloadAreListedByVerify) {
   TempDir d;
   const std::string path = make_volume_and_mesh_archive(d);
-  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  if (path.empty()) FAIL() << "tests/data/meshes missing";
   auto a = test::load_archive(path);
   const uint32_t ps = mesh_pages_section(a);
   ASSERT_GE(a.section(ps).count, 3u);
@@ -479,7 +478,7 @@ TEST(DamagedArchive, MeshPagesSharingAPayloadAreListedByVerify) {
 TEST(DamagedArchive, MeshPageOverlappingATableIsListedByVerify) {
   TempDir d;
   const std::string path = make_volume_and_mesh_archive(d);
-  if (path.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  if (path.empty()) FAIL() << "tests/data/meshes missing";
   auto a = test::load_archive(path);
   const uint32_t ps = mesh_pages_section(a);
   // The last page (written just before the tables) moved to the payload boundary below the page
@@ -588,8 +587,7 @@ TEST(DamagedArchive, TruncationAtManyOffsetsIsRefusedOnOpen) {
     EXPECT_EQ(r.status().code(), ErrorCode::kFormat) << n << ": " << r.status().message();
     EXPECT_NE(r.status().message().find("cut.sok"), std::string::npos);
     auto v = test::run_sokudo({"info", cut});
-    EXPECT_NE(v.exit_code, 0);
-    EXPECT_LT(v.exit_code, 128) << "crashed on a file truncated to " << n;
+    EXPECT_EQ(v.exit_code, 2) << "truncated to " << n << ": " << v.err;  // not 86 (a sanitizer finding)
   }
 }
 

@@ -1,5 +1,5 @@
 // HDF5 volume reader: files written by h5py (tests/scripts/write_hdf5_volume.py) and the real
-// MINC2 files in ../shared/data, through the CLI (volume --store native, then extract, compared
+// MINC2 files in tests/data, through the CLI (volume --store native, then extract, compared
 // byte for byte with numpy's array) and through the reader itself (arbitrary slabs).
 #include <gtest/gtest.h>
 
@@ -197,15 +197,15 @@ TEST(Hdf5Reader, RejectsFilesThatAreNotHdf5) {
 class Minc2Files : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Minc2Files, ImageMatchesH5py) {
-  const std::string in = test::shared_data("hdf5/" + GetParam());
-  if (in.empty()) GTEST_SKIP() << "../shared/data is missing";
+  const std::string in = test::test_data("hdf5/" + GetParam());
+  if (in.empty()) FAIL() << "tests/data is missing";
   TempDir d;
   auto r = test::run_python("dump_hdf5_dataset.py", {in, "/minc-2.0/image/0/image", d.file("ref.raw")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(round_trips(d, in, test::read_file(d.file("ref.raw"))));
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, Minc2Files, ::testing::Values("small.mnc", "minc2_4d.mnc"),
+INSTANTIATE_TEST_SUITE_P(TestData, Minc2Files, ::testing::Values("small.mnc", "minc2_4d.mnc"),
                          [](const auto& p) { return param_name(p.param); });
 
 // --- the reader itself ---------------------------------------------------------------------------

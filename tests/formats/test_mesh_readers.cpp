@@ -1,5 +1,5 @@
 // The mesh readers (OBJ, PLY ascii / binary LE / BE / .gz, STL ascii / binary) and the polygon
-// triangulator, on handwritten inputs, handcrafted bad bytes and the real files in ../shared/data.
+// triangulator, on handwritten inputs, handcrafted bad bytes and the real files in tests/data.
 #include <gtest/gtest.h>
 #include <zlib.h>
 
@@ -143,8 +143,8 @@ TEST(ObjReader, RejectsNonFiniteCoordinatesNamingTheVertex) {
 }
 
 TEST(ObjReader, RealEdgeCases) {
-  const std::string dir = test::shared_data("meshes/edgecases");
-  if (dir.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string dir = test::test_data("meshes/edgecases");
+  if (dir.empty()) FAIL() << "tests/data/meshes missing";
   // No final line ending: the last face still counts.
   MeshInput box = read_ok(dir + "/assimp_OBJ_box_without_lineending.obj");
   EXPECT_EQ(box.triangles.size() / 3, 12u);
@@ -211,9 +211,9 @@ TEST(PlyReader, RejectsTruncatedBadIndexAndNonFinite) {
 }
 
 TEST(PlyReader, RealFiles) {
-  const std::string cube = test::shared_data("meshes/edgecases/assimp_PLY_cube_binary.ply");
-  const std::string dragon = test::shared_data("meshes/dragon_vrip_res2.ply.gz");
-  if (cube.empty() || dragon.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string cube = test::test_data("meshes/edgecases/assimp_PLY_cube_binary.ply");
+  const std::string dragon = test::test_data("meshes/dragon_vrip_res2.ply.gz");
+  if (cube.empty() || dragon.empty()) FAIL() << "tests/data/meshes missing";
   EXPECT_EQ(read_ok(cube).triangles.size() / 3, 12u);
   MeshInput m = read_ok(dragon);
   EXPECT_EQ(m.positions.size() / 3, 100250u);
@@ -256,9 +256,9 @@ TEST(StlReader, BinaryAndAsciiAgreeAndMarkWeldRanges) {
 }
 
 TEST(StlReader, RealFilesAndTwoSolidsAsParts) {
-  const std::string two = test::shared_data("meshes/edgecases/assimp_STL_triangle_with_two_solids.stl");
-  const std::string gear = test::shared_data("meshes/gearwheel.bin.stl");
-  if (two.empty() || gear.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string two = test::test_data("meshes/edgecases/assimp_STL_triangle_with_two_solids.stl");
+  const std::string gear = test::test_data("meshes/gearwheel.bin.stl");
+  if (two.empty() || gear.empty()) FAIL() << "tests/data/meshes missing";
   MeshInput m = read_ok(two);
   ASSERT_EQ(m.parts.size(), 2u);
   EXPECT_EQ(m.parts[0].name, "testTriangle_1");

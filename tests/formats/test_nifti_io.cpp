@@ -109,17 +109,17 @@ TEST(NiftiPair, HeaderImagePairsRoundTrip) {
   }
 }
 
-// Real files written by other software (../shared/data).
+// Real files written by other software (tests/data).
 class NiftiRealFile : public ::testing::TestWithParam<DataFile> {};
 
 TEST_P(NiftiRealFile, RoundTripsExactlyAgainstNibabel) {
-  const std::string in = test::shared_data(GetParam().path);
-  if (in.empty()) GTEST_SKIP() << "../shared/data/" << GetParam().path << " is missing";
+  const std::string in = test::test_data(GetParam().path);
+  if (in.empty()) FAIL() << "tests/data/" << GetParam().path << " is missing";
   TempDir d;
   round_trip_and_check(d, in, false);
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, NiftiRealFile,
+INSTANTIATE_TEST_SUITE_P(TestData, NiftiRealFile,
                          ::testing::Values(DataFile{"volumes/ch2better.nii.gz"}, DataFile{"volumes/nibabel_anatomical_bigendian.nii"},
                                            DataFile{"volumes/itk_KmeansTest_T1.nii.gz"}, DataFile{"volumes4d/example4d.nii.gz"},
                                            DataFile{"volumes4d/nibabel_functional_sclslope.nii"}),
@@ -131,8 +131,8 @@ INSTANTIATE_TEST_SUITE_P(SharedData, NiftiRealFile,
                          });
 
 TEST(NiftiInfo, ReportsGeometryUnitsAndScaling) {
-  const std::string in = test::shared_data("volumes4d/nibabel_functional_sclslope.nii");
-  if (in.empty()) GTEST_SKIP() << "../shared/data/volumes4d is missing";
+  const std::string in = test::test_data("volumes4d/nibabel_functional_sclslope.nii");
+  if (in.empty()) FAIL() << "tests/data/volumes4d is missing";
   TempDir d;
   ASSERT_EQ(test::run_sokudo({"volume", in, "-o", d.file("a.sok"), "-q"}).exit_code, 0);
   auto r = test::run_sokudo({"info", d.file("a.sok"), "--json"});
@@ -165,7 +165,7 @@ TEST(NiftiWriter, FailedExtractPublishesNothing) {
   ASSERT_EQ(test::run_python("nifti_reference.py", {"write", d.file("in.nii"), "--dtype", "u1", "--shape", "9,8,7"}).exit_code, 0);
   ASSERT_EQ(test::run_sokudo({"volume", d.file("in.nii"), "-o", d.file("a.sok"), "-q"}).exit_code, 0);
   auto r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("missing_dir/out.nii")});
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 4) << r.err;  // the output could not be written
   EXPECT_NE(r.err.find("out.nii"), std::string::npos) << r.err;
   EXPECT_EQ(test::list_dir(d.path()).size(), 2u);
 }

@@ -85,8 +85,8 @@ class VdbRealFile : public ::testing::TestWithParam<DataFile> {};
 // Background voxels become empty bricks and read back as the background exactly; a level set's
 // inside (-background, inactive) becomes constant bricks, also exact.
 TEST_P(VdbRealFile, ExtractsTheDenseActiveBoxExactly) {
-  const std::string in = test::shared_data(GetParam().path);
-  if (in.empty()) GTEST_SKIP() << "../shared/data/" << GetParam().path << " is missing";
+  const std::string in = test::test_data(GetParam().path);
+  if (in.empty()) FAIL() << "tests/data/" << GetParam().path << " is missing";
   TempDir d;
   auto r = test::run_sokudo({"volume", in, "-o", d.file("a.sok"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -103,8 +103,8 @@ TEST_P(VdbRealFile, ExtractsTheDenseActiveBoxExactly) {
 }
 
 TEST_P(VdbRealFile, ExtractToVdbKeepsActiveValuesAndOpensInVdbPrint) {
-  const std::string in = test::shared_data(GetParam().path);
-  if (in.empty()) GTEST_SKIP() << "../shared/data/" << GetParam().path << " is missing";
+  const std::string in = test::test_data(GetParam().path);
+  if (in.empty()) FAIL() << "tests/data/" << GetParam().path << " is missing";
   TempDir d;
   ASSERT_EQ(test::run_sokudo({"volume", in, "-o", d.file("a.sok"), "-q"}).exit_code, 0);
   auto r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("out.vdb")});
@@ -132,13 +132,13 @@ TEST_P(VdbRealFile, ExtractToVdbKeepsActiveValuesAndOpensInVdbPrint) {
   EXPECT_EQ(missing, 0u);
   EXPECT_EQ(differing, 0u);
   EXPECT_EQ(out->activeVoxelCount(), src->activeVoxelCount());
-  if (!have_vdb_print()) GTEST_SKIP() << "vdb_print is not on PATH";
+  ASSERT_TRUE(have_vdb_print()) << "vdb_print is not on PATH (libopenvdb-tools: run scripts/setup)";
   r = test::run_command("vdb_print -l " + test::shell_quote(d.file("out.vdb")));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("density"), std::string::npos) << r.out;
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, VdbRealFile, ::testing::Values(DataFile{"vdb/bunny_ls_d256_zip.vdb"}, DataFile{"vdb/dragon_fog_d256.vdb"}),
+INSTANTIATE_TEST_SUITE_P(TestData, VdbRealFile, ::testing::Values(DataFile{"vdb/bunny_ls_d256_zip.vdb"}, DataFile{"vdb/dragon_fog_d256.vdb"}),
                          [](const auto& p) { return std::string(p.param.path).find("bunny") != std::string::npos ? "bunny_level_set" : "dragon_fog"; });
 
 TEST(VdbGrids, DefaultIsTheFirstFloatGridAndGridPicksByName) {
@@ -503,7 +503,7 @@ TEST(VdbGrids, RootTilesOutOfOrderOffTheGridOrWithABadFlagAreRefused) {
 }
 
 // Every compression the writer offers, half floats, doubles, several root children at
-// negative origins, and every .vdb in ../shared/data pass the walk and convert exactly.
+// negative origins, and every .vdb in tests/data pass the walk and convert exactly.
 TEST(VdbGrids, ValidFilesOfEveryFlavourPassTheChecksAndConvertExactly) {
   TempDir d;
   std::vector<std::string> files;
@@ -529,12 +529,13 @@ TEST(VdbGrids, ValidFilesOfEveryFlavourPassTheChecksAndConvertExactly) {
       for (int x = 0; x < 20; ++x) acc.setValue(openvdb::Coord(x, y, z), 1.0 / double(30 + x + 3 * y + 7 * z));
   files.push_back(d.file("double.vdb"));
   write_grids(files.back(), {dbl});
-  const std::string shared = test::shared_data("vdb");
-  if (!shared.empty()) {
-    for (const std::string& n : test::list_dir(shared)) {
-      if (n.size() > 4 && n.compare(n.size() - 4, 4, ".vdb") == 0) files.push_back(shared + "/" + n);
-    }
+  const std::string shared = test::test_data("vdb");
+  ASSERT_FALSE(shared.empty()) << "tests/data/vdb is missing";
+  const size_t generated = files.size();
+  for (const std::string& n : test::list_dir(shared)) {
+    if (n.size() > 4 && n.compare(n.size() - 4, 4, ".vdb") == 0) files.push_back(shared + "/" + n);
   }
+  ASSERT_GE(files.size(), generated + 2) << "the real .vdb files of tests/data/vdb are missing";
   for (const std::string& f : files) {
     SCOPED_TRACE(f);
     auto r = test::run_sokudo({"volume", f, "-o", d.file("a.sok"), "-q"});

@@ -45,8 +45,11 @@ const std::vector<std::string> kTopDownMip = {"--headless", "--view", "+z", "--o
                                               "1", "--no-jitter", "--size", "64x64", "--window", "0:255"};
 
 std::string convert_real(const TempDir& d, const std::string& relative, const std::string& name) {
-  const std::string src = sokudo::test::shared_data("meshes/" + relative);
-  if (src.empty() || !sokudo::test::file_exists(src)) return "";
+  const std::string src = sokudo::test::test_data("meshes/" + relative);
+  if (src.empty() || !sokudo::test::file_exists(src)) {
+    ADD_FAILURE() << "tests/data/meshes/" << relative << " is missing";
+    return "";
+  }
   const std::string sok = d.file(name + ".sok");
   auto r = sokudo::test::run_sokudo({"mesh", src, "-o", sok, "-q"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -96,7 +99,7 @@ TEST(MeshCulling, ChangesNothingOnTheRealMeshesFromFarCloseAndInside) {
       }
     }
   }
-  if (tested == 0) GTEST_SKIP() << "../shared/data missing";
+  EXPECT_EQ(tested, int(meshes.size())) << "real meshes missing from tests/data/meshes";
 }
 
 TEST(MeshScene, SphereShadedWithHeadLightMatchesAnalyticPhong) {
@@ -142,7 +145,8 @@ TEST(MeshStereo, EachHalfMatchesTheMonoViewFromThatEye) {
   TempDir d;
   std::vector<std::pair<std::string, std::string>> cases;  // archive, ipd in model units
   const std::string bunny = convert_real(d, "glmark2_bunny.obj", "bunny");
-  if (!bunny.empty()) cases.push_back({bunny, "0.2"});
+  ASSERT_FALSE(bunny.empty());
+  cases.push_back({bunny, "0.2"});
   cases.push_back({sphere_in_volume(d, "front", 0, 16, 100), "6"});  // mixed: both eyes ray-march
   for (const auto& [sok, ipd] : cases) {
     const double half = std::stod(ipd) / 2;
@@ -166,7 +170,7 @@ TEST(MeshStereo, EachHalfMatchesTheMonoViewFromThatEye) {
 TEST(MeshStreaming, PagesStreamUnderABudgetSmallerThanTheMesh) {
   TempDir d;
   const std::string sok = convert_real(d, "dragon_vrip_res2.ply.gz", "dragon");
-  if (sok.empty()) GTEST_SKIP() << "../shared/data missing";
+  if (sok.empty()) FAIL() << "tests/data missing";
   const std::vector<std::string> view = {"--headless", sok, "--size", "96x96", "--zoom", "8", "--view", "iso"};
   auto run = [&](const std::string& name, std::vector<std::string> extra) {
     auto args = view;
@@ -232,7 +236,7 @@ TEST(MeshPlayer, StereoInAWindowIsRefusedClearly) {
 TEST(MeshFaults, DamagedPageIsLeftOutLoggedOnceAndRenderingGoesOn) {
   TempDir d;
   const std::string sok = convert_real(d, "glmark2_bunny.obj", "bunny");
-  if (sok.empty()) GTEST_SKIP() << "../shared/data missing";
+  if (sok.empty()) FAIL() << "tests/data missing";
   auto a = sokudo::test::load_archive(sok);
   const auto secs = a.sections_of_type(uint32_t(sokudo::sok::MeshSection::kMeshPages));
   ASSERT_EQ(secs.size(), 1u);

@@ -68,11 +68,11 @@ TEST(PlayerMip, IsSeamlessBetweenVoxelsAndAcrossBrickBorders) {
 }
 
 TEST(PlayerMip, MatchesRealNiftiVolume) {
-  const std::string nii = sokudo::test::shared_data("volumes/itk_KmeansTest_T1.nii.gz");
-  if (nii.empty() || !sokudo::test::file_exists(nii)) GTEST_SKIP() << "../shared/data missing";
+  const std::string nii = sokudo::test::test_data("volumes/itk_KmeansTest_T1.nii.gz");
+  if (nii.empty() || !sokudo::test::file_exists(nii)) FAIL() << "tests/data missing";
   TempDir d;
   auto r = sokudo::test::run_sokudo({"volume", nii, "-o", d.file("k.sok"), "-q"});
-  if (r.exit_code != 0) GTEST_SKIP() << "the NIfTI reader cannot convert it yet: " << r.err;
+  ASSERT_EQ(r.exit_code, 0) << "the real NIfTI volume did not convert: " << r.err;
   r = images({"nifti-raw", nii, d.file("k.f32")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   int x, y, z;
@@ -233,7 +233,7 @@ TEST(PlayerCli, RejectsBadArgumentsAndMissingArchives) {
   sokudo::test::write_file(d.file("bad.lut"), "1 0 0\n", 6);
   const std::string sok = make_archive(d, "smooth", 64, 32, 32);
   r = play({"--headless", sok, "--lut", d.file("bad.lut")});
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2) << r.err;  // a bad --lut file is a bad input
   EXPECT_NE(r.err.find("bad.lut:1"), std::string::npos) << r.err;
 }
 

@@ -29,7 +29,7 @@ bool have_xvfb() { return sokudo::test::run_command("command -v Xvfb && command 
 }  // namespace
 
 TEST(PlayerWindow, RendersIntoAWindowUnderXvfb) {
-  if (!have_xvfb()) GTEST_SKIP() << "Xvfb or ImageMagick import missing";
+  ASSERT_TRUE(have_xvfb()) << "Xvfb or ImageMagick import missing: run scripts/setup";
   TempDir d;
   auto r = sokudo::test::run_python("player_images.py", {"volume", "smooth", "128", "64", "64", d.file("v.raw")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -43,7 +43,7 @@ TEST(PlayerWindow, RendersIntoAWindowUnderXvfb) {
 }
 
 TEST(PlayerWindow, DrawsMeshletsIntoAWindowUnderXvfb) {
-  if (!have_xvfb()) GTEST_SKIP() << "Xvfb or ImageMagick import missing";
+  ASSERT_TRUE(have_xvfb()) << "Xvfb or ImageMagick import missing: run scripts/setup";
   TempDir d;
   auto r = sokudo::test::run_python("mesh_scene.py", {"sphere", "0", "0", "0", "10", d.file("s.obj")});
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -75,8 +75,8 @@ RunResult run_python(const std::string& script, const std::vector<std::string>& 
   return run_command(cmd);
 }
 
-std::string shared_data(const std::string& relative) {
-  const std::string root = env_or("SOKUDO_SHARED_DATA", SOKUDO_DEFAULT_SHARED_DATA);
+std::string test_data(const std::string& relative) {
+  const std::string root = env_or("SOKUDO_TEST_DATA", SOKUDO_DEFAULT_TEST_DATA);
   if (root.empty()) return "";
   const std::string p = root + "/" + relative;
   return file_exists(p) ? p : "";

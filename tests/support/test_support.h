@@ -33,8 +33,9 @@ RunResult run_sokudo(const std::vector<std::string>& args);
 RunResult run_python(const std::string& script, const std::vector<std::string>& args);
 std::string shell_quote(const std::string& s);
 
-// $SOKUDO_SHARED_DATA/<relative>, or "" when the folder is missing (callers GTEST_SKIP).
-std::string shared_data(const std::string& relative);
+// $SOKUDO_TEST_DATA/<relative> (tests/data, the real third-party files that travel with the
+// repository), or "" when the file is missing: callers fail the test, never skip it.
+std::string test_data(const std::string& relative);
 std::string env_or(const char* name, const std::string& fallback);
 // The sokudo binary under test.
 std::string sokudo_bin();

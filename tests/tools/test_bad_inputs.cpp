@@ -30,11 +30,12 @@ bool sanitized() { return false; }
 bool sanitized() { return false; }
 #endif
 
-// Checks the rule for a run that must fail: exit 1 (usage) or 2 (input), `needle` (and the
-// input's name when given) in stderr, no output and no temporary in `dir`.
+// Checks the rule for a run that must fail: exactly the documented exit code (2: the input could
+// not be read; 1: the command line), `needle` (and the input's name when given) in stderr, no
+// output and no temporary in `dir`. A sanitizer finding exits 86 and fails here.
 void expect_refused(const test::RunResult& r, const std::string& dir, const std::string& name, const std::string& needle,
-                    const std::string& what) {
-  EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << what << ": exit " << r.exit_code << "\n" << r.err;
+                    const std::string& what, int code = 2) {
+  EXPECT_EQ(r.exit_code, code) << what << "\n" << r.err;
   if (!name.empty()) EXPECT_NE(r.err.find(name), std::string::npos) << what << ": stderr does not name " << name << "\n" << r.err;
   if (!needle.empty()) EXPECT_NE(r.err.find(needle), std::string::npos) << what << ": expected '" << needle << "'\n" << r.err;
   for (const auto& n : test::list_dir(dir)) {
@@ -72,10 +73,11 @@ const std::map<std::string, std::string>& hostile() {
 TEST(BadInputs, RawDimsZeroIsRefused) {
   TempDir d;
   test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
+  // A raw file's header is its command line: a zero extent is a bad argument (exit 1).
   expect_refused(volume({d.file("in.raw"), "--dims", "0,4,4", "--dtype", "u8"}, d.file("a.sok")), d.path(), "in.raw",
-                 "zero", "dims 0");
+                 "zero", "dims 0", 1);
   expect_refused(volume({d.file("in.raw"), "--dims", "4,4,1,0", "--dtype", "u8"}, d.file("a.sok")), d.path(), "in.raw",
-                 "zero", "t 0");
+                 "zero", "t 0", 1);
 }
 
 TEST(BadInputs, RawDimsNegativeOrMalformedAreUsageErrors) {
@@ -104,14 +106,17 @@ TEST(BadInputs, RawDimsBeyond64BitsAreUsageErrorsNotCrashes) {
 TEST(BadInputs, RawDimsTimesElementSizeOverflowing64BitsAreRefused) {
   TempDir d;
   test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
-  const char* cases[][2] = {{"4294967296,4294967296,2", "u8"},
-                            {"18446744073709551615,1,1", "u16"},
-                            {"4294967296,4294967296,1", "f64"},
-                            {"2097152,2097152,2097152,8", "u8"},
-                            {"1,1,1,4294967296", "u8"}};
+  // Sizes past 64 bits are out of range for the file (2); 2^32 time steps exceed what --dims
+  // may say (1).
+  struct Case { const char* dims; const char* dtype; int code; };
+  const Case cases[] = {{"4294967296,4294967296,2", "u8", 2},
+                        {"18446744073709551615,1,1", "u16", 2},
+                        {"4294967296,4294967296,1", "f64", 2},
+                        {"2097152,2097152,2097152,8", "u8", 2},
+                        {"1,1,1,4294967296", "u8", 1}};
   for (const auto& c : cases) {
-    auto r = volume({d.file("in.raw"), "--dims", c[0], "--dtype", c[1]}, d.file("a.sok"));
-    expect_refused(r, d.path(), "in.raw", "", std::string(c[0]) + " " + c[1]);
+    auto r = volume({d.file("in.raw"), "--dims", c.dims, "--dtype", c.dtype}, d.file("a.sok"));
+    expect_refused(r, d.path(), "in.raw", "", std::string(c.dims) + " " + c.dtype, c.code);
   }
 }
 
@@ -272,14 +277,14 @@ TEST(BadInputs, TruncatedInputsAtManyOffsetsNeverCrashOrPublishPartially) {
 TEST(BadInputs, DamagedArchiveGivenToInfoAndExtractIsRefused) {
   TempDir d;
   test::write_file(d.file("fake.sok"), "\x89SOK\r\n\x1a\n garbage that is not an archive", 40);
-  for (const char* cmd : {"info", "verify"}) {
+  // info cannot read it (2); verify reports it as damage (3).
+  for (auto [cmd, code] : {std::pair<const char*, int>{"info", 2}, {"verify", 3}}) {
     auto r = test::run_sokudo({cmd, d.file("fake.sok")});
-    EXPECT_TRUE(r.exit_code == 2 || r.exit_code == 3) << cmd << ": " << r.exit_code << " " << r.err;
+    EXPECT_EQ(r.exit_code, code) << cmd << ": " << r.err;
     EXPECT_NE(r.err.find("fake.sok"), std::string::npos) << r.err;
   }
   auto r = test::run_sokudo({"extract", d.file("fake.sok"), "-o", d.file("out.raw")});
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_LT(r.exit_code, 128);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_FALSE(test::file_exists(d.file("out.raw")));
 }
 

@@ -144,8 +144,8 @@ void check_meshlet_bounds(const std::string& archive) {
 class RealMesh : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
-  const std::string src = test::shared_data(std::string("meshes/") + GetParam());
-  if (src.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string src = test::test_data(std::string("meshes/") + GetParam());
+  if (src.empty()) FAIL() << "tests/data/meshes missing";
   TempDir d;
   auto r = test::run_sokudo({"mesh", src, "-o", d.file("a.sok")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -166,7 +166,7 @@ TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
   EXPECT_EQ(j["position_error_bound"].get<double>(), 0.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, RealMesh, ::testing::ValuesIn(kReal), [](const auto& p) {
+INSTANTIATE_TEST_SUITE_P(TestData, RealMesh, ::testing::ValuesIn(kReal), [](const auto& p) {
   std::string n = p.param;
   for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
   return n;
@@ -312,8 +312,8 @@ TEST(MeshConvert, QuantizedPositionsStayWithinTheRecordedBound) {
 }
 
 TEST(MeshConvert, LimitsAreRespectedAtTheExtremes) {
-  const std::string bunny = test::shared_data("meshes/glmark2_bunny.obj");
-  if (bunny.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string bunny = test::test_data("meshes/glmark2_bunny.obj");
+  if (bunny.empty()) FAIL() << "tests/data/meshes missing";
   TempDir d;
   for (const auto& [v, t] : {std::pair<const char*, const char*>{"256", "256"}, {"3", "1"}, {"255", "125"}, {"32", "64"}}) {
     auto r = test::run_sokudo({"mesh", bunny, "-o", d.file("a.sok"), "-q", "--max-vertices", v, "--max-triangles", t});
@@ -330,9 +330,9 @@ TEST(MeshConvert, LimitsAreRespectedAtTheExtremes) {
 }
 
 TEST(MeshConvert, SeveralInputsArePartsAndAppendKeepsVolumes) {
-  const std::string gear = test::shared_data("meshes/gearwheel.bin.stl");
-  const std::string two = test::shared_data("meshes/edgecases/assimp_STL_triangle_with_two_solids.stl");
-  if (gear.empty() || two.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string gear = test::test_data("meshes/gearwheel.bin.stl");
+  const std::string two = test::test_data("meshes/edgecases/assimp_STL_triangle_with_two_solids.stl");
+  if (gear.empty() || two.empty()) FAIL() << "tests/data/meshes missing";
   TempDir d;
   std::vector<unsigned char> vox(40 * 30 * 20);
   for (size_t i = 0; i < vox.size(); ++i) vox[i] = static_cast<unsigned char>(i * 7);
@@ -404,8 +404,9 @@ TEST(MeshConvert, WeldsWithinToleranceAndCountsDegenerates) {
 
 TEST(MeshConvert, BadInputFailsWithAClearMessage) {
   TempDir d;
-  const std::string bad = test::shared_data("meshes/edgecases/assimp_invalid_malformed.obj");
-  if (!bad.empty()) {
+  const std::string bad = test::test_data("meshes/edgecases/assimp_invalid_malformed.obj");
+  ASSERT_FALSE(bad.empty()) << "tests/data/meshes/edgecases is missing";
+  {
     auto r = test::run_sokudo({"mesh", bad, "-o", d.file("a.sok")});
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("assimp_invalid_malformed.obj:23: vertex index 12 out of range (8 vertices defined so far)"), std::string::npos) << r.err;
@@ -424,8 +425,8 @@ TEST(MeshConvert, BadInputFailsWithAClearMessage) {
 }
 
 TEST(MeshConvert, VerifyFindsDamagedPagesAndTables) {
-  const std::string bunny = test::shared_data("meshes/glmark2_bunny.obj");
-  if (bunny.empty()) GTEST_SKIP() << "../shared/data/meshes missing";
+  const std::string bunny = test::test_data("meshes/glmark2_bunny.obj");
+  if (bunny.empty()) FAIL() << "tests/data/meshes missing";
   TempDir d;
   ASSERT_EQ(test::run_sokudo({"mesh", bunny, "-o", d.file("a.sok"), "-q", "--codec", "none"}).exit_code, 0);
   auto bytes = test::read_file(d.file("a.sok"));

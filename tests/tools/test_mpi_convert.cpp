@@ -18,7 +18,7 @@ namespace {
 std::string mpirun() { return test::env_or("SOKUDO_MPIRUN", SOKUDO_MPIRUN); }
 
 #define SKIP_WITHOUT_MPI()                                                                  \
-  if (mpirun().empty()) GTEST_SKIP() << "no MPI in this build or no mpirun: split conversion not tested"
+  if (mpirun().empty()) FAIL() << "no MPI in this build or no mpirun (libopenmpi-dev, openmpi-bin: run scripts/setup)"
 
 // Open MPI 4.1 (Debian 12) leaks in MPI_Init / MPI_Finalize, mostly inside MCA plugins it has
 // unloaded by exit, so LeakSanitizer cannot name them for a suppression: in sanitizer builds the
@@ -128,7 +128,7 @@ TEST(MpiConvert, AFailingRankFailsTheJobAndPublishesNothing) {
   for (const char* rank : {"1", "0", "2"}) {
     auto r = run_mpi(3, {"volume", d.file("in.raw"), "--dims", "257,131,300", "--dtype", "u16", "-o", d.file("a.sok"), "-q"},
                      std::string("SOKUDO_TEST_FAIL_RANK=") + rank);
-    EXPECT_NE(r.exit_code, 0) << "rank " << rank;
+    EXPECT_EQ(r.exit_code, 4) << "rank " << rank << ": " << r.err;  // an injected write failure
     EXPECT_NE(r.err.find("SOKUDO_TEST_FAIL_RANK"), std::string::npos) << r.err;
     EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"in.raw"}) << "rank " << rank;
   }
