@@ -21,6 +21,7 @@ add_library(sokudo_formats STATIC
   volume_reader_registry.cpp
   raw_reader.cpp
   hdf5_reader.cpp
+  hdf5_chunks.cpp
   nifti_reader.cpp
   tiff_reader.cpp
   nifti_writer.cpp
@@ -29,7 +30,7 @@ target_include_directories(sokudo_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_formats
   PUBLIC Threads::Threads
   PRIVATE sokudo_warnings sokudo_sanitize zstd::libzstd_shared PkgConfig::XXHASH
-          hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB)
+          hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb)
 target_link_libraries(sokudo_formats PUBLIC sokudo_sanitize)
 
 # OpenVDB costs ~9 s and ~450 MB per translation unit: its files live in their own library.

@@ -26,10 +26,12 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <thread>
 #include <utility>
 
+#include "formats/hdf5_chunks.h"
 #include "formats/volume_readers_builtin.h"
 
 namespace sokudo {
@@ -338,6 +340,11 @@ class Hdf5Reader final : public VolumeReader {
     assert(t < info_.timesteps && z0 + nz <= info_.dims[2]);
     silence_hdf5();
     if (nz == 0) return Status::ok();
+    if (direct_) {
+      SOKUDO_TRY(direct_->read_slab(dset_.get(), t, z0, nz, dst, path_ + ": dataset " + dataset_));
+      bytes_read_ += nz * info_.dims[1] * info_.dims[0] * elem_size_;
+      return Status::ok();
+    }
     H5Id fspace(H5Dget_space(dset_.get()), H5Sclose);
     hsize_t start[4] = {}, count[4] = {};
     int a = 0;
@@ -375,6 +382,7 @@ class Hdf5Reader final : public VolumeReader {
   size_t elem_size_ = 1;
   uint64_t bytes_read_ = 0;
   uint64_t cache_bytes_ = 0;
+  std::unique_ptr<Hdf5DirectChunks> direct_;  // null: every slab through H5Dread
 };
 
 // The dataset to read: the one asked for, else /exchange/data, else MINC2's image, else the only
@@ -519,6 +527,26 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
 
 namespace {
 
+// Chooses the direct chunk path (formats/hdf5_chunks.h) where it can decode every filter, unless
+// SOKUDO_HDF5_READ=h5dread asks for libhdf5's own reads; returns what the summary says of it.
+std::string direct_read_path(Hdf5Reader& r, hid_t dcpl, bool big_endian) {
+  const char* env = std::getenv("SOKUDO_HDF5_READ");
+  if (env && std::strcmp(env, "h5dread") == 0) return "; read with H5Dread (SOKUDO_HDF5_READ=h5dread)";
+  Hdf5ChunkLayout L;
+  L.rank = r.rank_;
+  for (int i = 0; i < r.rank_; ++i) L.chunk[i] = r.chunk_[i];
+  L.dims[r.rank_ - 1] = r.info_.dims[0];
+  L.dims[r.rank_ - 2] = r.info_.dims[1];
+  L.dims[r.rank_ - 3] = r.info_.dims[2];
+  if (r.rank_ == 4) L.dims[0] = r.info_.timesteps;
+  L.elem_size = r.elem_size_;
+  L.big_endian = big_endian;
+  std::string why_not;
+  r.direct_ = Hdf5DirectChunks::make(r.dset_.get(), dcpl, r.memtype_, L, why_not);
+  H5Eclear2(H5E_DEFAULT);
+  return r.direct_ ? "; chunks decoded in parallel" : "; read with H5Dread (" + why_not + ")";
+}
+
 Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, const ReaderOptions& options) {
   silence_hdf5();
   auto r = std::make_unique<Hdf5Reader>();
@@ -596,6 +624,7 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
     layout += rank == 4 ? " (x,y,z,t)" : " (x,y,z)";
     const std::string filters = filter_list(dcpl.get(), unavailable, where);
     if (!filters.empty()) layout += ", " + filters;
+    if (unavailable.is_ok()) layout += direct_read_path(*r, dcpl.get(), et->big_endian);
   } else if (dcpl.valid() && H5Pget_layout(dcpl.get()) == H5D_COMPACT) {
     layout = "compact";
   }

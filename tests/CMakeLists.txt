@@ -45,6 +45,7 @@ endfunction()
 
 sokudo_add_test(test_formats_archive SOURCES formats/test_archive.cpp LIBS sokudo_tools)
 sokudo_add_test(test_formats_hdf5_reader SOURCES formats/test_hdf5_reader.cpp)
+sokudo_add_test(test_formats_hdf5_chunks SOURCES formats/test_hdf5_chunks.cpp)
 sokudo_add_test(test_formats_tiff_reader SOURCES formats/test_tiff_reader.cpp)
 sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)

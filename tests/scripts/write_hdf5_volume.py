@@ -7,6 +7,8 @@
       [--chunks 16,32,32] [--gzip 1] [--shuffle] [--szip] [--ref REF.raw] [--seed N]
       [--extra PATH:SHAPE:DTYPE ...] [--compound PATH] [--string PATH] [--no-main]
       [--raw-shape 2,1024,1024,1024 (a huge chunked dataset, never written)]
+      [--fletcher32] [--userblock 512] [--fill V --sparse (only every third chunk written:
+       the rest unallocated, read as the fill value)]
 """
 import argparse
 
@@ -30,8 +32,13 @@ def volume(shape, dtype, seed):
     return a
 
 
-def create(f, path, data=None, shape=None, dtype=None, chunks=None, gzip=None, shuffle=False, szip=False):
+def create(f, path, data=None, shape=None, dtype=None, chunks=None, gzip=None, shuffle=False, szip=False,
+           fletcher32=False, fill=None):
     kw = {}
+    if fletcher32:
+        kw["fletcher32"] = True
+    if fill is not None:
+        kw["fillvalue"] = fill
     if chunks:
         kw["chunks"] = chunks
     if gzip is not None:
@@ -44,6 +51,21 @@ def create(f, path, data=None, shape=None, dtype=None, chunks=None, gzip=None, s
     if data is not None:
         return f.create_dataset(path, data=data, **kw)
     return f.create_dataset(path, shape=shape, dtype=dtype, **kw)
+
+
+def write_sparse(f, a, data, chunks):
+    """Writes only every third chunk (in C order of chunk coordinates); the reference (data,
+    modified in place) holds the fill value everywhere else, as HDF5 reads unallocated chunks."""
+    d = create(f, a.dataset, shape=data.shape, dtype=data.dtype, chunks=chunks, gzip=a.gzip, shuffle=a.shuffle,
+               fletcher32=a.fletcher32, fill=a.fill)
+    grid = [range(0, n, c) for n, c in zip(data.shape, chunks)]
+    fill = np.array(a.fill if a.fill is not None else 0).astype(data.dtype)
+    for i, origin in enumerate(np.ndindex(*[len(g) for g in grid])):
+        sl = tuple(slice(o * c, min(n, (o + 1) * c)) for o, c, n in zip(origin, chunks, data.shape))
+        if i % 3 == 0:
+            d[sl] = data[sl]
+        else:
+            data[sl] = fill
 
 
 def main():
@@ -63,16 +85,25 @@ def main():
     p.add_argument("--string", action="append", default=[])
     p.add_argument("--no-main", action="store_true")
     p.add_argument("--unwritten", action="store_true", help="create the main dataset without writing data")
+    p.add_argument("--fletcher32", action="store_true")
+    p.add_argument("--userblock", type=int, default=0)
+    p.add_argument("--fill", type=float)
+    p.add_argument("--sparse", action="store_true")
+    p.add_argument("--print-chunk", type=int, help="print 'offset size' of the main dataset's stored chunk N")
     a = p.parse_args()
     chunks = tuple(int(c) for c in a.chunks.split(",")) if a.chunks else None
-    with h5py.File(a.out, "w") as f:
+    with h5py.File(a.out, "w", userblock_size=a.userblock) as f:
         if not a.no_main:
             shape = tuple(int(s) for s in a.shape.split(","))
             if a.unwritten:
                 create(f, a.dataset, shape=shape, dtype=a.dtype, chunks=chunks, gzip=a.gzip)
             else:
                 data = volume(shape, a.dtype, a.seed)
-                create(f, a.dataset, data=data, chunks=chunks, gzip=a.gzip, shuffle=a.shuffle, szip=a.szip)
+                if a.sparse:
+                    write_sparse(f, a, data, chunks)
+                else:
+                    create(f, a.dataset, data=data, chunks=chunks, gzip=a.gzip, shuffle=a.shuffle, szip=a.szip,
+                           fletcher32=a.fletcher32, fill=a.fill)
                 if a.ref:
                     data.astype(data.dtype.newbyteorder("=")).tofile(a.ref)
         for i, e in enumerate(a.extra):
@@ -84,6 +115,10 @@ def main():
             f.create_dataset(path, data=np.zeros((4, 5, 6), dtype=ct))
         for path in a.string:
             f.create_dataset(path, data=np.array([[[b"ab"] * 3] * 3] * 3, dtype="S2"))
+    if a.print_chunk is not None:
+        with h5py.File(a.out, "r") as f:
+            info = f[a.dataset].id.get_chunk_info(a.print_chunk)
+            print(info.byte_offset, info.size)
 
 
 if __name__ == "__main__":
