@@ -100,27 +100,48 @@ Status ArchiveWriter::write_fully(uint64_t offset, const void* data, size_t size
   return Status::ok();
 }
 
+// Appends go through one buffer written in large sequential writes (kWriteBuffer), so a
+// conversion makes a few hundred syscalls, not two per brick. Anything that writes elsewhere
+// (write_at, reserve_payload, publish) flushes first; a write error surfaces at the flush.
+Status ArchiveWriter::append(const void* data, size_t size) {
+  if (tail_.empty()) tail_.reserve(kWriteBuffer);
+  const auto* p = static_cast<const unsigned char*>(data);
+  while (size > 0) {
+    const size_t n = std::min(size, kWriteBuffer - tail_.size());
+    tail_.insert(tail_.end(), p, p + n);
+    end_ += n;
+    p += n;
+    size -= n;
+    if (tail_.size() == kWriteBuffer) SOKUDO_TRY(flush());
+  }
+  return Status::ok();
+}
+
+Status ArchiveWriter::flush() {
+  if (tail_.empty()) return Status::ok();
+  const uint64_t at = end_ - tail_.size();
+  const Status s = write_fully(at, tail_.data(), tail_.size());
+  tail_.clear();
+  return s;
+}
+
 Status ArchiveWriter::pad_to(uint64_t alignment) {
   const uint64_t target = align_up(end_, alignment);
   static const unsigned char zeros[4096] = {};
-  while (end_ < target) {
-    const size_t n = size_t(std::min<uint64_t>(target - end_, sizeof zeros));
-    SOKUDO_TRY(write_fully(end_, zeros, n));
-    end_ += n;
-  }
+  while (end_ < target) SOKUDO_TRY(append(zeros, size_t(std::min<uint64_t>(target - end_, sizeof zeros))));
   return Status::ok();
 }
 
 Result<uint64_t> ArchiveWriter::append_payload(const void* data, size_t size) {
   SOKUDO_TRY(pad_to(sok::kPayloadAlignment));
   const uint64_t offset = end_;
-  SOKUDO_TRY(write_fully(offset, data, size));
-  end_ += size;
+  SOKUDO_TRY(append(data, size));
   return offset;
 }
 
 Result<uint64_t> ArchiveWriter::reserve_payload(uint64_t size) {
   SOKUDO_TRY(pad_to(sok::kPayloadAlignment));
+  SOKUDO_TRY(flush());
   const uint64_t offset = end_;
   end_ += size;
   return offset;
@@ -128,6 +149,7 @@ Result<uint64_t> ArchiveWriter::reserve_payload(uint64_t size) {
 
 Status ArchiveWriter::write_at(uint64_t offset, const void* data, size_t size) {
   assert(offset + size <= end_);
+  SOKUDO_TRY(flush());
   return write_fully(offset, data, size);
 }
 
@@ -163,8 +185,7 @@ Result<uint32_t> ArchiveWriter::add_section(uint32_t type, const void* data, uin
   s.count = count;
   s.stride = stride;
   s.checksum = checksum64(data, size_t(s.size));
-  SOKUDO_TRY(write_fully(end_, data, size_t(s.size)));
-  end_ += s.size;
+  SOKUDO_TRY(append(data, size_t(s.size)));
   sections_.push_back(s);
   ++obj.section_count;
   return uint32_t(sections_.size() - 1);
@@ -192,8 +213,8 @@ Status ArchiveWriter::publish() {
   h.toc_checksum = checksum64(toc.data(), toc.size());
   h.object_count = uint32_t(objects_.size());
   h.section_count = uint32_t(sections_.size());
-  SOKUDO_TRY(write_fully(end_, toc.data(), toc.size()));
-  end_ += toc.size();
+  SOKUDO_TRY(append(toc.data(), toc.size()));
+  SOKUDO_TRY(flush());
   h.file_size = end_;
   h.header_checksum = 0;
   h.header_checksum = checksum64(&h, sizeof h);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "formats/archive_format.h"
+#include "formats/huge_pages.h"
 #include "formats/status.h"
 
 namespace sokudo {
@@ -54,12 +55,16 @@ class ArchiveWriter {
 
  private:
   ArchiveWriter() = default;
+  static constexpr size_t kWriteBuffer = size_t(8) << 20;
   Status write_fully(uint64_t offset, const void* data, size_t size);
+  Status append(const void* data, size_t size);  // buffered, at end_
+  Status flush();                                 // writes the buffered tail
   Status pad_to(uint64_t alignment);
 
   std::string destination_, temp_path_;
   int fd_ = -1;
-  uint64_t end_ = 0;  // bytes in the file so far
+  uint64_t end_ = 0;                // bytes in the file so far, the buffered tail included
+  PageBuffer tail_;                  // the last tail_.size() bytes before end_, not yet written
   bool published_ = false;
   uint64_t compat_flags_ = 0;
   std::vector<sok::ObjectRecord> objects_;

@@ -12,6 +12,7 @@
 // TIFFReadEncodedStrip, TIFFReadEncodedTile, TIFFSetSubDirectory).
 #include <glob.h>
 #include <sys/stat.h>
+#include <tbb/parallel_for.h>
 #include <tiffio.h>
 
 #include <algorithm>
@@ -196,10 +197,20 @@ class TiffReader final : public VolumeReader {
     assert(t == 0 && z0 + nz <= info_.dims[2]);
     (void)t;
     const uint64_t slice = info_.dims[0] * info_.dims[1] * dtype_size(info_.dtype);
-    for (uint64_t z = z0; z < z0 + nz; ++z) {
-      SOKUDO_TRY(read_slice(z, static_cast<unsigned char*>(dst) + (z - z0) * slice));
-      bytes_read_ += slice;
+    auto* out = static_cast<unsigned char*>(dst);
+    if (multipage_) {  // one handle, one directory at a time
+      for (uint64_t z = z0; z < z0 + nz; ++z) {
+        SOKUDO_TRY(read_slice(z, out + (z - z0) * slice));
+        bytes_read_ += slice;
+      }
+      return Status::ok();
     }
+    // A stack: every slice is its own file with its own libtiff handle, decoded in parallel; the
+    // error reported is the first slice's that failed, whatever the thread count.
+    std::vector<Status> status(static_cast<size_t>(nz));
+    tbb::parallel_for(uint64_t(0), nz, [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * slice); });
+    for (const Status& s : status) SOKUDO_TRY(s);
+    bytes_read_ += nz * slice;
     return Status::ok();
   }
 
@@ -249,17 +260,17 @@ class TiffReader final : public VolumeReader {
                                              " is larger than the " + std::to_string(w) + "x" + std::to_string(h) +
                                              " image it tiles");
       }
-      tile_.resize(size_t(tile_bytes));
+      std::vector<unsigned char> tile_buf(static_cast<size_t>(tile_bytes));  // per call: slices decode in parallel
       for (uint32_t ty = 0; ty < h; ty += th) {
         for (uint32_t tx = 0; tx < w; tx += tw) {
           const uint32_t tile = TIFFComputeTile(tif, tx, ty, 0, 0);
-          if (TIFFReadEncodedTile(tif, tile, tile_.data(), tmsize_t(tile_bytes)) < 0) {
+          if (TIFFReadEncodedTile(tif, tile, tile_buf.data(), tmsize_t(tile_bytes)) < 0) {
             return error(ErrorCode::kFormat, where(z) + ": tile at x " + std::to_string(tx) + ", y " + std::to_string(ty) +
                                                  " cannot be decoded: " + msgs.text());
           }
           const uint64_t cols = std::min<uint64_t>(tw, w - tx), rows = std::min<uint64_t>(th, h - ty);
           for (uint64_t r = 0; r < rows; ++r) {
-            std::memcpy(dst + ((ty + r) * w + tx) * es, tile_.data() + r * tw * es, size_t(cols * es));
+            std::memcpy(dst + ((ty + r) * w + tx) * es, tile_buf.data() + r * tw * es, size_t(cols * es));
           }
         }
       }
@@ -297,7 +308,6 @@ class TiffReader final : public VolumeReader {
   std::vector<uint64_t> pages_;  // directory offsets of the pages
   SliceFormat format_;
   VolumeInfo info_;
-  std::vector<unsigned char> tile_;
   uint64_t bytes_read_ = 0;
 };
 

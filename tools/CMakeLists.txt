@@ -2,6 +2,9 @@
 # Vulkan or GLFW, so it builds and runs on cluster nodes without a GPU stack.
 add_library(sokudo_tools STATIC
   value_mapping.cpp
+  value_table.cpp
+  value_mapper.cpp
+  stage_times.cpp
   value_histogram.cpp
   brick_classifier.cpp
   lod_pyramid.cpp
@@ -17,6 +20,8 @@ add_library(sokudo_tools STATIC
   mesh_converter.cpp
   progress.cpp
 )
+# The per-voxel kernels: -O3 lets GCC vectorise their compare-and-count and min/max loops.
+set_source_files_properties(value_mapping.cpp value_table.cpp brick_classifier.cpp lod_pyramid.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release,RelWithDebInfo>:-O3>")
 target_include_directories(sokudo_tools PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_tools PUBLIC sokudo_formats TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings meshoptimizer::meshoptimizer)
 

@@ -7,6 +7,8 @@
 #include <limits>
 #include <type_traits>
 
+#include "formats/target_clones.h"
+
 namespace sokudo {
 
 void cut_brick(const LayerView& L, uint64_t bx, uint64_t by, void* dst, uint16_t extent[3]) {
@@ -40,6 +42,85 @@ void cut_brick(const LayerView& L, uint64_t bx, uint64_t by, void* dst, uint16_t
 
 namespace {
 
+// The stored values s in [lo, hi] whose physical value p(s) = s * scale + offset lies in the
+// band, as an interval [a, b] (false when there is none). p is monotonic in s (rounding keeps it
+// so), hence so are the one-sided tests p(s) >= band.lo and p(s) <= band.hi, and each boundary
+// is found exactly by bisection: no per-voxel floating point in the count that follows.
+template <typename T>
+bool band_interval(T lo, T hi, double scale, double offset, const EmptyBand& band, T& a, T& b) {
+  const auto p = [&](T v) { return double(v) * scale + offset; };
+  const auto above_lo = [&](T v) { return p(v) >= band.lo; };
+  const auto below_hi = [&](T v) { return p(v) <= band.hi; };
+  // First s in [from, to] where a false..true predicate turns true (to + 1 if never). 128 bits:
+  // to + 1 and lo - 1 exist for every 64-bit T.
+  using Wide = __int128;
+  auto first_true = [&](auto pred, Wide from, Wide to) {
+    Wide end = to + 1;
+    while (from < end) {
+      const Wide mid = from + (end - from) / 2;
+      if (pred(T(mid))) end = mid;
+      else from = mid + 1;
+    }
+    return from;
+  };
+  const auto not_ = [](auto f) { return [f](T v) { return !f(v); }; };
+  Wide first, last;  // in band: first <= s <= last
+  if (scale > 0) {
+    first = first_true(above_lo, Wide(lo), Wide(hi));
+    last = first_true(not_(below_hi), Wide(lo), Wide(hi)) - 1;
+  } else if (scale < 0) {
+    first = first_true(below_hi, Wide(lo), Wide(hi));
+    last = first_true(not_(above_lo), Wide(lo), Wide(hi)) - 1;
+  } else {
+    if (!(above_lo(lo) && below_hi(lo))) return false;
+    first = Wide(lo), last = Wide(hi);
+  }
+  if (first > Wide(hi) || last < Wide(lo) || first > last) return false;
+  a = T(first);
+  b = T(last);
+  return true;
+}
+
+// Min, max and sum over the brick's extent, in the native type. Row sums in integers are exact
+// (64 values: 32 bits hold them for 8- and 16-bit types, the lanes the compiler vectorises; else
+// 64), then accumulated in double in row order.
+// Results go through locals: references could alias v and keep the loop from vectorising.
+template <typename T>
+SOKUDO_TARGET_CLONES void integer_stats(const T* v, const uint16_t ext[3], T& lo_out, T& hi_out, double& sum_out) {
+  T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+  double sum = 0;
+  using Wide = std::conditional_t<std::is_signed_v<T>, int64_t, uint64_t>;
+  using Narrow = std::conditional_t<std::is_signed_v<T>, int32_t, uint32_t>;
+  using Acc = std::conditional_t<sizeof(T) <= 2, Narrow, Wide>;
+  for (uint32_t z = 0; z < ext[2]; ++z)
+    for (uint32_t y = 0; y < ext[1]; ++y) {
+      const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
+      Acc rs = 0;
+      for (uint32_t x = 0; x < ext[0]; ++x) {
+        lo = std::min(lo, row[x]);
+        hi = std::max(hi, row[x]);
+        if constexpr (sizeof(T) < 8) rs += Acc(row[x]);
+        else sum += double(row[x]);
+      }
+      if constexpr (sizeof(T) < 8) sum += double(rs);
+    }
+  lo_out = lo;
+  hi_out = hi;
+  sum_out = sum;
+}
+
+// Voxels of the extent outside [a, b].
+template <typename T>
+SOKUDO_TARGET_CLONES uint32_t count_outside(const T* v, const uint16_t ext[3], T a, T b) {
+  uint32_t occ = 0;
+  for (uint32_t z = 0; z < ext[2]; ++z)
+    for (uint32_t y = 0; y < ext[1]; ++y) {
+      const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
+      for (uint32_t x = 0; x < ext[0]; ++x) occ += uint32_t((row[x] < a) | (row[x] > b));
+    }
+  return occ;
+}
+
 // Integer stored types: statistics in the native type, the band test on min and max only
 // (physical = s * scale + offset is monotonic in s), occupied counted against thresholds found
 // exactly in the stored domain.
@@ -50,22 +131,9 @@ BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, dou
   for (size_t i = 1; i < sok::kBrickVoxels; ++i) {
     if (v[i] != v[0]) { constant = false; break; }
   }
-  T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
-  double sum = 0;
-  for (uint32_t z = 0; z < ext[2]; ++z)
-    for (uint32_t y = 0; y < ext[1]; ++y) {
-      const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
-      // Row sums in 64-bit integers are exact (64 values), then accumulated in double.
-      using Acc = std::conditional_t<std::is_signed_v<T>, int64_t, uint64_t>;
-      Acc rs = 0;
-      for (uint32_t x = 0; x < ext[0]; ++x) {
-        lo = std::min(lo, row[x]);
-        hi = std::max(hi, row[x]);
-        if constexpr (sizeof(T) < 8) rs += Acc(row[x]);
-        else sum += double(row[x]);
-      }
-      if constexpr (sizeof(T) < 8) sum += double(rs);
-    }
+  T lo, hi;
+  double sum;
+  integer_stats(v, ext, lo, hi, sum);
   const uint64_t count = uint64_t(ext[0]) * ext[1] * ext[2];
   const double pa = double(lo) * scale + offset, pb = double(hi) * scale + offset;
   st.min = std::min(pa, pb);
@@ -84,13 +152,10 @@ BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, dou
     st.state = sok::BrickState::kEmpty;
     return st;
   } else {
-    uint32_t occ = 0;
-    for (uint32_t z = 0; z < ext[2]; ++z)
-      for (uint32_t y = 0; y < ext[1]; ++y) {
-        const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
-        for (uint32_t x = 0; x < ext[0]; ++x) occ += in_band(row[x]) ? 0u : 1u;
-      }
-    st.occupied = occ;
+    // The stored values in the band form an interval [a, b]: count by integer compares.
+    T a = 0, b = 0;
+    const bool any = band_interval<T>(lo, hi, scale, offset, band, a, b);
+    st.occupied = any ? count_outside(v, ext, a, b) : uint32_t(count);
   }
   if (constant) {
     st.state = sok::BrickState::kConstant;

@@ -78,6 +78,8 @@ int main(int argc, char** argv) {
   v->add_option("--threads", vol.threads, "Worker threads (default: all cores); output is identical for any value");
   v->add_flag("-q,--quiet", vol.quiet, "No progress bar and no summary");
   v->add_option("--summary-json", vol.summary_json, "Also write the summary as JSON to this file");
+  v->add_flag("--profile", vol.profile, "Print the time per stage (read, map, cut, classify, compress, checksum, lod, "
+                                        "write) and which stage bounds the run; also in --summary-json");
 
   InfoCommand info;
   auto* i = app.add_subcommand("info", "Describe an archive");

@@ -2,6 +2,7 @@
 #include <signal.h>
 
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <nlohmann/json.hpp>
 
@@ -111,7 +112,26 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["buffer_bytes_peak"] = s.peak_buffer_bytes;
   j["bytes_read_per_process"] = s.bytes_read_per_process;
   j["seconds"] = s.seconds;
+  j["map_kernel"] = s.map_kernel;
+  nlohmann::ordered_json stages;
+  for (size_t i = 0; i < kStageCount; ++i) stages[stage_name(Stage(i))] = s.stage_seconds[i];
+  j["stage_thread_seconds"] = stages;
+  j["bounded_by"] = stage_name(bounding_stage(s.stage_seconds, unsigned(tbb::this_task_arena::max_concurrency())));
   return j;
+}
+
+// --profile: thread-seconds per stage, their share, and the stage that bounds the run.
+void print_profile(const VolumeConvertSummary& s) {
+  double all = 0;
+  for (double v : s.stage_seconds) all += v;
+  const unsigned threads = unsigned(tbb::this_task_arena::max_concurrency());
+  std::printf("  profile     %.3f s wall, %u worker threads + 1 reader; value mapping: %s kernel\n", s.seconds, threads,
+              s.map_kernel.c_str());
+  for (size_t i = 0; i < kStageCount; ++i) {
+    std::printf("    %-9s %8.3f thread-s  %5.1f%%%s\n", stage_name(Stage(i)), s.stage_seconds[i],
+                all > 0 ? 100 * s.stage_seconds[i] / all : 0.0, i == 0 ? "  (own thread; includes decoding)" : "");
+  }
+  std::printf("    bounded by: %s\n", stage_name(bounding_stage(s.stage_seconds, threads)));
 }
 
 // Converts `groups` (one object each) into the archive `output`. With a process group every
@@ -192,6 +212,7 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
     }
     input_bytes += sum->input_bytes;
     if (root) objects.push_back(summary_json(*sum));
+    if (root && cmd.profile) print_profile(*sum);
     if (talk) {
       print_summary(*sum, groups[i].size() == 1 ? groups[i][0] : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
       if (group) {

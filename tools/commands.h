@@ -46,6 +46,7 @@ struct VolumeCommand {
   bool quiet = false;
   std::string name;
   std::string summary_json;  // write the summary as JSON here
+  bool profile = false;      // print the time per stage and the stage that bounds the run
   // Batch mode: one archive per input in output_dir; part "I/N" of a job array; skip archives
   // that exist and verify.
   std::string output_dir, part;

@@ -7,6 +7,8 @@
 #include <limits>
 #include <cstring>
 
+#include "formats/target_clones.h"
+
 namespace sokudo {
 
 void level_dims(const uint64_t dims0[3], uint32_t level, uint64_t out[3]) {
@@ -51,6 +53,40 @@ inline T to_stored(double v) {
   }
 }
 
+// The interior of one output row: all eight children of each of its first `n` voxels exist and
+// none is NaN. Max and mean are separate loops so each vectorises.
+template <typename T, bool kHalf>
+SOKUDO_TARGET_CLONES void reduce_interior(bool is_max, const T* r00, const T* r01, const T* r10, const T* r11,
+                                          uint64_t n, T* dst) {
+  if (is_max) {
+    for (uint64_t x = 0; x < n; ++x) {
+      const uint64_t i = 2 * x;
+      // Left to right, as std::max({...}) does: the first of equal values (-0 before +0) wins.
+      T m = r00[i];
+      for (T v : {r00[i + 1], r01[i], r01[i + 1], r10[i], r10[i + 1], r11[i], r11[i + 1]}) m = std::max(m, v);
+      dst[x] = m;
+    }
+    return;
+  }
+  for (uint64_t x = 0; x < n; ++x) {
+    const uint64_t i = 2 * x;
+    if constexpr (std::is_integral_v<T> && sizeof(T) <= 4) {
+      // The exact sum in integers (32 bits for 8- and 16-bit types, |sum| < 2^20: lanes the
+      // compiler vectorises; else 64), divided by 8 rounding half to even: the same value as
+      // nearbyint(double sum / 8) (both exact: |sum| < 2^35), without libm.
+      using Acc = std::conditional_t<sizeof(T) <= 2, int32_t, int64_t>;
+      const Acc s = Acc(r00[i]) + Acc(r00[i + 1]) + Acc(r01[i]) + Acc(r01[i + 1]) + Acc(r10[i]) + Acc(r10[i + 1]) +
+                    Acc(r11[i]) + Acc(r11[i + 1]);
+      const Acc floor8 = s >> 3, rem = s & 7;  // arithmetic shift: floor, also for s < 0
+      dst[x] = T(floor8 + Acc((rem > 4) | ((rem == 4) & (floor8 & 1))));
+    } else {
+      const double sum = double(r00[i]) + double(r00[i + 1]) + double(r01[i]) + double(r01[i + 1]) + double(r10[i]) +
+                         double(r10[i + 1]) + double(r11[i]) + double(r11[i + 1]);
+      dst[x] = to_stored<T, kHalf>(sum / 8.0);
+    }
+  }
+}
+
 template <typename T, bool kHalf>
 void reduce_typed(sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, uint32_t nz, T* out) {
   const uint64_t ox = (nx + 1) / 2, oy = (ny + 1) / 2, oz = (nz + 1) / 2;
@@ -70,17 +106,8 @@ void reduce_typed(sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, 
         const T* r01 = r00 + nx;
         const T* r10 = r00 + ny * nx;
         const T* r11 = r10 + nx;
-        for (; x < full_x; ++x) {
-          const uint64_t i = 2 * x;
-          if (is_max) {
-            T m = std::max({r00[i], r00[i + 1], r01[i], r01[i + 1], r10[i], r10[i + 1], r11[i], r11[i + 1]});
-            dst[x] = m;
-          } else {
-            const double sum = double(r00[i]) + double(r00[i + 1]) + double(r01[i]) + double(r01[i + 1]) +
-                               double(r10[i]) + double(r10[i + 1]) + double(r11[i]) + double(r11[i + 1]);
-            dst[x] = to_stored<T, kHalf>(sum / 8.0);
-          }
-        }
+        reduce_interior<T, kHalf>(is_max, r00, r01, r10, r11, full_x, dst);
+        x = full_x;
       }
       for (; x < ox; ++x) {
         double acc = is_max ? -INFINITY : 0.0;

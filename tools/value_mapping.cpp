@@ -4,6 +4,10 @@
 #include <cfloat>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
+
+#include "formats/target_clones.h"
 
 namespace sokudo {
 
@@ -71,24 +75,33 @@ void MappingStats::merge(const MappingStats& o) {
 
 namespace {
 
+// Min and max in the source's own type (integers: a loop the compiler vectorises; floats skip
+// NaN and +-Inf, counted as non-finite), converted to double once.
 template <typename F>
-void range_stats(const F* v, size_t n, MappingStats& st) {
-  double lo = st.any_finite ? st.value_min : INFINITY, hi = st.any_finite ? st.value_max : -INFINITY;
+SOKUDO_TARGET_CLONES void range_stats(const F* v, size_t n, MappingStats& st) {
+  if (n == 0) return;
+  F lo = std::numeric_limits<F>::max(), hi = std::numeric_limits<F>::lowest();
   uint64_t nonfinite = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const double x = double(v[i]);
-    if constexpr (std::is_floating_point_v<F>) {
-      if (!std::isfinite(x)) { ++nonfinite; continue; }
+  bool any = false;
+  if constexpr (std::is_floating_point_v<F>) {
+    for (size_t i = 0; i < n; ++i) {
+      if (!std::isfinite(v[i])) { ++nonfinite; continue; }
+      lo = std::min(lo, v[i]);
+      hi = std::max(hi, v[i]);
+      any = true;
     }
-    lo = std::min(lo, x);
-    hi = std::max(hi, x);
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      lo = std::min(lo, v[i]);
+      hi = std::max(hi, v[i]);
+    }
+    any = true;
   }
   st.nonfinite += nonfinite;
-  if (lo <= hi) {
-    st.value_min = lo;
-    st.value_max = hi;
-    st.any_finite = true;
-  }
+  if (!any) return;
+  st.value_min = st.any_finite ? std::min(st.value_min, double(lo)) : double(lo);
+  st.value_max = st.any_finite ? std::max(st.value_max, double(hi)) : double(hi);
+  st.any_finite = true;
 }
 
 template <typename F>

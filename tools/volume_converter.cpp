@@ -26,8 +26,8 @@ namespace {
 // two buffers.
 class SlabStream {
  public:
-  SlabStream(VolumeReader& r, uint32_t t, uint64_t depth, uint64_t z_begin, uint64_t z_end)
-      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end) {
+  SlabStream(VolumeReader& r, uint32_t t, uint64_t depth, uint64_t z_begin, uint64_t z_end, StageTimes& times)
+      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end), times_(times) {
     const auto& info = r.info();
     const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
     for (auto& b : buf_) b.resize(bytes);
@@ -70,7 +70,11 @@ class SlabStream {
         if (stop_) return;
       }
       const uint64_t z0 = z_begin_ + i * depth_;
-      const Status s = r_.read_slab(t_, z0, std::min(depth_, z_end_ - z0), buf_[i % 2].data());
+      Status s;
+      {
+        StageClock clock(times_, Stage::kRead);
+        s = r_.read_slab(t_, z0, std::min(depth_, z_end_ - z0), buf_[i % 2].data());
+      }
       std::lock_guard<std::mutex> l(m_);
       if (!s.is_ok()) {
         status_ = s;
@@ -89,7 +93,8 @@ class SlabStream {
   VolumeReader& r_;
   uint32_t t_;
   uint64_t depth_, z_begin_, z_end_;
-  std::vector<unsigned char> buf_[2];
+  StageTimes& times_;
+  PageBuffer buf_[2];
   std::thread thread_;
   std::mutex m_;
   std::condition_variable cv_;
@@ -178,6 +183,7 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
     sum_.window = window;
   }
   map_ = ValueMapping::make(info.dtype, info.value_scale, info.value_offset, o_.store, window[0], window[1]);
+  mapper_ = std::make_unique<ValueMapper>(map_);
   switch (o_.empty) {
     case VolumeConvertOptions::Empty::kNone:
       if (info.background) band_ = {true, *info.background, *info.background};
@@ -198,6 +204,7 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   }
   slots_.resize(kBatchBricks);
   pending_.assign(levels_, {});
+  spare_.assign(levels_, {});
   stats_.assign(info.timesteps, {});
   return Status::ok();
 }
@@ -230,8 +237,15 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
       s.raw.resize(sok::kBrickVoxels * es);
       const uint64_t b = first + i;
       sok::BrickEntry e{};
-      cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
-      const BrickStats st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
+      {
+        StageClock clock(times_, Stage::kCut);
+        cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
+      }
+      BrickStats st;
+      {
+        StageClock clock(times_, Stage::kClassify);
+        st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
+      }
       e.state = uint8_t(st.state);
       e.min = st.min;
       e.max = st.max;
@@ -241,12 +255,17 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
       s.fill_sum = st.state == sok::BrickState::kEmpty && level0 ? st.sum_for_fill : 0;
       s.fill_count = st.state == sok::BrickState::kEmpty && level0 ? st.count_for_fill : 0;
       if (st.state == sok::BrickState::kStored) {
-        e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
+        {
+          StageClock clock(times_, Stage::kCompress);
+          e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
+        }
         e.stored_size = uint32_t(s.payload.size());
+        StageClock clock(times_, Stage::kChecksum);
         e.checksum = checksum64(s.payload.data(), s.payload.size());
       }
       s.entry = e;
     });
+    StageClock clock(times_, Stage::kWrite);
     for (size_t i = 0; i < n; ++i) SOKUDO_TRY(sink.take(t, id, first + i, slots_[i]));
   }
   return Status::ok();
@@ -257,6 +276,18 @@ Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t
   SOKUDO_TRY(encode_layer(t, id, data, sink));
   if (id.level + 1 >= levels_) return Status::ok();
   return add_half(t, {id.level + 1, id.layer / 2}, uint32_t(id.layer % 2), data, id, part, sink, exchange);
+}
+
+// The next level's (depth + 1) / 2 slices of a child layer, one output slice per task: each reads
+// only its own pair of input slices, so the result does not depend on the thread count.
+void VolumeEngine::reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out) {
+  const size_t es = dtype_size(map_.stored_dtype);
+  const size_t in_slice = size_t(nx * ny) * es, out_slice = size_t(((nx + 1) / 2) * ((ny + 1) / 2)) * es;
+  tbb::parallel_for(uint32_t(0), (depth + 1) / 2, [&](uint32_t k) {
+    StageClock clock(times_, Stage::kLod);
+    reduce_slices(map_.stored_dtype, o_.lod_filter, static_cast<const unsigned char*>(child) + 2 * size_t(k) * in_slice, nx,
+                  ny, std::min(2u, depth - 2 * k), static_cast<unsigned char*>(out) + size_t(k) * out_slice);
+  });
 }
 
 Status VolumeEngine::add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
@@ -270,19 +301,32 @@ Status VolumeEngine::add_half(uint32_t t, LayerId parent, uint32_t half, const v
   if (owner != part) {
     assert(exchange && owner > part);
     half_.resize(slice * ((cdepth + 1) / 2));
-    reduce_slices(map_.stored_dtype, o_.lod_filter, child_data, cd[0], cd[1], cdepth, half_.data());
+    reduce_layer(child_data, cd[0], cd[1], cdepth, half_.data());
     exchange->send(owner, t, child, half_.data(), half_.size());
     return Status::ok();
   }
   Pending& P = pending_[parent.level][parent.layer];
-  if (P.data.empty()) P.data.resize(slice * sok::kBrickZ);
-  reduce_slices(map_.stored_dtype, o_.lod_filter, child_data, cd[0], cd[1], cdepth,
-                P.data.data() + size_t(half) * (sok::kBrickZ / 2) * slice);
+  if (P.data.empty()) P.data = take_spare(parent.level, slice * sok::kBrickZ);
+  reduce_layer(child_data, cd[0], cd[1], cdepth, P.data.data() + size_t(half) * (sok::kBrickZ / 2) * slice);
   P.children |= 1u << half;
   if (P.children != (S.child_count(parent.level, parent.layer) == 2 ? 3u : 1u)) return Status::ok();
-  std::vector<unsigned char> data = std::move(P.data);
+  PageBuffer data = std::move(P.data);
   pending_[parent.level].erase(parent.layer);
-  return complete(t, parent, data.data(), part, sink, exchange);
+  const Status s = complete(t, parent, data.data(), part, sink, exchange);
+  spare_[parent.level].push_back(std::move(data));
+  return s;
+}
+
+// A layer buffer of `bytes` for `level`, reused when one is spare: fresh pages fault in slowly
+// (BUILD-NOTES: 0.2-0.4 GB/s), and every coarse layer is filled completely before it is read.
+PageBuffer VolumeEngine::take_spare(uint32_t level, size_t bytes) {
+  PageBuffer b;
+  if (!spare_[level].empty()) {
+    b = std::move(spare_[level].back());
+    spare_[level].pop_back();
+  }
+  b.resize(bytes);
+  return b;
 }
 
 // The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
@@ -315,8 +359,8 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
   const uint64_t part_voxels = (z_end - std::min(z_end, L0 * sok::kBrickZ)) * slice * info.timesteps;
   SOKUDO_TRY(buffers_fit(depth_, stored_es));
   if (L0 < L1) {
-    std::vector<unsigned char> layer(size_t(slice * sok::kBrickZ * stored_es));
-    SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end);
+    PageBuffer layer(size_t(slice * sok::kBrickZ * stored_es));
+    SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end, times_);
     for (;;) {
       uint64_t z0 = 0, nz = 0;
       const void* slab = nullptr;
@@ -325,17 +369,17 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
       for (uint64_t lz = 0; lz < nz; lz += sok::kBrickZ) {
         const uint32_t d = uint32_t(std::min<uint64_t>(sok::kBrickZ, nz - lz));
         const auto* src = static_cast<const unsigned char*>(slab) + lz * slice * file_es;
-        // Map values in parallel over rows; per-row stats merge order-independently.
+        // Map values in parallel over rows; the mapper's statistics merge order-independently.
         const uint64_t rows = uint64_t(d) * dims0_[1];
-        std::vector<MappingStats> row_stats(size_t(std::min<uint64_t>(rows, 1024)));
-        const uint64_t per = (rows + row_stats.size() - 1) / row_stats.size();
-        tbb::parallel_for(size_t(0), row_stats.size(), [&](size_t c) {
+        const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
+        tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
           const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
           if (r0 >= r1) return;
-          map_values(map_, src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
-                     size_t((r1 - r0) * dims0_[0]), row_stats[c]);
+          StageClock clock(times_, Stage::kMap);
+          mapper_->map(src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
+                       size_t((r1 - r0) * dims0_[0]));
         });
-        for (const auto& s : row_stats) stats_[t].merge(s);
+        stats_[t].merge(mapper_->take());
         SOKUDO_TRY(complete(t, {0, (z0 + lz) / sok::kBrickZ}, layer.data(), part, sink, exchange));
         done_voxels_ += uint64_t(d) * slice;
         if (o_.progress) o_.progress(done_voxels_, part_voxels);
@@ -343,6 +387,8 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
       uint64_t held = 0;
       for (const auto& lv : pending_)
         for (const auto& [j, p] : lv) held += p.data.capacity();
+      for (const auto& lv : spare_)
+        for (const auto& b : lv) held += b.capacity();
       peak_ = std::max(peak_, stream.bytes_held() + layer.capacity() + held + half_.capacity() +
                                   kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
     }
@@ -366,9 +412,10 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
                                      ps * half));
         it->second.children |= 1u << h;
       }
-      std::vector<unsigned char> data = std::move(it->second.data);
+      PageBuffer data = std::move(it->second.data);
       pending_[k].erase(it);
       SOKUDO_TRY(complete(t, parent, data.data(), part, sink, exchange));
+      spare_[k].push_back(std::move(data));
     }
   }
   return Status::ok();
@@ -467,6 +514,8 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
   sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
   sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  sum_.stage_seconds = times_.seconds();
+  sum_.map_kernel = ValueMapper::kernel_name(mapper_->kernel());
   return Status::ok();
 }
 

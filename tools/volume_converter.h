@@ -19,6 +19,7 @@
 #include "formats/archive_writer.h"
 #include "formats/volume_reader.h"
 #include "tools/brick_classifier.h"
+#include "tools/stage_times.h"
 #include "tools/value_mapping.h"
 
 namespace sokudo {
@@ -59,6 +60,9 @@ struct VolumeConvertSummary {
   // Input bytes each process read (VolumeReader::bytes_read), one entry per process.
   std::vector<uint64_t> bytes_read_per_process;
   double seconds = 0;
+  // Thread-seconds per stage (tools/stage_times.h) and the value-mapping kernel used.
+  std::array<double, kStageCount> stage_seconds{};
+  std::string map_kernel;
 };
 
 // Converts every time step of `reader` into one volume object of `writer`.

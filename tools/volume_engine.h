@@ -12,10 +12,13 @@
 #include <vector>
 
 #include "formats/archive_writer.h"
+#include "formats/huge_pages.h"
 #include "formats/volume_reader.h"
 #include "tools/brick_classifier.h"
 #include "tools/lod_schedule.h"
+#include "tools/stage_times.h"
 #include "tools/value_histogram.h"
+#include "tools/value_mapper.h"
 #include "tools/value_mapping.h"
 #include "tools/volume_converter.h"
 
@@ -76,7 +79,7 @@ class VolumeEngine {
 
  private:
   struct Pending {
-    std::vector<unsigned char> data;  // one layer of the level
+    PageBuffer data;  // one layer of the level
     uint32_t children = 0;            // halves present
   };
   // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
@@ -84,12 +87,15 @@ class VolumeEngine {
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
   Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
                   HalfExchange* exchange);
+  PageBuffer take_spare(uint32_t level, size_t bytes);
+  void reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out);
   Status add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
                   uint32_t part, LayerSink& sink, HalfExchange* exchange);
 
   VolumeReader& r_;
   const VolumeConvertOptions& o_;
   ValueMapping map_;
+  std::unique_ptr<ValueMapper> mapper_;
   EmptyBand band_;
   uint64_t dims0_[3] = {};
   uint32_t levels_ = 1;
@@ -97,9 +103,11 @@ class VolumeEngine {
   std::unique_ptr<LodSchedule> schedule_;
   std::vector<BrickSlot> slots_;
   std::vector<std::map<uint64_t, Pending>> pending_;  // per level
+  std::vector<std::vector<PageBuffer>> spare_;        // per level: layer buffers to reuse
   std::vector<unsigned char> half_;                   // scratch for halves sent away
   std::vector<MappingStats> stats_;
   uint64_t done_voxels_ = 0, peak_ = 0;
+  StageTimes times_;
   std::chrono::steady_clock::time_point start_;
   VolumeConvertSummary sum_;
 };
