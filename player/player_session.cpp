@@ -649,6 +649,9 @@ std::string PlayerSession::stats_json() const {
   j["bricks_resident"] = cache_ ? cache_->resident() : 0;
   j["bricks_uploaded"] = stats_.bricks_uploaded;
   j["bricks_reuploaded"] = stats_.bricks_reuploaded;
+  // Bricks (of every level) whose every sample is known not to contribute under the current mode
+  // and transfer function: what empty-space skipping leaps over (0 with --no-skip).
+  j["bricks_skippable"] = uint64_t(std::count(skip_.begin(), skip_.end(), uint8_t(1)));
   j["bytes_streamed"] = bytes_streamed();
   j["meshlets_total"] = mesh_ ? mesh_->meshlets().size() : 0;
   j["meshlets_drawn"] = stats_.meshlets_drawn;

@@ -53,6 +53,9 @@ Result<Device> create_device(const DeviceOptions& o) {
   if (o.validation && has_layer(validation)) {
     ici.enabledLayerCount = 1;
     ici.ppEnabledLayerNames = &validation;
+  } else if (o.validation) {
+    std::fprintf(stderr, "sokudo-play: --validation: %s is not installed (Debian: vulkan-validationlayers); "
+                         "running without it\n", validation);
   }
   VkResult r = vkCreateInstance(&ici, nullptr, &d.instance);
   if (r != VK_SUCCESS) return error(ErrorCode::kUnsupported, std::string("vkCreateInstance: ") + result_name(r));

@@ -82,7 +82,7 @@ TEST(MeshCulling, ChangesNothingOnTheRealMeshesFromFarCloseAndInside) {
         args.insert(args.end(), {"--no-cull", "--out", b, "--stats", d.file("all.json")});
         r = play(args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
-        r = scene({"same", a, b, "1", "0.001"});
+        r = scene({"same", a, b, "1", "0"});  // not one pixel may differ by more than 1 level
         EXPECT_EQ(r.exit_code, 0) << name << " zoom " << zoom << " view " << view << ": " << r.out;
         const auto culled = read_json(d.file("cull.json")), all = read_json(d.file("all.json"));
         // --no-cull draws every resident meshlet; from far away every page is in view and resident.
@@ -202,7 +202,7 @@ TEST(MeshStreaming, PagesStreamUnderABudgetSmallerThanTheMesh) {
   EXPECT_GT(orbit["pages_uploaded"].get<uint64_t>(), orbit["pages_capacity"].get<uint64_t>()) << "nothing re-streamed";
   EXPECT_GT(orbit["pages_reuploaded"].get<uint64_t>(), 0u) << "nothing re-streamed";
   // After a full turn (frames 2..25 turn 15 degrees each) the view is the first one again.
-  auto r = scene({"same", d.file("orbit.png"), d.file("full.png"), "1", "0.001"});
+  auto r = scene({"same", d.file("orbit.png"), d.file("full.png"), "1", "0"});
   EXPECT_EQ(r.exit_code, 0) << r.out;
 }
 
@@ -261,7 +261,8 @@ TEST(MeshFaults, DamagedPageIsLeftOutLoggedOnceAndRenderingGoesOn) {
 
 TEST(MeshPlayer, TheValidationLayerReportsNothing) {
   // Meshes alone, a mixed scene in every mode, stereo, and page streaming under a small budget,
-  // each with VK_LAYER_KHRONOS_validation (where installed: --validation is a no-op otherwise).
+  // each with VK_LAYER_KHRONOS_validation (scripts/setup installs it; the player says so when it
+  // is missing, and that fails the test: a missing layer would report nothing).
   TempDir d;
   const std::string mixed = sphere_in_volume(d, "front", 0, 16, 100);
   auto r = sokudo::test::run_sokudo({"mesh", d.file("sphere.obj"), "-o", d.file("m.sok"), "-q"});
@@ -281,5 +282,6 @@ TEST(MeshPlayer, TheValidationLayerReportsNothing) {
     r = play(args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ((r.out + r.err).find("Validation Error"), std::string::npos) << extra.back() << ": " << r.out << r.err;
+    EXPECT_EQ(r.err.find("is not installed"), std::string::npos) << r.err;
   }
 }

@@ -114,17 +114,23 @@ class PlayerSkip : public ::testing::TestWithParam<std::vector<std::string>> {};
 
 TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
   TempDir d;
-  const std::string sok = make_archive(d, "sphere", 192, 96, 96, {"--empty-below", "0"});
+  // 6 x 6 x 6 bricks: the corners' bricks and all their neighbours are air, so there is
+  // something to skip (a brick's range is dilated by its neighbours'; at 3 x 3 x 3 bricks every
+  // brick touches the shell and nothing could be skipped).
+  const std::string sok = make_archive(d, "sphere", 384, 192, 192, {"--empty-below", "0"});
   std::vector<std::string> base = {"--headless", sok, "--size", "96x96"};
   base.insert(base.end(), GetParam().begin(), GetParam().end());
   auto with = base, without = base;
   with.insert(with.end(), {"--out", d.file("skip.png"), "--stats", d.file("skip.json")});
-  without.insert(without.end(), {"--no-skip", "--out", d.file("noskip.png")});
+  without.insert(without.end(), {"--no-skip", "--out", d.file("noskip.png"), "--stats", d.file("noskip.json")});
   auto r = play(with);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = play(without);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same(d.file("skip.png"), d.file("noskip.png"), 1);
+  // The sphere's corners are air: skipping must have had bricks to leap over, and --no-skip none.
+  EXPECT_GT(read_json(d.file("skip.json"))["bricks_skippable"].get<uint64_t>(), 0u);
+  EXPECT_EQ(read_json(d.file("noskip.json"))["bricks_skippable"].get<uint64_t>(), 0u);
   auto nonblank = images({"nonblank", d.file("skip.png")});
   EXPECT_EQ(nonblank.exit_code, 0) << nonblank.out;
 }
