@@ -2,6 +2,10 @@
 add_executable(bench_read_floor bench_read_floor.cpp)
 target_link_libraries(bench_read_floor PRIVATE sokudo_formats sokudo_warnings)
 
+# libhdf5's own H5Dread of a whole dataset (the HDF5 floor in scripts/bench-convert).
+add_executable(bench_h5dread bench_h5dread.cpp)
+target_link_libraries(bench_h5dread PRIVATE hdf5::hdf5)
+
 add_executable(bench_vdb_dense bench_vdb_dense.cpp)
 target_link_libraries(bench_vdb_dense PRIVATE OpenVDB::openvdb)
 
