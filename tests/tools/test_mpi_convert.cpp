@@ -103,6 +103,34 @@ TEST(MpiConvert, FourDFloatWithAutomaticWindowAndEmptyIsIdenticalForOneTwoThreeR
       {"f32 4D", DType::kF32, {77, 45, 70, 3}, {"--store", "u8", "--window", "auto", "--empty", "auto"}});
 }
 
+// A gzip + shuffle chunked HDF5 file: every rank decodes its chunks on the direct path; the
+// archive equals the serial one and the one libhdf5's own H5Dread path makes.
+TEST(MpiConvert, DirectHdf5ChunksAreIdenticalForOneTwoThreeRanksAndToH5Dread) {
+  SKIP_WITHOUT_MPI();
+  TempDir d;
+  auto w = test::run_python("write_hdf5_volume.py", {d.file("in.h5"), "--shape", "130,70,90", "--dtype", "u2", "--chunks",
+                                                     "32,32,32", "--gzip", "1", "--shuffle"});
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  const std::vector<std::string> args = {"volume", d.file("in.h5"), "--store", "u8", "--window", "0:60000", "-q"};
+  auto serial = args;
+  serial.insert(serial.end(), {"-o", d.file("serial.sok")});
+  auto r = test::run_sokudo(serial);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto expected = test::read_file(d.file("serial.sok"));
+  r = test::run_command("SOKUDO_HDF5_READ=h5dread " + test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH)) + " volume " +
+                        test::shell_quote(d.file("in.h5")) + " --store u8 --window 0:60000 -q -o " + test::shell_quote(d.file("h5.sok")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(test::read_file(d.file("h5.sok")) == expected) << "the H5Dread path differs";
+  for (int ranks : {1, 2, 3}) {
+    const std::string out = d.file("np" + std::to_string(ranks) + ".sok");
+    auto a = args;
+    a.insert(a.end(), {"-o", out});
+    r = run_mpi(ranks, a);
+    ASSERT_EQ(r.exit_code, 0) << ranks << " ranks\n" << r.out << r.err;
+    EXPECT_TRUE(test::read_file(out) == expected) << ranks << " ranks differ from the serial archive";
+  }
+}
+
 TEST(MpiConvert, EveryInputByteIsReadOnce) {
   SKIP_WITHOUT_MPI();
   TempDir d;
