@@ -16,13 +16,6 @@ using sokudo::test::TempDir;
 
 namespace {
 
-::testing::AssertionResult write_h5(const std::string& out, std::vector<std::string> args) {
-  args.insert(args.begin(), out);
-  auto r = test::run_python("write_hdf5_volume.py", args);
-  if (r.exit_code != 0) return ::testing::AssertionFailure() << "write_hdf5_volume.py failed: " << r.err;
-  return ::testing::AssertionSuccess();
-}
-
 // Opens `path` with SOKUDO_HDF5_READ set to `mode` ("" = the default choice).
 std::unique_ptr<VolumeReader> open_with(const std::string& path, const char* mode) {
   if (*mode) setenv("SOKUDO_HDF5_READ", mode, 1);
@@ -64,7 +57,7 @@ TEST_P(Hdf5Direct, SlabsEqualH5DreadAndTheH5pyArray) {
   TempDir d;
   auto args = GetParam().args;
   args.insert(args.end(), {"--ref", d.file("ref.raw")});
-  ASSERT_TRUE(write_h5(d.file("in.h5"), args));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
   const auto ref = test::read_file(d.file("ref.raw"));
   auto direct = open_with(d.file("in.h5"), "");
   auto h5 = open_with(d.file("in.h5"), "h5dread");
@@ -100,7 +93,7 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "96,100,130", "--dtype", "u2", "--chunks", "32,32,32", "--gzip", "1",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "96,100,130", "--dtype", "u2", "--chunks", "32,32,32", "--gzip", "1",
                                          "--shuffle"}));
   std::vector<std::vector<unsigned char>> archives;
   for (const char* mode : {"", "h5dread"})
@@ -118,7 +111,7 @@ TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
 
 TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip", "--ref",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip", "--ref",
                                          d.file("ref.raw")}));
   auto v = open_with(d.file("in.h5"), "");
   ASSERT_TRUE(v);

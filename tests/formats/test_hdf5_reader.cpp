@@ -14,14 +14,6 @@ using sokudo::test::TempDir;
 
 namespace {
 
-// Writes an HDF5 file with h5py; args follow write_hdf5_volume.py's.
-::testing::AssertionResult write_h5(const std::string& out, std::vector<std::string> args) {
-  args.insert(args.begin(), out);
-  auto r = test::run_python("write_hdf5_volume.py", args);
-  if (r.exit_code != 0) return ::testing::AssertionFailure() << "write_hdf5_volume.py failed: " << r.err;
-  return ::testing::AssertionSuccess();
-}
-
 // sokudo volume IN (--store native) then extract to raw; the extracted bytes must equal `ref`.
 ::testing::AssertionResult round_trips(const TempDir& d, const std::string& in, const std::vector<unsigned char>& ref,
                                        std::vector<std::string> extra = {}) {
@@ -75,7 +67,7 @@ TEST_P(Hdf5Dtypes, NativeStoreExtractsTheH5pyArray) {
   std::vector<std::string> args = {"--shape", "33,33,65", "--dtype", dtype, "--ref", d.file("ref.raw")};
   if (layout != "contiguous") args.insert(args.end(), {"--chunks", "16,32,32", "--gzip", "1"});
   if (layout == "shuffle_gzip") args.push_back("--shuffle");
-  ASSERT_TRUE(write_h5(d.file("in.h5"), args));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
@@ -101,7 +93,7 @@ TEST_P(Hdf5Dims, OddDimsRoundTrip) {
     args.insert(args.end(), {"--chunks", chunks, "--gzip", "1"});
     if (layout == "shuffle_gzip") args.push_back("--shuffle");
   }
-  ASSERT_TRUE(write_h5(d.file("in.h5"), args));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
@@ -119,13 +111,13 @@ INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dims,
 
 TEST(Hdf5Reader, SzipCompressedDatasetRoundTrips) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "33,129,257", "--dtype", "u2", "--chunks", "16,32,64", "--szip", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "33,129,257", "--dtype", "u2", "--chunks", "16,32,64", "--szip", "--ref", d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
 TEST(Hdf5Reader, FourDimensionalDatasetRoundTripsEveryTimeStep) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "3,20,30,40", "--dtype", "i2", "--chunks", "1,8,16,16", "--gzip", "4", "--ref",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "3,20,30,40", "--dtype", "i2", "--chunks", "1,8,16,16", "--gzip", "4", "--ref",
                                          d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
   auto r = test::run_sokudo({"info", d.file("a.sok")});
@@ -134,7 +126,7 @@ TEST(Hdf5Reader, FourDimensionalDatasetRoundTripsEveryTimeStep) {
 
 TEST(Hdf5Reader, DatasetOptionChoosesAmongSeveral) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--dataset", "/scan/recon", "--shape", "20,30,40", "--dtype", "f4", "--ref", d.file("ref.raw"),
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--dataset", "/scan/recon", "--shape", "20,30,40", "--dtype", "f4", "--ref", d.file("ref.raw"),
                                          "--extra", "/scan/other:20,30,40:u2", "--extra", "/scan/dark:30,40:u2"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw")), {"--dataset", "/scan/recon"}));
   // Without --dataset the choice is ambiguous: the message lists both candidates.
@@ -143,44 +135,44 @@ TEST(Hdf5Reader, DatasetOptionChoosesAmongSeveral) {
 
 TEST(Hdf5Reader, DefaultPicksTheOnlyVolumeDataset) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--dataset", "/entry/instrument/volume", "--shape", "10,20,30", "--dtype", "u2", "--ref",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--dataset", "/entry/instrument/volume", "--shape", "10,20,30", "--dtype", "u2", "--ref",
                                          d.file("ref.raw"), "--extra", "/entry/dark:20,30:u2", "--extra", "/entry/theta:100:f4"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
 TEST(Hdf5Reader, ExchangeDataWinsOverOtherVolumes) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "10,20,30", "--dtype", "u1", "--ref", d.file("ref.raw"), "--extra",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "10,20,30", "--dtype", "u1", "--ref", d.file("ref.raw"), "--extra",
                                          "/exchange/data_white:10,20,30:u2"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
 TEST(Hdf5Reader, RejectsAMissingDataset) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "4,5,6", "--dtype", "u1"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "4,5,6", "--dtype", "u1"}));
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "/no/such", "/exchange/data"}, {"--dataset", "/no/such"});
 }
 
 TEST(Hdf5Reader, RejectsAFileWithOnlyTwoDimensionalData) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--no-main", "--extra", "/image:20,30:u2"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--no-main", "--extra", "/image:20,30:u2"}));
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "no 3D or 4D", "/image"});
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "/image", "2D"}, {"--dataset", "/image"});
 }
 
 TEST(Hdf5Reader, RejectsCompoundAndStringTypes) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--no-main", "--compound", "/exchange/data", "--string", "/labels"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--no-main", "--compound", "/exchange/data", "--string", "/labels"}));
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "/exchange/data", "compound"});
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "/labels", "string"}, {"--dataset", "/labels"});
 }
 
 TEST(Hdf5Reader, RejectsZeroAndOverflowingDims) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("zero.h5"), {"--shape", "0,10,10", "--dtype", "u2", "--unwritten"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("zero.h5"), {"--shape", "0,10,10", "--dtype", "u2", "--unwritten"}));
   expect_input_error(d, d.file("zero.h5"), {d.file("zero.h5"), "/exchange/data", "0"});
   // 2^21 cubed doubles: 2^66 bytes. Chunked, so HDF5 allocates nothing.
-  ASSERT_TRUE(write_h5(d.file("huge.h5"), {"--shape", "2097152,2097152,2097152", "--dtype", "f8", "--chunks", "1,256,256", "--unwritten"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("huge.h5"), {"--shape", "2097152,2097152,2097152", "--dtype", "f8", "--chunks", "1,256,256", "--unwritten"}));
   expect_input_error(d, d.file("huge.h5"), {d.file("huge.h5"), "overflow"});
 }
 
@@ -212,7 +204,7 @@ INSTANTIATE_TEST_SUITE_P(TestData, Minc2Files, ::testing::Values("small.mnc", "m
 
 TEST(Hdf5Reader, ReadsArbitrarySlabsOfAChunkedDataset) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "70,33,65", "--dtype", "u2", "--chunks", "16,32,32", "--gzip", "1", "--ref",
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "70,33,65", "--dtype", "u2", "--chunks", "16,32,32", "--gzip", "1", "--ref",
                                          d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   auto r = open_volume({d.file("in.h5")}, ReaderOptions{});
@@ -239,7 +231,7 @@ TEST(Hdf5Reader, ReadsArbitrarySlabsOfAChunkedDataset) {
 
 TEST(Hdf5Reader, ReadsSlabsOfEachTimeStep) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "2,9,10,11", "--dtype", ">f4", "--chunks", "1,4,10,11", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "2,9,10,11", "--dtype", ">f4", "--chunks", "1,4,10,11", "--ref", d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   auto r = open_volume({d.file("in.h5")}, ReaderOptions{});
   ASSERT_TRUE(r) << r.status().to_string();
@@ -256,7 +248,7 @@ TEST(Hdf5Reader, ReadsSlabsOfEachTimeStep) {
 
 TEST(Hdf5Reader, ContiguousDatasetPrefersSingleSlices) {
   TempDir d;
-  ASSERT_TRUE(write_h5(d.file("in.h5"), {"--shape", "5,6,7", "--dtype", "i4"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "5,6,7", "--dtype", "i4"}));
   auto r = open_volume({d.file("in.h5")}, ReaderOptions{});
   ASSERT_TRUE(r) << r.status().to_string();
   EXPECT_EQ((*r)->preferred_slab_depth(), 1u);

@@ -75,6 +75,13 @@ RunResult run_python(const std::string& script, const std::vector<std::string>& 
   return run_command(cmd);
 }
 
+::testing::AssertionResult write_hdf5(const std::string& out, std::vector<std::string> args) {
+  args.insert(args.begin(), out);
+  auto r = run_python("write_hdf5_volume.py", args);
+  if (r.exit_code != 0) return ::testing::AssertionFailure() << "write_hdf5_volume.py failed: " << r.err;
+  return ::testing::AssertionSuccess();
+}
+
 std::string test_data(const std::string& relative) {
   const std::string root = env_or("SOKUDO_TEST_DATA", SOKUDO_DEFAULT_TEST_DATA);
   if (root.empty()) return "";

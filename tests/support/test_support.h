@@ -2,6 +2,8 @@
 // reference scripts, and reading environment paths.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -31,6 +33,8 @@ RunResult run_command(const std::string& command_line);
 RunResult run_sokudo(const std::vector<std::string>& args);
 // Runs tests/scripts/<script> with Debian's python3 ($SOKUDO_PYTHON).
 RunResult run_python(const std::string& script, const std::vector<std::string>& args);
+// Writes an HDF5 file with h5py (tests/scripts/write_hdf5_volume.py OUT ARGS...).
+::testing::AssertionResult write_hdf5(const std::string& out, std::vector<std::string> args);
 std::string shell_quote(const std::string& s);
 
 // $SOKUDO_TEST_DATA/<relative> (tests/data, the real third-party files that travel with the

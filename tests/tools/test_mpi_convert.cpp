@@ -56,6 +56,26 @@ struct Case {
   std::vector<std::string> options;
 };
 
+// `sokudo ARGS -o serial.sok` once, then under mpirun with 1, 2 and 3 ranks: every archive equal
+// to the serial one. Returns the serial archive.
+std::vector<unsigned char> expect_ranks_match_serial(const TempDir& d, const std::vector<std::string>& args,
+                                                     const std::string& what) {
+  auto serial = args;
+  serial.insert(serial.end(), {"-o", d.file("serial.sok")});
+  auto r = test::run_sokudo(serial);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto expected = test::read_file(d.file("serial.sok"));
+  for (int ranks : {1, 2, 3}) {
+    const std::string out = d.file("np" + std::to_string(ranks) + ".sok");
+    auto a = args;
+    a.insert(a.end(), {"-o", out});
+    r = run_mpi(ranks, a);
+    EXPECT_EQ(r.exit_code, 0) << ranks << " ranks\n" << r.out << r.err;
+    EXPECT_TRUE(test::read_file(out) == expected) << what << ": " << ranks << " ranks differ from the serial archive";
+  }
+  return expected;
+}
+
 void expect_identical_for_any_rank_count(const Case& c) {
   TempDir d;
   const uint64_t n = c.dims[0] * c.dims[1] * c.dims[2] * c.dims[3];
@@ -66,19 +86,7 @@ void expect_identical_for_any_rank_count(const Case& c) {
                                        std::to_string(c.dims[2]) + "," + std::to_string(c.dims[3]),
                                    "-q"};
   args.insert(args.end(), c.options.begin(), c.options.end());
-  auto serial = args;
-  serial.insert(serial.end(), {"-o", d.file("serial.sok")});
-  auto r = test::run_sokudo(serial);
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto expected = test::read_file(d.file("serial.sok"));
-  for (int ranks : {1, 2, 3}) {
-    const std::string out = d.file("np" + std::to_string(ranks) + ".sok");
-    auto a = args;
-    a.insert(a.end(), {"-o", out});
-    r = run_mpi(ranks, a);
-    ASSERT_EQ(r.exit_code, 0) << ranks << " ranks\n" << r.out << r.err;
-    EXPECT_TRUE(test::read_file(out) == expected) << c.name << ": " << ranks << " ranks differ from the serial archive";
-  }
+  expect_ranks_match_serial(d, args, c.name);
   ASSERT_EQ(test::run_sokudo({"verify", d.file("np3.sok")}).exit_code, 0);
 }
 
@@ -112,23 +120,11 @@ TEST(MpiConvert, DirectHdf5ChunksAreIdenticalForOneTwoThreeRanksAndToH5Dread) {
                                                      "32,32,32", "--gzip", "1", "--shuffle"});
   ASSERT_EQ(w.exit_code, 0) << w.err;
   const std::vector<std::string> args = {"volume", d.file("in.h5"), "--store", "u8", "--window", "0:60000", "-q"};
-  auto serial = args;
-  serial.insert(serial.end(), {"-o", d.file("serial.sok")});
-  auto r = test::run_sokudo(serial);
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto expected = test::read_file(d.file("serial.sok"));
-  r = test::run_command("SOKUDO_HDF5_READ=h5dread " + test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH)) + " volume " +
+  const auto expected = expect_ranks_match_serial(d, args, "direct HDF5 chunks");
+  auto r = test::run_command("SOKUDO_HDF5_READ=h5dread " + test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH)) + " volume " +
                         test::shell_quote(d.file("in.h5")) + " --store u8 --window 0:60000 -q -o " + test::shell_quote(d.file("h5.sok")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(test::read_file(d.file("h5.sok")) == expected) << "the H5Dread path differs";
-  for (int ranks : {1, 2, 3}) {
-    const std::string out = d.file("np" + std::to_string(ranks) + ".sok");
-    auto a = args;
-    a.insert(a.end(), {"-o", out});
-    r = run_mpi(ranks, a);
-    ASSERT_EQ(r.exit_code, 0) << ranks << " ranks\n" << r.out << r.err;
-    EXPECT_TRUE(test::read_file(out) == expected) << ranks << " ranks differ from the serial archive";
-  }
 }
 
 TEST(MpiConvert, EveryInputByteIsReadOnce) {
