@@ -1,7 +1,11 @@
-// The OpenVDB peer for a dense volume: load the raw u16 volume as floats, tools::copyFromDense
-// into a FloatGrid (background 0, tolerance 0), write it with zip compression, report time and
-// peak memory. This is what a user without sokudo does to get a sparse, compressed volume.
-//   bench_vdb_dense IN.raw X Y Z OUT.vdb   -> one JSON line
+// The OpenVDB peer for a dense volume, set up as a user would at OpenVDB's best: load the raw
+// u16 volume as floats (VDB has no 16-bit grid; float is what its tools use), tools::copyFromDense
+// into a FloatGrid with background 0 and a tolerance (voxels within it of the background stay
+// inactive: with the converter's --empty-below V, tolerance V keeps the same content voxels
+// sokudo keeps), and write it with the library's default compression (blosc with active-mask
+// compression in Debian's libopenvdb 10). Reports time, peak memory and the active voxel count.
+// This is what a user without sokudo does to get a sparse, compressed volume.
+//   bench_vdb_dense IN.raw X Y Z OUT.vdb [TOLERANCE]   -> one JSON line
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Dense.h>
 
@@ -12,8 +16,8 @@
 #include <vector>
 
 int main(int argc, char** argv) {
-  if (argc != 6) {
-    std::fprintf(stderr, "usage: bench_vdb_dense IN.raw X Y Z OUT.vdb\n");
+  if (argc != 6 && argc != 7) {
+    std::fprintf(stderr, "usage: bench_vdb_dense IN.raw X Y Z OUT.vdb [TOLERANCE]\n");
     return 1;
   }
   const int X = std::atoi(argv[2]), Y = std::atoi(argv[3]), Z = std::atoi(argv[4]);
@@ -34,17 +38,19 @@ int main(int argc, char** argv) {
   std::fclose(f);
   const auto t1 = std::chrono::steady_clock::now();
   auto grid = openvdb::FloatGrid::create(0.f);
-  openvdb::tools::copyFromDense(dense, *grid, 0.f);
+  const float tolerance = argc == 7 ? float(std::atof(argv[6])) : 0.f;
+  openvdb::tools::copyFromDense(dense, *grid, tolerance);
   grid->setName("density");
   openvdb::io::File out(argv[5]);
-  out.setCompression(openvdb::io::COMPRESS_ZIP | openvdb::io::COMPRESS_ACTIVE_MASK);
-  out.write({grid});
+  out.write({grid});  // the default compression: no setCompression call
   out.close();
   const auto t2 = std::chrono::steady_clock::now();
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  std::printf("{\"seconds\": %.4f, \"load_seconds\": %.4f, \"convert_write_seconds\": %.4f, \"peak_rss_bytes\": %llu}\n",
+  std::printf("{\"seconds\": %.4f, \"load_seconds\": %.4f, \"convert_write_seconds\": %.4f, \"peak_rss_bytes\": %llu, "
+              "\"active_voxels\": %llu, \"compression\": \"%s\"}\n",
               std::chrono::duration<double>(t2 - t0).count(), std::chrono::duration<double>(t1 - t0).count(),
-              std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)u.ru_maxrss * 1024);
+              std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)u.ru_maxrss * 1024,
+              (unsigned long long)grid->activeVoxelCount(), openvdb::io::compressionToString(out.compression()).c_str());
   return 0;
 }
