@@ -6,11 +6,17 @@
 // mean radius and cone-culled fraction of sokudo's meshlets with meshopt_computeMeshletBounds'
 // bounds (not timed), which separate the clustering's share of the ratios from the bounds'.
 //
-//   bench_meshlets [--reps N] [--torus TRIANGLES]... [--max-vertices V] [--max-triangles T] FILE...
+// --threads N runs everything on N worker threads: with 1, both builders on one core (the
+// per-core figure); with more, a third row runs meshopt on N spatial chunks in parallel (the
+// obvious way a user parallelises it) and sokudo is compared with that row too.
+//
+//   bench_meshlets [--reps N] [--threads N] [--torus TRIANGLES]... [--max-vertices V] [--max-triangles T] FILE...
 //   bench_meshlets --write-torus TRIANGLES OUT.ply     (writes the generated surface, binary PLY)
 #include <meshoptimizer.h>
+#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -136,6 +142,71 @@ Stats run_meshopt(const MeshInput& m, const MeshletOptions& o, int reps, const s
   return s;
 }
 
+// meshopt parallelised the obvious way a user would: the triangles split into `parts` spatial
+// chunks (sorted by centroid along the longest axis of the bounding box, cut into equal runs),
+// meshopt_buildMeshlets on each chunk on the worker pool, then the bounds. Timed like run_meshopt.
+Stats run_meshopt_chunks(const MeshInput& m, const MeshletOptions& o, int reps, const std::vector<std::array<float, 3>>& dirs,
+                         size_t parts) {
+  Stats s;
+  const size_t nv = m.positions.size() / 3, nt = m.triangles.size() / 3;
+  std::vector<Cone> cones;
+  std::vector<float> radii;
+  uint64_t tris = 0, verts = 0;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+    for (size_t v = 0; v < nv; ++v)
+      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], m.positions[v * 3 + a]), hi[a] = std::max(hi[a], m.positions[v * 3 + a]);
+    int axis = 0;
+    for (int a = 1; a < 3; ++a) axis = hi[a] - lo[a] > hi[axis] - lo[axis] ? a : axis;
+    std::vector<std::pair<float, uint32_t>> key(nt);
+    for (size_t t = 0; t < nt; ++t) {
+      float c = 0;
+      for (int k = 0; k < 3; ++k) c += m.positions[size_t(m.triangles[t * 3 + k]) * 3 + axis];
+      key[t] = {c, uint32_t(t)};
+    }
+    std::sort(key.begin(), key.end());
+    struct Part {
+      std::vector<unsigned int> indices, mv;
+      std::vector<unsigned char> mt;
+      std::vector<meshopt_Meshlet> ml;
+    };
+    std::vector<Part> out(parts);
+    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
+      const size_t t0p = nt * p / parts, t1p = nt * (p + 1) / parts;
+      Part& P = out[p];
+      for (size_t i = t0p; i < t1p; ++i)
+        for (int k = 0; k < 3; ++k) P.indices.push_back(m.triangles[size_t(key[i].second) * 3 + k]);
+      const size_t bound = meshopt_buildMeshletsBound(P.indices.size(), o.max_vertices, o.max_triangles);
+      P.ml.resize(bound);
+      P.mv.resize(bound * o.max_vertices);
+      P.mt.resize(bound * o.max_triangles * 3);
+      P.ml.resize(meshopt_buildMeshlets(P.ml.data(), P.mv.data(), P.mt.data(), P.indices.data(), P.indices.size(),
+                                        m.positions.data(), nv, 12, o.max_vertices, o.max_triangles, o.cone_weight));
+    });
+    std::vector<size_t> first(parts + 1, 0);
+    for (size_t p = 0; p < parts; ++p) first[p + 1] = first[p] + out[p].ml.size();
+    cones.resize(first.back());
+    radii.resize(first.back());
+    tbb::parallel_for(size_t(0), parts, [&](size_t p) {
+      for (size_t i = 0; i < out[p].ml.size(); ++i) {
+        const auto& ml = out[p].ml[i];
+        const auto b = meshopt_computeMeshletBounds(&out[p].mv[ml.vertex_offset], &out[p].mt[ml.triangle_offset],
+                                                    ml.triangle_count, m.positions.data(), nv, 12);
+        radii[first[p] + i] = b.radius;
+        std::memcpy(cones[first[p] + i].axis, b.cone_axis, 12);
+        cones[first[p] + i].cutoff = b.cone_cutoff;
+      }
+    });
+    s.seconds = std::min(s.seconds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    tris = verts = 0;
+    for (const auto& P : out)
+      for (const auto& ml : P.ml) tris += ml.triangle_count, verts += ml.vertex_count;
+  }
+  finish_stats(s, cones, radii, tris, verts, dirs);
+  return s;
+}
+
 Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const std::vector<std::array<float, 3>>& dirs) {
   Stats s;
   const size_t nv = m.positions.size() / 3;
@@ -194,6 +265,7 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
 
 int main(int argc, char** argv) {
   int reps = 3;
+  int threads = int(std::thread::hardware_concurrency());
   bool only_sokudo = false;  // profiling aid
   bool markdown = false;
   MeshletOptions o;
@@ -204,6 +276,7 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--write-torus" && i + 2 < argc) return write_torus(std::stoull(argv[i + 1]), argv[i + 2]);
     if (a == "--reps" && i + 1 < argc) reps = std::stoi(argv[++i]);
+    else if (a == "--threads" && i + 1 < argc) threads = std::max(1, std::stoi(argv[++i]));
     else if (a == "--torus" && i + 1 < argc) tori.push_back(std::stoull(argv[++i]));
     else if (a == "--max-vertices" && i + 1 < argc) o.max_vertices = uint32_t(std::stoul(argv[++i]));
     else if (a == "--max-triangles" && i + 1 < argc) o.max_triangles = uint32_t(std::stoul(argv[++i]));
@@ -212,6 +285,7 @@ int main(int argc, char** argv) {
     else if (a == "--chunk" && i + 1 < argc) o.chunk_triangles = uint32_t(std::stoul(argv[++i]));
     else files.push_back(a);
   }
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
   std::mt19937 rng(12345);
   std::normal_distribution<float> g;
   std::vector<std::array<float, 3>> dirs(64);
@@ -223,8 +297,9 @@ int main(int argc, char** argv) {
     } while (l < 1e-3f);
     for (float& x : d) x /= l;
   }
-  std::printf("limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %u hardware threads%s\n", o.max_vertices,
-              o.max_triangles, o.cone_weight, reps, std::thread::hardware_concurrency(), markdown ? "\n" : "");
+  std::printf("limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %d worker thread%s (%u hardware)%s\n",
+              o.max_vertices, o.max_triangles, o.cone_weight, reps, threads, threads == 1 ? "" : "s",
+              std::thread::hardware_concurrency(), markdown ? "\n" : "");
   const char* row = markdown ? "| %s | %llu | %s | %.1f | %.2f | %zu | %.1f | %.1f | %.6g | %.1f%% |\n"
                              : "%-26s %10llu %-8s %9.1f %8.2f %9zu %7.1f %7.1f %12.6g %6.1f%%\n";
   if (markdown) {
@@ -258,7 +333,10 @@ int main(int argc, char** argv) {
     const uint64_t nt = it.mesh.triangles.size() / 3;
     const Stats a = only_sokudo ? Stats{} : run_meshopt(it.mesh, o, reps, dirs);
     const Stats b = run_sokudo(it.mesh, o, reps, dirs);
-    for (const auto& [label, s] : {std::pair<const char*, const Stats&>{"meshopt", a}, {"sokudo", b}}) {
+    const Stats c = threads > 1 && !only_sokudo ? run_meshopt_chunks(it.mesh, o, reps, dirs, size_t(threads)) : Stats{};
+    const std::string chunked = "meshopt x" + std::to_string(threads) + " chunks";
+    for (const auto& [label, s] : {std::pair<const char*, const Stats&>{"meshopt", a}, {chunked.c_str(), c}, {"sokudo", b}}) {
+      if (&s == &c && threads == 1) continue;
       std::printf(row, it.name.substr(0, 26).c_str(), (unsigned long long)nt,
                   label, s.seconds * 1e3, double(nt) / s.seconds / 1e6, s.meshlets, s.avg_tris, s.avg_verts, s.mean_radius, s.culled * 100);
     }
@@ -266,6 +344,12 @@ int main(int argc, char** argv) {
     std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
                          : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
                 "", "", "sokudo/meshopt", speed, "", "", tris, "", radius, a.culled > 0 ? b.culled / a.culled : 0.0);
+    if (threads > 1 && !only_sokudo) {
+      std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
+                           : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
+                  "", "", ("sokudo/" + chunked).c_str(), c.seconds / b.seconds, "", "", b.avg_tris / c.avg_tris, "",
+                  b.mean_radius / c.mean_radius, c.culled > 0 ? b.culled / c.culled : 0.0);
+    }
     if (!only_sokudo) {
       std::printf(markdown ? "| | | sokudo meshlets, meshopt bounds | | | | | | %.6g (%.3fx) | %.1f%% |\n"
                            : "                                      sokudo meshlets, meshopt bounds: mean radius %.6g (%.3fx), cone-culled %.1f%%\n",
