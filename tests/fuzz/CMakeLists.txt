@@ -21,6 +21,9 @@ function(sokudo_add_fuzzer name)
     target_sources(fuzz_${name} PRIVATE fuzz_replay_main.cpp)
     add_test(NAME fuzz_${name}_replays_corpus COMMAND fuzz_${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name})
     set(env ${SOKUDO_SANITIZER_ENV})
+    # libFuzzer's -malloc_limit_mb: one allocation over 2 GiB is a finding (or, with
+    # allocator_may_return_null=1, a null the code under test must handle).
+    list(TRANSFORM env REPLACE "^ASAN_OPTIONS=(.*)$" "ASAN_OPTIONS=\\1:max_allocation_size_mb=2048")
     if(F_ASAN_OPTIONS)
       list(TRANSFORM env REPLACE "^ASAN_OPTIONS=(.*)$" "ASAN_OPTIONS=\\1:${F_ASAN_OPTIONS}")
     endif()
