@@ -61,9 +61,8 @@ void write_torus_ply(const std::string& path, uint32_t nu, uint32_t nv) {
   write_text(path, s);
 }
 
-// Every meshlet: sphere contains each decoded vertex; cone (when usable) has every triangle's
-// normal within it, and from random cameras it culls only when every triangle faces away.
-void check_meshlet_bounds(const std::string& archive) {
+// The checks of check_meshlet_bounds; gtest's ASSERTs need a void function.
+void check_bounds_counting(const std::string& archive, uint64_t& cones, uint64_t& culls) {
   auto a = Archive::open(archive);
   ASSERT_TRUE(a) << a.status().to_string();
   auto obj = (*a)->default_object(uint32_t(sok::ObjectKind::kMesh), "");
@@ -75,7 +74,6 @@ void check_meshlet_bounds(const std::string& archive) {
   const auto& P = v->params();
   const double scale = std::max({P.bounds_max[0] - P.bounds_min[0], P.bounds_max[1] - P.bounds_min[1], P.bounds_max[2] - P.bounds_min[2]});
   DecodedPage page;
-  uint64_t cones = 0, culls = 0;
   for (uint32_t pg = 0; pg < v->pages().size(); ++pg) {
     ASSERT_TRUE(v->decode_page(pg, page).is_ok());
     const auto& rec = v->pages()[pg];
@@ -135,8 +133,16 @@ void check_meshlet_bounds(const std::string& archive) {
       }
     }
   }
-  (void)cones;
-  (void)culls;
+}
+
+// Every meshlet: sphere contains each decoded vertex; cone (when usable) has every triangle's
+// normal within it, and from random cameras it culls only when every triangle faces away.
+// Returns {meshlets with a usable cone, cameras that culled}, so callers can require that the
+// cone checks ran at all (a mesh whose cones are all unusable would pass them vacuously).
+std::pair<uint64_t, uint64_t> check_meshlet_bounds(const std::string& archive) {
+  uint64_t cones = 0, culls = 0;
+  check_bounds_counting(archive, cones, culls);
+  return {cones, culls};
 }
 
 }  // namespace
@@ -156,7 +162,12 @@ TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = test::run_python("mesh_reference.py", {src, d.file("out.ply")});
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
-  check_meshlet_bounds(d.file("a.sok"));
+  const auto [cones, culls] = check_meshlet_bounds(d.file("a.sok"));
+  // The large real meshes have usable cones and cameras they cull from: the cone checks ran.
+  if (std::string(GetParam()).find("edgecases/") == std::string::npos) {
+    EXPECT_GT(cones, 0u) << "no meshlet has a usable cone";
+    EXPECT_GT(culls, 0u) << "no camera was culled: the culling check never ran";
+  }
   const auto j = mesh_info(d.file("a.sok"));
   EXPECT_EQ(j["kind"], "mesh");
   for (const char* k : {"parts", "vertices", "triangles", "meshlets", "pages", "avg_vertices_per_meshlet", "avg_triangles_per_meshlet",
@@ -292,7 +303,9 @@ TEST(MeshConvert, QuantizedPositionsStayWithinTheRecordedBound) {
   EXPECT_GT(bound, 0);
   EXPECT_LT(bound, 100.0 / 65535);  // half a step of a page box no larger than the model
   ASSERT_EQ(test::run_sokudo({"verify", "-q", d.file("q.sok")}).exit_code, 0);
-  check_meshlet_bounds(d.file("q.sok"));
+  const auto [cones, culls] = check_meshlet_bounds(d.file("q.sok"));
+  EXPECT_GT(cones, 0u);
+  EXPECT_GT(culls, 0u);
   ASSERT_EQ(test::run_sokudo({"extract", d.file("f.sok"), "-o", d.file("f.ply")}).exit_code, 0);
   ASSERT_EQ(test::run_sokudo({"extract", d.file("q.sok"), "-o", d.file("q.ply")}).exit_code, 0);
   EXPECT_EQ(test::run_python("mesh_reference.py", {d.file("t.ply"), d.file("f.ply")}).exit_code, 0);
