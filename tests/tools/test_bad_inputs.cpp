@@ -324,9 +324,9 @@ TEST(BadInputs, MeshInputsThatLieOrHoldNonFiniteValuesAreRefused) {
       {"absurd_facets.stl", binary_stl(0xffffffffu, {a}), "= 214748364834 bytes, the file has 134"},
       {"nan.stl", binary_stl(2, {a, with_nan}), "facet 1 (byte 134) vertex 1 has a non-finite coordinate"},
       {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "index.obj:4: vertex index 4 out of range (3 vertices"},
-      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "zero.obj:4:"},
-      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n", "out of range"},
-      {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "vertex 2"},
+      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "zero.obj:4: vertex index 0 out of range (3 vertices defined so far)"},
+      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n", "negative.obj:4: vertex index -4 out of range (3 vertices defined so far)"},
+      {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "nan.obj:2: vertex 2 has a non-finite coordinate (nan)"},
       {"inf.ply",
        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 -inf\n0 1 0\n3 0 1 2\n",
@@ -334,7 +334,7 @@ TEST(BadInputs, MeshInputsThatLieOrHoldNonFiniteValuesAreRefused) {
       {"index.ply",
        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
-       "out of range"},
+       "index.ply: line 13: face 0: vertex index 3 out of range (3 vertices)"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
