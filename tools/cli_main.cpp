@@ -75,7 +75,8 @@ int main(int argc, char** argv) {
   v->add_option("--codec", codec, "none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
   v->add_option("--zstd-level", vol.convert.zstd_level, "zstd level (1..22)")->check(CLI::Range(1, 22))->capture_default_str();
   v->add_option("--levels", vol.convert.max_levels, "At most this many LOD levels (default: down to one brick)");
-  v->add_option("--threads", vol.threads, "Worker threads (default: all cores); output is identical for any value");
+  v->add_option("--threads", vol.threads, "Worker threads (default: all cores; 1: one core, the input read inline, "
+                                         "else a reader thread beside them); output is identical for any value");
   v->add_flag("-q,--quiet", vol.quiet, "No progress bar and no summary");
   v->add_option("--summary-json", vol.summary_json, "Also write the summary as JSON to this file");
   v->add_flag("--profile", vol.profile, "Print the time per stage (read, map, cut, classify, compress, checksum, lod, "

@@ -1,6 +1,7 @@
 #include "tools/volume_converter.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <chrono>
 #include <cmath>
@@ -23,17 +24,21 @@ namespace sokudo {
 namespace {
 
 // Reads slabs of slices [z_begin, z_end) one ahead of the consumer on its own thread, reusing
-// two buffers.
+// two buffers. With a worker pool of one thread (--threads 1) it reads inline instead, one slab
+// at a time, so that the conversion uses one core, as asked.
 class SlabStream {
  public:
   SlabStream(VolumeReader& r, uint32_t t, uint64_t depth, uint64_t z_begin, uint64_t z_end, StageTimes& times)
-      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end), times_(times) {
+      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end), times_(times),
+        inline_(tbb::this_task_arena::max_concurrency() <= 1) {
     const auto& info = r.info();
     const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
-    for (auto& b : buf_) b.resize(bytes);
-    thread_ = std::thread([this] { run(); });
+    buf_[0].resize(bytes);
+    if (!inline_) buf_[1].resize(bytes);  // the read-ahead buffer
+    if (!inline_) thread_ = std::thread([this] { run(); });
   }
   ~SlabStream() {
+    if (inline_) return;
     {
       std::lock_guard<std::mutex> l(m_);
       stop_ = true;
@@ -43,6 +48,7 @@ class SlabStream {
   }
   // Next slab: (z0, nz, data) or nz = 0 at the end. The data stays valid until the next call.
   Status next(uint64_t& z0, uint64_t& nz, const void*& data) {
+    if (inline_) return next_inline(z0, nz, data);
     std::unique_lock<std::mutex> l(m_);
     if (consumed_ > 0) {  // release the previous slab
       --ready_;
@@ -59,9 +65,23 @@ class SlabStream {
     data = buf_[i % 2].data();
     return Status::ok();
   }
-  uint64_t bytes_held() const { return buf_[0].size() * 2; }
+  uint64_t bytes_held() const { return buf_[0].size() + buf_[1].size(); }
 
  private:
+  Status next_inline(uint64_t& z0, uint64_t& nz, const void*& data) {
+    z0 = z_begin_ + consumed_ * depth_;
+    if (z0 >= z_end_) {
+      nz = 0;
+      return Status::ok();
+    }
+    ++consumed_;
+    nz = std::min(depth_, z_end_ - z0);
+    StageClock clock(times_, Stage::kRead);
+    SOKUDO_TRY(r_.read_slab(t_, z0, nz, buf_[0].data()));
+    data = buf_[0].data();
+    return Status::ok();
+  }
+
   void run() {
     for (uint64_t i = 0; z_begin_ + i * depth_ < z_end_; ++i) {
       {
@@ -94,6 +114,7 @@ class SlabStream {
   uint32_t t_;
   uint64_t depth_, z_begin_, z_end_;
   StageTimes& times_;
+  const bool inline_;
   PageBuffer buf_[2];
   std::thread thread_;
   std::mutex m_;
