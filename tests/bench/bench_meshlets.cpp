@@ -341,11 +341,11 @@ int main(int argc, char** argv) {
                   label, s.seconds * 1e3, double(nt) / s.seconds / 1e6, s.meshlets, s.avg_tris, s.avg_verts, s.mean_radius, s.culled * 100);
     }
     const double speed = a.seconds / b.seconds, radius = b.mean_radius / a.mean_radius, tris = b.avg_tris / a.avg_tris;
-    std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
+    std::printf(markdown ? "| %s | %s | %s | %.2fx throughput | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
                          : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
                 "", "", "sokudo/meshopt", speed, "", "", tris, "", radius, a.culled > 0 ? b.culled / a.culled : 0.0);
     if (threads > 1 && !only_sokudo) {
-      std::printf(markdown ? "| %s | %s | %s | %.2fx faster | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
+      std::printf(markdown ? "| %s | %s | %s | %.2fx throughput | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
                            : "%-26s %10s %-8s %8.2fx %8s %9s %6.3fx %7s %11.3fx %6.2fx\n",
                   "", "", ("sokudo/" + chunked).c_str(), c.seconds / b.seconds, "", "", b.avg_tris / c.avg_tris, "",
                   b.mean_radius / c.mean_radius, c.culled > 0 ? b.culled / c.culled : 0.0);
