@@ -114,11 +114,20 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
         return nullptr;
     }
   }
+  // Only types whose stored bytes are the delivered value up to byte order: full-precision
+  // integers and IEEE floats (libhdf5 converts anything else, e.g. 12-bit integers in 16 bits).
   const hid_t type = H5Dget_type(dset);
   const H5T_class_t c = type >= 0 ? H5Tget_class(type) : H5T_NO_CLASS;
+  bool plain = false;
+  if (c == H5T_INTEGER) {
+    plain = H5Tget_precision(type) == 8 * H5Tget_size(type) && H5Tget_offset(type) == 0;
+  } else if (c == H5T_FLOAT) {
+    for (hid_t ieee : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE}) plain |= H5Tequal(type, ieee) > 0;
+  }
   if (type >= 0) H5Tclose(type);
-  if (c != H5T_INTEGER && c != H5T_FLOAT) {
-    why_not = "elements that are not plain integers or floats are converted by libhdf5";
+  H5Eclear2(H5E_DEFAULT);
+  if (!plain) {
+    why_not = "elements that are not full-precision integers or IEEE floats are converted by libhdf5";
     return nullptr;
   }
   d->fill_.assign(layout.elem_size, 0);

@@ -16,7 +16,21 @@
 
 namespace sokudo {
 
+#if defined(__SANITIZE_ADDRESS__)
+#define SOKUDO_ASAN_BUILD 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SOKUDO_ASAN_BUILD 1
+#endif
+#endif
+
+// Under AddressSanitizer every block comes from the default allocator, so ASan keeps its
+// redzones around the large buffers too.
+#ifdef SOKUDO_ASAN_BUILD
+inline constexpr size_t kHugeBufferMin = ~size_t(0);
+#else
 inline constexpr size_t kHugeBufferMin = size_t(4) << 20;
+#endif
 
 template <typename T>
 struct HugePageAllocator {

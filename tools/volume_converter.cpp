@@ -34,8 +34,10 @@ class SlabStream {
     const auto& info = r.info();
     const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
     buf_[0].resize(bytes);
-    if (!inline_) buf_[1].resize(bytes);  // the read-ahead buffer
-    if (!inline_) thread_ = std::thread([this] { run(); });
+    if (!inline_) {
+      buf_[1].resize(bytes);  // the read-ahead buffer
+      thread_ = std::thread([this] { run(); });
+    }
   }
   ~SlabStream() {
     if (inline_) return;
