@@ -156,9 +156,8 @@ std::unique_ptr<ValueTable> ValueTable::build(const ValueMapping& m) {
   for (uint32_t p = 0; p < t->patterns_; ++p) {
     t->rank_[p] = uint16_t(std::lower_bound(t->errors_.begin(), t->errors_.end(), error[p]) - t->errors_.begin());
   }
-  t->keep_lo_ = lo;
+  t->keep_lo_ = lo;  // lo > hi (INT32_MAX, INT32_MIN) when every value clamps: map() counts them all
   t->keep_hi_ = hi;
-  if (lo > hi) t->keep_lo_ = 1, t->keep_hi_ = 0;  // everything clamped: count_outside counts all
   return t;
 }
 
