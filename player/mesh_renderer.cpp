@@ -39,13 +39,15 @@ constexpr float kPalette[SOKUDO_MESH_PARTS_PALETTE][3] = {
     {0.85f, 0.62f, 0.35f}, {0.40f, 0.65f, 0.90f}, {0.55f, 0.80f, 0.45f}, {0.90f, 0.45f, 0.50f},
     {0.75f, 0.60f, 0.90f}, {0.95f, 0.85f, 0.40f}, {0.45f, 0.85f, 0.85f}, {0.80f, 0.80f, 0.80f}};
 
+// Specialization constants 0-4 of the meshlet shaders, in constant_id order.
 struct Spec {
-  int32_t q16, oct16, cull, write_position;
+  int32_t q16, oct16, cull, write_position, multiview;
 };
+constexpr uint32_t kSpecCount = sizeof(Spec) / sizeof(int32_t);
 
-VkSpecializationInfo spec_info(const Spec& s, VkSpecializationMapEntry (&e)[4]) {
-  for (uint32_t i = 0; i < 4; ++i) e[i] = {i, i * 4, 4};
-  return VkSpecializationInfo{4, e, sizeof(Spec), &s};
+VkSpecializationInfo spec_info(const Spec& s, VkSpecializationMapEntry (&e)[kSpecCount]) {
+  for (uint32_t i = 0; i < kSpecCount; ++i) e[i] = {i, i * 4, 4};
+  return VkSpecializationInfo{kSpecCount, e, sizeof(Spec), &s};
 }
 
 }  // namespace
@@ -208,8 +210,8 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
 
   // Pipelines, specialised for the page formats and culling.
   const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
-                  position_target_ ? 1 : 0};
-  VkSpecializationMapEntry entries[4];
+                  position_target_ ? 1 : 0, views_ > 1 ? 1 : 0};
+  VkSpecializationMapEntry entries[kSpecCount];
   const VkSpecializationInfo si = spec_info(spec, entries);
   frag_module_ = vk::create_shader_module(d, meshlet_frag_spv, sizeof(meshlet_frag_spv));
   VkPipelineShaderStageCreateInfo stages[3] = {};
