@@ -217,4 +217,32 @@ std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<
   return out;
 }
 
+std::vector<uint32_t> filter_support(const BrickTable& table, const std::vector<uint32_t>& visible, const ViewQuery& q) {
+  const auto& levels = table.levels();
+  const auto planes = frustum(q);
+  const glm::dvec3 B(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+  const glm::dvec3 dims0(double(levels[0].dims[0]), double(levels[0].dims[1]), double(levels[0].dims[2]));
+  const glm::dvec3 clo = glm::max(glm::dvec3(q.clip_lo[0], q.clip_lo[1], q.clip_lo[2]), glm::dvec3(0));
+  const glm::dvec3 chi = glm::min(glm::dvec3(q.clip_hi[0], q.clip_hi[1], q.clip_hi[2]), dims0);
+  std::vector<uint8_t> seen(table.entries(), 0);
+  for (uint32_t e : visible) seen[e] = 1;
+  std::vector<uint32_t> out, nb;
+  uint32_t b[3];
+  for (uint32_t v : visible) {
+    table.neighbours(v, nb);
+    for (uint32_t e : nb) {
+      if (seen[e] || table.info(e).uniform2) continue;
+      seen[e] = 1;
+      // Only a neighbour within one voxel of the view's rays (and the clip box) can be read.
+      const int level = table.key(e).level;
+      const double scale = std::ldexp(1.0, level);
+      table.brick_coords(e, b);
+      glm::dvec3 lo = glm::dvec3(b[0], b[1], b[2]) * B * scale, hi = lo + B * scale;
+      lo = glm::max(lo, clo - scale), hi = glm::min(hi, chi + scale);
+      if (lo.x < hi.x && lo.y < hi.y && lo.z < hi.z && box_in(planes, lo - scale, hi + scale)) out.push_back(e);
+    }
+  }
+  return out;
+}
+
 }  // namespace sokudo

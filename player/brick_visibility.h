@@ -73,5 +73,10 @@ struct ViewQuery {
 int lod_at(const ViewQuery& q, double t, int levels);
 // Entries the view needs resident (not uniform, not skipped), coarse first then near first.
 std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<uint8_t>& skip, const ViewQuery& q);
+// A contiguous residency (sparse) filters near a brick face from the neighbour's texels in the
+// same image: the neighbours of `visible` that are not uniform2 and lie within one voxel of the
+// view (and the clip box), so their texels can be read; skipped, uniform and other-level
+// neighbours included. Not in `visible`, each once.
+std::vector<uint32_t> filter_support(const BrickTable& table, const std::vector<uint32_t>& visible, const ViewQuery& q);
 
 }  // namespace sokudo

@@ -213,9 +213,15 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
       for (const auto& L : tab.levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});
       std::string why;
       auto* r = SparseResidency::create(p->device_, p->tracker_, grids, store, &why);
-      if (!r) return error(ErrorCode::kUnsupported, "sparse residency: " + why);
-      p->residency_.reset(r);
-    } else {
+      if (r) {
+        p->residency_.reset(r);
+      } else {  // this volume or budget, not the device: the portable path can still draw it
+        std::fprintf(stderr, "sokudo-play: sparse residency cannot hold this volume (%s): using atlas\n", why.c_str());
+        p->renderer_fallback_ = "sparse: " + why;
+        p->renderer_name_ = "atlas";
+      }
+    }
+    if (!p->residency_) {
       auto* r = AtlasResidency::create(p->device_, p->tracker_, store, max_bricks);
       if (!r) return error(ErrorCode::kInvalidArgument, "--budget too small for the brick atlas");
       p->residency_.reset(r);
@@ -310,9 +316,11 @@ void PlayerSession::write_page_table() {
     uint32_t v;
     if (slot_of_[e] >= 0) {
       v = SOKUDO_PT_RESIDENT | (uint32_t(slot_of_[e]) << SOKUDO_PT_SLOT_SHIFT);
-    } else if (inf.uniform || failed_[e]) {
+    } else if (inf.uniform || failed_[e] == kUnreadable) {
       const double val = failed_[e] ? view_->params().empty_fill : inf.value;
       v = SOKUDO_PT_CONSTANT | (uint32_t(range_.to_unorm(val)) << SOKUDO_PT_VALUE_SHIFT);
+    } else if (failed_[e] == kNoMemory) {
+      v = SOKUDO_PT_COARSER;
     } else {
       v = SOKUDO_PT_MISSING;
     }
@@ -348,7 +356,12 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     for (int i = 0; i < 3; ++i) q.clip_lo[i] = (*settings_.clip)[size_t(i)], q.clip_hi[i] = (*settings_.clip)[size_t(i) + 3];
   const uint32_t cap = cache_->capacity();
   q.lod_bias = lod_bias_;
-  // Every eye's bricks, each entry once.
+  const bool contiguous = residency_->contiguous();
+  auto needs_slot = [&](uint32_t e) { return contiguous ? !tab.info(e).uniform2 : !tab.info(e).uniform; };
+  // Every eye's bricks, each entry once. A contiguous residency (sparse) filters near a face
+  // from the neighbour's texels in the same image, so those neighbours are part of the working
+  // set too: counting them here lets the LOD coarsen until they fit as well.
+  size_t visible = 0;  // of the last selection, neighbours not counted
   auto select = [&](const ViewQuery& vq) {
     std::vector<uint32_t> all;
     std::vector<uint8_t> seen(tab.entries(), 0);
@@ -357,6 +370,16 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
       e.rays = r;
       for (uint32_t i : select_visible(tab, skip_, e))
         if (!seen[i]) seen[i] = 1, all.push_back(i);
+    }
+    visible = all.size();
+    if (contiguous) {
+      const size_t n = all.size();
+      for (const auto& r : rays) {
+        ViewQuery e = vq;
+        e.rays = r;
+        for (uint32_t i : filter_support(tab, std::vector<uint32_t>(all.begin(), all.begin() + long(n)), e))
+          if (!seen[i]) seen[i] = 1, all.push_back(i);
+      }
     }
     return all;
   };
@@ -373,19 +396,21 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
   while (q.lod_bias > settings_.lod_bias && (q.lod_bias == lod_bias_ || everything_fits)) {
     ViewQuery finer = q;
     finer.lod_bias = std::max(settings_.lod_bias, q.lod_bias - 1);
+    const size_t coarser_visible = visible;
     auto f = select(finer);
-    if (f.size() > refine_within) break;
+    if (f.size() > refine_within) {
+      visible = coarser_visible;
+      break;
+    }
     q = finer, needed = std::move(f);
     if (!everything_fits) break;  // one level per frame under pressure
   }
   lod_bias_ = q.lod_bias;
-  stats_.bricks_visible = needed.size();
+  stats_.bricks_visible = visible;
 
   // Ray-reported misses of the last frame come after the visible set.
   std::vector<BrickKey> wanted;
   std::vector<uint8_t> listed(tab.entries(), 0);
-  const bool contiguous = residency_->contiguous();
-  auto needs_slot = [&](uint32_t e) { return contiguous ? !tab.info(e).uniform2 : !tab.info(e).uniform; };
   auto want = [&](uint32_t e) {
     if (listed[e] || !needs_slot(e) || failed_[e]) return;
     listed[e] = 1;
@@ -397,16 +422,6 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     if (!skip_[e]) want(e);
   for (uint32_t e : needed) want(e);
   for (uint32_t e : requested_) want(e);
-  if (contiguous) {
-    // Filtering near a face reads the neighbour's texels from the same image: bind them too.
-    std::vector<uint32_t> nb;
-    const size_t n = needed.size();
-    for (size_t i = 0; i < n; ++i) {
-      tab.neighbours(needed[i], nb);
-      for (uint32_t e : nb)
-        if (!listed[e] && needs_slot(e)) want(e), needed.push_back(e);
-    }
-  }
 
   // Unseen bricks leave (LRU age), then the finished bricks come in.
   for (auto& [s, k] : cache_->evict_unseen(frame_, settings_.evict_after)) {
@@ -423,7 +438,7 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     const BrickTable& kt = table(b.key.t);
     const uint32_t e = kt.levels()[b.key.level].first + uint32_t(b.key.index);
     if (b.failed) {
-      if (b.key.t == time_) failed_[e] = 1;
+      if (b.key.t == time_) failed_[e] = kUnreadable;
       // Log each unreadable brick once per session: several requests for it (its own and as a
       // neighbour) can be in flight, and revisiting a time step requests it again.
       if (!logged_failures_.insert((uint64_t(b.key.t) << 32) | e).second) continue;
@@ -454,7 +469,10 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     kt.brick_coords(e, sb.brick);
     sb.staging_offset = staged * slot_bytes;
     std::memcpy(static_cast<uint8_t*>(staging_.mapped) + sb.staging_offset, b.voxels.data(), slot_bytes);
-    residency_->place(sb);
+    if (!residency_->place(sb)) {  // no memory for it (logged by the backend): drawn from coarser levels
+      drop_unplaced({b.key});
+      continue;
+    }
     if (current) slot_of_[e] = int32_t(a->slot);
     ++staged;
     ++stats_.bricks_uploaded;
@@ -471,6 +489,18 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
 
   write_page_table();
   return needed;
+}
+
+void PlayerSession::drop_unplaced(const std::vector<BrickKey>& keys) {
+  // Not retried this session (like an unreadable brick): the frame completes from the coarser
+  // levels the rays fall back to.
+  for (const BrickKey& k : keys) {
+    cache_->evict_if([&](const BrickKey& c) { return c == k; });
+    if (k.t != time_) continue;
+    const uint32_t e = table(k.t).levels()[k.level].first + uint32_t(k.index);
+    slot_of_[e] = -1;
+    failed_[e] = kNoMemory;
+  }
 }
 
 std::vector<uint32_t> PlayerSession::stream_pages(const std::vector<MeshViewSetup>& views) {
@@ -548,7 +578,10 @@ PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::functi
   FrameUniforms u;
   if (view_) {
     renderer_->clear_feedback();
-    residency_->flush_binds();
+    if (auto unbound = residency_->flush_binds(); !unbound.empty()) {
+      drop_unplaced(unbound);
+      write_page_table();
+    }
     const BrickTable& tab = table(time_);
     const int nl = int(tab.levels().size());
     const auto& prm = view_->params();
@@ -640,6 +673,7 @@ std::string PlayerSession::stats_json() const {
   };
   nlohmann::json j;
   j["renderer"] = renderer_name_;
+  if (!renderer_fallback_.empty()) j["renderer_fallback"] = renderer_fallback_;
   j["residency"] = residency_name();
   j["frames"] = stats_.frame_ms.size();
   j["frame_ms_p50"] = pct(0.5);
@@ -672,6 +706,7 @@ std::string PlayerSession::stats_json() const {
   j["budget_bytes"] = settings_.budget;
   j["lod_bias"] = lod_bias_;
   j["device"] = device_.props.deviceName;
+  j["driver"] = device_.driver;
   return j.dump(2);
 }
 

@@ -140,6 +140,8 @@ class PlayerSession {
   // Eye cameras of this frame (one, or two for --stereo).
   std::vector<Camera> eye_cameras() const;
   // Volume: visibility, eviction, uploads into the staging buffer; returns the visible entries.
+  // Bricks the residency could not make resident (out of memory): out of the cache, marked failed.
+  void drop_unplaced(const std::vector<BrickKey>& keys);
   std::vector<uint32_t> stream_bricks(const std::vector<RaySetup>& rays, ViewQuery& q);
   // Mesh: page visibility, eviction, uploads into the pool; returns the visible pages.
   std::vector<uint32_t> stream_pages(const std::vector<MeshViewSetup>& views);
@@ -165,6 +167,7 @@ class PlayerSession {
   vk::MemoryTracker tracker_;
   std::unique_ptr<Residency> residency_;
   std::string renderer_name_;
+  std::string renderer_fallback_;  // why the registry's choice could not be used ("" when it was)
   std::unique_ptr<VolumeRenderer> renderer_;
   std::unique_ptr<BrickCache> cache_;
   std::unique_ptr<BrickStreamer> streamer_;
@@ -175,6 +178,8 @@ class PlayerSession {
   std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
   std::vector<uint8_t> skip_;
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
+  // Per page entry of the current time step: 0, or why it is never streamed again this session.
+  enum : uint8_t { kUnreadable = 1 /* shown empty */, kNoMemory = 2 /* drawn from coarser levels */ };
   std::vector<uint8_t> failed_;
   std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
   std::unordered_set<uint32_t> ever_uploaded_pages_;           // for pages_reuploaded

@@ -60,12 +60,15 @@ Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::str
 }
 
 std::string describe_renderers(const vk::Device& d) {
-  std::string out = std::string("device: ") + d.props.deviceName + "\n";
+  std::string out = std::string("device: ") + d.props.deviceName + (d.driver.empty() ? "" : ", driver " + d.driver) + "\n";
   for (const auto& e : renderer_registry()) {
     const std::string why = e.unsupported(d);
     out += e.name + "  priority " + std::to_string(e.priority) + "  supported: " +
            (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
-           (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description + "\n";
+           (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description;
+    if (e.name == "meshlet-mesh-shader" && why.empty() && !d.mesh_shader_multiview)
+      out += " (--stereo: no multiviewMeshShader, meshlet-compute draws stereo)";
+    out += "\n";
   }
   return out;
 }

@@ -39,12 +39,16 @@ class Residency {
   virtual const char* name() const = 0;
   virtual uint32_t capacity() const = 0;   // bricks that can be resident at once
   virtual uint64_t gpu_bytes() const = 0;  // device memory held now
-  // Queues the upload of a staged brick into `slot` (binding pages first where needed).
-  virtual void place(const StagedBrick& b) = 0;
+  // Queues the upload of a staged brick into `slot` (binding pages first where needed). False
+  // when its memory could not be allocated (sparse page pools, logged once by the backend): the
+  // brick is not resident and the caller draws it from coarser levels.
+  virtual bool place(const StagedBrick& b) = 0;
   // The brick leaves `slot`; sparse pages are unbound in the next batch.
   virtual void evict(uint32_t slot, const BrickKey& key, const uint32_t brick[3]) = 0;
   // Applies queued page binds (sparse: one batched vkQueueBindSparse, waited on a fence).
-  virtual void flush_binds() = 0;
+  // Returns the bricks placed since the last call that did not become resident (a bind that
+  // failed for lack of memory, logged once by the backend); their uploads are dropped.
+  virtual std::vector<BrickKey> flush_binds() = 0;
   // Records the queued copies from `staging` into cmd (before the ray march).
   virtual void record_uploads(VkCommandBuffer cmd, VkBuffer staging) = 0;
   // Image descriptors for SOKUDO_BIND_VOLUME (1 for the atlas, SOKUDO_MAX_LEVELS for sparse).

@@ -22,9 +22,12 @@ class AtlasResidency final : public Residency {
   const char* name() const override { return "atlas"; }
   uint32_t capacity() const override { return capacity_; }
   uint64_t gpu_bytes() const override { return image_.allocated; }
-  void place(const StagedBrick& b) override { pending_.push_back(b); }
+  bool place(const StagedBrick& b) override {
+    pending_.push_back(b);
+    return true;
+  }
   void evict(uint32_t, const BrickKey&, const uint32_t[3]) override {}
-  void flush_binds() override {}
+  std::vector<BrickKey> flush_binds() override { return {}; }
   void record_uploads(VkCommandBuffer cmd, VkBuffer staging) override;
   std::vector<VkDescriptorImageInfo> descriptors(VkSampler sampler) const override;
   void atlas_geometry(uint32_t slots_xy[2], float inv_texels[3]) const override;

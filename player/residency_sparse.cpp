@@ -1,6 +1,7 @@
 #include "player/residency_sparse.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "player/vk_check.h"
 #include "shaders/config.h"
@@ -9,8 +10,13 @@ namespace sokudo {
 
 namespace {
 constexpr VkFormat kFormat = VK_FORMAT_R16_UNORM;
-constexpr uint32_t kPagesPerPool = 64;  // 4 MiB pools of 64 KiB blocks
+constexpr uint32_t kPagesPerPool = 64;  // at most 4 MiB pools of 64 KiB blocks
 const uint32_t kBrickDims[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
+
+std::string address_space_reason(uint64_t need, uint64_t have) {
+  return "the levels need " + std::to_string((need + (1 << 20) - 1) >> 20) + " MiB of sparse address space, the device has " +
+         std::to_string(have >> 20) + " MiB";
+}
 }  // namespace
 
 std::string SparseResidency::unsupported_reason(const vk::Device& d) {
@@ -41,9 +47,18 @@ SparseResidency* SparseResidency::create(const vk::Device& d, vk::MemoryTracker&
     *why = r;
     return nullptr;
   }
+  // The level images' texels (R16, padded to whole bricks) must fit the sparse address space.
+  const uint64_t limit = d.props.limits.sparseAddressSpaceSize;
+  uint64_t texel_bytes = 0;
+  for (size_t l = 0; l < grids.size() && l < SOKUDO_MAX_LEVELS; ++l)
+    texel_bytes += uint64_t(grids[l][0]) * grids[l][1] * grids[l][2] * SOKUDO_BRICK_X * SOKUDO_BRICK_Y * SOKUDO_BRICK_Z * 2;
+  if (texel_bytes > limit) {
+    *why = address_space_reason(texel_bytes, limit);
+    return nullptr;
+  }
   auto* s = new SparseResidency(d, t);
   uint32_t gran[3] = {0, 0, 0};
-  uint64_t page_bytes = 0, tails = 0;
+  uint64_t page_bytes = 0, tails = 0, address_space = 0;
   uint32_t type_bits = ~0u;
   for (size_t l = 0; l < grids.size() && l < SOKUDO_MAX_LEVELS; ++l) {
     Level lv;
@@ -62,6 +77,7 @@ SparseResidency* SparseResidency::create(const vk::Device& d, vk::MemoryTracker&
     VkMemoryRequirements req;
     vkGetImageMemoryRequirements(d.device, lv.image, &req);
     page_bytes = req.alignment;
+    address_space += req.size;
     type_bits &= req.memoryTypeBits;
     uint32_t n = 0;
     vkGetImageSparseMemoryRequirements(d.device, lv.image, &n, nullptr);
@@ -83,17 +99,26 @@ SparseResidency* SparseResidency::create(const vk::Device& d, vk::MemoryTracker&
     delete s;
     return nullptr;
   }
-  const uint32_t ppb = (SOKUDO_BRICK_X / gran[0]) * (SOKUDO_BRICK_Y / gran[1]) * (SOKUDO_BRICK_Z / gran[2]);
-  const uint64_t pool_bytes = page_bytes * kPagesPerPool;
-  if (max_bytes <= tails + pool_bytes) {
-    *why = "budget too small for one page pool";
+  if (address_space > limit) {
+    *why = address_space_reason(address_space, limit);
     delete s;
     return nullptr;
   }
-  const uint32_t max_pools = uint32_t((max_bytes - tails) / pool_bytes);
-  s->map_ = std::make_unique<SparsePageMap>(gran, kBrickDims, page_bytes, kPagesPerPool, max_pools);
+  // Pools of whole bricks, at most kPagesPerPool pages, and small enough that the part of the
+  // budget too small for one more pool is at most 1/16 of it.
+  const uint32_t ppb = (SOKUDO_BRICK_X / gran[0]) * (SOKUDO_BRICK_Y / gran[1]) * (SOKUDO_BRICK_Z / gran[2]);
+  const uint64_t room = max_bytes > tails ? max_bytes - tails : 0;
+  uint32_t pool_pages = uint32_t(std::min<uint64_t>(kPagesPerPool, room / page_bytes / 16));
+  pool_pages = std::max(pool_pages - pool_pages % ppb, room / page_bytes >= ppb ? ppb : 0u);
+  if (pool_pages == 0) {
+    *why = "the budget leaves " + std::to_string(room >> 10) + " KiB for sparse pages, less than one brick (" +
+           std::to_string((ppb * page_bytes) >> 10) + " KiB)";
+    delete s;
+    return nullptr;
+  }
+  const uint32_t max_pools = uint32_t(room / (page_bytes * pool_pages));
+  s->map_ = std::make_unique<SparsePageMap>(gran, kBrickDims, page_bytes, pool_pages, max_pools);
   s->capacity_ = s->map_->max_bricks();
-  (void)ppb;
 
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
   VK_CHECK(vkCreateFence(d.device, &fi, nullptr, &s->fence_));
@@ -106,7 +131,7 @@ SparseResidency* SparseResidency::create(const vk::Device& d, vk::MemoryTracker&
     VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     ai.allocationSize = lv.tail_bytes;
     ai.memoryTypeIndex = s->memory_type_;
-    VK_CHECK(vkAllocateMemory(d.device, &ai, nullptr, &lv.tail));
+    VK_CHECK(vk::allocate_memory(d, ai, &lv.tail));
     t.add(lv.tail_bytes);
     tail_binds[l] = VkSparseMemoryBind{0, lv.tail_bytes, lv.tail, 0, 0};
     opaque.push_back({lv.image, 1, &tail_binds[l]});
@@ -141,27 +166,43 @@ uint64_t SparseResidency::gpu_bytes() const {
   return b;
 }
 
-void SparseResidency::place(const StagedBrick& b) {
-  if (!map_->bind_brick(b.key.level, b.brick)) return;  // cannot happen: capacity() bounds the slots
+namespace {
+// Out of memory is the one bind or allocation failure the player survives: the brick stays
+// non-resident and rays use the coarser levels; anything else (a lost device) ends the run.
+bool out_of_memory(VkResult r) { return r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY; }
+}  // namespace
+
+bool SparseResidency::place(const StagedBrick& b) {
+  if (!map_->bind_brick(b.key.level, b.brick)) return false;  // cannot happen: capacity() bounds the slots
   while (pools_.size() < map_->pool_count()) {
     VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     ai.allocationSize = map_->pool_bytes();
     ai.memoryTypeIndex = memory_type_;
     VkDeviceMemory m;
-    VK_CHECK(vkAllocateMemory(device_.device, &ai, nullptr, &m));
+    const VkResult r = vk::allocate_memory(device_, ai, &m, true);
+    if (r != VK_SUCCESS) {
+      if (!out_of_memory(r)) vk::fail("vkAllocateMemory (sparse page pool)", r, __FILE__, __LINE__);
+      if (!logged_pool_failure_)
+        std::fprintf(stderr, "sokudo-play: sparse page pool allocation failed (%s): bricks without pages are drawn "
+                             "from coarser levels (logged once)\n", vk::result_name(r));
+      logged_pool_failure_ = true;
+      map_->unbind_brick(b.key.level, b.brick);  // its pages go back; the pool is tried again later
+      return false;
+    }
     tracker_.add(ai.allocationSize);
     pools_.push_back(m);
   }
   pending_.push_back(b);
+  return true;
 }
 
 void SparseResidency::evict(uint32_t, const BrickKey& key, const uint32_t brick[3]) {
   map_->unbind_brick(key.level, brick);
 }
 
-void SparseResidency::flush_binds() {
+std::vector<BrickKey> SparseResidency::flush_binds() {
   auto batch = map_->take_batch();
-  if (batch.empty()) return;
+  if (batch.empty()) return {};
   std::vector<std::vector<VkSparseImageMemoryBind>> per_level(levels_.size());
   for (const auto& s : batch) {
     VkSparseImageMemoryBind b{};
@@ -178,9 +219,31 @@ void SparseResidency::flush_binds() {
   VkBindSparseInfo bi{VK_STRUCTURE_TYPE_BIND_SPARSE_INFO};
   bi.imageBindCount = uint32_t(infos.size());
   bi.pImageBinds = infos.data();
-  VK_CHECK(vkQueueBindSparse(device_.queue, 1, &bi, fence_));
+  const VkResult r = vk::queue_bind_sparse(device_, bi, fence_);
+  if (r != VK_SUCCESS) {
+    if (!out_of_memory(r)) vk::fail("vkQueueBindSparse", r, __FILE__, __LINE__);
+    return unbind_failed_batch(batch, r);
+  }
   VK_CHECK(vkWaitForFences(device_.device, 1, &fence_, VK_TRUE, UINT64_MAX));
   VK_CHECK(vkResetFences(device_.device, 1, &fence_));
+  return {};
+}
+
+std::vector<BrickKey> SparseResidency::unbind_failed_batch(const std::vector<SparseBind>& batch, VkResult r) {
+  // Nothing of the batch was applied: its unbinds (evicted bricks) are retried with the next
+  // one, and the bricks placed for it give their pages back and are not drawn.
+  map_->requeue_unbinds(batch);
+  std::vector<BrickKey> failed;
+  for (const auto& b : pending_) {
+    map_->unbind_brick(b.key.level, b.brick);
+    failed.push_back(b.key);
+  }
+  pending_.clear();
+  if (!logged_bind_failure_)
+    std::fprintf(stderr, "sokudo-play: vkQueueBindSparse failed (%s): %zu brick(s) not bound, drawn from coarser "
+                         "levels (logged once)\n", vk::result_name(r), failed.size());
+  logged_bind_failure_ = true;
+  return failed;
 }
 
 void SparseResidency::record_uploads(VkCommandBuffer cmd, VkBuffer staging) {

@@ -27,9 +27,9 @@ class SparseResidency final : public Residency {
   const char* name() const override { return "sparse"; }
   uint32_t capacity() const override { return capacity_; }
   uint64_t gpu_bytes() const override;
-  void place(const StagedBrick& b) override;
+  bool place(const StagedBrick& b) override;
   void evict(uint32_t slot, const BrickKey& key, const uint32_t brick[3]) override;
-  void flush_binds() override;
+  std::vector<BrickKey> flush_binds() override;
   void record_uploads(VkCommandBuffer cmd, VkBuffer staging) override;
   std::vector<VkDescriptorImageInfo> descriptors(VkSampler sampler) const override;
   void atlas_geometry(uint32_t slots_xy[2], float inv[3]) const override;
@@ -38,6 +38,7 @@ class SparseResidency final : public Residency {
 
  private:
   SparseResidency(const vk::Device& d, vk::MemoryTracker& t) : device_(d), tracker_(t) {}
+  std::vector<BrickKey> unbind_failed_batch(const std::vector<SparseBind>& batch, VkResult r);
   const vk::Device& device_;
   vk::MemoryTracker& tracker_;
   struct Level {
@@ -55,6 +56,7 @@ class SparseResidency final : public Residency {
   bool initialised_ = false;
   VkFence fence_ = VK_NULL_HANDLE;
   std::vector<StagedBrick> pending_;
+  bool logged_pool_failure_ = false, logged_bind_failure_ = false;
 };
 
 }  // namespace sokudo

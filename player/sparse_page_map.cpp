@@ -78,4 +78,12 @@ std::vector<SparseBind> SparsePageMap::take_batch() {
   return out;
 }
 
+void SparsePageMap::requeue_unbinds(const std::vector<SparseBind>& batch) {
+  for (const auto& s : batch) {
+    if (s.bind) continue;
+    BlockKey k{s.level, s.offset[0], s.offset[1], s.offset[2]};
+    if (!bound_.count(k)) queued_.emplace(k, s);  // emplace: a newer queued operation wins
+  }
+}
+
 }  // namespace sokudo

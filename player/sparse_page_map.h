@@ -46,6 +46,9 @@ class SparsePageMap {
 
   // Queued operations since the last call, folded: per block only the last operation survives.
   std::vector<SparseBind> take_batch();
+  // A batch that was never applied: its unbinds are queued again (unless the block has a newer
+  // operation queued), so the blocks they free do not stay bound to reused memory.
+  void requeue_unbinds(const std::vector<SparseBind>& batch);
 
  private:
   using BlockKey = std::tuple<uint32_t, uint32_t, uint32_t, uint32_t>;  // level, x, y, z (texels)

@@ -125,6 +125,13 @@ Result<Device> create_device(const DeviceOptions& o) {
   enable.fragmentStoresAndAtomics = d.features.fragmentStoresAndAtomics;
   enable.vertexPipelineStoresAndAtomics = d.features.vertexPipelineStoresAndAtomics;
   d.api_version = d.props.apiVersion;
+  if (d.api_version >= VK_API_VERSION_1_2) {  // the driver's own name and version, for reports
+    VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+    p2.pNext = &drv;
+    vkGetPhysicalDeviceProperties2(d.physical, &p2);
+    d.driver = std::string(drv.driverName) + " " + drv.driverInfo;
+  }
   uint32_t ne = 0;
   vkEnumerateDeviceExtensionProperties(d.physical, nullptr, &ne, nullptr);
   std::vector<VkExtensionProperties> dev_exts(ne);

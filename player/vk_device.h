@@ -26,6 +26,7 @@ struct Device {
   uint32_t queue_family = 0;
   bool queue_sparse = false;       // the queue family supports sparse binding
   VkPhysicalDeviceProperties props{};
+  std::string driver;  // driver name and version (Vulkan 1.2+), e.g. "llvmpipe Mesa 25.0.7 (LLVM 15.0.6)"
   VkPhysicalDeviceFeatures features{};  // as supported
   VkPhysicalDeviceMemoryProperties memory{};
   bool sparse_enabled = false;

@@ -16,11 +16,14 @@ namespace {
 // Test-only fault injection (tests/player/test_player_faults.cpp), read once per process:
 // SOKUDO_PLAY_FAULT=oom:N makes the N-th device memory allocation made here and every later one
 // fail with VK_ERROR_OUT_OF_DEVICE_MEMORY; SOKUDO_PLAY_FAULT=lost:N makes the N-th queue
-// submission and every later one fail with VK_ERROR_DEVICE_LOST (N counts from 1). The failures
-// go through VK_CHECK like real ones.
+// submission and every later one fail with VK_ERROR_DEVICE_LOST; pool-oom:N fails the N-th
+// sparse page-pool allocation and every later one, bind:N the N-th vkQueueBindSparse of pages
+// only (both VK_ERROR_OUT_OF_DEVICE_MEMORY; N counts from 1). The failures go through the same
+// paths as real ones.
+enum class FaultSite { kNone, kAllocation, kSubmit, kPoolAllocation, kBind };
 struct InjectedFault {
   VkResult result = VK_SUCCESS;
-  bool on_submit = false;
+  FaultSite site = FaultSite::kNone;
   uint64_t at = 0;
 };
 
@@ -33,33 +36,46 @@ const InjectedFault& injected_fault() {
     const std::string kind = colon ? std::string(e, colon) : std::string(e);
     f.at = colon ? std::strtoull(colon + 1, nullptr, 10) : 1;
     if (f.at == 0) f.at = 1;
-    if (kind == "oom") f.result = VK_ERROR_OUT_OF_DEVICE_MEMORY;
-    if (kind == "lost") {
-      f.result = VK_ERROR_DEVICE_LOST;
-      f.on_submit = true;
-    }
+    f.result = VK_ERROR_OUT_OF_DEVICE_MEMORY;
+    if (kind == "oom") f.site = FaultSite::kAllocation;
+    if (kind == "pool-oom") f.site = FaultSite::kPoolAllocation;
+    if (kind == "bind") f.site = FaultSite::kBind;
+    if (kind == "lost") f.site = FaultSite::kSubmit, f.result = VK_ERROR_DEVICE_LOST;
+    if (f.site == FaultSite::kNone) f.result = VK_SUCCESS;
     return f;
   }();
   return fault;
 }
 
-std::atomic<uint64_t> g_allocations{0}, g_submits{0};
+std::atomic<uint64_t> g_allocations{0}, g_submits{0}, g_pool_allocations{0}, g_binds{0};
 
-// vkAllocateMemory / vkQueueSubmit with the injected fault; failures are named after the call.
-VkResult allocate_memory(const Device& d, const VkMemoryAllocateInfo& ai, VkDeviceMemory* out) {
+// Whether the fault fires at this call of `site` (`from_then_on`: also at every later call).
+bool fault_fires(FaultSite site, std::atomic<uint64_t>& calls, bool from_then_on) {
   const InjectedFault& f = injected_fault();
-  if (f.result != VK_SUCCESS && !f.on_submit && ++g_allocations >= f.at) return f.result;
-  return vkAllocateMemory(d.device, &ai, nullptr, out);
+  if (f.site != site) return false;
+  const uint64_t n = ++calls;
+  return from_then_on ? n >= f.at : n == f.at;
 }
 
 void queue_submit(const Device& d, const VkSubmitInfo& si, VkFence fence, int line) {
-  const InjectedFault& f = injected_fault();
-  VkResult r = f.result != VK_SUCCESS && f.on_submit && ++g_submits >= f.at ? f.result
-                                                                             : vkQueueSubmit(d.queue, 1, &si, fence);
+  VkResult r = fault_fires(FaultSite::kSubmit, g_submits, true) ? injected_fault().result
+                                                                 : vkQueueSubmit(d.queue, 1, &si, fence);
   if (r != VK_SUCCESS) fail("vkQueueSubmit", r, __FILE__, line);
 }
 
 }  // namespace
+
+VkResult allocate_memory(const Device& d, const VkMemoryAllocateInfo& ai, VkDeviceMemory* out, bool page_pool) {
+  if (page_pool ? fault_fires(FaultSite::kPoolAllocation, g_pool_allocations, true)
+                : fault_fires(FaultSite::kAllocation, g_allocations, true))
+    return injected_fault().result;
+  return vkAllocateMemory(d.device, &ai, nullptr, out);
+}
+
+VkResult queue_bind_sparse(const Device& d, const VkBindSparseInfo& bi, VkFence fence) {
+  if (fault_fires(FaultSite::kBind, g_binds, false)) return injected_fault().result;
+  return vkQueueBindSparse(d.queue, 1, &bi, fence);
+}
 
 uint32_t find_memory_type(const Device& d, uint32_t bits, VkMemoryPropertyFlags want) {
   for (uint32_t i = 0; i < d.memory.memoryTypeCount; ++i)

@@ -19,12 +19,15 @@
 #define SOKUDO_LUT_SIZE 256
 
 // Page table entry (one uint per brick of every level of the current time step):
-//   bits 0-1  state: missing (not resident), resident (in a slot / bound pages), constant
+//   bits 0-1  state: missing (not resident: rays report it), resident (in a slot / bound pages),
+//             constant, coarser (not resident and not coming: no memory for it; rays use the
+//             coarser levels without reporting it)
 //   bit  2    skip: transparent under the current transfer function, including its neighbours
 //   resident: bits 8-31 slot index; constant: bits 16-31 value as 16-bit unorm of the value range
 #define SOKUDO_PT_MISSING 0u
 #define SOKUDO_PT_RESIDENT 1u
 #define SOKUDO_PT_CONSTANT 2u
+#define SOKUDO_PT_COARSER 3u
 #define SOKUDO_PT_STATE_MASK 3u
 #define SOKUDO_PT_SKIP 4u
 #define SOKUDO_PT_SLOT_SHIFT 8u

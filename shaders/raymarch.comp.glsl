@@ -109,6 +109,7 @@ float sample_volume(vec3 p0, int L) {
       }
       continue;
     }
+    if (state == SOKUDO_PT_COARSER) continue;
     if (state == SOKUDO_PT_CONSTANT) return float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0;
     return fetch_resident(p0, l, b, e);
   }
