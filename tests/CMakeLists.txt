@@ -100,25 +100,32 @@ if(TARGET sokudo-play)
            "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/player/lsan.supp")
     endif()
   endif()
+  # Mesa 25.0's lavapipe (sparse residency, mesh shaders), unpacked by scripts/setup-mesa25.
+  list(APPEND player_env "SOKUDO_MESA25_PREFIX=${PROJECT_SOURCE_DIR}/.mesa25")
   list(JOIN player_env "|" player_env_joined)
   sokudo_add_test(test_player_bookkeeping SOURCES player/test_sparse_page_map.cpp player/test_brick_cache.cpp
                   LIBS sokudo_player_core)
   sokudo_add_test(test_player_mesh_visibility SOURCES player/test_mesh_visibility.cpp LIBS sokudo_player)
-  foreach(t test_player_render test_player_window)
-    sokudo_add_test(${t} SOURCES player/${t}.cpp LABELS player)
-    add_dependencies(${t} sokudo-play)
-    target_compile_definitions(${t} PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
-  endforeach()
-  sokudo_add_test(test_player_mesh SOURCES player/test_player_mesh.cpp support/archive_surgery.cpp LABELS player)
-  add_dependencies(test_player_mesh sokudo-play)
-  target_compile_definitions(test_player_mesh PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
-  sokudo_add_test(test_player_faults SOURCES player/test_player_faults.cpp support/archive_surgery.cpp LABELS player)
-  add_dependencies(test_player_faults sokudo-play)
-  target_compile_definitions(test_player_faults PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
+  # sokudo_player_test(NAME SOURCES ... [LIBS ...]): a suite that runs sokudo-play, registered
+  # twice: on the system's Vulkan driver, and as mesa25.* on Mesa 25 lavapipe (player_test_env.h).
+  function(sokudo_player_test name)
+    cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+    sokudo_add_test(${name} SOURCES ${T_SOURCES} LIBS ${T_LIBS} LABELS player)
+    add_dependencies(${name} sokudo-play)
+    target_compile_definitions(${name} PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
+    gtest_discover_tests(${name} TEST_PREFIX mesa25. PROPERTIES ENVIRONMENT "SOKUDO_VK_DRIVER=mesa25"
+                         LABELS "player;mesa25" DISCOVERY_TIMEOUT 60)
+  endfunction()
+  sokudo_player_test(test_player_render SOURCES player/test_player_render.cpp)
+  sokudo_player_test(test_player_window SOURCES player/test_player_window.cpp)
+  sokudo_player_test(test_player_mesh SOURCES player/test_player_mesh.cpp support/archive_surgery.cpp)
+  sokudo_player_test(test_player_faults SOURCES player/test_player_faults.cpp support/archive_surgery.cpp)
   # Numerical stress tests of the ray marcher; they build their sparse archives with the engine.
-  sokudo_add_test(test_player_numerics SOURCES player/test_player_numerics.cpp LIBS sokudo_tools LABELS player)
-  add_dependencies(test_player_numerics sokudo-play)
-  target_compile_definitions(test_player_numerics PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
+  sokudo_player_test(test_player_numerics SOURCES player/test_player_numerics.cpp LIBS sokudo_tools)
+  # The hardware paths against the portable ones, on Mesa 25 lavapipe whatever the suite's driver.
+  sokudo_add_test(test_player_hardware SOURCES player/test_player_hardware.cpp LIBS sokudo_tools LABELS "player;mesa25")
+  add_dependencies(test_player_hardware sokudo-play)
+  target_compile_definitions(test_player_hardware PRIVATE "SOKUDO_PLAYER_TEST_ENV=\"${player_env_joined}\"")
 endif()
 
 # Every pipeline in pipelines/ runs end to end on its small generated input (scripts/run-pipeline);

@@ -221,8 +221,10 @@ TEST(MeshStats, ReportsMeshletAndTriangleCounts) {
   EXPECT_LE(j["meshlets_drawn"].get<uint64_t>(), j["meshlets_total"].get<uint64_t>());
   // Seen from +z, the sphere's far half faces away: normal-cone culling drops meshlets there.
   EXPECT_LT(j["meshlets_drawn"].get<uint64_t>(), j["meshlets_total"].get<uint64_t>());
-  EXPECT_EQ(j["renderer"], "atlas");
-  EXPECT_EQ(j["mesh_renderer"], "meshlet-compute");
+  // The registry's choice: the hardware pair where the driver has it (Mesa 25), else the portable one.
+  const bool hw = sokudo::test::suite_driver() == sokudo::test::Driver::kMesa25;
+  EXPECT_EQ(j["renderer"], hw ? "sparse" : "atlas");
+  EXPECT_EQ(j["mesh_renderer"], hw ? "meshlet-mesh-shader" : "meshlet-compute");
 }
 
 TEST(MeshPlayer, StereoInAWindowIsRefusedClearly) {

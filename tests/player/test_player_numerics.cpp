@@ -231,6 +231,14 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
                    "--no-jitter", "--window", "0:250", "--zoom", fmt(60000.0 / 64), "--size",
                    std::to_string(px) + "x" + std::to_string(px), "--out", d.file("m.png"), "--stats", d.file("s.json")});
     ASSERT_EQ(r.exit_code, 0) << r.err;
+    if (test::suite_driver() == test::Driver::kMesa25) {
+      // 60000 x 60000 x 32 R16 texels are far beyond lavapipe's 2 GiB of sparse address space.
+      const auto j = test::read_json(d.file("s.json"));
+      EXPECT_EQ(j["renderer"], "atlas");
+      EXPECT_NE(j.value("renderer_fallback", "").find("MiB of sparse address space, the device has 2048 MiB"),
+                std::string::npos) << j.dump();
+      EXPECT_NE(r.err.find("sparse residency cannot hold this volume"), std::string::npos) << r.err;
+    }
     r = reference({"sparse-mip", d.file("m.png"), "29968", "29968", "64", "64", std::to_string(scale), boxes_arg(boxes)});
     EXPECT_EQ(r.exit_code, 0) << "scale " << scale << ": " << r.out << r.err;
     std::printf("scale %d: %s", scale, r.out.c_str());

@@ -207,23 +207,37 @@ TEST(PlayerStats, JsonHasEveryField) {
   EXPECT_EQ(j["renderer"], j["residency"]);
 }
 
+// Mesa 22.3's lavapipe has neither sparse binding nor mesh shaders, Mesa 25.0's has both: the
+// list says so, with the reason, for the driver the suite runs on.
 TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
   auto r = play({"--list-renderers"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("atlas  priority 10  supported: yes"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("sparse  priority 20  supported: "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("meshlet-compute  priority 10  supported: yes  - meshes:"), std::string::npos) << r.out;
+  if (sokudo::test::suite_driver() == sokudo::test::Driver::kMesa25) {
+    EXPECT_NE(r.out.find("Mesa 25.0"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("sparse  priority 20  supported: yes"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("meshlet-mesh-shader  priority 20  supported: yes"), std::string::npos) << r.out;
+  } else {
+    EXPECT_NE(r.out.find("sparse  priority 20  supported: no (no sparseBinding)"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("meshlet-mesh-shader  priority 20  supported: no (no VK_EXT_mesh_shader"), std::string::npos)
+        << r.out;
+  }
 }
 
-TEST(PlayerRenderers, ForcedSparseFailsCleanlyWhereUnsupported) {
-  auto list = play({"--list-renderers"});
-  if (list.out.find("sparse  priority 20  supported: yes") != std::string::npos)
-    GTEST_SKIP() << "this device supports sparse residency";
+// Forcing sparse: it renders where the device has sparse residency, and fails cleanly (exit 3,
+// "not supported") where it has not.
+TEST(PlayerRenderers, ForcedSparseRendersOrFailsCleanly) {
   TempDir d;
   const std::string sok = make_archive(d, "smooth", 64, 32, 32);
-  auto r = play({"--headless", sok, "--renderer", "sparse", "--size", "16x16"});
-  EXPECT_EQ(r.exit_code, 3) << r.err;
-  EXPECT_NE(r.err.find("not supported"), std::string::npos) << r.err;
+  auto r = play({"--headless", sok, "--renderer", "sparse", "--size", "16x16", "--stats", d.file("s.json")});
+  if (sokudo::test::suite_driver() == sokudo::test::Driver::kMesa25) {
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(read_json(d.file("s.json"))["renderer"], "sparse");
+  } else {
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    EXPECT_NE(r.err.find("not supported"), std::string::npos) << r.err;
+  }
 }
 
 TEST(PlayerCli, RejectsBadArgumentsAndMissingArchives) {

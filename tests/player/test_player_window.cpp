@@ -14,7 +14,8 @@ namespace {
 // Opens `archive` (inside dir) in a window on a private Xvfb display, renders 12 frames,
 // screenshots the screen into dir/shot.png and quits.
 sokudo::test::RunResult window_run(const TempDir& d, const std::string& archive, const std::string& args) {
-  const std::string play = sokudo::test::shell_quote(sokudo::test::env_or("SOKUDO_PLAY", "sokudo-play"));
+  const std::string play = sokudo::test::driver_env(sokudo::test::suite_driver()) +
+                           sokudo::test::shell_quote(sokudo::test::env_or("SOKUDO_PLAY", "sokudo-play"));
   const std::string script =
       "set -e; n=$((200 + $$ % 500)); Xvfb :$n -screen 0 320x240x24 -nolisten tcp >/dev/null 2>&1 & x=$!; "
       "trap 'kill $x' EXIT; export DISPLAY=:$n; for i in $(seq 50); do xdpyinfo >/dev/null 2>&1 && break; "

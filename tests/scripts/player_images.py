@@ -8,6 +8,8 @@
         (SCALE 1: voxel centres; SCALE 2: bilinear in x-y between voxels, clamp to edge)
   player_images.py diff A.png B.png TOL               max per-channel difference <= TOL
   player_images.py nonblank PNG                       the picture has structure (not one colour)
+  player_images.py coarser A.png REF.png COARSE.png   A (some bricks drawn from coarser levels) has no
+        hole where REF has content, and errs less against REF than COARSE (everything coarser) does
   player_images.py ball-nifti NX NY NZ SZ OUT.nii     a ball of radius 20 (physical units) at the centre of
         an NX x NY x NZ u8 volume with voxel spacing 1 x 1 x SZ, written by nibabel
   player_images.py silhouettes A.png B.png FRACTION   the bright (> 100) pixel masks of two pictures differ
@@ -161,6 +163,13 @@ def main():
         d = np.abs(a - b)
         print("diff max=%d mean=%.4f" % (d.max(), d.mean()))
         return 0 if d.max() <= float(sys.argv[4]) else 1
+    if cmd == "coarser":  # A drawn with some bricks from coarser levels, against REF and COARSE
+        a, ref, coarse = (read_png(p)[..., :3].astype(np.int64) for p in sys.argv[2:5])
+        holes = int(((ref.max(axis=2) > 0) & (a.max(axis=2) == 0)).sum())
+        err, coarse_err = np.abs(a - ref).mean(), np.abs(coarse - ref).mean()
+        print("holes %d, mean error %.4f (all coarser: %.4f)" % (holes, err, coarse_err))
+        # No pixel with content loses it, and mixing in coarser bricks errs less than all coarser.
+        return 0 if holes == 0 and err <= coarse_err else 1
     if cmd == "nonblank":
         a = read_png(sys.argv[2])[:, :, :3]
         flat = a.reshape(-1, 3)
