@@ -485,6 +485,7 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     for (uint32_t e : needed)
       if (!nt.info(e).uniform && !failed_[e] && !cache_->find(nt.key(e))) wanted.push_back(nt.key(e));
   }
+  if (!wanted.empty() && stats_.first_request_ms < 0) stats_.first_request_ms = ms_since(start_);
   streamer_->want(wanted);
 
   write_page_table();
@@ -679,6 +680,7 @@ std::string PlayerSession::stats_json() const {
   j["frame_ms_p50"] = pct(0.5);
   j["frame_ms_p95"] = pct(0.95);
   j["first_complete_frame_ms"] = stats_.first_complete_ms;
+  j["first_request_ms"] = stats_.first_request_ms;
   j["bricks_visible"] = stats_.bricks_visible;
   j["bricks_resident"] = cache_ ? cache_->resident() : 0;
   j["bricks_uploaded"] = stats_.bricks_uploaded;

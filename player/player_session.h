@@ -70,6 +70,7 @@ struct PlayerSettings {
 struct PlayerStats {
   std::vector<double> frame_ms;
   double first_complete_ms = -1;
+  double first_request_ms = -1;  // the first brick requested from the streamer (volumes)
   uint64_t bricks_visible = 0, bricks_uploaded = 0;
   uint64_t bricks_reuploaded = 0;  // uploads of a brick that had been resident before and was evicted
   uint64_t meshlets_drawn = 0, triangles_drawn = 0, pages_visible = 0, pages_uploaded = 0, pages_reuploaded = 0;
