@@ -21,6 +21,18 @@ endif()
 include(cmake/sokudo_warnings.cmake)
 include(cmake/sokudo_dependencies.cmake)
 
+# The layering rule (tests/scripts/check_layering.sh) is checked by every build: a wrong include
+# fails it before anything compiles, and again whenever a source under formats/, tools/ or
+# player/ changes.
+file(GLOB_RECURSE SOKUDO_LAYERED_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/formats/*.[ch]*
+     ${PROJECT_SOURCE_DIR}/tools/*.[ch]* ${PROJECT_SOURCE_DIR}/player/*.[ch]*)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/layering.ok
+                   COMMAND sh ${PROJECT_SOURCE_DIR}/tests/scripts/check_layering.sh ${PROJECT_SOURCE_DIR}
+                   COMMAND ${CMAKE_COMMAND} -E touch ${CMAKE_BINARY_DIR}/layering.ok
+                   DEPENDS ${SOKUDO_LAYERED_SOURCES} ${PROJECT_SOURCE_DIR}/tests/scripts/check_layering.sh
+                   COMMENT "Checking the layering of formats/, tools/ and player/" VERBATIM)
+add_custom_target(sokudo_layering ALL DEPENDS ${CMAKE_BINARY_DIR}/layering.ok)
+
 add_subdirectory(formats)
 add_subdirectory(tools)
 # The player is optional at configure time: without Vulkan (and glslangValidator), GLFW or libpng

@@ -3,6 +3,7 @@
 # if one of them ever becomes a dependency.
 add_library(sokudo_formats STATIC
   status.cpp
+  file_name.cpp
   dtype.cpp
   checksum.cpp
   brick_codec.cpp
@@ -26,6 +27,7 @@ add_library(sokudo_formats STATIC
   tiff_reader.cpp
   nifti_writer.cpp
 )
+add_dependencies(sokudo_formats sokudo_layering)  # a wrong include stops the build first
 target_include_directories(sokudo_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_formats
   PUBLIC Threads::Threads

@@ -53,11 +53,6 @@ int space_units(const std::string& u) {
   return NIFTI_UNITS_UNKNOWN;
 }
 
-bool ends_with(const std::string& s, const char* suffix) {
-  const size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
-}
-
 struct NiftiImageDeleter {
   void operator()(nifti_image* p) const { nifti_image_free(p); }
 };
@@ -67,8 +62,8 @@ struct NiftiImageDeleter {
 Status write_nifti_volume(const VolumeWriteRequest& q) {
   static std::once_flag quiet;
   std::call_once(quiet, [] { nifti_set_debug_level(0); });
-  const bool gz = ends_with(q.path, ".nii.gz");
-  if (!gz && !ends_with(q.path, ".nii")) {
+  const bool gz = q.path.ends_with(".nii.gz");
+  if (!gz && !q.path.ends_with(".nii")) {
     return error(ErrorCode::kInvalidArgument, q.path + ": a NIfTI output needs the extension .nii or .nii.gz");
   }
   for (int a = 0; a < 3; ++a) {

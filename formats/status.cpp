@@ -13,6 +13,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::kChecksum: return "checksum mismatch";
     case ErrorCode::kOutOfRange: return "out of range";
     case ErrorCode::kInternal: return "internal error";
+    case ErrorCode::kAborted: return "aborted";
   }
   return "unknown error";
 }

@@ -22,6 +22,7 @@ enum class ErrorCode : int {
   kChecksum = 6,         // stored checksum does not match
   kOutOfRange = 7,       // size or index overflow / out of bounds
   kInternal = 8,
+  kAborted = 9,          // stopped because another process of a split conversion failed
 };
 
 const char* error_code_name(ErrorCode code);

@@ -27,10 +27,6 @@ std::string lower(std::string s) {
   return s;
 }
 
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 }  // namespace
 
 Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths,
@@ -67,7 +63,7 @@ Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>
   const std::string name = lower(first);
   for (const auto& e : table) {
     for (const auto& ext : e.extensions) {
-      if (ends_with(name, ext)) {
+      if (name.ends_with(ext)) {
         if (std::string(e.name) == "raw") {
           return error(ErrorCode::kInvalidArgument, first + ": raw input needs --dims and --dtype");
         }

@@ -8,12 +8,6 @@
 
 namespace sokudo {
 
-namespace {
-bool ends_with(const std::string& s, const char* suffix) {
-  const size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
-}
-}  // namespace
 
 Status write_raw_volume(const VolumeWriteRequest& q) {
   TemporaryFile tmp(temporary_name_for(q.path));
@@ -38,8 +32,8 @@ Status write_raw_volume(const VolumeWriteRequest& q) {
 }
 
 Status write_volume(const VolumeWriteRequest& q) {
-  if (ends_with(q.path, ".nii") || ends_with(q.path, ".nii.gz")) return write_nifti_volume(q);
-  if (ends_with(q.path, ".vdb")) return write_vdb_volume(q);
+  if (q.path.ends_with(".nii") || q.path.ends_with(".nii.gz")) return write_nifti_volume(q);
+  if (q.path.ends_with(".vdb")) return write_vdb_volume(q);
   return write_raw_volume(q);
 }
 

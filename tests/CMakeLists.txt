@@ -44,6 +44,7 @@ function(sokudo_add_test name)
 endfunction()
 
 sokudo_add_test(test_formats_archive SOURCES formats/test_archive.cpp LIBS sokudo_tools)
+sokudo_add_test(test_formats_file_name SOURCES formats/test_file_name.cpp)
 sokudo_add_test(test_formats_hdf5_reader SOURCES formats/test_hdf5_reader.cpp)
 sokudo_add_test(test_formats_hdf5_chunks SOURCES formats/test_hdf5_chunks.cpp)
 sokudo_add_test(test_formats_tiff_reader SOURCES formats/test_tiff_reader.cpp)
@@ -81,8 +82,8 @@ sokudo_add_test(test_formats_damaged_archive SOURCES formats/test_damaged_archiv
                 LIBS sokudo_tools zstd::libzstd_shared)
 sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sokudo_tools)
 
-# Layering: formats/ and tools/ never include Vulkan or GLFW.
-add_test(NAME layering_formats_tools_have_no_gpu_includes
+# Layering in every direction (also checked by the build: target sokudo_layering).
+add_test(NAME layering_every_direction
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
 add_subdirectory(bench)
 

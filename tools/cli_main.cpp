@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <optional>
 
+#include "formats/archive_format.h"
 #include "tools/commands.h"
 #include "tools/mesh_command.h"
 
@@ -45,7 +46,8 @@ int main(int argc, char** argv) {
   // Under mpirun / srun every rank runs this; MPI starts only then (tools/process_group.h).
   std::unique_ptr<ProcessGroup> group = join_process_group(&argc, &argv);
   CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
-  app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format 1.0)");
+  app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format " +
+                                        std::to_string(sok::kVersionMajor) + "." + std::to_string(sok::kVersionMinor) + ")");
   app.require_subcommand(1);
 
   // volume

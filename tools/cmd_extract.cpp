@@ -16,11 +16,6 @@ namespace sokudo {
 
 namespace {
 
-bool ends_with(const std::string& s, const char* suffix) {
-  const size_t n = std::strlen(suffix);
-  return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
-}
-
 int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
   auto v = VolumeView::open(a, object);
   if (!v) { print_error(v.status()); return kExitInput; }
@@ -46,8 +41,8 @@ int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
       }
     }
   }
-  const bool nifti = ends_with(cmd.output, ".nii") || ends_with(cmd.output, ".nii.gz");
-  const bool vdb = ends_with(cmd.output, ".vdb");
+  const bool nifti = cmd.output.ends_with(".nii") || cmd.output.ends_with(".nii.gz");
+  const bool vdb = cmd.output.ends_with(".vdb");
   const DType stored = v->stored_dtype();
   // NIfTI keeps integer stored values with their scaling as scl_slope/scl_inter: lossless.
   const bool keep_stored = nifti && !dtype_is_float(stored) && (p.scale != 1.0 || p.offset != 0.0) &&
@@ -95,7 +90,7 @@ int run_extract(const ExtractCommand& cmd) {
   signal(SIGXFSZ, SIG_IGN);
   auto a = Archive::open(cmd.archive);
   if (!a) { print_error(a.status()); return exit_code_for(a.status(), false); }
-  const bool mesh_out = ends_with(cmd.output, ".ply") || ends_with(cmd.output, ".obj");
+  const bool mesh_out = cmd.output.ends_with(".ply") || cmd.output.ends_with(".obj");
   auto obj = (*a)->default_object(mesh_out ? uint32_t(sok::ObjectKind::kMesh) : uint32_t(sok::ObjectKind::kVolume), cmd.object);
   if (!obj) { print_error(obj.status()); return exit_code_for(obj.status(), false); }
   if (mesh_out) return extract_mesh(**a, *obj, cmd);

@@ -15,6 +15,7 @@
 #include "formats/archive_copy.h"
 #include "formats/archive_reader.h"
 #include "formats/archive_writer.h"
+#include "formats/file_name.h"
 #include "tools/archive_verify.h"
 #include "tools/commands.h"
 #include "tools/distributed_converter.h"
@@ -38,18 +39,6 @@ Result<std::array<double, 2>> parse_pair(const std::string& s, const char* flag)
   }
 bad:
   return error(ErrorCode::kInvalidArgument, std::string(flag) + " expects LO:HI, got '" + s + "'");
-}
-
-std::string stem_of(const std::string& path) {
-  std::string base = path.substr(path.find_last_of('/') + 1);
-  for (const char* ext : {".nii.gz", ".ply.gz"}) {
-    const std::string e = ext;
-    if (base.size() > e.size() && base.compare(base.size() - e.size(), e.size(), e) == 0) return base.substr(0, base.size() - e.size());
-  }
-  const auto dot = base.find_last_of('.');
-  if (dot != std::string::npos && dot > 0) base = base.substr(0, dot);
-  if (base.empty()) base = "volume";
-  return base.substr(0, 63);
 }
 
 bool is_tiff_name(const std::string& p) {
@@ -190,7 +179,7 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
   for (size_t i = 0; i < readers.size(); ++i) {
     auto& r = *readers[i];
     VolumeConvertOptions opt = o;
-    opt.object_name = !cmd.name.empty() ? cmd.name : (readers.size() == 1 && !cmd.append ? std::string("volume") : stem_of(groups[i][0]));
+    opt.object_name = !cmd.name.empty() ? cmd.name : (readers.size() == 1 && !cmd.append ? std::string("volume") : file_stem(groups[i][0], "volume"));
     if (previous && previous->find_object(opt.object_name)) opt.object_name += "_" + std::to_string(previous->object_count());
     ProgressBar bar("converting " + opt.object_name, dtype_size(r.info().dtype), talk);
     opt.progress = [&](uint64_t d, uint64_t t) { bar.update(d, t); };
@@ -200,7 +189,7 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
     auto sum = group ? convert_volume_split(r, opt, *group, writer.get(), temp_path) : convert_volume(r, opt, *writer);
     bar.finish();
     if (!sum) {
-      const bool other = sum.status().message().find("another process of the conversion failed") != std::string::npos;
+      const bool other = sum.status().code() == ErrorCode::kAborted;
       if (!other || !group) {
         if (group) std::fprintf(stderr, "sokudo: process %d of %d:\n", rank, group->size());
         // Engine errors name the input by its description only: add the file.
@@ -284,7 +273,7 @@ int run_batch(const VolumeCommand& cmd, const VolumeConvertOptions& o) {
   int worst = kExitOk;
   std::set<std::string> outputs;
   for (const auto& in : mine) {
-    const std::string out = cmd.output_dir + "/" + stem_of(in) + ".sok";
+    const std::string out = cmd.output_dir + "/" + file_stem(in, "volume") + ".sok";
     if (!outputs.insert(out).second) {
       print_error(error(ErrorCode::kInvalidArgument, in + ": another input of this process also maps to " + out));
       worst = std::max(worst, int(kExitUsage));

@@ -188,7 +188,9 @@ void append_bytes(std::vector<unsigned char>& out, const T* p, size_t n) {
   out.insert(out.end(), b, b + n * sizeof(T));
 }
 
-Status other_failed() { return error(ErrorCode::kIo, "another process of the conversion failed; nothing was published"); }
+Status other_failed() {
+  return error(ErrorCode::kAborted, "another process of the conversion failed; nothing was published");
+}
 
 }  // namespace
 

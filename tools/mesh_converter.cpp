@@ -11,6 +11,7 @@
 
 #include "formats/brick_codec.h"
 #include "formats/checksum.h"
+#include "formats/file_name.h"
 #include "tools/vertex_welder.h"
 
 namespace sokudo {
@@ -19,17 +20,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string stem_of(const std::string& path) {
-  std::string base = path.substr(path.find_last_of('/') + 1);
-  for (const char* ext : {".ply.gz", ".obj.gz", ".stl.gz"}) {
-    const std::string e = ext;
-    if (base.size() > e.size() && base.compare(base.size() - e.size(), e.size(), e) == 0) return base.substr(0, base.size() - e.size());
-  }
-  const auto dot = base.find_last_of('.');
-  if (dot != std::string::npos && dot > 0) base = base.substr(0, dot);
-  return base.empty() ? "mesh" : base;
-}
 
 bool zero_area(const float* a, const float* b, const float* c) {
   const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
@@ -333,7 +323,7 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
   MeshInput mesh;
   for (const auto& path : inputs) {
     const size_t before = mesh.parts.size();
-    SOKUDO_TRY(read_mesh_file(path, stem_of(path), mesh));
+    SOKUDO_TRY(read_mesh_file(path, file_stem(path, "mesh"), mesh));
     s.descriptions.push_back(mesh.description);
     if (mesh.parts.size() == before) return error(ErrorCode::kFormat, path + ": holds no faces");
   }

@@ -69,6 +69,7 @@ int exit_code_for(const Status& s, bool writing) {
     case ErrorCode::kChecksum: return kExitDamaged;
     case ErrorCode::kIo: return writing ? kExitOutput : kExitInput;
     case ErrorCode::kInternal: return kExitInternal;
+    case ErrorCode::kAborted: return kExitOutput;  // nothing was published
   }
   return kExitInternal;
 }

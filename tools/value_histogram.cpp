@@ -64,7 +64,7 @@ Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* spli
 
 Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& m, uint64_t depth,
                                       const HistogramSplit* split) {
-  const auto other_failed = [] { return error(ErrorCode::kIo, "another process of the conversion failed"); };
+  const auto other_failed = [] { return error(ErrorCode::kAborted, "another process of the conversion failed"); };
   ValueHistogram h;
   std::vector<unsigned char> buf;
   const DType t = reader.info().dtype;

@@ -1,8 +1,22 @@
 #!/bin/sh
-# formats/ and tools/ must build on machines without a GPU stack: no Vulkan or GLFW includes.
+# The layers and what each may include (docs/architecture.md, "Layers and targets"):
+#   formats/  nothing of the project above it (no tools/, player/), no GPU stack
+#   tools/    formats/ only; no player/, no GPU stack (it builds on machines without Vulkan)
+#   player/   formats/ only; no tools/
+# Run by the build (target sokudo_layering, part of ALL) and by ctest; exits 1 naming each
+# offending include.
 root=$1
-hits=$(grep -rlE '#include *[<"](vulkan/|GLFW/|glslang/)' "$root/formats" "$root/tools" 2>/dev/null)
-if [ -n "$hits" ]; then
-  echo "formats/ or tools/ include Vulkan/GLFW/glslang headers:"; echo "$hits"; exit 1
-fi
-echo "layering ok"
+bad=0
+check() {  # DIR PATTERN WHAT
+  hits=$(grep -rnE "#include *[<\"]($2)" "$root/$1" 2>/dev/null)
+  if [ -n "$hits" ]; then
+    echo "layering: $1/ must not include $3:"; echo "$hits"; bad=1
+  fi
+}
+check formats 'tools/|player/' 'tools/ or player/'
+check formats 'vulkan/|GLFW/|glslang/' 'Vulkan, GLFW or glslang headers'
+check tools 'player/' 'player/'
+check tools 'vulkan/|GLFW/|glslang/' 'Vulkan, GLFW or glslang headers'
+check player 'tools/' 'tools/'
+[ $bad = 0 ] && echo "layering ok"
+exit $bad
