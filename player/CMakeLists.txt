@@ -10,6 +10,7 @@
 #   residency.h           the residency interface
 #   residency_atlas.*     portable: page table + 3D atlas with apron
 #   residency_sparse.*    hardware: sparse 3D image per level, batched binds (sparse_page_map.*)
+#   budget_plan.*         the GPU budget split (pure: unit tested without a device)
 #   renderer_registry.*   backends with requirements and priority; --list-renderers
 #   volume_renderer.*     ray-march dispatch, page table / feedback / LUT / output image
 #   mesh_streamer.*       worker threads: decode meshlet pages from the mapped archive
@@ -23,6 +24,7 @@
 find_package(Threads REQUIRED)
 add_library(sokudo_player_core STATIC
   sparse_page_map.cpp
+  budget_plan.cpp
   brick_cache.cpp
 )
 target_include_directories(sokudo_player_core PUBLIC ${PROJECT_SOURCE_DIR})

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <thread>
 
+#include "player/budget_plan.h"
 #include "player/renderer_registry.h"
 #include "player/residency_atlas.h"
 #include "player/residency_sparse.h"
@@ -158,34 +159,27 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
                                                 " has no multiview (VK_KHR_multiview)");
   }
 
-  // The budget: everything fixed first (images, tables, staging, the readback), then the brick
-  // store and the page pool share what remains (half each in a mixed scene, the pool never
-  // more than the whole mesh).
+  // The budget split (player/budget_plan.h).
   const uint32_t W = s.width, H = s.height;
-  const uint64_t readback_bytes = uint64_t(W) * p->views_ * H * 4 + 65536;
-  uint64_t fixed = readback_bytes;
   const uint64_t slot = AtlasResidency::slot_bytes();
   uint32_t entries = 0;
+  BudgetInputs bi;
+  bi.budget = s.budget;
+  bi.readback = uint64_t(W) * p->views_ * H * 4 + 65536;
   if (p->view_) {
     entries = p->table(p->time_).entries();
-    p->staging_slots_ = uint32_t(std::clamp<uint64_t>(s.budget / 16 / slot, 2, 32));
-    fixed += VolumeRenderer::fixed_bytes(entries, W, H) + p->staging_slots_ * slot + 65536 + 4 * slot;
+    bi.volume_slot = slot;
+    bi.volume_fixed = VolumeRenderer::fixed_bytes(entries, W, H);
   }
-  uint64_t mesh_all = 0, page_slot = 0;
   if (p->mesh_) {
-    fixed += MeshRenderer::fixed_bytes(*p->mesh_, W, H, p->views_, p->view_.has_value());
-    page_slot = MeshRenderer::slot_bytes(*p->mesh_);
-    mesh_all = page_slot * p->mesh_->pages().size();
-    fixed += page_slot;  // at least one page
+    bi.page_slot = MeshRenderer::slot_bytes(*p->mesh_);
+    bi.mesh_fixed = MeshRenderer::fixed_bytes(*p->mesh_, W, H, p->views_, p->view_.has_value());
+    bi.mesh_pages = p->mesh_->pages().size();
   }
-  if (s.budget <= fixed)
-    return error(ErrorCode::kInvalidArgument, "--budget " + std::to_string(s.budget >> 20) +
-                                                  " MiB is too small: the images and tables alone take " +
-                                                  std::to_string((fixed + (1 << 20) - 1) >> 20) + " MiB");
-  const uint64_t spare = s.budget - fixed;
-  uint64_t pool_bytes = 0;
-  if (p->mesh_) pool_bytes = page_slot + std::min<uint64_t>(mesh_all, p->view_ ? spare / 2 : spare);
-  const uint64_t store_bytes = s.budget - fixed - (pool_bytes > page_slot ? pool_bytes - page_slot : 0);
+  const BudgetPlan plan = plan_budget(bi);
+  if (!plan.error.empty()) return error(ErrorCode::kInvalidArgument, plan.error);
+  p->staging_slots_ = plan.staging_slots;
+  const uint64_t readback_bytes = bi.readback;
   p->readback_ = vk::create_host_buffer(p->device_, p->tracker_, readback_bytes - 65536, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   p->commands_ = vk::create_commands(p->device_);
   // Leave a core to the frame loop (and, on lavapipe, to the rasteriser threads).
@@ -193,7 +187,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
 
   if (p->mesh_) {
     MeshRenderer::Config c;
-    c.width = W, c.height = H, c.views = p->views_, c.cull = s.cull, c.pool_bytes = pool_bytes;
+    c.width = W, c.height = H, c.views = p->views_, c.cull = s.cull, c.pool_bytes = plan.pool_bytes;
     c.position_target = p->view_.has_value();
     c.mesh_shader = p->mesh_renderer_name_ == "meshlet-mesh-shader";
     p->mesh_renderer_ = std::make_unique<MeshRenderer>(p->device_, p->tracker_, *p->mesh_, p->map_, c);
@@ -207,7 +201,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
     uint64_t max_bricks = 0;
     for (uint32_t e = 0; e < entries; ++e) max_bricks += !tab.info(e).uniform;
     max_bricks = std::max<uint64_t>(max_bricks * prm.timesteps, 1);
-    const uint64_t store = store_bytes + 4 * slot;
+    const uint64_t store = plan.store_bytes;
     if (p->renderer_name_ == "sparse") {
       std::vector<std::array<uint32_t, 3>> grids;
       for (const auto& L : tab.levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});

@@ -105,6 +105,7 @@ if(TARGET sokudo-play)
   list(APPEND player_env "SOKUDO_MESA25_PREFIX=${PROJECT_SOURCE_DIR}/.mesa25")
   list(JOIN player_env "|" player_env_joined)
   sokudo_add_test(test_player_bookkeeping SOURCES player/test_sparse_page_map.cpp player/test_brick_cache.cpp
+                  player/test_budget_plan.cpp
                   LIBS sokudo_player_core)
   sokudo_add_test(test_player_mesh_visibility SOURCES player/test_mesh_visibility.cpp LIBS sokudo_player)
   # sokudo_player_test(NAME SOURCES ... [LIBS ...]): a suite that runs sokudo-play, registered
