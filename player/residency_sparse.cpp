@@ -204,7 +204,9 @@ std::vector<BrickKey> SparseResidency::flush_binds() {
   auto batch = map_->take_batch();
   if (batch.empty()) return {};
   std::vector<std::vector<VkSparseImageMemoryBind>> per_level(levels_.size());
+  bool binds_pages = false;
   for (const auto& s : batch) {
+    binds_pages |= s.bind;
     VkSparseImageMemoryBind b{};
     b.subresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0};
     b.offset = {int32_t(s.offset[0]), int32_t(s.offset[1]), int32_t(s.offset[2])};
@@ -219,7 +221,7 @@ std::vector<BrickKey> SparseResidency::flush_binds() {
   VkBindSparseInfo bi{VK_STRUCTURE_TYPE_BIND_SPARSE_INFO};
   bi.imageBindCount = uint32_t(infos.size());
   bi.pImageBinds = infos.data();
-  const VkResult r = vk::queue_bind_sparse(device_, bi, fence_);
+  const VkResult r = vk::queue_bind_sparse(device_, bi, fence_, binds_pages);
   if (r != VK_SUCCESS) {
     if (!out_of_memory(r)) vk::fail("vkQueueBindSparse", r, __FILE__, __LINE__);
     return unbind_failed_batch(batch, r);

@@ -17,8 +17,9 @@ namespace {
 // SOKUDO_PLAY_FAULT=oom:N makes the N-th device memory allocation made here and every later one
 // fail with VK_ERROR_OUT_OF_DEVICE_MEMORY; SOKUDO_PLAY_FAULT=lost:N makes the N-th queue
 // submission and every later one fail with VK_ERROR_DEVICE_LOST; pool-oom:N fails the N-th
-// sparse page-pool allocation and every later one, bind:N the N-th vkQueueBindSparse of pages
-// only (both VK_ERROR_OUT_OF_DEVICE_MEMORY; N counts from 1). The failures go through the same
+// sparse page-pool allocation and every later one, bind:N the N-th vkQueueBindSparse that binds
+// pages (not one that only unbinds), that one only (both VK_ERROR_OUT_OF_DEVICE_MEMORY; N counts
+// from 1). The failures go through the same
 // paths as real ones.
 enum class FaultSite { kNone, kAllocation, kSubmit, kPoolAllocation, kBind };
 struct InjectedFault {
@@ -72,8 +73,8 @@ VkResult allocate_memory(const Device& d, const VkMemoryAllocateInfo& ai, VkDevi
   return vkAllocateMemory(d.device, &ai, nullptr, out);
 }
 
-VkResult queue_bind_sparse(const Device& d, const VkBindSparseInfo& bi, VkFence fence) {
-  if (fault_fires(FaultSite::kBind, g_binds, false)) return injected_fault().result;
+VkResult queue_bind_sparse(const Device& d, const VkBindSparseInfo& bi, VkFence fence, bool binds_pages) {
+  if (binds_pages && fault_fires(FaultSite::kBind, g_binds, false)) return injected_fault().result;
   return vkQueueBindSparse(d.queue, 1, &bi, fence);
 }
 

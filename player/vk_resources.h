@@ -38,7 +38,8 @@ uint32_t find_memory_type(const Device& d, uint32_t type_bits, VkMemoryPropertyF
 // vkAllocateMemory and vkQueueBindSparse through the test-only fault injection
 // (SOKUDO_PLAY_FAULT, vk_resources.cpp); page_pool: a sparse page pool (fault kind pool-oom).
 VkResult allocate_memory(const Device& d, const VkMemoryAllocateInfo& ai, VkDeviceMemory* out, bool page_pool = false);
-VkResult queue_bind_sparse(const Device& d, const VkBindSparseInfo& bi, VkFence fence);
+// binds_pages: the batch binds memory to some block (bind:N counts only those).
+VkResult queue_bind_sparse(const Device& d, const VkBindSparseInfo& bi, VkFence fence, bool binds_pages);
 // Host-visible, coherent, persistently mapped (staging, page table, feedback, uniforms).
 Buffer create_host_buffer(const Device& d, MemoryTracker& t, VkDeviceSize size, VkBufferUsageFlags usage);
 void destroy_buffer(const Device& d, MemoryTracker& t, Buffer& b);

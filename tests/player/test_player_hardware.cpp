@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -179,7 +180,12 @@ TEST(HardwareSparse, FailedPoolAllocationOrBindDrawsFromCoarserLevelsAndIsLogged
     for (size_t p = f.run.err.find(message); p != std::string::npos; p = f.run.err.find(message, p + 1)) ++n;
     EXPECT_EQ(n, 1u) << fault << ": " << f.run.err;
     if (f.stats.is_null()) continue;
-    EXPECT_LT(f.stats["bricks_resident"].get<uint64_t>(), ref.stats["bricks_resident"].get<uint64_t>()) << fault;
+    if (fault == "bind:3") {  // the batch held bricks: they were left out (the slots they freed refill)
+      const size_t at = f.run.err.find("): ", f.run.err.find(message));
+      EXPECT_GT(std::atoi(f.run.err.c_str() + at + 3), 0) << f.run.err;
+    } else {  // no pool after the first: fewer bricks resident for the rest of the session
+      EXPECT_LT(f.stats["bricks_resident"].get<uint64_t>(), ref.stats["bricks_resident"].get<uint64_t>()) << f.run.err;
+    }
     auto r = images({"coarser", f.png, ref.png, coarse.png});
     EXPECT_EQ(r.exit_code, 0) << fault << ": " << r.out << r.err;
   }
