@@ -57,7 +57,9 @@ inline std::string driver_env(Driver d) {
     const std::string icd = env_or("SOKUDO_MESA25_PREFIX", "") + "/lvp_icd.json", lib = mesa25_lib_dir();
     if (!file_exists(icd) || !file_exists(lib + "/libvulkan_lvp.so"))
       ADD_FAILURE() << "Mesa 25 lavapipe missing (" << icd << "): run scripts/setup";
-    env = "VK_ICD_FILENAMES=" + shell_quote(icd) + " LD_LIBRARY_PATH=" + shell_quote(lib) + " ";
+    // VK_DRIVER_FILES too: newer loaders prefer it to VK_ICD_FILENAMES when both are set.
+    env = "VK_ICD_FILENAMES=" + shell_quote(icd) + " VK_DRIVER_FILES=" + shell_quote(icd) + " LD_LIBRARY_PATH=" +
+          shell_quote(lib) + " ";
     if (!preload.empty()) preload = lib + "/libvulkan_lvp.so";
   }
   if (!preload.empty()) {
