@@ -153,16 +153,38 @@ bool box_in(const std::vector<Plane>& planes, const glm::dvec3& lo, const glm::d
   return true;
 }
 
+// The view's frustum and clip box (clipped to the volume), in level-0 voxels.
+struct ViewBounds {
+  std::vector<Plane> planes;
+  glm::dvec3 clip_lo, clip_hi;
+};
+
+ViewBounds view_bounds(const BrickTable& table, const ViewQuery& q) {
+  const auto& L0 = table.levels()[0];
+  const glm::dvec3 dims0(double(L0.dims[0]), double(L0.dims[1]), double(L0.dims[2]));
+  return {frustum(q), glm::max(glm::dvec3(q.clip_lo[0], q.clip_lo[1], q.clip_lo[2]), glm::dvec3(0)),
+          glm::min(glm::dvec3(q.clip_hi[0], q.clip_hi[1], q.clip_hi[2]), dims0)};
+}
+
+// Whether brick b of `level` can be sampled: its box, clipped to the clip box widened by
+// `clip_margin` level voxels, is not empty and meets the frustum widened by one level voxel
+// (trilinear samples near a face read one voxel beyond). lo/hi: the clipped box.
+bool brick_in_view(const ViewBounds& v, int level, const uint32_t b[3], double clip_margin, glm::dvec3& lo,
+                   glm::dvec3& hi) {
+  const glm::dvec3 B(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+  const double scale = std::ldexp(1.0, level);
+  lo = glm::dvec3(b[0], b[1], b[2]) * B * scale, hi = lo + B * scale;
+  lo = glm::max(lo, v.clip_lo - clip_margin * scale), hi = glm::min(hi, v.clip_hi + clip_margin * scale);
+  if (lo.x >= hi.x || lo.y >= hi.y || lo.z >= hi.z) return false;
+  return box_in(v.planes, lo - scale, hi + scale);
+}
+
 }  // namespace
 
 std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<uint8_t>& skip, const ViewQuery& q) {
   const auto& levels = table.levels();
   const int nl = int(levels.size());
-  const auto planes = frustum(q);
-  const glm::dvec3 B(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
-  const glm::dvec3 dims0(double(levels[0].dims[0]), double(levels[0].dims[1]), double(levels[0].dims[2]));
-  const glm::dvec3 clo = glm::max(glm::dvec3(q.clip_lo[0], q.clip_lo[1], q.clip_lo[2]), glm::dvec3(0));
-  const glm::dvec3 chi = glm::min(glm::dvec3(q.clip_hi[0], q.clip_hi[1], q.clip_hi[2]), dims0);
+  const ViewBounds view = view_bounds(table, q);
   struct Hit {
     uint32_t entry;
     int level;
@@ -183,12 +205,8 @@ std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<
     stack.pop_back();
     const auto& L = levels[size_t(n.level)];
     if (n.b[0] >= L.grid[0] || n.b[1] >= L.grid[1] || n.b[2] >= L.grid[2]) continue;
-    const double scale = std::ldexp(1.0, n.level);
-    glm::dvec3 lo = glm::dvec3(n.b[0], n.b[1], n.b[2]) * B * scale, hi = lo + B * scale;
-    lo = glm::max(lo, clo), hi = glm::min(hi, chi);
-    if (lo.x >= hi.x || lo.y >= hi.y || lo.z >= hi.z) continue;
-    // Trilinear samples near the faces read one voxel beyond: widen by one voxel of the level.
-    if (!box_in(planes, lo - scale, hi + scale)) continue;
+    glm::dvec3 lo, hi;
+    if (!brick_in_view(view, n.level, n.b, 0, lo, hi)) continue;
     double dmin, dmax;
     if (q.rays.ortho) {
       dmin = dmax = 0;
@@ -218,28 +236,20 @@ std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<
 }
 
 std::vector<uint32_t> filter_support(const BrickTable& table, const std::vector<uint32_t>& visible, const ViewQuery& q) {
-  const auto& levels = table.levels();
-  const auto planes = frustum(q);
-  const glm::dvec3 B(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
-  const glm::dvec3 dims0(double(levels[0].dims[0]), double(levels[0].dims[1]), double(levels[0].dims[2]));
-  const glm::dvec3 clo = glm::max(glm::dvec3(q.clip_lo[0], q.clip_lo[1], q.clip_lo[2]), glm::dvec3(0));
-  const glm::dvec3 chi = glm::min(glm::dvec3(q.clip_hi[0], q.clip_hi[1], q.clip_hi[2]), dims0);
+  const ViewBounds view = view_bounds(table, q);
   std::vector<uint8_t> seen(table.entries(), 0);
   for (uint32_t e : visible) seen[e] = 1;
   std::vector<uint32_t> out, nb;
   uint32_t b[3];
+  glm::dvec3 lo, hi;
   for (uint32_t v : visible) {
     table.neighbours(v, nb);
     for (uint32_t e : nb) {
       if (seen[e] || table.info(e).uniform2) continue;
       seen[e] = 1;
-      // Only a neighbour within one voxel of the view's rays (and the clip box) can be read.
-      const int level = table.key(e).level;
-      const double scale = std::ldexp(1.0, level);
+      // A visible brick's samples read one voxel into the neighbour, also past the clip box.
       table.brick_coords(e, b);
-      glm::dvec3 lo = glm::dvec3(b[0], b[1], b[2]) * B * scale, hi = lo + B * scale;
-      lo = glm::max(lo, clo - scale), hi = glm::min(hi, chi + scale);
-      if (lo.x < hi.x && lo.y < hi.y && lo.z < hi.z && box_in(planes, lo - scale, hi + scale)) out.push_back(e);
+      if (brick_in_view(view, int(table.key(e).level), b, 1, lo, hi)) out.push_back(e);
     }
   }
   return out;

@@ -367,11 +367,11 @@ std::vector<uint32_t> PlayerSession::stream_bricks(const std::vector<RaySetup>& 
     }
     visible = all.size();
     if (contiguous) {
-      const size_t n = all.size();
+      const std::vector<uint32_t> in_view = all;
       for (const auto& r : rays) {
         ViewQuery e = vq;
         e.rays = r;
-        for (uint32_t i : filter_support(tab, std::vector<uint32_t>(all.begin(), all.begin() + long(n)), e))
+        for (uint32_t i : filter_support(tab, in_view, e))
           if (!seen[i]) seen[i] = 1, all.push_back(i);
       }
     }

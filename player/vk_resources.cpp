@@ -19,8 +19,7 @@ namespace {
 // submission and every later one fail with VK_ERROR_DEVICE_LOST; pool-oom:N fails the N-th
 // sparse page-pool allocation and every later one, bind:N the N-th vkQueueBindSparse that binds
 // pages (not one that only unbinds), that one only (both VK_ERROR_OUT_OF_DEVICE_MEMORY; N counts
-// from 1). The failures go through the same
-// paths as real ones.
+// from 1). The failures go through the same paths as real ones.
 enum class FaultSite { kNone, kAllocation, kSubmit, kPoolAllocation, kBind };
 struct InjectedFault {
   VkResult result = VK_SUCCESS;
