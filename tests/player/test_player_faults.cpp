@@ -22,16 +22,6 @@ namespace sok = sokudo::sok;
 
 namespace {
 
-std::string make_archive(const TempDir& d, const std::string& kind, int x, int y, int z) {
-  const std::string raw = d.file(kind + ".raw"), out = d.file(kind + ".sok");
-  auto r = test::run_python("player_images.py", {"volume", kind, std::to_string(x), std::to_string(y), std::to_string(z), raw});
-  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
-  r = test::run_sokudo({"volume", raw, "--dims", std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z),
-                        "--dtype", "u8", "-o", out, "-q"});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return out;
-}
-
 size_t count(const std::string& s, const std::string& needle) {
   size_t n = 0;
   for (size_t p = s.find(needle); p != std::string::npos; p = s.find(needle, p + 1)) ++n;
@@ -42,7 +32,7 @@ size_t count(const std::string& s, const std::string& needle) {
 
 TEST(PlayerFaults, DamagedBrickIsShownMissingLoggedOnceAndRenderingGoesOn) {
   TempDir d;
-  const std::string path = make_archive(d, "random", 128, 64, 64);
+  const std::string path = test::generated_archive(d, "random", 128, 64, 64);
   auto a = test::load_archive(path);
   // Damage the first stored payload of the coarsest level, which the player always loads (its
   // checksum no longer matches).
@@ -65,8 +55,8 @@ TEST(PlayerFaults, DamagedBrickIsShownMissingLoggedOnceAndRenderingGoesOn) {
 
 TEST(PlayerFaults, ArchiveReplacedWhileOpenKeepsRendering) {
   TempDir d;
-  const std::string path = make_archive(d, "smooth", 128, 64, 64);
-  const std::string other = make_archive(d, "random", 96, 64, 32);
+  const std::string path = test::generated_archive(d, "smooth", 128, 64, 64);
+  const std::string other = test::generated_archive(d, "random", 96, 64, 32);
   RunResult r;
   std::thread player([&] {
     r = play({"--headless", path, "--size", "32x32", "--frames", "40", "--orbit", "40", "--budget", "4", "--mode", "mip",
@@ -86,7 +76,7 @@ TEST(PlayerFaults, ArchiveReplacedWhileOpenKeepsRendering) {
 
 TEST(PlayerFaults, OutOfDeviceMemoryIsReportedClearlyAndExitsFive) {
   TempDir d;
-  const std::string path = make_archive(d, "smooth", 64, 64, 64);
+  const std::string path = test::generated_archive(d, "smooth", 64, 64, 64);
   // The first allocation (at start-up) and a later one (after the first resources exist).
   for (const char* fault : {"oom:1", "oom:3"}) {
     SCOPED_TRACE(fault);
@@ -101,7 +91,7 @@ TEST(PlayerFaults, OutOfDeviceMemoryIsReportedClearlyAndExitsFive) {
 
 TEST(PlayerFaults, DeviceLostIsReportedClearlyAndExitsFive) {
   TempDir d;
-  const std::string path = make_archive(d, "smooth", 64, 64, 64);
+  const std::string path = test::generated_archive(d, "smooth", 64, 64, 64);
   // The first submission, and one after frames have been drawn.
   for (const char* fault : {"lost:1", "lost:4"}) {
     SCOPED_TRACE(fault);

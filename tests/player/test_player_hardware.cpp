@@ -27,18 +27,6 @@ namespace {
 RunResult images(const std::vector<std::string>& args) { return test::run_python("player_images.py", args); }
 RunResult scene(const std::vector<std::string>& args) { return test::run_python("mesh_scene.py", args); }
 
-std::string dims(int x, int y, int z) { return std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z); }
-
-// A generated u8 volume (player_images.py KIND), converted losslessly.
-std::string generated(const TempDir& d, const std::string& kind, int x, int y, int z) {
-  const std::string raw = d.file(kind + ".raw"), sok = d.file(kind + ".sok");
-  auto r = images({"volume", kind, std::to_string(x), std::to_string(y), std::to_string(z), raw});
-  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
-  r = test::run_sokudo({"volume", raw, "--dims", dims(x, y, z), "--dtype", "u8", "-o", sok, "-q"});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return sok;
-}
-
 // A file of tests/data converted with `sokudo volume|mesh`.
 std::string real(const TempDir& d, const std::string& command, const std::string& relative, const std::string& name) {
   const std::string src = test::test_data(relative);
@@ -113,8 +101,8 @@ TEST(HardwareRegistry, Mesa25OffersBothHardwarePathsAndSaysWhyStereoMeshShadersD
 TEST(HardwareSparse, MatchesAtlasInEveryModeOnGeneratedAndRealVolumes) {
   TempDir d;
   const std::vector<std::pair<std::string, std::string>> volumes = {
-      {generated(d, "smooth", 150, 70, 45), "smooth 150x70x45"},
-      {generated(d, "sphere", 128, 64, 64), "sphere 128x64x64"},
+      {test::generated_archive(d, "smooth", 150, 70, 45), "smooth 150x70x45"},
+      {test::generated_archive(d, "sphere", 128, 64, 64), "sphere 128x64x64"},
       {real(d, "volume", "volumes/ch2better.nii.gz", "ch2"), "ch2better (real MRI)"}};
   for (const auto& [sok, name] : volumes)
     for (const auto& mode : kModes) {
@@ -129,7 +117,7 @@ TEST(HardwareSparse, MatchesAtlasInEveryModeOnGeneratedAndRealVolumes) {
 // the budget, completes every view (--settle), and ends on the same picture as atlas.
 TEST(HardwareSparse, UnderABudgetSmallerThanTheVolumeRebindsCoarsensAndMatchesAtlas) {
   TempDir d;
-  const std::string sok = generated(d, "smooth", 256, 128, 128);  // 64 level-0 bricks, 8 MiB as R16
+  const std::string sok = test::generated_archive(d, "smooth", 256, 128, 128);  // 64 level-0 bricks, 8 MiB as R16
   const std::vector<std::string> common = {sok, "--size", "96x96", "--zoom", "5", "--mode", "dvr", "--frames", "10",
                                            "--orbit", "36", "--settle", "--evict-after", "2"};
   for (const std::string budget : {"5", "7"}) {
@@ -163,7 +151,7 @@ TEST(HardwareSparse, MatchesAtlasAtEveryTimeStepOfA4DArchive) {
 // no hole, and less error against the unfaulted picture than one drawn wholly from the coarsest.
 TEST(HardwareSparse, FailedPoolAllocationOrBindDrawsFromCoarserLevelsAndIsLoggedOnce) {
   TempDir d;
-  const std::string sok = generated(d, "smooth", 256, 128, 128);
+  const std::string sok = test::generated_archive(d, "smooth", 256, 128, 128);
   const std::vector<std::string> args = {sok, "--size", "96x96", "--zoom", "3", "--mode", "mip", "--budget", "24"};
   const Frame ref = render(d, "ref", "sparse", args);
   auto coarse_args = args;

@@ -14,26 +14,13 @@
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
 using sokudo::test::play;
+using sokudo::test::generated_archive;
 using sokudo::test::read_json;
 
 namespace {
 
 RunResult images(const std::vector<std::string>& args) { return sokudo::test::run_python("player_images.py", args); }
 
-std::string dims(int x, int y, int z) { return std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z); }
-
-// Generates a u8 volume with numpy and converts it losslessly (extra converter flags appended).
-std::string make_archive(const TempDir& d, const std::string& kind, int x, int y, int z,
-                         const std::vector<std::string>& extra = {}) {
-  const std::string raw = d.file(kind + ".raw"), sok = d.file(kind + ".sok");
-  auto r = images({"volume", kind, std::to_string(x), std::to_string(y), std::to_string(z), raw});
-  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
-  std::vector<std::string> args = {"volume", raw, "--dims", dims(x, y, z), "--dtype", "u8", "-o", sok, "-q"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  r = sokudo::test::run_sokudo(args);
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  return sok;
-}
 
 void expect_same(const std::string& a, const std::string& b, int tol) {
   auto r = images({"diff", a, b, std::to_string(tol)});
@@ -47,7 +34,7 @@ const std::vector<std::string> kMipTopDown = {"--headless", "--view", "+z", "--o
 
 TEST(PlayerMip, MatchesMaxOverZAtVoxelCentres) {
   TempDir d;
-  const std::string sok = make_archive(d, "random", 150, 80, 70);  // 3x3x3 bricks, partial edges
+  const std::string sok = generated_archive(d, "random", 150, 80, 70);  // 3x3x3 bricks, partial edges
   auto args = kMipTopDown;
   args.insert(args.end(), {sok, "--size", "150x80", "--window", "0:255", "--out", d.file("m.png")});
   auto r = play(args);
@@ -58,7 +45,7 @@ TEST(PlayerMip, MatchesMaxOverZAtVoxelCentres) {
 
 TEST(PlayerMip, IsSeamlessBetweenVoxelsAndAcrossBrickBorders) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 200, 100, 90);
+  const std::string sok = generated_archive(d, "smooth", 200, 100, 90);
   auto args = kMipTopDown;
   args.insert(args.end(), {sok, "--size", "400x200", "--window", "20:230", "--out", d.file("m.png")});
   auto r = play(args);
@@ -117,7 +104,7 @@ TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
   // 6 x 6 x 6 bricks: the corners' bricks and all their neighbours are air, so there is
   // something to skip (a brick's range is dilated by its neighbours'; at 3 x 3 x 3 bricks every
   // brick touches the shell and nothing could be skipped).
-  const std::string sok = make_archive(d, "sphere", 384, 192, 192, {"--empty-below", "0"});
+  const std::string sok = generated_archive(d, "sphere", 384, 192, 192, {"--empty-below", "0"});
   std::vector<std::string> base = {"--headless", sok, "--size", "96x96"};
   base.insert(base.end(), GetParam().begin(), GetParam().end());
   auto with = base, without = base;
@@ -145,7 +132,7 @@ INSTANTIATE_TEST_SUITE_P(Modes, PlayerSkip,
 
 TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 256, 128, 128);
+  const std::string sok = generated_archive(d, "smooth", 256, 128, 128);
   // A close full turn under a small budget evicts bricks on the far side and re-streams them on
   // the way back. --settle completes every view before the camera moves, so what streams follows
   // the camera, not the speed of the machine.
@@ -168,7 +155,7 @@ TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
 
 TEST(PlayerBudget, PeakStaysWithinEveryBudgetOverAnOrbit) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 256, 128, 128);
+  const std::string sok = generated_archive(d, "smooth", 256, 128, 128);
   for (const char* mib : {"4", "8", "32"}) {
     auto r = play({"--headless", sok, "--size", "48x48", "--frames", "60", "--orbit", "6", "--budget", mib, "--stats",
                    d.file("s.json"), "--mode", "mip"});
@@ -181,7 +168,7 @@ TEST(PlayerBudget, PeakStaysWithinEveryBudgetOverAnOrbit) {
 
 TEST(PlayerBudget, RendersAnArchiveTenTimesLargerThanTheBudget) {
   TempDir d;
-  const std::string sok = make_archive(d, "random", 512, 256, 256);  // 32 MiB of incompressible voxels
+  const std::string sok = generated_archive(d, "random", 512, 256, 256);  // 32 MiB of incompressible voxels
   auto r = play({"--headless", sok, "--size", "64x64", "--budget", "3", "--mode", "mip", "--out", d.file("m.png"),
                  "--stats", d.file("s.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -194,7 +181,7 @@ TEST(PlayerBudget, RendersAnArchiveTenTimesLargerThanTheBudget) {
 
 TEST(PlayerStats, JsonHasEveryField) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 100, 60, 40);
+  const std::string sok = generated_archive(d, "smooth", 100, 60, 40);
   auto r = play({"--headless", sok, "--size", "32x32", "--frames", "3", "--stats", d.file("s.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = read_json(d.file("s.json"));
@@ -229,7 +216,7 @@ TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
 // "not supported") where it has not.
 TEST(PlayerRenderers, ForcedSparseRendersOrFailsCleanly) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  const std::string sok = generated_archive(d, "smooth", 64, 32, 32);
   auto r = play({"--headless", sok, "--renderer", "sparse", "--size", "16x16", "--stats", d.file("s.json")});
   if (sokudo::test::suite_driver() == sokudo::test::Driver::kMesa25) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -251,7 +238,7 @@ TEST(PlayerCli, RejectsBadArgumentsAndMissingArchives) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("Window controls"), std::string::npos);
   sokudo::test::write_file(d.file("bad.lut"), "1 0 0\n", 6);
-  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  const std::string sok = generated_archive(d, "smooth", 64, 32, 32);
   r = play({"--headless", sok, "--lut", d.file("bad.lut")});
   EXPECT_EQ(r.exit_code, 2) << r.err;  // a bad --lut file is a bad input
   EXPECT_NE(r.err.find("bad.lut:1"), std::string::npos) << r.err;
@@ -259,7 +246,7 @@ TEST(PlayerCli, RejectsBadArgumentsAndMissingArchives) {
 
 TEST(PlayerTransfer, LutFileDrivesTheColours) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 64, 32, 32);
+  const std::string sok = generated_archive(d, "smooth", 64, 32, 32);
   const std::string lut = "# red ramp\n0 0 0 0\n255 0 0 128\n";
   sokudo::test::write_file(d.file("red.lut"), lut.data(), lut.size());
   auto r = play({"--headless", sok, "--size", "32x32", "--lut", d.file("red.lut"), "--out", d.file("r.png")});
@@ -295,7 +282,7 @@ TEST(PlayerSpacing, AnisotropicVoxelsKeepTheirProportions) {
 
 TEST(PlayerLod, AVolumeThatFitsUsesTheViewsOwnLevelAndLodBiasCoarsens) {
   TempDir d;
-  const std::string sok = make_archive(d, "smooth", 128, 128, 128);  // 2 x 4 x 4 bricks, 3 levels
+  const std::string sok = generated_archive(d, "smooth", 128, 128, 128);  // 2 x 4 x 4 bricks, 3 levels
   auto r = play({"--headless", sok, "--size", "128x128", "--stats", d.file("b0.json"), "--out", d.file("b0.png")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto b0 = read_json(d.file("b0.json"));
