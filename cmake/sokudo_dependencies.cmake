@@ -10,7 +10,7 @@ find_package(TIFF REQUIRED)
 find_package(PNG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
-# HDF5 deflate chunks are inflated by libdeflate on the worker pool (formats/hdf5_chunks.h):
+# HDF5 deflate chunks are inflated by libdeflate on the worker pool (formats/io/hdf5_chunks.h):
 # several times faster than zlib, which libhdf5 runs on one thread.
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 

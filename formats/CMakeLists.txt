@@ -1,56 +1,64 @@
-# formats/: the .sok archive (reader shared by tools and player; writer used by tools) and every
-# input/output file format. Links no Vulkan and no GLFW: the check below fails the configure step
-# if one of them ever becomes a dependency.
-add_library(sokudo_formats STATIC
-  status.cpp
-  file_name.cpp
-  dtype.cpp
-  checksum.cpp
-  brick_codec.cpp
-  archive_reader.cpp
-  archive_writer.cpp
-  atomic_file.cpp
-  archive_copy.cpp
-  mesh_format.cpp
-  gz_stream.cpp
-  polygon_triangulator.cpp
-  mesh_reader_registry.cpp
-  obj_reader.cpp
-  ply_reader.cpp
-  stl_reader.cpp
-  volume_writers.cpp
-  volume_reader_registry.cpp
-  raw_reader.cpp
-  hdf5_reader.cpp
-  hdf5_chunks.cpp
-  nifti_reader.cpp
-  tiff_reader.cpp
-  nifti_writer.cpp
+# formats/: two layers, one target each, linked one way (docs/architecture.md "Layers and targets"):
+#   formats/archive/  sokudo_archive   the .sok archive: format, reader (shared with the player),
+#                                      writer, codecs, checksums, and the basics under them (Status,
+#                                      dtypes, atomic publication). The player links this alone.
+#   formats/io/       sokudo_io        the input/output file formats (HDF5, NIfTI, TIFF, raw, OBJ,
+#                     sokudo_io_vdb    PLY, STL, OpenVDB): readers and writers that only tools/ link.
+# sokudo_io -> sokudo_io_vdb -> sokudo_archive; nothing links back. None of them links Vulkan or
+# GLFW: the check below fails the configure step if one of them ever does.
+add_library(sokudo_archive STATIC
+  archive/status.cpp
+  archive/file_name.cpp
+  archive/dtype.cpp
+  archive/checksum.cpp
+  archive/brick_codec.cpp
+  archive/archive_reader.cpp
+  archive/archive_writer.cpp
+  archive/atomic_file.cpp
+  archive/archive_copy.cpp
+  archive/mesh_format.cpp
 )
-add_dependencies(sokudo_formats sokudo_layering)  # a wrong include stops the build first
-target_include_directories(sokudo_formats PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sokudo_formats
-  PUBLIC Threads::Threads
-  PRIVATE sokudo_warnings sokudo_sanitize zstd::libzstd_shared PkgConfig::XXHASH
-          hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb)
-target_link_libraries(sokudo_formats PUBLIC sokudo_sanitize)
+add_dependencies(sokudo_archive sokudo_layering)  # a wrong include stops the build first
+target_include_directories(sokudo_archive PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sokudo_archive
+  PUBLIC Threads::Threads sokudo_sanitize
+  PRIVATE sokudo_warnings zstd::libzstd_shared PkgConfig::XXHASH)
 
 # OpenVDB costs ~9 s and ~450 MB per translation unit: its files live in their own library.
-add_library(sokudo_formats_vdb STATIC
-  vdb_file_check.cpp
-  vdb_reader.cpp
-  vdb_writer.cpp
+add_library(sokudo_io_vdb STATIC
+  io/vdb_file_check.cpp
+  io/vdb_reader.cpp
+  io/vdb_writer.cpp
 )
 # vdb_file_check.cpp decompresses internal-node values as libopenvdb will (zlib, blosc).
 find_path(SOKUDO_BLOSC_INCLUDE_DIR blosc.h REQUIRED)
 find_library(SOKUDO_BLOSC_LIBRARY blosc REQUIRED)
-target_include_directories(sokudo_formats_vdb PRIVATE ${SOKUDO_BLOSC_INCLUDE_DIR})
-target_link_libraries(sokudo_formats_vdb PUBLIC sokudo_formats PRIVATE sokudo_warnings OpenVDB::openvdb ZLIB::ZLIB
-                      ${SOKUDO_BLOSC_LIBRARY})
-target_link_libraries(sokudo_formats PUBLIC sokudo_formats_vdb)
+target_include_directories(sokudo_io_vdb PRIVATE ${SOKUDO_BLOSC_INCLUDE_DIR})
+target_link_libraries(sokudo_io_vdb PUBLIC sokudo_archive
+                      PRIVATE sokudo_warnings OpenVDB::openvdb ZLIB::ZLIB ${SOKUDO_BLOSC_LIBRARY})
+
+add_library(sokudo_io STATIC
+  io/gz_stream.cpp
+  io/polygon_triangulator.cpp
+  io/mesh_reader_registry.cpp
+  io/obj_reader.cpp
+  io/ply_reader.cpp
+  io/stl_reader.cpp
+  io/volume_writers.cpp
+  io/volume_reader_registry.cpp
+  io/raw_reader.cpp
+  io/hdf5_reader.cpp
+  io/hdf5_chunks.cpp
+  io/nifti_reader.cpp
+  io/tiff_reader.cpp
+  io/nifti_writer.cpp
+)
+target_link_libraries(sokudo_io
+  PUBLIC sokudo_archive sokudo_io_vdb
+  PRIVATE sokudo_warnings hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb)
 
 # Layering: formats/ must never reach Vulkan or GLFW.
-foreach(tgt sokudo_formats sokudo_formats_vdb)
+foreach(tgt sokudo_archive sokudo_io sokudo_io_vdb)
   get_target_property(deps ${tgt} LINK_LIBRARIES)
   foreach(d IN LISTS deps)
     if(d MATCHES "Vulkan|glfw|glslang")

@@ -52,7 +52,7 @@ add_library(sokudo_player STATIC
 )
 target_include_directories(sokudo_player PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_player
-  PUBLIC sokudo_formats sokudo_player_core Vulkan::Vulkan glm::glm Threads::Threads
+  PUBLIC sokudo_archive sokudo_player_core Vulkan::Vulkan glm::glm Threads::Threads
   PRIVATE sokudo_shader_blobs PNG::PNG nlohmann_json::nlohmann_json sokudo_warnings)
 
 add_executable(sokudo-play play_main.cpp play_cli.cpp presenter_window.cpp)

@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "formats/dtype.h"
+#include "formats/archive/dtype.h"
 #include "shaders/config.h"
 
 namespace sokudo {

@@ -18,7 +18,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 #include "player/residency.h"
 
 namespace sokudo {

@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 #include "player/camera.h"
 #include "player/residency.h"
 #include "player/transfer_function.h"

@@ -10,7 +10,7 @@
 
 #include <string>
 
-#include "formats/status.h"
+#include "formats/archive/status.h"
 
 namespace sokudo {
 

@@ -18,7 +18,7 @@
 #include <span>
 #include <vector>
 
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 #include "player/mesh_visibility.h"
 #include "player/vk_resources.h"
 

@@ -14,13 +14,13 @@
 #include <unordered_set>
 #include <vector>
 
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 
 namespace sokudo {
 
 struct StreamedPage {
   uint32_t page = 0;
-  std::vector<unsigned char> bytes;  // the decoded page (formats/mesh_format.h layout)
+  std::vector<unsigned char> bytes;  // the decoded page (formats/archive/mesh_format.h layout)
   bool failed = false;
   std::string error;
 };

@@ -15,7 +15,7 @@
 #include <span>
 #include <vector>
 
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 #include "player/camera.h"
 
 namespace sokudo {

@@ -20,7 +20,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 #include "player/brick_cache.h"
 #include "player/brick_streamer.h"
 #include "player/brick_visibility.h"

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "formats/status.h"
+#include "formats/archive/status.h"
 
 namespace sokudo {
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/status.h"
+#include "formats/archive/status.h"
 #include "player/vk_device.h"
 
 namespace sokudo {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/status.h"
+#include "formats/archive/status.h"
 
 namespace sokudo {
 

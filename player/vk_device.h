@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/status.h"
+#include "formats/archive/status.h"
 
 namespace sokudo::vk {
 

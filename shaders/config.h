@@ -3,7 +3,7 @@
 #ifndef SOKUDO_SHADER_CONFIG_H
 #define SOKUDO_SHADER_CONFIG_H
 
-// Brick dims (must match formats/archive_format.h kBrickX/Y/Z) and the apron of neighbour voxels
+// Brick dims (must match formats/archive/archive_format.h kBrickX/Y/Z) and the apron of neighbour voxels
 // around each brick in an atlas slot, which makes hardware trilinear filtering seamless.
 #define SOKUDO_BRICK_X 64
 #define SOKUDO_BRICK_Y 32
@@ -50,7 +50,7 @@
 
 // Meshlet rendering (meshlet_*.glsl). Bindings of the cull pass and the draw pipeline (one set).
 #define SOKUDO_MESH_BIND_VIEW 0      // uniform MeshView: matrices, eyes, frustum planes per view
-#define SOKUDO_MESH_BIND_MESHLETS 1  // storage: MeshletRecord[] as in formats/mesh_format.h (64 B)
+#define SOKUDO_MESH_BIND_MESHLETS 1  // storage: MeshletRecord[] as in formats/archive/mesh_format.h (64 B)
 #define SOKUDO_MESH_BIND_PAGES 2     // storage: PageInfo[] (decoding rules per page, 64 B)
 #define SOKUDO_MESH_BIND_SLOTS 3     // storage: slot of each page, SOKUDO_MESH_NOT_RESIDENT if none
 #define SOKUDO_MESH_BIND_POOL 4      // storage: resident pages' decoded bytes, one fixed-size slot each

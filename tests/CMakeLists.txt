@@ -25,7 +25,7 @@ set(SOKUDO_SANITIZER_ENV
 
 add_library(sokudo_test_support STATIC support/test_support.cpp)
 target_include_directories(sokudo_test_support PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sokudo_test_support PUBLIC sokudo_formats GTest::gtest PRIVATE sokudo_warnings)
+target_link_libraries(sokudo_test_support PUBLIC sokudo_io GTest::gtest PRIVATE sokudo_warnings)
 # The same paths as defaults, so a test binary also runs on its own outside ctest.
 target_compile_definitions(sokudo_test_support PRIVATE
   SOKUDO_DEFAULT_BIN="$<TARGET_FILE:sokudo>"

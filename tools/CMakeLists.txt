@@ -23,7 +23,7 @@ add_library(sokudo_tools STATIC
 # The per-voxel kernels: -O3 lets GCC vectorise their compare-and-count and min/max loops.
 set_source_files_properties(value_mapping.cpp value_table.cpp brick_classifier.cpp lod_pyramid.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release,RelWithDebInfo>:-O3>")
 target_include_directories(sokudo_tools PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sokudo_tools PUBLIC sokudo_formats TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings meshoptimizer::meshoptimizer)
+target_link_libraries(sokudo_tools PUBLIC sokudo_io TBB::tbb nlohmann_json::nlohmann_json PRIVATE sokudo_warnings meshoptimizer::meshoptimizer)
 
 add_executable(sokudo
   cli_main.cpp

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 
 namespace sokudo {
 

@@ -9,8 +9,8 @@
 
 #include <cstdint>
 
-#include "formats/archive_format.h"
-#include "formats/dtype.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/dtype.h"
 
 namespace sokudo {
 

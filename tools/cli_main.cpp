@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <optional>
 
-#include "formats/archive_format.h"
+#include "formats/archive/archive_format.h"
 #include "tools/commands.h"
 #include "tools/mesh_command.h"
 

@@ -7,8 +7,8 @@
 #include <cstring>
 #include <vector>
 
-#include "formats/archive_reader.h"
-#include "formats/volume_writer.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/io/volume_writer.h"
 #include "tools/commands.h"
 #include "tools/mesh_extract.h"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 #include "tools/archive_summary.h"
 #include "tools/commands.h"
 

@@ -9,9 +9,9 @@
 #include <memory>
 #include <mutex>
 
-#include "formats/archive_copy.h"
-#include "formats/archive_reader.h"
-#include "formats/archive_writer.h"
+#include "formats/archive/archive_copy.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/archive_writer.h"
 #include "tools/commands.h"
 #include "tools/mesh_command.h"
 #include "tools/mesh_converter.h"

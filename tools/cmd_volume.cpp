@@ -12,10 +12,10 @@
 #include <memory>
 #include <set>
 
-#include "formats/archive_copy.h"
-#include "formats/archive_reader.h"
-#include "formats/archive_writer.h"
-#include "formats/file_name.h"
+#include "formats/archive/archive_copy.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/file_name.h"
 #include "tools/archive_verify.h"
 #include "tools/commands.h"
 #include "tools/distributed_converter.h"

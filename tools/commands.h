@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "formats/status.h"
-#include "formats/volume_reader.h"
+#include "formats/archive/status.h"
+#include "formats/io/volume_reader.h"
 #include "tools/process_group.h"
 #include "tools/volume_converter.h"
 

@@ -10,7 +10,7 @@
 #include <cstring>
 #include <set>
 
-#include "formats/atomic_file.h"
+#include "formats/archive/atomic_file.h"
 #include "tools/volume_engine.h"
 
 namespace sokudo {

@@ -20,7 +20,7 @@
 
 #include <string>
 
-#include "formats/archive_writer.h"
+#include "formats/archive/archive_writer.h"
 #include "tools/process_group.h"
 #include "tools/volume_converter.h"
 

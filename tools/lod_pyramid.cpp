@@ -7,7 +7,7 @@
 #include <limits>
 #include <cstring>
 
-#include "formats/target_clones.h"
+#include "formats/archive/target_clones.h"
 
 namespace sokudo {
 

@@ -13,8 +13,8 @@
 #include <functional>
 #include <vector>
 
-#include "formats/archive_format.h"
-#include "formats/dtype.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/dtype.h"
 
 namespace sokudo {
 

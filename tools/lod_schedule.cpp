@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cassert>
 
-#include "formats/archive_format.h"
+#include "formats/archive/archive_format.h"
 #include "tools/lod_pyramid.h"
 
 namespace sokudo {

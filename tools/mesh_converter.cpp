@@ -9,9 +9,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "formats/brick_codec.h"
-#include "formats/checksum.h"
-#include "formats/file_name.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
+#include "formats/archive/file_name.h"
 #include "tools/vertex_welder.h"
 
 namespace sokudo {

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "formats/archive_writer.h"
-#include "formats/mesh_format.h"
-#include "formats/mesh_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/mesh_format.h"
+#include "formats/io/mesh_reader.h"
 #include "tools/meshlet_builder.h"
 
 namespace sokudo {

@@ -9,8 +9,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "formats/atomic_file.h"
-#include "formats/mesh_format.h"
+#include "formats/archive/atomic_file.h"
+#include "formats/archive/mesh_format.h"
 
 namespace sokudo {
 

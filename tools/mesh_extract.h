@@ -1,7 +1,7 @@
 // sokudo extract for mesh objects: triangles back to .ply or .obj.
 #pragma once
 
-#include "formats/archive_reader.h"
+#include "formats/archive/archive_reader.h"
 #include "tools/commands.h"
 
 namespace sokudo {

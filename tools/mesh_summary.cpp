@@ -1,5 +1,5 @@
 // Mesh objects in `sokudo info`: the counts, meshlet averages, bounds and position error.
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 #include "tools/archive_summary.h"
 
 namespace sokudo {

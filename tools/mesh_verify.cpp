@@ -4,7 +4,7 @@
 // archive-wide overlap check (tools/archive_verify.cpp).
 #include <cmath>
 
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 #include "tools/archive_verify.h"
 
 namespace sokudo {

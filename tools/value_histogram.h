@@ -9,7 +9,7 @@
 #include <functional>
 #include <vector>
 
-#include "formats/volume_reader.h"
+#include "formats/io/volume_reader.h"
 #include "tools/value_mapping.h"
 
 namespace sokudo {

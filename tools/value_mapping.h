@@ -15,7 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "formats/dtype.h"
+#include "formats/archive/dtype.h"
 
 namespace sokudo {
 

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <type_traits>
 
-#include "formats/target_clones.h"
+#include "formats/archive/target_clones.h"
 
 namespace sokudo {
 

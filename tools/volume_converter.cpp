@@ -12,9 +12,9 @@
 
 #include <unistd.h>
 
-#include "formats/archive_reader.h"
-#include "formats/brick_codec.h"
-#include "formats/checksum.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
 #include "tools/lod_pyramid.h"
 #include "tools/value_histogram.h"
 #include "tools/volume_engine.h"

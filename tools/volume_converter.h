@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "formats/archive_format.h"
-#include "formats/archive_writer.h"
-#include "formats/volume_reader.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/io/volume_reader.h"
 #include "tools/brick_classifier.h"
 #include "tools/stage_times.h"
 #include "tools/value_mapping.h"

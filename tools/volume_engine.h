@@ -11,9 +11,9 @@
 #include <memory>
 #include <vector>
 
-#include "formats/archive_writer.h"
-#include "formats/huge_pages.h"
-#include "formats/volume_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/huge_pages.h"
+#include "formats/io/volume_reader.h"
 #include "tools/brick_classifier.h"
 #include "tools/lod_schedule.h"
 #include "tools/stage_times.h"

@@ -1,6 +1,6 @@
 # Benchmark peers and floors (not tests: they time things). Run by scripts/bench-*.
 add_executable(bench_read_floor bench_read_floor.cpp)
-target_link_libraries(bench_read_floor PRIVATE sokudo_formats sokudo_warnings)
+target_link_libraries(bench_read_floor PRIVATE sokudo_io sokudo_warnings)
 
 # libhdf5's own H5Dread of a whole dataset (the HDF5 floor in scripts/bench-convert).
 add_executable(bench_h5dread bench_h5dread.cpp)

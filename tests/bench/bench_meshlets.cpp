@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/mesh_reader.h"
+#include "formats/io/mesh_reader.h"
 #include "tools/mesh_converter.h"
 #include "tools/meshlet_builder.h"
 

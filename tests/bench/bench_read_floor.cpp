@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/volume_reader.h"
+#include "formats/io/volume_reader.h"
 
 using namespace sokudo;
 

@@ -3,9 +3,9 @@
 
 #include <cstring>
 
-#include "formats/archive_reader.h"
-#include "formats/archive_writer.h"
-#include "formats/checksum.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/checksum.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

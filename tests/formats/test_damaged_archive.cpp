@@ -12,10 +12,10 @@
 #include <cstring>
 #include <set>
 
-#include "formats/archive_reader.h"
-#include "formats/brick_codec.h"
-#include "formats/checksum.h"
-#include "formats/mesh_format.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
+#include "formats/archive/mesh_format.h"
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 

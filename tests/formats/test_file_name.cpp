@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "formats/file_name.h"
+#include "formats/archive/file_name.h"
 
 using sokudo::file_stem;
 

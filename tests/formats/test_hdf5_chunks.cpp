@@ -1,4 +1,4 @@
-// The HDF5 direct chunk path (formats/hdf5_chunks.h) against libhdf5's own H5Dread and against
+// The HDF5 direct chunk path (formats/io/hdf5_chunks.h) against libhdf5's own H5Dread and against
 // the arrays h5py wrote: every slab byte-identical on every filter combination the path decodes
 // (deflate, shuffle, fletcher32), big-endian and 4D data, edge chunks, unallocated chunks with a
 // fill value and a user block; archives byte-identical across the two paths and thread counts;
@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "formats/volume_reader.h"
+#include "formats/io/volume_reader.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "formats/volume_reader.h"
+#include "formats/io/volume_reader.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

@@ -7,8 +7,8 @@
 #include <cstring>
 #include <string>
 
-#include "formats/mesh_reader.h"
-#include "formats/polygon_triangulator.h"
+#include "formats/io/mesh_reader.h"
+#include "formats/io/polygon_triangulator.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

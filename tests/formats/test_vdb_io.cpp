@@ -342,7 +342,7 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
 namespace {
 
 // Where the tree of a file's first grid sits, for a grid written with a UniformScaleMap
-// transform and one root child: the layout formats/vdb_file_check.cpp walks, found here from
+// transform and one root child: the layout formats/io/vdb_file_check.cpp walks, found here from
 // the transform's type name (the map is five Vec3d).
 struct TreeLayout {
   size_t root_counts = 0;    // tile count u32, child count u32 (after buffer count and background)

@@ -13,10 +13,10 @@
 #include <cstring>
 #include <vector>
 
-#include "formats/archive_format.h"
-#include "formats/archive_reader.h"
-#include "formats/checksum.h"
-#include "formats/mesh_format.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/checksum.h"
+#include "formats/archive/mesh_format.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;
@@ -39,7 +39,7 @@ void repair_checksums(std::vector<unsigned char>& f, bool fix_size) {
       std::memcpy(&s, secs + i * sizeof s, sizeof s);
       if (!in_file(s.offset, s.size, f.size())) continue;
       // Brick directories and mesh page tables both start each record with offset, checksum and
-      // stored_size of a payload (formats/archive_format.h, formats/mesh_format.h).
+      // stored_size of a payload (formats/archive/archive_format.h, formats/archive/mesh_format.h).
       if ((s.type == uint32_t(sok::SectionType::kBrickDirectory) || s.type == 17) && s.stride >= 20) {
         for (uint64_t r = 0; r + s.stride <= s.size && r < (1u << 20); r += s.stride) {
           unsigned char* rec = f.data() + s.offset + r;

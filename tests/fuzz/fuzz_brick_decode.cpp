@@ -1,12 +1,12 @@
-// Fuzz target: brick payload decoding (formats/brick_codec.h decode_payload), the step every
+// Fuzz target: brick payload decoding (formats/archive/brick_codec.h decode_payload), the step every
 // reader of an archive (verify, extract, the player) runs on bytes from the file.
 //
 // Input: byte 0 picks the codec (bit 0: zstd) and the stored element size (bits 1-2: 1, 2, 4
 // or 8 bytes, so the expected size is one 64x32x32 brick of it); the rest is the payload.
 #include <vector>
 
-#include "formats/archive_format.h"
-#include "formats/brick_codec.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/brick_codec.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;

@@ -1,11 +1,11 @@
-// Fuzz target template for the mesh input readers (formats/mesh_reader.h): the input is written
+// Fuzz target template for the mesh input readers (formats/io/mesh_reader.h): the input is written
 // to a file with the format's extension and read by the reader named by SOKUDO_FUZZ_MESH_READER
 // (read_obj, read_ply, read_stl); compiled once per reader (tests/fuzz/CMakeLists.txt). What a
 // reader accepts must be self-consistent: every index inside the vertices, every coordinate
 // finite, parts covering the triangles in order.
 #include <cmath>
 
-#include "formats/mesh_reader.h"
+#include "formats/io/mesh_reader.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;

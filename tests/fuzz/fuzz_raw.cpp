@@ -9,7 +9,7 @@
 #include <cstring>
 #include <vector>
 
-#include "formats/volume_readers_builtin.h"
+#include "formats/io/volume_readers_builtin.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;

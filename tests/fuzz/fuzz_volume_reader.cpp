@@ -11,7 +11,7 @@
 #include <cstring>
 #include <vector>
 
-#include "formats/volume_reader.h"
+#include "formats/io/volume_reader.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;

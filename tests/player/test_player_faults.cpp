@@ -9,7 +9,7 @@
 #include <chrono>
 #include <thread>
 
-#include "formats/archive_format.h"
+#include "formats/archive/archive_format.h"
 #include "tests/player/player_test_env.h"
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/mesh_format.h"
+#include "formats/archive/mesh_format.h"
 #include "tests/player/player_test_env.h"
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"

@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "formats/archive_writer.h"
-#include "formats/brick_codec.h"
-#include "formats/checksum.h"
-#include "formats/volume_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
+#include "formats/io/volume_reader.h"
 #include "tests/player/player_test_env.h"
 #include "tests/support/test_support.h"
 #include "tools/volume_engine.h"

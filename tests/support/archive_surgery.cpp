@@ -4,7 +4,7 @@
 #include <cstring>
 #include <string>
 
-#include "formats/checksum.h"
+#include "formats/archive/checksum.h"
 #include "tests/support/test_support.h"
 
 namespace sokudo::test {

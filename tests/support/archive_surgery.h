@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "formats/archive_format.h"
+#include "formats/archive/archive_format.h"
 
 namespace sokudo::test {
 

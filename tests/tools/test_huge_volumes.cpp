@@ -13,11 +13,11 @@
 #include <tuple>
 #include <vector>
 
-#include "formats/archive_reader.h"
-#include "formats/archive_writer.h"
-#include "formats/brick_codec.h"
-#include "formats/checksum.h"
-#include "formats/volume_reader.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/archive_writer.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
+#include "formats/io/volume_reader.h"
 #include "tests/support/test_support.h"
 #include "tools/volume_converter.h"
 #include "tools/volume_engine.h"

@@ -12,9 +12,9 @@
 #include <cstring>
 #include <random>
 
-#include "formats/archive_reader.h"
-#include "formats/mesh_format.h"
-#include "formats/mesh_reader.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/mesh_format.h"
+#include "formats/io/mesh_reader.h"
 #include "tools/meshlet_builder.h"
 #include "tests/support/test_support.h"
 

@@ -11,8 +11,8 @@
 #include <tuple>
 #include <vector>
 
-#include "formats/archive_reader.h"
-#include "formats/mesh_format.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/mesh_format.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <random>
 
-#include "formats/dtype.h"
+#include "formats/archive/dtype.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

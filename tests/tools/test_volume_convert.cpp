@@ -7,8 +7,8 @@
 #include <cstring>
 #include <random>
 
-#include "formats/archive_reader.h"
-#include "formats/dtype.h"
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/dtype.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

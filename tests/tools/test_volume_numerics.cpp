@@ -9,8 +9,8 @@
 #include <limits>
 #include <random>
 
-#include "formats/archive_format.h"
-#include "formats/dtype.h"
+#include "formats/archive/archive_format.h"
+#include "formats/archive/dtype.h"
 #include "tests/support/test_support.h"
 #include "tools/lod_pyramid.h"
 

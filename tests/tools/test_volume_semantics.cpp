@@ -9,7 +9,7 @@
 #include <random>
 #include <set>
 
-#include "formats/dtype.h"
+#include "formats/archive/dtype.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

@@ -1,0 +1,279 @@
+#include "formats/io/hdf5_chunks.h"
+
+#include <libdeflate.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cstring>
+#include <mutex>
+
+#include "formats/archive/dtype.h"
+
+namespace sokudo {
+
+struct Hdf5DirectChunks::Chunk {
+  hsize_t offset[4] = {};  // first element, dataset coordinates
+  bool allocated = false;
+  uint32_t mask = 0;       // bit i set: filter i was not applied to this chunk
+  // The chunk's bytes as stored in the file. Not a vector: H5Dread_chunk overwrites them, so a
+  // zero fill on every growth would be wasted work.
+  std::unique_ptr<unsigned char[]> stored;
+  size_t size = 0, capacity = 0;
+  void resize(size_t n) {
+    if (n > capacity) {
+      stored.reset(new unsigned char[n]);
+      capacity = n;
+    }
+    size = n;
+  }
+};
+
+namespace {
+
+// Chunks fetched, then decoded in parallel, per batch: bounds the compressed bytes held at once.
+constexpr size_t kBatchChunks = 64;
+
+struct DecompressorDeleter {
+  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
+};
+
+libdeflate_decompressor* thread_decompressor() {
+  thread_local std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> d(libdeflate_alloc_decompressor());
+  return d.get();
+}
+
+// HDF5's Fletcher-32 (H5checksum.c): 16-bit words taken big-endian, sums folded every 360 words.
+uint32_t fletcher32(const unsigned char* data, size_t bytes) {
+  uint32_t s1 = 0, s2 = 0;
+  size_t words = bytes / 2;
+  while (words) {
+    size_t n = std::min<size_t>(words, 360);
+    words -= n;
+    for (; n; --n, data += 2) {
+      s1 += (uint32_t(data[0]) << 8) | data[1];
+      s2 += s1;
+    }
+    s1 = (s1 & 0xffff) + (s1 >> 16);
+    s2 = (s2 & 0xffff) + (s2 >> 16);
+  }
+  if (bytes % 2) {
+    s1 += uint32_t(*data) << 8;
+    s2 += s1;
+    s1 = (s1 & 0xffff) + (s1 >> 16);
+    s2 = (s2 & 0xffff) + (s2 >> 16);
+  }
+  s1 = (s1 & 0xffff) + (s1 >> 16);
+  s2 = (s2 & 0xffff) + (s2 >> 16);
+  return (s2 << 16) | s1;
+}
+
+// libhdf5 also accepts the checksum with the bytes of each 16-bit half swapped (files written by
+// HDF5 1.6 / 1.8.0 on some hosts).
+bool fletcher32_matches(uint32_t stored, uint32_t computed) {
+  const uint32_t swapped = ((computed & 0x00ff00ffu) << 8) | ((computed & 0xff00ff00u) >> 8);
+  return stored == computed || stored == swapped;
+}
+
+// Undoes HDF5's shuffle: byte k of element i was stored at k * count + i.
+void unshuffle(const unsigned char* in, unsigned char* out, size_t bytes, size_t es) {
+  const size_t count = bytes / es;
+  if (es == 2) {
+    const unsigned char *lo = in, *hi = in + count;
+    for (size_t i = 0; i < count; ++i) {
+      out[2 * i] = lo[i];
+      out[2 * i + 1] = hi[i];
+    }
+  } else {
+    for (size_t k = 0; k < es; ++k)
+      for (size_t i = 0; i < count; ++i) out[i * es + k] = in[k * count + i];
+  }
+  std::memcpy(out + count * es, in + count * es, bytes - count * es);
+}
+
+}  // namespace
+
+Hdf5DirectChunks::~Hdf5DirectChunks() = default;
+
+std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl, hid_t memtype,
+                                                         const Hdf5ChunkLayout& layout, std::string& why_not) {
+  std::unique_ptr<Hdf5DirectChunks> d(new Hdf5DirectChunks());
+  d->L_ = layout;
+  d->chunk_bytes_ = layout.elem_size;
+  for (int i = 0; i < layout.rank; ++i) d->chunk_bytes_ *= layout.chunk[i];
+  const int n = H5Pget_nfilters(dcpl);
+  for (int i = 0; i < n; ++i) {
+    unsigned flags = 0, cd[8] = {}, config = 0;
+    size_t ncd = 8;
+    char name[64] = {};
+    switch (H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &config)) {
+      case H5Z_FILTER_DEFLATE: d->filters_.push_back(Filter::kDeflate); break;
+      case H5Z_FILTER_SHUFFLE: d->filters_.push_back(Filter::kShuffle); break;
+      case H5Z_FILTER_FLETCHER32: d->filters_.push_back(Filter::kFletcher32); break;
+      default:
+        why_not = std::string("filter ") + (name[0] ? name : "?") + " is decoded by libhdf5 only";
+        return nullptr;
+    }
+  }
+  // Only types whose stored bytes are the delivered value up to byte order: full-precision
+  // integers and IEEE floats (libhdf5 converts anything else, e.g. 12-bit integers in 16 bits).
+  const hid_t type = H5Dget_type(dset);
+  const H5T_class_t c = type >= 0 ? H5Tget_class(type) : H5T_NO_CLASS;
+  bool plain = false;
+  if (c == H5T_INTEGER) {
+    plain = H5Tget_precision(type) == 8 * H5Tget_size(type) && H5Tget_offset(type) == 0;
+  } else if (c == H5T_FLOAT) {
+    for (hid_t ieee : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE}) plain |= H5Tequal(type, ieee) > 0;
+  }
+  if (type >= 0) H5Tclose(type);
+  H5Eclear2(H5E_DEFAULT);
+  if (!plain) {
+    why_not = "elements that are not full-precision integers or IEEE floats are converted by libhdf5";
+    return nullptr;
+  }
+  d->fill_.assign(layout.elem_size, 0);
+  H5D_fill_value_t fv = H5D_FILL_VALUE_UNDEFINED;
+  if (H5Pfill_value_defined(dcpl, &fv) < 0 ||
+      (fv != H5D_FILL_VALUE_UNDEFINED && H5Pget_fill_value(dcpl, memtype, d->fill_.data()) < 0)) {
+    H5Eclear2(H5E_DEFAULT);
+    why_not = "its fill value cannot be read";
+    return nullptr;
+  }
+  // read_slab swaps whole slabs of a big-endian dataset at the end: keep the fill in stored order.
+  if (layout.big_endian) byteswap_inplace(d->fill_.data(), 1, layout.elem_size);
+  return d;
+}
+
+Status Hdf5DirectChunks::fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const {
+  std::copy(offset, offset + L_.rank, c.offset);
+  unsigned mask = 0;
+  haddr_t addr = HADDR_UNDEF;
+  hsize_t size = 0;
+  if (H5Dget_chunk_info_by_coord(dset, offset, &mask, &addr, &size) < 0) {
+    H5Eclear2(H5E_DEFAULT);
+    return error(ErrorCode::kFormat, where + ": cannot look up the chunk at z " + std::to_string(offset[L_.rank - 3]) +
+                                         ", y " + std::to_string(offset[L_.rank - 2]) + ", x " +
+                                         std::to_string(offset[L_.rank - 1]) + " (a damaged chunk index)");
+  }
+  c.allocated = addr != HADDR_UNDEF && size > 0;
+  if (!c.allocated) return Status::ok();
+  // A stored chunk can exceed its decoded size only by filter overhead; far more is damage.
+  if (size > 2 * chunk_bytes_ + 4096) {
+    return error(ErrorCode::kFormat, where + ": a chunk claims " + std::to_string(size) + " stored bytes for " +
+                                         std::to_string(chunk_bytes_) + " decoded (a damaged file)");
+  }
+  c.resize(size_t(size));
+  uint32_t filters = 0;
+  if (H5Dread_chunk(dset, H5P_DEFAULT, offset, &filters, c.stored.get()) < 0) {
+    H5Eclear2(H5E_DEFAULT);
+    return error(ErrorCode::kFormat, where + ": reading the chunk at z " + std::to_string(offset[L_.rank - 3]) + " failed");
+  }
+  c.mask = filters;
+  return Status::ok();
+}
+
+Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::vector<unsigned char>& tmp,
+                                const std::string& where) const {
+  unsigned char* data = c.stored.get();
+  size_t n = c.size;
+  auto damaged = [&](const std::string& what) {
+    return error(ErrorCode::kFormat, where + ": the chunk at z " + std::to_string(c.offset[L_.rank - 3]) + ", y " +
+                                         std::to_string(c.offset[L_.rank - 2]) + ", x " +
+                                         std::to_string(c.offset[L_.rank - 1]) + " " + what + " (a damaged file)");
+  };
+  out.resize(chunk_bytes_);
+  tmp.resize(chunk_bytes_);
+  for (size_t i = filters_.size(); i-- > 0;) {
+    if (c.mask & (1u << i)) continue;
+    switch (filters_[i]) {
+      case Filter::kFletcher32: {
+        if (n < 4) return damaged("is too short for its Fletcher-32 checksum");
+        n -= 4;
+        const uint32_t stored = uint32_t(data[n]) | uint32_t(data[n + 1]) << 8 | uint32_t(data[n + 2]) << 16 |
+                                uint32_t(data[n + 3]) << 24;
+        if (!fletcher32_matches(stored, fletcher32(data, n))) return damaged("fails its Fletcher-32 checksum");
+        break;
+      }
+      case Filter::kDeflate: {
+        unsigned char* dst = data == out.data() ? tmp.data() : out.data();
+        if (libdeflate_zlib_decompress(thread_decompressor(), data, n, dst, chunk_bytes_, nullptr) != LIBDEFLATE_SUCCESS) {
+          return damaged("does not inflate to its " + std::to_string(chunk_bytes_) + " bytes");
+        }
+        data = dst;
+        n = chunk_bytes_;
+        break;
+      }
+      case Filter::kShuffle: {
+        if (n != chunk_bytes_) return damaged("has " + std::to_string(n) + " bytes where its filters need " + std::to_string(chunk_bytes_));
+        unsigned char* dst = data == out.data() ? tmp.data() : out.data();
+        unshuffle(data, dst, n, L_.elem_size);
+        data = dst;
+        break;
+      }
+    }
+  }
+  if (n != chunk_bytes_) return damaged("decodes to " + std::to_string(n) + " bytes, not " + std::to_string(chunk_bytes_));
+  if (data != out.data()) std::memcpy(out.data(), data, n);
+  return Status::ok();
+}
+
+void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz,
+                             unsigned char* dst) const {
+  const int a = L_.rank - 3;
+  const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
+  const hsize_t dy = L_.dims[a + 1], dx = L_.dims[a + 2];
+  const hsize_t tt = a ? t - c.offset[0] : 0;
+  const hsize_t zb = std::max<hsize_t>(z0, c.offset[a]), ze = std::min<hsize_t>(z0 + nz, c.offset[a] + cz);
+  const hsize_t y0 = c.offset[a + 1], ye = std::min(dy, y0 + cy), x0 = c.offset[a + 2];
+  const size_t es = L_.elem_size, row = size_t(std::min(dx, x0 + cx) - x0) * es;
+  for (hsize_t z = zb; z < ze; ++z)
+    for (hsize_t y = y0; y < ye; ++y) {
+      const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - y0)) * cx) * es;
+      const size_t to = size_t(((z - z0) * dy + y) * dx + x0) * es;
+      if (data) std::memcpy(dst + to, data + from, row);
+      else
+        for (size_t k = 0; k < row; k += es) std::memcpy(dst + to + k, fill_.data(), es);
+    }
+}
+
+Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where) {
+  const int a = L_.rank - 3;
+  const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
+  const hsize_t ny = (L_.dims[a + 1] + cy - 1) / cy, nx = (L_.dims[a + 2] + cx - 1) / cx;
+  std::vector<hsize_t> firsts;  // first element of each chunk the slab touches, z-major
+  for (hsize_t z = z0 / cz * cz; z < z0 + nz; z += cz)
+    for (hsize_t y = 0; y < ny; ++y)
+      for (hsize_t x = 0; x < nx; ++x) firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y * cy, x * cx});
+  const size_t count = firsts.size() / 4;
+  auto* out = static_cast<unsigned char*>(dst);
+  for (size_t first = 0; first < count; first += kBatchChunks) {
+    const size_t n = std::min(kBatchChunks, count - first);
+    batch_.resize(std::max(batch_.size(), n));
+    for (size_t i = 0; i < n; ++i) {
+      const hsize_t* f = &firsts[(first + i) * 4];
+      const hsize_t off[4] = {f[0], f[1], f[2], f[3]};
+      const hsize_t* o = a ? off : off + 1;  // 3D: (z, y, x)
+      SOKUDO_TRY(fetch(dset, o, batch_[i], where));
+    }
+    std::mutex m;
+    Status failed;
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+      thread_local std::vector<unsigned char> decoded, tmp;
+      Chunk& c = batch_[i];
+      if (!c.allocated) return place(c, nullptr, t, z0, nz, out);
+      const Status s = decode(c, decoded, tmp, where);
+      if (!s.is_ok()) {
+        std::lock_guard<std::mutex> l(m);
+        if (failed.is_ok()) failed = s;
+        return;
+      }
+      place(c, decoded.data(), t, z0, nz, out);
+    });
+    SOKUDO_TRY(failed);
+  }
+  if (L_.big_endian && L_.elem_size > 1) {
+    byteswap_inplace(dst, size_t(nz * L_.dims[a + 1] * L_.dims[a + 2]), L_.elem_size);
+  }
+  return Status::ok();
+}
+
+}  // namespace sokudo

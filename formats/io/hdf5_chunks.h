@@ -1,0 +1,58 @@
+// Hdf5DirectChunks: reads slabs of a chunked HDF5 dataset by fetching each chunk's stored bytes
+// (H5Dread_chunk, no libhdf5 filter pipeline, no chunk cache) and undoing its filters on the TBB
+// worker pool: fletcher32 (checked, both byte orders libhdf5 accepts), deflate (libdeflate, several
+// times faster than zlib) and shuffle (undone here). libhdf5 runs its filters on the calling thread
+// one chunk at a time; this runs them on every core, and the slab is byte-identical to H5Dread's.
+//
+// Only datasets whose every filter is one of those three, of integer or float elements, take this
+// path: make() says why not otherwise and the reader keeps H5Dread. Unallocated chunks read as the
+// dataset's fill value, as with H5Dread. libhdf5 is only called from the thread calling read_slab.
+#pragma once
+
+#include <hdf5.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "formats/archive/status.h"
+
+namespace sokudo {
+
+struct Hdf5ChunkLayout {
+  int rank = 3;                  // 3: (z, y, x); 4: (t, z, y, x)
+  hsize_t dims[4] = {};          // dataset extent, C order
+  hsize_t chunk[4] = {1, 1, 1, 1};
+  size_t elem_size = 1;
+  bool big_endian = false;       // stored order; slabs are delivered in native (little-endian) order
+};
+
+class Hdf5DirectChunks {
+ public:
+  // The direct path for dataset `dset` (creation properties `dcpl`, memory type `memtype` for the
+  // fill value), or null with `why_not` saying which filter or type keeps it on H5Dread.
+  static std::unique_ptr<Hdf5DirectChunks> make(hid_t dset, hid_t dcpl, hid_t memtype, const Hdf5ChunkLayout& layout,
+                                                std::string& why_not);
+  ~Hdf5DirectChunks();
+
+  // Slices [z0, z0 + nz) of time step t into dst (x fastest), as H5Dread would deliver them.
+  // `where` names the file and dataset in errors.
+  Status read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where);
+
+ private:
+  enum class Filter : uint8_t { kDeflate, kShuffle, kFletcher32 };
+  struct Chunk;
+  Hdf5DirectChunks() = default;
+  Status fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const;
+  Status decode(Chunk& c, std::vector<unsigned char>& out, std::vector<unsigned char>& tmp, const std::string& where) const;
+  void place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz, unsigned char* dst) const;
+
+  Hdf5ChunkLayout L_;
+  std::vector<Filter> filters_;  // pipeline order (as written); decoding runs it backwards
+  size_t chunk_bytes_ = 0;
+  std::vector<unsigned char> fill_;  // one element, native order
+  std::vector<Chunk> batch_;
+};
+
+}  // namespace sokudo

@@ -1,0 +1,105 @@
+// Raw voxel files: dims, dtype, byte order and a header offset given on the command line.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "formats/io/volume_readers_builtin.h"
+
+namespace sokudo {
+
+namespace {
+
+class RawReader final : public VolumeReader {
+ public:
+  ~RawReader() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  const VolumeInfo& info() const override { return info_; }
+  const char* format_name() const override { return "raw"; }
+  uint64_t preferred_slab_depth() const override { return 32; }
+  uint64_t bytes_read() const override { return bytes_read_; }
+
+  Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
+    assert(t < info_.timesteps && z0 + nz <= info_.dims[2]);
+    const uint64_t slice = info_.dims[0] * info_.dims[1] * elem_;
+    uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
+    uint64_t left = nz * slice;
+    auto* p = static_cast<unsigned char*>(dst);
+    while (left > 0) {
+      const size_t want = size_t(std::min<uint64_t>(left, 1u << 30));
+      const ssize_t n = ::pread(fd_, p, want, off_t(pos));
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) return error(ErrorCode::kIo, path_ + ": read failed at offset " + std::to_string(pos) + ": " + std::strerror(errno));
+      if (n == 0) return error(ErrorCode::kFormat, path_ + ": file ends at offset " + std::to_string(pos) + " (truncated?)");
+      p += n;
+      pos += uint64_t(n);
+      left -= uint64_t(n);
+      bytes_read_ += uint64_t(n);
+    }
+    if (big_endian_) byteswap_inplace(dst, size_t(nz * info_.dims[0] * info_.dims[1]), elem_);
+    return Status::ok();
+  }
+
+  std::string path_;
+  int fd_ = -1;
+  VolumeInfo info_;
+  uint64_t offset_ = 0;
+  size_t elem_ = 1;
+  bool big_endian_ = false;
+  uint64_t bytes_read_ = 0;
+};
+
+}  // namespace
+
+bool is_directory(const std::string& path) {
+  struct stat st{};
+  return stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+Result<std::unique_ptr<VolumeReader>> open_raw_volume(const PathList& paths, const ReaderOptions& o) {
+  if (paths.size() != 1) return error(ErrorCode::kInvalidArgument, "raw input takes exactly one file");
+  const std::string& path = paths[0];
+  if (!o.raw_dims || !o.raw_dtype) {
+    return error(ErrorCode::kInvalidArgument, path + ": raw input needs --dims X,Y,Z[,T] and --dtype");
+  }
+  if (dtype_is_float(*o.raw_dtype) && *o.raw_dtype == DType::kF16) {
+    return error(ErrorCode::kUnsupported, path + ": f16 raw input is not supported");
+  }
+  auto r = std::make_unique<RawReader>();
+  r->path_ = path;
+  const auto& d = *o.raw_dims;
+  for (int a = 0; a < 4; ++a) {
+    if (d[a] == 0) return error(ErrorCode::kInvalidArgument, path + ": --dims has a zero extent");
+  }
+  if (d[3] > UINT32_MAX) return error(ErrorCode::kInvalidArgument, path + ": too many time steps");
+  r->info_.dims = {d[0], d[1], d[2]};
+  r->info_.timesteps = uint32_t(d[3]);
+  r->info_.dtype = *o.raw_dtype;
+  r->elem_ = dtype_size(*o.raw_dtype);
+  r->offset_ = o.raw_offset;
+  r->big_endian_ = o.raw_big_endian;
+  auto bytes = checked_volume_bytes(r->info_.dims, d[2], r->elem_, path);
+  if (!bytes) return bytes.status();
+  if (*bytes > UINT64_MAX / d[3] || *bytes * d[3] > UINT64_MAX - o.raw_offset) {
+    return error(ErrorCode::kOutOfRange, path + ": dims x dtype size overflow 64 bits");
+  }
+  const uint64_t need = o.raw_offset + *bytes * d[3];
+  r->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (r->fd_ < 0) {
+    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+  }
+  struct stat st{};
+  if (fstat(r->fd_, &st) != 0) return error(ErrorCode::kIo, path + ": stat failed");
+  if (uint64_t(st.st_size) < need) {
+    return error(ErrorCode::kFormat, path + ": file has " + std::to_string(st.st_size) + " bytes but --dims, --dtype and --offset need " +
+                                         std::to_string(need));
+  }
+  r->info_.description = "raw " + std::string(dtype_name(*o.raw_dtype)) + (o.raw_big_endian ? " big-endian" : " little-endian") +
+                         (o.raw_offset ? ", offset " + std::to_string(o.raw_offset) : "");
+  return std::unique_ptr<VolumeReader>(std::move(r));
+}
+
+}  // namespace sokudo
