@@ -11,13 +11,17 @@
 #   residency_atlas.*     portable: page table + 3D atlas with apron
 #   residency_sparse.*    hardware: sparse 3D image per level, batched binds (sparse_page_map.*)
 #   budget_plan.*         the GPU budget split (pure: unit tested without a device)
-#   renderer_registry.*   backends with requirements and priority; --list-renderers
+#   renderer_registry.*   renderers with requirements, priority, budget demand and layer factory; --list-renderers
 #   volume_renderer.*     ray-march dispatch, page table / feedback / LUT / output image
 #   mesh_streamer.*       worker threads: decode meshlet pages from the mapped archive
 #   mesh_visibility.*     scene space, camera matrices matching the rays, frustum/cone tests, page choice
-#   mesh_renderer.*       portable meshlet path: compute cull -> indirect draws -> vertex pulling
+#   mesh_renderer.*       meshlet paths: compute cull -> indirect draws -> vertex pulling, or task + mesh shaders
+#   layer.h               the layer interface: stream / record / record_eye / finish / picture / stats
+#   volume_layer.*        a volume: brick streaming + residency + ray march, over the picture below
+#   mesh_layer.*          a mesh: page streaming + page pool + meshlet draw
 #   camera.*, transfer_function.*, png_writer.*
-#   player_session.*      one archive streamed and rendered frame by frame
+#   play_settings.h       PlayerSettings (what the command line asked for)
+#   player_session.*      one archive: objects -> layers (by the registry), scene, budget split, frame loop
 #   presenter_headless.*  --headless: frames, complete-frame wait, PNG + stats
 #   presenter_window.*    GLFW window, mouse camera, keys
 #   play_cli.cpp          the command line (CLI11 only here), play_main.cpp the entry point
@@ -44,6 +48,8 @@ add_library(sokudo_player STATIC
   mesh_streamer.cpp
   mesh_visibility.cpp
   mesh_renderer.cpp
+  volume_layer.cpp
+  mesh_layer.cpp
   camera.cpp
   transfer_function.cpp
   png_writer.cpp

@@ -1,13 +1,37 @@
-// The GPU budget split, as a pure function (no Vulkan), so it is unit tested without a device:
-// everything of fixed size first (render targets, tables, readback, staging), then the brick
-// store and the mesh page pool share what remains: half each in a mixed scene, the pool never
-// more than the whole mesh (what the mesh cannot use goes to the store).
+// The GPU budget split, as pure functions (no Vulkan), so they are unit tested without a device.
+// split_budget: everything of fixed size first (the readback, each layer's fixed resources and
+// the smallest store each can work with), then the layers share what remains equally; a layer
+// that can use less than its share (a mesh smaller than its half) takes only what it can use and
+// the rest goes to the layers without such a cap (a brick store can always use more).
+// plan_budget: the same split written out for the one-volume + one-mesh scene (and what a volume
+// layer asks: staging of budget / 16 bricks, 2..32, and four slots of store headroom).
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace sokudo {
+
+// What a layer asks of the budget: fixed bytes besides its store, the smallest store it can work
+// with, the most it can use (UINT64_MAX: all it is given).
+struct LayerDemand {
+  uint64_t fixed = 0, min_store = 0, max_store = UINT64_MAX;
+};
+
+struct BudgetSplit {
+  uint64_t fixed = 0;          // readback + every layer's fixed bytes and smallest store
+  std::vector<uint64_t> store;  // per layer, in the order given: min_store + its share of the rest
+  std::string error;           // non-empty: the budget cannot hold the fixed part (says how much it needs)
+};
+
+BudgetSplit split_budget(uint64_t budget, uint64_t readback, const std::vector<LayerDemand>& layers);
+
+// A volume layer's demand: staging of budget / 16 bricks (2..32), the feedback readback, and a
+// store of at least four slots. staging_slots receives the staging size.
+LayerDemand volume_demand(uint64_t budget, uint64_t slot_bytes, uint64_t renderer_fixed, uint32_t* staging_slots);
+// A mesh layer's demand: at least one page slot, at most the whole mesh.
+LayerDemand mesh_demand(uint64_t page_slot, uint64_t renderer_fixed, uint64_t pages);
 
 struct BudgetInputs {
   uint64_t budget = 0;  // bytes (--budget)

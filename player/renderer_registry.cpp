@@ -2,40 +2,89 @@
 
 #include <algorithm>
 
+#include "player/mesh_layer.h"
 #include "player/residency_sparse.h"
+#include "player/volume_layer.h"
 
 namespace sokudo {
 
+namespace {
+std::string sparse_unsupported(const vk::Device& d, const SceneNeeds&) {
+  if (!d.sparse_enabled) {
+    std::string why = SparseResidency::unsupported_reason(d);
+    return why.empty() ? std::string("sparse features not enabled on the device") : why;
+  }
+  return SparseResidency::unsupported_reason(d);
+}
+
+std::string stereo_unsupported(const vk::Device& d, const SceneNeeds& n) {
+  return n.views > 1 && !d.multiview ? "--stereo: no multiview (VK_KHR_multiview)" : "";
+}
+
+std::string mesh_shader_unsupported(const vk::Device& d, const SceneNeeds& n) {
+  if (!d.mesh_shader) return "no VK_EXT_mesh_shader with task and mesh shaders";
+  if (n.views > 1 && !d.mesh_shader_multiview) return "--stereo: no multiviewMeshShader";
+  return stereo_unsupported(d, n);
+}
+
+LayerDemand volume_entry_demand(const LayerSource& src, const PlayerSettings& s, uint32_t, bool) {
+  return volume_layer_demand(src, s);
+}
+
+Result<LayerSource> open_volume(const Archive& a, size_t object, const PlayerSettings& s) {
+  auto v = VolumeView::open(a, object);
+  if (!v) return v.status();
+  if (s.time >= v.value().params().timesteps)
+    return error(ErrorCode::kInvalidArgument, "--time " + std::to_string(s.time) + ": the volume has " +
+                                                  std::to_string(v.value().params().timesteps) + " time step(s)");
+  LayerSource src;
+  src.archive = &a, src.object = object, src.volume = std::move(v.value());
+  return src;
+}
+
+Result<LayerSource> open_mesh(const Archive& a, size_t object, const PlayerSettings&) {
+  auto m = MeshView::open(a, object);
+  if (!m) return m.status();
+  LayerSource src;
+  src.archive = &a, src.object = object, src.mesh = std::move(m.value());
+  return src;
+}
+}  // namespace
+
 const std::vector<RendererEntry>& renderer_registry() {
   static const std::vector<RendererEntry> r = [] {
+    const RendererKind V = RendererKind::kVolume, M = RendererKind::kMesh;
     std::vector<RendererEntry> v = {
         {"sparse", "sparse", "hardware sparse residency: one sparse 3D image per level, batched page binds", 20,
-         [](const vk::Device& d) {
-           if (!d.sparse_enabled) {
-             std::string why = SparseResidency::unsupported_reason(d);
-             return why.empty() ? std::string("sparse features not enabled on the device") : why;
-           }
-           return SparseResidency::unsupported_reason(d);
-         }},
+         sparse_unsupported, V, volume_entry_demand, make_sparse_volume_layer},
         {"atlas", "atlas", "portable page table + 3D brick atlas with apron", 10,
-         [](const vk::Device&) { return std::string(); }},
+         [](const vk::Device&, const SceneNeeds&) { return std::string(); }, V, volume_entry_demand,
+         make_atlas_volume_layer},
         {"meshlet-mesh-shader", "page-pool",
          "hardware meshlets: the task shader culls (frustum + normal cone), the mesh shader emits", 20,
-         [](const vk::Device& d) {
-           return d.mesh_shader ? std::string() : std::string("no VK_EXT_mesh_shader with task and mesh shaders");
-         },
-         RendererKind::kMesh},
+         mesh_shader_unsupported, M, mesh_layer_demand, make_mesh_shader_layer},
         {"meshlet-compute", "page-pool",
          "portable meshlets: compute frustum + normal-cone cull -> one instanced indirect draw -> vertex pulling", 10,
-         [](const vk::Device&) { return std::string(); }, RendererKind::kMesh},
+         stereo_unsupported, M, mesh_layer_demand, make_compute_mesh_layer},
     };
-    std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.priority > b.priority; });
+    std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.priority > b.priority; });
     return v;
   }();
   return r;
 }
 
-Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced_name, RendererKind kind) {
+const std::vector<LayerKind>& layer_kinds() {
+  static const std::vector<LayerKind> k = {
+      {RendererKind::kMesh, sok::ObjectKind::kMesh, "mesh", "meshes", "--mesh", &PlayerSettings::mesh_object,
+       open_mesh, mesh_layer_stats_absent},
+      {RendererKind::kVolume, sok::ObjectKind::kVolume, "volume", "volumes", "--object", &PlayerSettings::object,
+       open_volume, volume_layer_stats_absent},
+  };
+  return k;
+}
+
+Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced_name, RendererKind kind,
+                                             const SceneNeeds& needs) {
   std::string forced = forced_name;
   if (!forced.empty()) {
     const RendererEntry* named = nullptr;
@@ -43,31 +92,43 @@ Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::str
       if (e.name == forced) named = &e;
     if (named && named->kind != kind) forced.clear();  // it picks the other kind's renderer
   }
+  std::string reasons;
   for (const auto& e : renderer_registry()) {
     if (e.kind != kind) continue;
     if (!forced.empty() && e.name != forced) continue;
-    const std::string why = e.unsupported(d);
+    const std::string why = e.unsupported(d, needs);
     if (why.empty()) return &e;
     if (!forced.empty())
       return error(ErrorCode::kUnsupported, "renderer '" + forced + "' not supported on " + d.props.deviceName + ": " + why);
+    reasons += (reasons.empty() ? "" : "; ") + e.name + ": " + why;
   }
   if (!forced.empty()) {
     std::string names;
     for (const auto& e : renderer_registry()) names += (names.empty() ? "" : ", ") + e.name;
     return error(ErrorCode::kInvalidArgument, "unknown renderer '" + forced + "' (have " + names + ")");
   }
-  return error(ErrorCode::kUnsupported, std::string("no renderer supported on ") + d.props.deviceName);
+  return error(ErrorCode::kUnsupported, std::string("no renderer supported on ") + d.props.deviceName + " (" + reasons + ")");
+}
+
+const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& after, const SceneNeeds& needs) {
+  const auto& r = renderer_registry();
+  for (auto it = r.begin() + (&after - r.data()) + 1; it != r.end(); ++it)
+    if (it->kind == after.kind && it->unsupported(d, needs).empty()) return &*it;
+  return nullptr;
 }
 
 std::string describe_renderers(const vk::Device& d) {
   std::string out = std::string("device: ") + d.props.deviceName + (d.driver.empty() ? "" : ", driver " + d.driver) + "\n";
   for (const auto& e : renderer_registry()) {
-    const std::string why = e.unsupported(d);
+    const std::string why = e.unsupported(d, SceneNeeds{});
     out += e.name + "  priority " + std::to_string(e.priority) + "  supported: " +
            (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
            (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description;
-    if (e.name == "meshlet-mesh-shader" && why.empty() && !d.mesh_shader_multiview)
-      out += " (--stereo: no multiviewMeshShader, meshlet-compute draws stereo)";
+    const std::string stereo = e.unsupported(d, SceneNeeds{2});
+    if (why.empty() && !stereo.empty()) {
+      const RendererEntry* next = next_renderer(d, e, SceneNeeds{2});
+      out += " (" + stereo + ", " + (next ? next->name : std::string("nothing")) + " draws stereo)";
+    }
     out += "\n";
   }
   return out;

@@ -1,39 +1,75 @@
-// The renderer registry: every residency backend / renderer declares its hardware requirements
-// and a priority; per kind of object, the highest-priority supported one wins unless --renderer
-// names one of that kind.
+// The renderer registry: every way of drawing an archive object is an entry with its kind, its
+// hardware requirements, a priority, what it asks of the GPU budget and a factory that builds its
+// layer (player/layer.h). Per kind of object, the highest-priority supported entry wins unless
+// --renderer names one of that kind; an entry whose factory cannot hold the object (the sparse
+// address space) gives way to the next supported entry of its kind. The session builds whatever
+// the registry chooses: adding a renderer, a residency backend or a kind of layer is a change here
+// and in its own files, never in the frame loop.
 //   volumes:
-//   sparse           priority 20  sparse-resident 3D images (sparseBinding, sparseResidencyImage3D,
-//                                 R16 3D sparse images whose block divides the 64x32x32 brick)
-//   atlas            priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
+//   sparse               priority 20  sparse-resident 3D images (sparseBinding, sparseResidencyImage3D,
+//                                     R16 3D sparse images whose block divides the 64x32x32 brick)
+//   atlas                priority 10  page table + 3D brick atlas (any Vulkan 1.1 device)
 //   meshes:
 //   meshlet-mesh-shader  priority 20  task shader culls, mesh shader emits (VK_EXT_mesh_shader;
-//                                 with --stereo also multiviewMeshShader, else the session falls back)
-//   meshlet-compute  priority 10  compute cull -> one instanced indirect draw -> vertex pulling (any
-//                                 Vulkan 1.1 device)
+//                                     with --stereo also multiviewMeshShader)
+//   meshlet-compute      priority 10  compute cull -> one instanced indirect draw -> vertex pulling (any
+//                                     Vulkan 1.1 device; --stereo needs multiview)
 #pragma once
 
+#include <nlohmann/json_fwd.hpp>
+
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "formats/archive/archive_format.h"
 #include "formats/archive/status.h"
+#include "player/layer.h"
 #include "player/vk_device.h"
 
 namespace sokudo {
 
 enum class RendererKind { kVolume, kMesh };
 
+// What the scene asks of every renderer beyond its kind.
+struct SceneNeeds {
+  uint32_t views = 1;  // 2 with --stereo
+};
+
 struct RendererEntry {
   std::string name, residency, description;
   int priority = 0;
-  // "" when the device can run it, else why not.
-  std::string (*unsupported)(const vk::Device& d);
+  // "" when the device can run it for this scene, else why not.
+  std::string (*unsupported)(const vk::Device& d, const SceneNeeds& n);
   RendererKind kind = RendererKind::kVolume;
+  // What its layer asks of the budget (covered: another layer is drawn over it).
+  LayerDemand (*demand)(const LayerSource& src, const PlayerSettings& s, uint32_t views, bool covered);
+  // Builds its layer; nullptr with *cannot_hold set when it cannot hold this object or budget.
+  Result<std::unique_ptr<Layer>> (*create)(const LayerSetup& setup, std::string* cannot_hold);
+};
+
+// The kinds of layer, in draw order (each draws over the one before): what archive objects they
+// draw, the option that names one, and their --stats keys for a scene without them.
+struct LayerKind {
+  RendererKind kind;
+  sok::ObjectKind object;
+  const char* noun;    // "volume", "mesh" (--only takes it)
+  const char* plural;  // "volumes", "meshes"
+  const char* option;  // "--object", "--mesh"
+  std::string PlayerSettings::*named;  // the settings field that option fills
+  // Opens its source (views, checks against the settings).
+  Result<LayerSource> (*open)(const Archive& a, size_t object, const PlayerSettings& s);
+  void (*stats_absent)(nlohmann::json& j);
 };
 
 const std::vector<RendererEntry>& renderer_registry();
+const std::vector<LayerKind>& layer_kinds();
 // The renderer for objects of `kind`: forced empty or naming a renderer of another kind: the best
 // supported; else that one (an error naming why when unsupported). An unknown name is an error.
-Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced, RendererKind kind);
+Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced, RendererKind kind,
+                                             const SceneNeeds& needs = {});
+// The next supported entry of the same kind after `e` (in priority order), or nullptr.
+const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& e, const SceneNeeds& needs);
 // One line per renderer: name, priority, supported yes/no and why.
 std::string describe_renderers(const vk::Device& d);
 

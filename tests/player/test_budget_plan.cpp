@@ -68,3 +68,46 @@ TEST(BudgetPlan, ABudgetBelowTheFixedPartIsAnErrorSayingWhatItNeeds) {
   // 3 + 2 MiB + 6 slots (2 staging + 4) + 64 KiB = 5.94 MiB: 6 MiB rounded up.
   EXPECT_EQ(p.error, "--budget 4 MiB is too small: the images and tables alone take 6 MiB");
 }
+
+// split_budget, the general rule the session applies to any set of layers.
+using sokudo::LayerDemand;
+using sokudo::split_budget;
+
+TEST(BudgetSplit, ThreeLayersShareEquallyAndACappedLayerGivesWhatItCannotUseToTheOthers) {
+  // Two volumes (no cap) and a mesh that can use at most 10 MiB beyond its one page.
+  const LayerDemand mesh{2 * MiB, 64 * 1024, 64 * 1024 + 10 * MiB};
+  const LayerDemand vol{3 * MiB, 4 * kSlot, UINT64_MAX};
+  const uint64_t budget = 100 * MiB, readback = MiB;
+  const auto s = split_budget(budget, readback, {mesh, vol, vol});
+  ASSERT_TRUE(s.error.empty()) << s.error;
+  const uint64_t fixed = MiB + (2 * MiB + 64 * 1024) + 2 * (3 * MiB + 4 * kSlot);
+  EXPECT_EQ(s.fixed, fixed);
+  const uint64_t spare = budget - fixed;  // 91.77 MiB: a third (30.6 MiB) is more than the mesh can use
+  ASSERT_EQ(s.store.size(), 3u);
+  EXPECT_EQ(s.store[0], 64 * 1024 + 10 * MiB);
+  const uint64_t rest = spare - 10 * MiB;  // the volumes halve what the mesh left
+  EXPECT_EQ(s.store[1], 4 * kSlot + rest / 2);
+  EXPECT_EQ(s.store[2], 4 * kSlot + rest - rest / 2);
+  // Nothing is handed out twice: fixed + every store's share of the spare = the budget.
+  EXPECT_EQ(s.fixed + (s.store[0] - mesh.min_store) + (s.store[1] - vol.min_store) + (s.store[2] - vol.min_store),
+            budget);
+}
+
+TEST(BudgetSplit, CappedLayersAloneLeaveWhatNoneCanUseUnspent) {
+  const LayerDemand small{MiB, MiB, 3 * MiB};  // can use 2 MiB beyond its minimum
+  const auto s = split_budget(64 * MiB, 0, {small, small});
+  ASSERT_TRUE(s.error.empty()) << s.error;
+  EXPECT_EQ(s.store[0], 3 * MiB);
+  EXPECT_EQ(s.store[1], 3 * MiB);
+}
+
+TEST(BudgetSplit, ALayerWithinItsShareTakesItAllAndTheFixedPartIsCheckedFirst) {
+  const LayerDemand capped{0, MiB, 50 * MiB};
+  const LayerDemand open{0, MiB, UINT64_MAX};
+  auto s = split_budget(10 * MiB, 0, {capped, open});
+  ASSERT_TRUE(s.error.empty()) << s.error;
+  EXPECT_EQ(s.store[0], MiB + 4 * MiB);  // half of the 8 MiB spare: below its cap
+  EXPECT_EQ(s.store[1], MiB + 4 * MiB);
+  s = split_budget(2 * MiB, 0, {capped, open});  // exactly the two minimum stores: nothing to split
+  EXPECT_EQ(s.error, "--budget 2 MiB is too small: the images and tables alone take 2 MiB");
+}

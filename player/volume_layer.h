@@ -1,0 +1,118 @@
+// VolumeLayer: one volume object streamed and ray-marched.
+//   archive (mapped) -> BrickStreamer (workers) -> BrickCache + Residency (atlas | sparse)
+//   -> page table -> VolumeRenderer (ray march; over the picture below, stopping at its surfaces)
+// Bricks missing at the view's level are drawn from coarser levels; the rays report the misses
+// they met, which are requested next frame. Built by the registry's "sparse" and "atlas" entries.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <unordered_set>
+#include <vector>
+
+#include "player/brick_cache.h"
+#include "player/brick_streamer.h"
+#include "player/layer.h"
+#include "player/residency.h"
+#include "player/volume_renderer.h"
+
+namespace sokudo {
+
+class VolumeLayer final : public Layer {
+ public:
+  // residency: a backend made for this volume and setup.store_bytes; table: the brick table of
+  // the first time step (the factory built it to size the backend).
+  VolumeLayer(const LayerSetup& setup, std::unique_ptr<BrickTable> table, std::unique_ptr<Residency> residency,
+              const char* renderer);
+  ~VolumeLayer() override;
+
+  void stream(const FrameView& f) override;
+  void record(VkCommandBuffer cmd, const FrameView& f) override;
+  void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) override;
+  LayerFrame finish(const FrameView& f) override;
+  LayerPicture picture() const override;
+  void stats(nlohmann::json& j) const override;
+  const char* renderer() const override { return renderer_; }
+  const char* residency() const override { return residency_->name(); }
+  uint32_t resident() const override { return cache_->resident(); }
+  size_t streaming() const override { return streamer_->busy(); }
+  uint64_t bytes_streamed() const override { return streamer_->bytes_streamed(); }
+  void wait_ready(int ms) override;
+
+  // Interactive changes (take effect next frame).
+  void set_mode(int m);
+  int mode() const { return mode_; }
+  void set_window(double lo, double hi);
+  std::pair<double, double> window() const { return {lo_, hi_}; }
+  void set_transfer(const TransferFunction& tf);
+  void set_time(uint32_t t);
+  uint32_t time() const { return time_; }
+  uint32_t timesteps() const { return view_.timesteps(); }
+  void set_skip(bool on);
+  double lod_bias() const { return lod_bias_; }
+
+ private:
+  // Per page entry of the current time step: 0, or why it is never streamed again this session.
+  enum : uint8_t { kUnreadable = 1 /* shown empty */, kNoMemory = 2 /* drawn from coarser levels */ };
+
+  const BrickTable& table(uint32_t t);
+  uint32_t entry_of(const BrickKey& k);
+  void evict(uint32_t slot, const BrickKey& k);
+  void refresh_skip();
+  void write_page_table();
+  // The view's bricks (every eye, each once; with a contiguous residency the filter neighbours
+  // too) at the LOD the residency can hold; sets lod_bias_ and the visible count.
+  std::vector<uint32_t> select_with_lod(const FrameView& f);
+  std::vector<uint32_t> select_at(const FrameView& f, const ViewQuery& q, size_t* visible);
+  // The bricks to request, in priority order: the coarsest level, the view, the rays' misses.
+  std::vector<BrickKey> wanted_bricks(const std::vector<uint32_t>& needed, uint64_t frame);
+  // The bricks the workers finished, into slots and staging.
+  void take_finished(uint64_t frame);
+  bool take_one(StreamedBrick& b, uint32_t staged, uint64_t frame);
+  // Bricks the residency could not make resident (out of memory): out of the cache, marked failed.
+  void drop_unplaced(const std::vector<BrickKey>& keys);
+  FrameUniforms uniforms(const FrameView& f);
+
+  const vk::Device& device_;
+  vk::MemoryTracker& tracker_;
+  const PlayerSettings& settings_;
+  const VolumeView& view_;
+  std::chrono::steady_clock::time_point start_;
+  const char* renderer_;
+  bool over_mesh_;  // the picture below has surfaces the rays stop at
+  std::unique_ptr<Residency> residency_;
+  std::unique_ptr<VolumeRenderer> renderer_impl_;
+  std::unique_ptr<BrickCache> cache_;
+  std::unique_ptr<BrickStreamer> streamer_;
+  vk::Buffer staging_;
+  uint32_t staging_slots_ = 0;
+  ValueRange range_;
+  std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
+  std::vector<uint8_t> skip_;
+  std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
+  std::vector<uint8_t> failed_;
+  std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
+  std::unordered_set<uint64_t> logged_failures_;  // (time << 32) | entry of bricks already reported
+  std::vector<uint32_t> requested_;  // from the last frame's feedback
+  std::vector<uint32_t> needed_;     // this frame's visible set
+  bool slots_exhausted_ = false;     // this frame a brick found no slot, at the coarsest level
+  TransferFunction tf_;
+  int mode_ = 0;
+  double lo_ = 0, hi_ = 1;
+  uint32_t time_ = 0;
+  bool skip_dirty_ = true, skip_enabled_ = true;
+  double lod_bias_ = 0;
+  FrameUniforms u_;
+  uint64_t bricks_visible_ = 0, bricks_uploaded_ = 0, bricks_reuploaded_ = 0;
+  double first_request_ms_ = -1;
+};
+
+// The registry's factories: a residency backend for the volume, or nullptr with *cannot_hold set
+// when this backend cannot hold this volume or budget (the session then tries the next entry).
+Result<std::unique_ptr<Layer>> make_sparse_volume_layer(const LayerSetup& setup, std::string* cannot_hold);
+Result<std::unique_ptr<Layer>> make_atlas_volume_layer(const LayerSetup& setup, std::string* cannot_hold);
+LayerDemand volume_layer_demand(const LayerSource& src, const PlayerSettings& s);
+// The --stats keys of a volume layer, for a scene without one (every key is in every run).
+void volume_layer_stats_absent(nlohmann::json& j);
+
+}  // namespace sokudo
