@@ -15,8 +15,11 @@ add_library(sokudo_archive STATIC
   archive/archive_reader.cpp
   archive/archive_writer.cpp
   archive/atomic_file.cpp
+  archive/file_io.cpp
   archive/archive_copy.cpp
   archive/mesh_format.cpp
+  archive/volume_view.cpp
+  archive/mesh_view.cpp
 )
 add_dependencies(sokudo_archive sokudo_layering)  # a wrong include stops the build first
 target_include_directories(sokudo_archive PUBLIC ${PROJECT_SOURCE_DIR})

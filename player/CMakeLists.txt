@@ -4,7 +4,8 @@
 #   vk_resources.*        buffers, images, memory (all tracked for the budget), command helpers
 #   vk_shaders.*          shader modules and per-mode specialised compute pipelines
 #   vk_swapchain.*        swapchain (SUBOPTIMAL / OUT_OF_DATE handled by the caller)
-#   brick_streamer.*      worker threads: decode bricks from the mapped archive, build apron slots
+#   work_queue.h          worker threads turning wanted keys into items; the frame loop never waits
+#   brick_streamer.*      on a work queue: decode bricks from the mapped archive, build apron slots
 #   brick_visibility.*    per-brick dilated ranges, skip flags, frustum / LOD selection
 #   brick_cache.*         slot <-> brick bookkeeping with LRU eviction
 #   residency.h           the residency interface
@@ -13,7 +14,7 @@
 #   budget_plan.*         the GPU budget split (pure: unit tested without a device)
 #   renderer_registry.*   renderers with requirements, priority, budget demand and layer factory; --list-renderers
 #   volume_renderer.*     ray-march dispatch, page table / feedback / LUT / output image
-#   mesh_streamer.*       worker threads: decode meshlet pages from the mapped archive
+#   mesh_streamer.*       on a work queue: decode meshlet pages from the mapped archive
 #   mesh_visibility.*     scene space, camera matrices matching the rays, frustum/cone tests, page choice
 #   mesh_renderer.*       meshlet paths: compute cull -> indirect draws -> vertex pulling, or task + mesh shaders
 #   layer.h               the layer interface: stream / record / record_eye / finish / picture / stats

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "formats/archive/dtype.h"
+#include "formats/archive/volume_view.h"
 #include "shaders/config.h"
 
 namespace sokudo {
@@ -27,72 +28,11 @@ ValueRange value_range_of(const VolumeView& v) {
 }
 
 BrickStreamer::BrickStreamer(const VolumeView& view, ValueRange range, int threads, size_t cache_bricks)
-    : view_(view), range_(range), cache_cap_(cache_bricks) {
-  threads = std::max(1, threads);
-  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { worker(); });
-}
+    : view_(view), range_(range), cache_cap_(cache_bricks), queue_(threads, [this](const BrickKey& k) {
+        return assemble(k);
+      }) {}
 
-BrickStreamer::~BrickStreamer() {
-  {
-    std::lock_guard<std::mutex> l(mu_);
-    stop_ = true;
-  }
-  cv_.notify_all();
-  for (auto& t : threads_) t.join();
-}
-
-void BrickStreamer::want(const std::vector<BrickKey>& keys) {
-  {
-    std::lock_guard<std::mutex> l(mu_);
-    for (const auto& k : queue_) in_flight_.erase(k);
-    queue_.clear();
-    for (const auto& k : keys)
-      if (in_flight_.insert(k).second) queue_.push_back(k);
-  }
-  cv_.notify_all();
-}
-
-std::vector<StreamedBrick> BrickStreamer::take(size_t max) {
-  std::lock_guard<std::mutex> l(mu_);
-  std::vector<StreamedBrick> out;
-  size_t n = std::min(max, done_.size());
-  out.reserve(n);
-  for (size_t i = 0; i < n; ++i) {
-    in_flight_.erase(done_[i].key);
-    out.push_back(std::move(done_[i]));
-  }
-  done_.erase(done_.begin(), done_.begin() + long(n));
-  return out;
-}
-
-void BrickStreamer::wait_ready(int ms) {
-  std::unique_lock<std::mutex> l(mu_);
-  ready_cv_.wait_for(l, std::chrono::milliseconds(ms), [&] { return !done_.empty(); });
-}
-
-size_t BrickStreamer::busy() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return in_flight_.size();
-}
-
-void BrickStreamer::worker() {
-  for (;;) {
-    BrickKey k;
-    {
-      std::unique_lock<std::mutex> l(mu_);
-      cv_.wait(l, [&] { return stop_ || !queue_.empty(); });
-      if (stop_) return;
-      k = queue_.front();
-      queue_.pop_front();
-    }
-    StreamedBrick b = assemble(k);
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      done_.push_back(std::move(b));
-    }
-    ready_cv_.notify_all();
-  }
-}
+BrickStreamer::~BrickStreamer() = default;
 
 std::shared_ptr<const std::vector<uint16_t>> BrickStreamer::decoded(const BrickKey& key, std::string* err) {
   {

@@ -6,20 +6,18 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <list>
 #include <memory>
 #include <mutex>
 #include <string>
-#include <thread>
 #include <unordered_map>
-#include <unordered_set>
 #include <vector>
 
 #include "formats/archive/archive_reader.h"
+#include "formats/archive/volume_view.h"
 #include "player/residency.h"
+#include "player/work_queue.h"
 
 namespace sokudo {
 
@@ -43,12 +41,12 @@ class BrickStreamer {
 
   // Replaces the queue of wanted bricks (highest priority first). Bricks already in flight or
   // finished but not taken are not queued again.
-  void want(const std::vector<BrickKey>& keys);
+  void want(const std::vector<BrickKey>& keys) { queue_.want(keys); }
   // Finished blocks, at most max, without blocking.
-  std::vector<StreamedBrick> take(size_t max);
+  std::vector<StreamedBrick> take(size_t max) { return queue_.take(max); }
   // Waits up to ms for a finished block (headless idle only; the window loop never calls it).
-  void wait_ready(int ms);
-  size_t busy() const;  // queued + in flight + finished not taken
+  void wait_ready(int ms) { queue_.wait_ready(ms); }
+  size_t busy() const { return queue_.busy(); }  // queued + in flight + finished not taken
   uint64_t bytes_streamed() const { return bytes_.load(); }
   uint64_t bricks_decoded() const { return decoded_.load(); }
 
@@ -56,18 +54,10 @@ class BrickStreamer {
   StreamedBrick assemble(const BrickKey& key);
 
  private:
-  void worker();
   std::shared_ptr<const std::vector<uint16_t>> decoded(const BrickKey& key, std::string* err);
 
   const VolumeView& view_;
   ValueRange range_;
-  mutable std::mutex mu_;
-  std::condition_variable cv_, ready_cv_;
-  std::deque<BrickKey> queue_;
-  std::unordered_set<BrickKey, BrickKeyHash> in_flight_;  // queued or being decoded or finished
-  std::vector<StreamedBrick> done_;
-  bool stop_ = false;
-  std::vector<std::thread> threads_;
   std::atomic<uint64_t> bytes_{0}, decoded_{0};
 
   std::mutex cache_mu_;
@@ -76,6 +66,7 @@ class BrickStreamer {
   std::unordered_map<BrickKey, std::pair<std::shared_ptr<const std::vector<uint16_t>>, std::list<BrickKey>::iterator>,
                      BrickKeyHash>
       cache_;
+  WorkQueue<BrickKey, StreamedBrick, BrickKeyHash> queue_;  // last: its workers stop first
 };
 
 }  // namespace sokudo

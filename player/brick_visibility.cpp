@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "formats/archive/volume_view.h"
 #include "shaders/config.h"
 
 namespace sokudo {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "formats/archive/archive_reader.h"
+#include "formats/archive/volume_view.h"
 #include "player/camera.h"
 #include "player/residency.h"
 #include "player/transfer_function.h"

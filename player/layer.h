@@ -17,6 +17,8 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
+#include "formats/archive/volume_view.h"
 #include "player/brick_visibility.h"
 #include "player/budget_plan.h"
 #include "player/mesh_visibility.h"

@@ -1,4 +1,5 @@
 #include "player/mesh_layer.h"
+#include "formats/archive/mesh_view.h"
 
 #include <nlohmann/json.hpp>
 

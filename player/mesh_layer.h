@@ -9,6 +9,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "formats/archive/mesh_view.h"
 #include "player/brick_cache.h"
 #include "player/layer.h"
 #include "player/mesh_renderer.h"

@@ -1,8 +1,10 @@
 #include "player/mesh_renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 
+#include "formats/archive/mesh_view.h"
 #include "meshlet_cull.spv.h"
 #include "meshlet_frag.spv.h"
 #include "meshlet_mesh.spv.h"
@@ -50,6 +52,100 @@ VkSpecializationInfo spec_info(const Spec& s, VkSpecializationMapEntry (&e)[kSpe
   return VkSpecializationInfo{kSpecCount, e, sizeof(Spec), &s};
 }
 
+// The meshlet table, each record moved into scene space (the cull test and the draw work there).
+// max_triangles rises to the largest meshlet's triangle count: the one indirect draw emits that
+// many triangles per instance.
+vk::Buffer create_meshlet_table(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
+                                uint32_t& max_triangles) {
+  const uint32_t nm = uint32_t(mesh.meshlets().size());
+  vk::Buffer b = vk::create_host_buffer(d, t, std::max<uint64_t>(nm, 1) * 64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto* mr = static_cast<sok::MeshletRecord*>(b.mapped);
+  for (uint32_t i = 0; i < nm; ++i) {
+    mr[i] = meshlet_in_scene(mesh.meshlets()[i], map);
+    max_triangles = std::max<uint32_t>(max_triangles, mr[i].triangle_count);
+  }
+  return b;
+}
+
+// The page decoding rules, one PageInfo per page: its anchor in file space and in scene space,
+// the scale from stored positions to scene units (q16 positions carry the page's own quantisation
+// step) and where its normals and indices start.
+vk::Buffer create_page_table(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
+                             bool q16) {
+  const uint32_t np = uint32_t(mesh.pages().size());
+  vk::Buffer b = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * sizeof(PageInfoStd430),
+                                        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  auto* pi = static_cast<PageInfoStd430*>(b.mapped);
+  for (uint32_t i = 0; i < np; ++i) {
+    const auto& p = mesh.pages()[i];
+    PageInfoStd430 info{};
+    const glm::dvec3 anchor(p.box_min[0], p.box_min[1], p.box_min[2]);
+    const glm::dvec3 base = map.to_scene(anchor);
+    for (int k = 0; k < 3; ++k) {
+      info.anchor[k] = p.box_min[k];
+      info.base[k] = float(base[k]);
+      info.qscale[k] = float(q16 ? double(p.q_scale[k]) * map.scale[k] : map.scale[k]);
+    }
+    info.layout[0] = p.normals_offset / 4;
+    info.layout[1] = p.indices_offset;
+    pi[i] = info;
+  }
+  return b;
+}
+
+// The view uniforms, zeroed, with the parts palette in place. The counts and scale follow at the
+// end of the constructor, the per-view matrices and planes in every record().
+vk::Buffer create_view_ubo(const vk::Device& d, vk::MemoryTracker& t) {
+  vk::Buffer b = vk::create_host_buffer(d, t, sizeof(MeshViewStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  auto* ubo = static_cast<MeshViewStd140*>(b.mapped);
+  std::memset(ubo, 0, sizeof(*ubo));
+  for (int i = 0; i < SOKUDO_MESH_PARTS_PALETTE; ++i)
+    ubo->palette[i][0] = kPalette[i][0], ubo->palette[i][1] = kPalette[i][1], ubo->palette[i][2] = kPalette[i][2],
+    ubo->palette[i][3] = 1;
+  return b;
+}
+
+// The render pass's two external dependencies (dep arrives zeroed).
+void target_dependencies(VkSubpassDependency (&dep)[2]) {
+  // Earlier readers of the targets (ray march, copies) finish before this frame's writes...
+  dep[0].srcSubpass = VK_SUBPASS_EXTERNAL;
+  dep[0].dstSubpass = 0;
+  dep[0].srcStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  dep[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT;
+  dep[0].srcAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+  dep[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+  // ...and this frame's writes are visible to the ray march and to copies after the pass.
+  dep[1].srcSubpass = 0;
+  dep[1].dstSubpass = VK_SUBPASS_EXTERNAL;
+  dep[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
+  dep[1].dstStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  dep[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+  dep[1].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+}
+
+// One descriptor set for both pipelines: the view uniforms and the five storage tables, each
+// bound whole. `buffers` is in binding order: view, meshlets, pages, slots, pool, draws.
+vk::DescriptorSet create_descriptors(const vk::Device& d, bool mesh_shader, const std::array<VkBuffer, 6>& buffers) {
+  VkShaderStageFlags all = VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  if (mesh_shader) all |= VK_SHADER_STAGE_TASK_BIT_EXT | VK_SHADER_STAGE_MESH_BIT_EXT;
+  VkDescriptorSetLayoutBinding b[6] = {
+      {SOKUDO_MESH_BIND_VIEW, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_MESHLETS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_SLOTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_POOL, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+      {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
+  };
+  vk::DescriptorSet desc = vk::create_descriptor_set(d, b, 6);
+  const VkDescriptorBufferInfo bi[6] = {{buffers[0], 0, VK_WHOLE_SIZE}, {buffers[1], 0, VK_WHOLE_SIZE},
+                                        {buffers[2], 0, VK_WHOLE_SIZE}, {buffers[3], 0, VK_WHOLE_SIZE},
+                                        {buffers[4], 0, VK_WHOLE_SIZE}, {buffers[5], 0, VK_WHOLE_SIZE}};
+  std::vector<vk::Descriptor> w;
+  for (uint32_t i = 0; i < 6; ++i) w.push_back({b[i].binding, b[i].descriptorType, &bi[i]});
+  vk::write_descriptors(d, desc.set, w.data(), 6);
+  return desc;
+}
+
 }  // namespace
 
 uint64_t MeshRenderer::slot_bytes(const MeshView& mesh) {
@@ -77,29 +173,9 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   if (capacity_ == 0) throw vk::VulkanError("mesh page pool: budget below one page", VK_ERROR_OUT_OF_DEVICE_MEMORY);
 
   // Tables: meshlets in scene space, page decoding rules, slots (all missing), the pool.
-  meshlets_ = vk::create_host_buffer(d, t, std::max<uint64_t>(nm, 1) * 64, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  auto* mr = static_cast<sok::MeshletRecord*>(meshlets_.mapped);
-  for (uint32_t i = 0; i < nm; ++i) {
-    mr[i] = meshlet_in_scene(mesh.meshlets()[i], map);
-    max_triangles_ = std::max<uint32_t>(max_triangles_, mr[i].triangle_count);
-  }
-  pages_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * sizeof(PageInfoStd430), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  auto* pi = static_cast<PageInfoStd430*>(pages_.mapped);
+  meshlets_ = create_meshlet_table(d, t, mesh, map, max_triangles_);
   const bool q16 = prm.position_format == uint8_t(sok::PositionFormat::kQ16);
-  for (uint32_t i = 0; i < np; ++i) {
-    const auto& p = mesh.pages()[i];
-    PageInfoStd430 info{};
-    const glm::dvec3 anchor(p.box_min[0], p.box_min[1], p.box_min[2]);
-    const glm::dvec3 base = map.to_scene(anchor);
-    for (int k = 0; k < 3; ++k) {
-      info.anchor[k] = p.box_min[k];
-      info.base[k] = float(base[k]);
-      info.qscale[k] = float(q16 ? double(p.q_scale[k]) * map.scale[k] : map.scale[k]);
-    }
-    info.layout[0] = p.normals_offset / 4;
-    info.layout[1] = p.indices_offset;
-    pi[i] = info;
-  }
+  pages_ = create_page_table(d, t, mesh, map, q16);
   slots_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(slots_.mapped, 0xff, std::max<uint64_t>(np, 1) * 4);
   pool_ = vk::create_host_buffer(d, t, uint64_t(capacity_) * slot_bytes_, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
@@ -107,12 +183,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
                                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
                                       VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   std::memset(draws_.mapped, 0, SOKUDO_MESH_DRAW_HEADER_BYTES);
-  view_ubo_ = vk::create_host_buffer(d, t, sizeof(MeshViewStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
-  auto* ubo = static_cast<MeshViewStd140*>(view_ubo_.mapped);
-  std::memset(ubo, 0, sizeof(*ubo));
-  for (int i = 0; i < SOKUDO_MESH_PARTS_PALETTE; ++i)
-    ubo->palette[i][0] = kPalette[i][0], ubo->palette[i][1] = kPalette[i][1], ubo->palette[i][2] = kPalette[i][2],
-    ubo->palette[i][3] = 1;
+  view_ubo_ = create_view_ubo(d, t);
 
   // Targets: colour (rgba8), scene position (rgba32f, w = 1 where a surface is; mixed scenes
   // only), depth.
@@ -125,7 +196,32 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   depth_ = vk::create_target(d, t, VK_FORMAT_D32_SFLOAT, width_, height_, views_,
                              VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT);
 
-  // Render pass: two colour attachments and depth, one subpass, multiview over the eyes.
+  // Render pass and framebuffer over the targets, then one descriptor set for both pipelines.
+  create_render_pass();
+  desc_ = create_descriptors(d, mesh_shader_, {view_ubo_.buffer, meshlets_.buffer, pages_.buffer, slots_.buffer,
+                                               pool_.buffer, draws_.buffer});
+
+  // Pipelines, specialised for the page formats and culling.
+  const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
+                  position_target_ ? 1 : 0, views_ > 1 ? 1 : 0};
+  VkSpecializationMapEntry entries[kSpecCount];
+  const VkSpecializationInfo si = spec_info(spec, entries);
+  create_pipelines(si);
+
+  auto* ubo = static_cast<MeshViewStd140*>(view_ubo_.mapped);
+  ubo->counts[0] = nm;
+  ubo->counts[2] = uint32_t(slot_bytes_ / 4);
+  ubo->counts[3] = map.isotropic() ? 1 : 0;
+  for (int k = 0; k < 3; ++k) ubo->scale[k] = float(map.scale[k]);
+}
+
+// The constructor's steps that create Vulkan objects into members name the device `d`, as the
+// constructor does, so VK_CHECK's message (which quotes the call) reads the same.
+
+// Render pass: two colour attachments and depth, one subpass, multiview over the eyes; then the
+// framebuffer over the targets. Without a position target depth takes attachment index 1.
+void MeshRenderer::create_render_pass() {
+  const vk::Device& d = device_;
   VkAttachmentDescription att[3] = {};
   for (auto& a : att) {
     a.samples = VK_SAMPLE_COUNT_1_BIT;
@@ -151,20 +247,7 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   sub.pColorAttachments = cref;
   sub.pDepthStencilAttachment = &dref;
   VkSubpassDependency dep[2] = {};
-  // Earlier readers of the targets (ray march, copies) finish before this frame's writes...
-  dep[0].srcSubpass = VK_SUBPASS_EXTERNAL;
-  dep[0].dstSubpass = 0;
-  dep[0].srcStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-  dep[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT;
-  dep[0].srcAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
-  dep[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
-  // ...and this frame's writes are visible to the ray march and to copies after the pass.
-  dep[1].srcSubpass = 0;
-  dep[1].dstSubpass = VK_SUBPASS_EXTERNAL;
-  dep[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
-  dep[1].dstStageMask = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-  dep[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
-  dep[1].dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;
+  target_dependencies(dep);
   VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
   rp.attachmentCount = colors + 1;
   rp.pAttachments = att;
@@ -188,31 +271,13 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   fb.pAttachments = views;
   fb.width = width_, fb.height = height_, fb.layers = 1;
   VK_CHECK(vkCreateFramebuffer(d.device, &fb, nullptr, &framebuffer_));
+}
 
-  // One descriptor set for both pipelines.
-  VkShaderStageFlags all = VK_SHADER_STAGE_COMPUTE_BIT | VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
-  if (mesh_shader_) all |= VK_SHADER_STAGE_TASK_BIT_EXT | VK_SHADER_STAGE_MESH_BIT_EXT;
-  VkDescriptorSetLayoutBinding b[6] = {
-      {SOKUDO_MESH_BIND_VIEW, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_MESHLETS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_SLOTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_POOL, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-      {SOKUDO_MESH_BIND_DRAWS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, all, nullptr},
-  };
-  desc_ = vk::create_descriptor_set(d, b, 6);
-  const VkDescriptorBufferInfo bi[6] = {{view_ubo_.buffer, 0, VK_WHOLE_SIZE}, {meshlets_.buffer, 0, VK_WHOLE_SIZE},
-                                        {pages_.buffer, 0, VK_WHOLE_SIZE},    {slots_.buffer, 0, VK_WHOLE_SIZE},
-                                        {pool_.buffer, 0, VK_WHOLE_SIZE},     {draws_.buffer, 0, VK_WHOLE_SIZE}};
-  std::vector<vk::Descriptor> w;
-  for (uint32_t i = 0; i < 6; ++i) w.push_back({b[i].binding, b[i].descriptorType, &bi[i]});
-  vk::write_descriptors(d, desc_.set, w.data(), 6);
-
-  // Pipelines, specialised for the page formats and culling.
-  const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
-                  position_target_ ? 1 : 0, views_ > 1 ? 1 : 0};
-  VkSpecializationMapEntry entries[kSpecCount];
-  const VkSpecializationInfo si = spec_info(spec, entries);
+// Shader modules and pipelines, all specialised by si. The mesh shader path draws with task +
+// mesh + fragment stages; the portable path creates the cull compute pipeline, then draws with
+// vertex + fragment. The fragment module is created first on both.
+void MeshRenderer::create_pipelines(const VkSpecializationInfo& si) {
+  const vk::Device& d = device_;
   frag_module_ = vk::create_shader_module(d, meshlet_frag_spv, sizeof(meshlet_frag_spv));
   VkPipelineShaderStageCreateInfo stages[3] = {};
   for (auto& st : stages) st.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, st.pName = "main",
@@ -239,6 +304,15 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT, stages[0].module = vert_module_;
     stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT, stages[1].module = frag_module_;
   }
+  create_draw_pipeline(stages, stage_count);
+}
+
+// The graphics pipeline's fixed-function state around the given stages: the whole target as
+// viewport, back faces culled, depth tested and written, every colour attachment written unblended.
+// The mesh shader path has no vertex input or input assembly.
+void MeshRenderer::create_draw_pipeline(const VkPipelineShaderStageCreateInfo* stages, uint32_t stage_count) {
+  const vk::Device& d = device_;
+  const uint32_t colors = position_target_ ? 2 : 1;
   VkPipelineVertexInputStateCreateInfo vin{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
   VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
   ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
@@ -279,11 +353,6 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   gp.layout = desc_.layout;
   gp.renderPass = render_pass_;
   VK_CHECK(vkCreateGraphicsPipelines(d.device, VK_NULL_HANDLE, 1, &gp, nullptr, &draw_pipeline_));
-
-  ubo->counts[0] = nm;
-  ubo->counts[2] = uint32_t(slot_bytes_ / 4);
-  ubo->counts[3] = map.isotropic() ? 1 : 0;
-  for (int k = 0; k < 3; ++k) ubo->scale[k] = float(map.scale[k]);
 }
 
 MeshRenderer::~MeshRenderer() {

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 #include "player/mesh_visibility.h"
 #include "player/vk_resources.h"
 
@@ -79,6 +80,11 @@ class MeshRenderer {
   bool mesh_shader_ = false;
   PFN_vkCmdDrawMeshTasksEXT draw_mesh_tasks_ = nullptr;
   VkPipeline cull_pipeline_ = VK_NULL_HANDLE, draw_pipeline_ = VK_NULL_HANDLE;
+
+  // Constructor steps, in the order it runs them (mesh_renderer.cpp).
+  void create_render_pass();  // and the framebuffer
+  void create_pipelines(const VkSpecializationInfo& si);
+  void create_draw_pipeline(const VkPipelineShaderStageCreateInfo* stages, uint32_t stage_count);
 };
 
 }  // namespace sokudo

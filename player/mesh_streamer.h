@@ -5,16 +5,13 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
-#include <deque>
-#include <mutex>
 #include <string>
-#include <thread>
-#include <unordered_set>
 #include <vector>
 
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
+#include "player/work_queue.h"
 
 namespace sokudo {
 
@@ -30,23 +27,17 @@ class MeshPageStreamer {
   MeshPageStreamer(const MeshView& mesh, int threads);
   ~MeshPageStreamer();
   // Replaces the queue (highest priority first); pages in flight or finished are not queued again.
-  void want(const std::vector<uint32_t>& pages);
-  std::vector<StreamedPage> take(size_t max);
-  void wait_ready(int ms);
-  size_t busy() const;
+  void want(const std::vector<uint32_t>& pages) { queue_.want(pages); }
+  std::vector<StreamedPage> take(size_t max) { return queue_.take(max); }
+  void wait_ready(int ms) { queue_.wait_ready(ms); }
+  size_t busy() const { return queue_.busy(); }
   uint64_t bytes_streamed() const { return bytes_.load(); }
 
  private:
-  void worker();
+  StreamedPage decode(uint32_t page);
   const MeshView& mesh_;
-  mutable std::mutex mu_;
-  std::condition_variable cv_, ready_cv_;
-  std::deque<uint32_t> queue_;
-  std::unordered_set<uint32_t> in_flight_;
-  std::vector<StreamedPage> done_;
-  bool stop_ = false;
-  std::vector<std::thread> threads_;
   std::atomic<uint64_t> bytes_{0};
+  WorkQueue<uint32_t, StreamedPage> queue_;  // last: its workers stop first
 };
 
 }  // namespace sokudo

@@ -3,6 +3,7 @@
 
 #include <cstdio>
 
+#include "formats/archive/exit_codes.h"
 #include "player/play_options.h"
 #include "shaders/config.h"
 
@@ -73,11 +74,11 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 1;
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }
   auto fail = [](const std::string& m) {
     std::fprintf(stderr, "sokudo-play: %s\n", m.c_str());
-    return 1;
+    return kExitUsage;
   };
   s.mode = mode == "mip" ? SOKUDO_MODE_MIP : mode == "iso" ? SOKUDO_MODE_ISO : SOKUDO_MODE_DVR;
   if (!size.empty()) {

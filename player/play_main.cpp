@@ -1,7 +1,9 @@
 // sokudo-play: entry point. Parses the command line, then runs the headless or the window
-// presenter. Exit codes: 0 ok, 1 usage, 2 input (archive), 3 missing device feature,
-// 4 output, 5 Vulkan failure, 6 headless frame never complete.
+// presenter. Exit codes (formats/archive/exit_codes.h): 0 ok, 1 usage, 2 input (archive),
+// 3 missing device feature, 4 output, 5 Vulkan failure, 6 headless frame never complete.
 #include <cstdio>
+
+#include "formats/archive/exit_codes.h"
 
 #include "player/play_options.h"
 #include "player/presenter_headless.h"
@@ -20,11 +22,11 @@ int main(int argc, char** argv) {
       auto dev = sokudo::vk::create_device(d);
       if (!dev) {
         std::fprintf(stderr, "sokudo-play: %s\n", dev.status().to_string().c_str());
-        return 3;
+        return sokudo::kExitNoDevice;
       }
       std::fputs(sokudo::describe_renderers(dev.value()).c_str(), stdout);
       sokudo::vk::destroy_device(dev.value());
-      return 0;
+      return sokudo::kExitOk;
     }
     if (o.headless_mode) return sokudo::run_headless(o.settings, o.headless, start);
     return sokudo::run_window(o.settings, start);
@@ -35,6 +37,6 @@ int main(int argc, char** argv) {
     } else if (e.result == VK_ERROR_DEVICE_LOST) {
       std::fprintf(stderr, "sokudo-play: the GPU device was lost (driver reset, hang or removal); stopping\n");
     }
-    return 5;
+    return sokudo::kExitInternal;
   }
 }

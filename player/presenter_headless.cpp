@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "formats/archive/exit_codes.h"
 #include "player/png_writer.h"
 
 namespace sokudo {
@@ -11,7 +12,7 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   auto ps = PlayerSession::create(s, vk::DeviceOptions{}, start);
   if (!ps) {
     std::fprintf(stderr, "sokudo-play: %s\n", ps.status().to_string().c_str());
-    return ps.status().code() == ErrorCode::kUnsupported ? 3 : 2;
+    return play_exit_code(ps.status());
   }
   PlayerSession& p = *ps.value();
   bool complete = false;
@@ -36,17 +37,17 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
     // unchanged picture.
     if (p.streaming() > 0) p.wait_for_bricks(50);
   }
-  int rc = 0;
+  int rc = kExitOk;
   if (!complete) {
     std::fprintf(stderr, "sokudo-play: no complete frame within --max-frames %u; writing the last one\n", h.max_frames);
-    rc = 6;
+    rc = kExitIncomplete;
   }
   if (!h.out.empty()) {
     if (!read_back) p.frame(true);  // --max-frames ended the path early: write what this view shows
     Status st = write_png_rgba(h.out, p.readback(), p.width(), p.height());
     if (!st) {
       std::fprintf(stderr, "sokudo-play: %s\n", st.to_string().c_str());
-      return 4;
+      return kExitOutput;
     }
   }
   if (!h.stats.empty()) {
@@ -54,7 +55,7 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
     f << p.stats_json() << "\n";
     if (!f) {
       std::fprintf(stderr, "sokudo-play: %s: cannot write stats\n", h.stats.c_str());
-      return 4;
+      return kExitOutput;
     }
   }
   return rc;

@@ -18,7 +18,8 @@ struct HeadlessOptions {
   std::string out, stats;
 };
 
-// Returns the process exit code (0, or 6 when no complete frame was reached within max_frames).
+// Returns the process exit code (formats/archive/exit_codes.h): kExitOk, or kExitIncomplete when
+// no complete frame was reached within max_frames.
 int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSession::Clock::time_point start);
 
 }  // namespace sokudo

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "formats/archive/mesh_view.h"
+#include "formats/archive/volume_view.h"
 #include "player/mesh_layer.h"
 #include "player/residency_sparse.h"
 #include "player/volume_layer.h"

@@ -40,8 +40,26 @@ static bool has_layer(const char* name) {
   return false;
 }
 
-Result<Device> create_device(const DeviceOptions& o) {
-  Device d;
+namespace {
+
+// The Vulkan 1.1+ feature structs vkCreateDevice reads through pNext. Each starts zeroed with its
+// sType; they point at one another once chained, so the set is built in place and never copied.
+struct FeatureChain {
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  VkPhysicalDeviceMultiviewFeatures mv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MULTIVIEW_FEATURES};
+  VkPhysicalDeviceVulkan12Features v12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  VkPhysicalDeviceMeshShaderFeaturesEXT ms{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MESH_SHADER_FEATURES_EXT};
+
+  FeatureChain() = default;
+  FeatureChain(const FeatureChain&) = delete;
+  FeatureChain& operator=(const FeatureChain&) = delete;
+};
+
+}  // namespace
+
+// The instance, with the extensions asked for and, under --validation, the Khronos validation
+// layer when it is installed (a note on stderr and none when not).
+static VkResult create_instance(const DeviceOptions& o, VkInstance* instance) {
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "sokudo-play";
   app.apiVersion = VK_API_VERSION_1_3;  // the device's own version still limits what is used
@@ -57,9 +75,30 @@ Result<Device> create_device(const DeviceOptions& o) {
     std::fprintf(stderr, "sokudo-play: --validation: %s is not installed (Debian: vulkan-validationlayers); "
                          "running without it\n", validation);
   }
-  VkResult r = vkCreateInstance(&ici, nullptr, &d.instance);
-  if (r != VK_SUCCESS) return error(ErrorCode::kUnsupported, std::string("vkCreateInstance: ") + result_name(r));
+  return vkCreateInstance(&ici, nullptr, instance);
+}
 
+// A graphics+compute family, preferring one that can also bind sparse memory; -1 when there is
+// none. qs receives the device's queue families.
+static int queue_family(VkPhysicalDevice p, std::vector<VkQueueFamilyProperties>& qs) {
+  uint32_t qn = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(p, &qn, nullptr);
+  qs.resize(qn);
+  vkGetPhysicalDeviceQueueFamilyProperties(p, &qn, qs.data());
+  int family = -1;
+  for (uint32_t i = 0; i < qn; ++i) {
+    const bool ok = (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (qs[i].queueFlags & VK_QUEUE_GRAPHICS_BIT);
+    if (!ok) continue;
+    if (family < 0 || (qs[i].queueFlags & VK_QUEUE_SPARSE_BINDING_BIT)) family = int(i);
+    if (qs[i].queueFlags & VK_QUEUE_SPARSE_BINDING_BIT) break;
+  }
+  return family;
+}
+
+// Picks the physical device (discrete over integrated over the rest, the first of equals) and
+// its queue family into d; d.physical stays null when none is usable. Returns each rejected
+// device with its reason, one "\n  name: why" line apiece.
+static std::string choose_physical_device(Device& d) {
   uint32_t n = 0;
   vkEnumeratePhysicalDevices(d.instance, &n, nullptr);
   std::vector<VkPhysicalDevice> phys(n);
@@ -71,18 +110,8 @@ Result<Device> create_device(const DeviceOptions& o) {
     vkGetPhysicalDeviceProperties(p, &props);
     VkPhysicalDeviceFeatures feats;
     vkGetPhysicalDeviceFeatures(p, &feats);
-    uint32_t qn = 0;
-    vkGetPhysicalDeviceQueueFamilyProperties(p, &qn, nullptr);
-    std::vector<VkQueueFamilyProperties> qs(qn);
-    vkGetPhysicalDeviceQueueFamilyProperties(p, &qn, qs.data());
-    // A graphics+compute family, preferring one that can also bind sparse memory.
-    int family = -1;
-    for (uint32_t i = 0; i < qn; ++i) {
-      const bool ok = (qs[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (qs[i].queueFlags & VK_QUEUE_GRAPHICS_BIT);
-      if (!ok) continue;
-      if (family < 0 || (qs[i].queueFlags & VK_QUEUE_SPARSE_BINDING_BIT)) family = int(i);
-      if (qs[i].queueFlags & VK_QUEUE_SPARSE_BINDING_BIT) break;
-    }
+    std::vector<VkQueueFamilyProperties> qs;
+    const int family = queue_family(p, qs);
     std::string why;
     if (family < 0) why = "no graphics+compute queue";
     if (!why.empty()) {
@@ -100,9 +129,91 @@ Result<Device> create_device(const DeviceOptions& o) {
       d.queue_sparse = (qs[uint32_t(family)].queueFlags & VK_QUEUE_SPARSE_BINDING_BIT) != 0;
     }
   }
+  return rejected;
+}
+
+// The Vulkan 1.0 features to enable: sparse binding and residency when `sparse`, and what the
+// mesh paths' indirect draws (first instance = meshlet index) and shader stores use, where
+// supported. Records in d whether multi-draw indirect is usable.
+static VkPhysicalDeviceFeatures core_features(Device& d, bool sparse) {
+  VkPhysicalDeviceFeatures enable{};
+  if (sparse) {
+    enable.sparseBinding = VK_TRUE;
+    enable.sparseResidencyImage3D = VK_TRUE;
+    enable.shaderResourceResidency = d.features.shaderResourceResidency;
+  }
+  d.multi_draw_indirect = d.features.multiDrawIndirect && d.features.drawIndirectFirstInstance;
+  enable.multiDrawIndirect = d.features.multiDrawIndirect;
+  enable.drawIndirectFirstInstance = d.features.drawIndirectFirstInstance;
+  enable.fragmentStoresAndAtomics = d.features.fragmentStoresAndAtomics;
+  enable.vertexPipelineStoresAndAtomics = d.features.vertexPipelineStoresAndAtomics;
+  return enable;
+}
+
+// The driver's own name and version, for reports (VkPhysicalDeviceDriverProperties: Vulkan 1.2+).
+static std::string driver_name(VkPhysicalDevice p) {
+  VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &drv;
+  vkGetPhysicalDeviceProperties2(p, &p2);
+  return std::string(drv.driverName) + " " + drv.driverInfo;
+}
+
+static std::vector<VkExtensionProperties> device_extensions(VkPhysicalDevice p) {
+  uint32_t ne = 0;
+  vkEnumerateDeviceExtensionProperties(p, nullptr, &ne, nullptr);
+  std::vector<VkExtensionProperties> dev_exts(ne);
+  vkEnumerateDeviceExtensionProperties(p, nullptr, &ne, dev_exts.data());
+  return dev_exts;
+}
+
+static bool has_extension(const std::vector<VkExtensionProperties>& dev_exts, const char* name) {
+  for (auto& e : dev_exts)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
+// Asks the device for its multiview, Vulkan 1.2 and mesh shader features (each struct only where
+// it can exist), then chains into `on` exactly the ones used, recording them in d; the mesh shader
+// extension joins exts when task and mesh shaders are both there. on.f2.features is left alone.
+static void enable_optional_features(Device& d, FeatureChain& on, std::vector<const char*>& exts) {
+  const std::vector<VkExtensionProperties> dev_exts = device_extensions(d.physical);
+  FeatureChain has;
+  const bool is12 = d.api_version >= VK_API_VERSION_1_2;
+  const bool has_mesh = is12 && has_extension(dev_exts, VK_EXT_MESH_SHADER_EXTENSION_NAME);
+  has.f2.pNext = &has.mv;
+  if (is12) has.mv.pNext = &has.v12;
+  if (has_mesh) has.v12.pNext = &has.ms;
+  vkGetPhysicalDeviceFeatures2(d.physical, &has.f2);
+  // Enable exactly what is used, where present.
+  on.f2.pNext = &on.mv;
+  on.mv.multiview = has.mv.multiview;
+  d.multiview = has.mv.multiview;
+  if (is12) {
+    on.mv.pNext = &on.v12;
+    on.v12.drawIndirectCount = has.v12.drawIndirectCount;
+    d.draw_indirect_count = has.v12.drawIndirectCount;
+  }
+  if (has_mesh && has.ms.taskShader && has.ms.meshShader) {
+    on.v12.pNext = &on.ms;
+    on.ms.taskShader = on.ms.meshShader = VK_TRUE;
+    on.ms.multiviewMeshShader = has.ms.multiviewMeshShader;
+    d.mesh_shader = true;
+    d.mesh_shader_multiview = has.ms.multiviewMeshShader && has.mv.multiview;
+    exts.push_back(VK_EXT_MESH_SHADER_EXTENSION_NAME);
+  }
+}
+
+Result<Device> create_device(const DeviceOptions& o) {
+  Device d;
+  VkResult r = create_instance(o, &d.instance);
+  if (r != VK_SUCCESS) return error(ErrorCode::kUnsupported, std::string("vkCreateInstance: ") + result_name(r));
+
+  const std::string rejected = choose_physical_device(d);
   if (!d.physical) {
     destroy_device(d);
-    return error(ErrorCode::kUnsupported, "no usable Vulkan device" + (rejected.empty() ? std::string(" (none found)") : rejected));
+    return error(ErrorCode::kUnsupported,
+                 "no usable Vulkan device" + (rejected.empty() ? std::string(" (none found)") : rejected));
   }
   vkGetPhysicalDeviceMemoryProperties(d.physical, &d.memory);
 
@@ -111,72 +222,16 @@ Result<Device> create_device(const DeviceOptions& o) {
   qci.queueFamilyIndex = d.queue_family;
   qci.queueCount = 1;
   qci.pQueuePriorities = &prio;
-  VkPhysicalDeviceFeatures enable{};
   const bool sparse = o.sparse && d.features.sparseBinding && d.features.sparseResidencyImage3D && d.queue_sparse;
-  if (sparse) {
-    enable.sparseBinding = VK_TRUE;
-    enable.sparseResidencyImage3D = VK_TRUE;
-    enable.shaderResourceResidency = d.features.shaderResourceResidency;
-  }
-  // The mesh paths: indirect draws of surviving meshlets (first instance = meshlet index).
-  d.multi_draw_indirect = d.features.multiDrawIndirect && d.features.drawIndirectFirstInstance;
-  enable.multiDrawIndirect = d.features.multiDrawIndirect;
-  enable.drawIndirectFirstInstance = d.features.drawIndirectFirstInstance;
-  enable.fragmentStoresAndAtomics = d.features.fragmentStoresAndAtomics;
-  enable.vertexPipelineStoresAndAtomics = d.features.vertexPipelineStoresAndAtomics;
+  FeatureChain on;
+  on.f2.features = core_features(d, sparse);
   d.api_version = d.props.apiVersion;
-  if (d.api_version >= VK_API_VERSION_1_2) {  // the driver's own name and version, for reports
-    VkPhysicalDeviceDriverProperties drv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
-    VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
-    p2.pNext = &drv;
-    vkGetPhysicalDeviceProperties2(d.physical, &p2);
-    d.driver = std::string(drv.driverName) + " " + drv.driverInfo;
-  }
-  uint32_t ne = 0;
-  vkEnumerateDeviceExtensionProperties(d.physical, nullptr, &ne, nullptr);
-  std::vector<VkExtensionProperties> dev_exts(ne);
-  vkEnumerateDeviceExtensionProperties(d.physical, nullptr, &ne, dev_exts.data());
-  auto has_ext = [&](const char* name) {
-    for (auto& e : dev_exts)
-      if (std::strcmp(e.extensionName, name) == 0) return true;
-    return false;
-  };
-  VkPhysicalDeviceMultiviewFeatures mv{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MULTIVIEW_FEATURES};
-  VkPhysicalDeviceVulkan12Features v12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
-  VkPhysicalDeviceMeshShaderFeaturesEXT ms{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MESH_SHADER_FEATURES_EXT};
-  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
-  const bool is12 = d.api_version >= VK_API_VERSION_1_2;
-  const bool has_mesh = is12 && has_ext(VK_EXT_MESH_SHADER_EXTENSION_NAME);
-  f2.pNext = &mv;
-  if (is12) mv.pNext = &v12;
-  if (has_mesh) v12.pNext = &ms;
-  vkGetPhysicalDeviceFeatures2(d.physical, &f2);
-  // Enable exactly what is used, where present.
-  VkPhysicalDeviceMultiviewFeatures mv_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MULTIVIEW_FEATURES};
-  VkPhysicalDeviceVulkan12Features v12_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
-  VkPhysicalDeviceMeshShaderFeaturesEXT ms_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MESH_SHADER_FEATURES_EXT};
-  VkPhysicalDeviceFeatures2 f2_on{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
-  f2_on.features = enable;
-  f2_on.pNext = &mv_on;
-  mv_on.multiview = mv.multiview;
-  d.multiview = mv.multiview;
-  if (is12) {
-    mv_on.pNext = &v12_on;
-    v12_on.drawIndirectCount = v12.drawIndirectCount;
-    d.draw_indirect_count = v12.drawIndirectCount;
-  }
+  if (d.api_version >= VK_API_VERSION_1_2) d.driver = driver_name(d.physical);
   std::vector<const char*> exts;
   if (o.swapchain) exts.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
-  if (has_mesh && ms.taskShader && ms.meshShader) {
-    v12_on.pNext = &ms_on;
-    ms_on.taskShader = ms_on.meshShader = VK_TRUE;
-    ms_on.multiviewMeshShader = ms.multiviewMeshShader;
-    d.mesh_shader = true;
-    d.mesh_shader_multiview = ms.multiviewMeshShader && mv.multiview;
-    exts.push_back(VK_EXT_MESH_SHADER_EXTENSION_NAME);
-  }
+  enable_optional_features(d, on, exts);
   VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-  dci.pNext = &f2_on;
+  dci.pNext = &on.f2;
   dci.queueCreateInfoCount = 1;
   dci.pQueueCreateInfos = &qci;
   dci.enabledExtensionCount = uint32_t(exts.size());

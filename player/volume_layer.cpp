@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "formats/archive/volume_view.h"
 #include "player/residency_atlas.h"
 #include "player/residency_sparse.h"
 #include "shaders/config.h"

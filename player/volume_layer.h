@@ -10,6 +10,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "formats/archive/volume_view.h"
 #include "player/brick_cache.h"
 #include "player/brick_streamer.h"
 #include "player/layer.h"

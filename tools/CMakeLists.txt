@@ -9,6 +9,8 @@ add_library(sokudo_tools STATIC
   brick_classifier.cpp
   lod_pyramid.cpp
   lod_schedule.cpp
+  slab_stream.h
+  volume_engine.cpp
   volume_converter.cpp
   distributed_converter.cpp
   archive_summary.cpp

@@ -1,4 +1,5 @@
 #include "tools/archive_summary.h"
+#include "formats/archive/volume_view.h"
 
 #include <cmath>
 #include <sstream>

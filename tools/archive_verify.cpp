@@ -1,4 +1,5 @@
 #include "tools/archive_verify.h"
+#include "formats/archive/volume_view.h"
 
 #include <tbb/parallel_for.h>
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/archive/archive_reader.h"
+#include "formats/archive/volume_view.h"
 #include "formats/io/volume_writer.h"
 #include "tools/commands.h"
 #include "tools/mesh_extract.h"

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "formats/archive/exit_codes.h"
 #include "formats/archive/status.h"
 #include "formats/io/volume_reader.h"
 #include "tools/process_group.h"
@@ -21,15 +22,7 @@
 
 namespace sokudo {
 
-// Exit codes (documented in README.md).
-enum ExitCode : int {
-  kExitOk = 0,
-  kExitUsage = 1,       // bad command line
-  kExitInput = 2,       // an input could not be read: missing, malformed, unsupported
-  kExitDamaged = 3,     // verify found damage (checksums, undecodable bricks, bad tables)
-  kExitOutput = 4,      // the output could not be written; nothing was published
-  kExitInternal = 5,
-};
+// The exit code (formats/archive/exit_codes.h) for an error of a command that reads, or writes.
 int exit_code_for(const Status& s, bool writing);
 // Prints "sokudo: <message>" to stderr.
 void print_error(const Status& s);

@@ -11,6 +11,7 @@
 #include <set>
 
 #include "formats/archive/atomic_file.h"
+#include "formats/archive/file_io.h"
 #include "tools/volume_engine.h"
 
 namespace sokudo {
@@ -22,19 +23,6 @@ uint64_t align_up(uint64_t v) { return (v + kAlign - 1) / kAlign * kAlign; }
 
 Status io_error(const std::string& what, const std::string& path) {
   return error(ErrorCode::kIo, path + ": " + what + ": " + std::strerror(errno));
-}
-
-Status pwrite_all(int fd, const void* data, size_t size, uint64_t offset, const std::string& path) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  while (size > 0) {
-    const ssize_t n = ::pwrite(fd, p, size, off_t(offset));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return io_error("write failed at offset " + std::to_string(offset), path);
-    p += n;
-    size -= size_t(n);
-    offset += uint64_t(n);
-  }
-  return Status::ok();
 }
 
 // Copies [from, from + size) of `in` to offset `to` of `out`, in the kernel where it can.
@@ -192,19 +180,10 @@ Status other_failed() {
   return error(ErrorCode::kAborted, "another process of the conversion failed; nothing was published");
 }
 
-}  // namespace
-
-Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const VolumeConvertOptions& options,
-                                                  ProcessGroup& group, ArchiveWriter* writer,
-                                                  const std::string& temp_path) {
-  const int rank = group.rank(), size = group.size();
-  assert((rank == 0) == (writer != nullptr));
-  const char* fail_env = std::getenv("SOKUDO_TEST_FAIL_RANK");
-  const int fail_rank = fail_env && *fail_env ? std::atoi(fail_env) : -1;
-  const uint32_t T = reader.info().timesteps;
-
-  // 1. Mapping, with the pre-pass split over the processes.
-  VolumeEngine e(reader, options);
+// Chooses the mapping with the histogram pre-pass split over the processes: each scans the z range
+// of its own level-0 layers and the ranges and bins are merged exactly. Collective: every process
+// agrees on success (all_ok) before each merge, so a failed scan stops them all at the same call.
+Status prepare_mapping(VolumeEngine& e, ProcessGroup& group, int rank, int size) {
   HistogramSplit split;
   split.merge_range = [&](bool ok, double& lo, double& hi) {
     if (!group.all_ok(ok)) return false;
@@ -218,11 +197,166 @@ Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const Vo
     group.all_sum(&total, 1);
     return true;
   };
-  Status st = e.prepare(uint32_t(size), [&](VolumeReader& r, const ValueMapping& m, uint64_t depth) {
+  return e.prepare(uint32_t(size), [&](VolumeReader& r, const ValueMapping& m, uint64_t depth) {
     split.z_begin = e.schedule().first_layer(uint32_t(rank)) * sok::kBrickZ;
     split.z_end = e.schedule().first_layer(uint32_t(rank) + 1) * sok::kBrickZ;
     return scan_histogram(r, m, depth, &split);
   });
+}
+
+// Every layer's offset in the archive, the same on every process: the layer sizes are summed over
+// the processes and laid out in the serial layer order from process 0's aligned end of the archive
+// (broadcast). Sets base to that start and payload_end to the end of the last payload. Collective.
+std::vector<uint64_t> layer_offsets(ProcessGroup& group, int rank, const SpoolSink& sink, uint64_t layers_total,
+                                    const ArchiveWriter* writer, uint64_t& base, uint64_t& payload_end) {
+  std::vector<uint64_t> sizes(size_t(layers_total), 0);
+  for (const auto& L : sink.layers) sizes[size_t(L.global)] = L.size;
+  group.all_sum(sizes.data(), sizes.size());
+  base = rank == 0 ? align_up(writer->bytes_written()) : 0;
+  group.broadcast(&base, sizeof base, 0);
+  std::vector<uint64_t> offsets(sizes.size());
+  uint64_t cursor = base;
+  payload_end = 0;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    offsets[i] = cursor;
+    if (sizes[i]) {
+      payload_end = cursor + sizes[i];
+      cursor += align_up(sizes[i]);
+    }
+  }
+  return offsets;
+}
+
+// Copies this process's layers from the spool to their offsets in the shared temporary file and
+// syncs it. Not collective: the ranges of the processes are disjoint, so they all write at once.
+Status copy_layers(int spool, const SpoolSink& sink, const std::vector<uint64_t>& offsets,
+                   const std::string& temp_path) {
+  Status st;
+  const int out = ::open(temp_path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (out < 0) st = io_error("cannot open the shared temporary file", temp_path);
+  for (const auto& L : sink.layers) {
+    if (!st.is_ok()) break;
+    if (L.size) st = copy_range(spool, L.spool_start, out, offsets[size_t(L.global)], L.size, temp_path);
+  }
+  if (out >= 0) {
+    if (st.is_ok() && ::fsync(out) != 0) st = io_error("fsync failed", temp_path);
+    ::close(out);
+  }
+  return st;
+}
+
+// What process 0 gathers from every process, indexed by process (empty elsewhere).
+struct Gathered {
+  std::vector<std::vector<unsigned char>> entries, fills, stats, counters;
+};
+
+// Sorts this process's layers into serial order, moves their stored entries to archive offsets,
+// and gathers every process's entries, fills, mapping statistics and counters on process 0.
+// Collective: four gathers, in this order, on every process.
+Gathered gather_tables(ProcessGroup& group, SpoolSink& sink, const std::vector<uint64_t>& offsets,
+                       const VolumeEngine& e, const VolumeReader& reader) {
+  std::sort(sink.layers.begin(), sink.layers.end(),
+            [](const LayerRecord& a, const LayerRecord& b) { return a.global < b.global; });
+  std::vector<unsigned char> entries, fills, stats;
+  for (auto& L : sink.layers) {
+    for (auto& en : L.entries)
+      if (en.state == uint8_t(sok::BrickState::kStored)) en.offset += offsets[size_t(L.global)];
+    append_bytes(entries, L.entries.data(), L.entries.size());
+    append_bytes(fills, L.fills.data(), L.fills.size());
+  }
+  append_bytes(stats, e.stats_per_timestep().data(), e.stats_per_timestep().size());
+  const uint64_t mine[2] = {reader.bytes_read(), e.peak_buffer_bytes()};
+  Gathered got;
+  got.entries = group.gather(entries.data(), entries.size(), 0);
+  got.fills = group.gather(fills.data(), fills.size(), 0);
+  got.stats = group.gather(stats.data(), stats.size(), 0);
+  got.counters = group.gather(mine, sizeof mine, 0);
+  return got;
+}
+
+// On process 0: copies the gathered entries into the directories, layer by layer in serial order
+// (each layer from the process that owns it), and sums the fills of empty level-0 bricks in that
+// order, so the floating-point sum is the serial one.
+Status merge_directories(const LodSchedule& S, uint64_t layers_total, int size, const Gathered& got,
+                         std::vector<std::vector<sok::BrickEntry>>& dirs, double& fill_sum, uint64_t& fill_count) {
+  std::vector<size_t> entry_pos(size_t(size), 0), fill_pos(size_t(size), 0);
+  for (uint64_t g = 0; g < layers_total; ++g) {
+    const uint32_t t = uint32_t(g / S.order().size());
+    const LayerId id = S.order()[size_t(g % S.order().size())];
+    const uint32_t p = S.owner(id.level, id.layer);
+    const uint64_t n = S.bricks_per_layer(id.level);
+    const auto& src = got.entries[p];
+    if ((entry_pos[p] + n) * sizeof(sok::BrickEntry) > src.size()) {
+      return error(ErrorCode::kInternal, "process " + std::to_string(p) + " sent too few directory entries");
+    }
+    auto& dir = dirs[size_t(t) * S.levels() + id.level];
+    std::memcpy(&dir[size_t(id.layer * n)], src.data() + entry_pos[p] * sizeof(sok::BrickEntry),
+                size_t(n) * sizeof(sok::BrickEntry));
+    entry_pos[p] += size_t(n);
+    if (id.level != 0) continue;
+    for (uint64_t b = 0; b < n; ++b) {
+      if (dir[size_t(id.layer * n + b)].state != uint8_t(sok::BrickState::kEmpty)) continue;
+      FillRecord f;
+      std::memcpy(&f, got.fills[p].data() + fill_pos[p]++ * sizeof(FillRecord), sizeof f);
+      fill_sum += f.sum;
+      fill_count += f.count;
+    }
+  }
+  return Status::ok();
+}
+
+// On process 0: mapping statistics merged in serial order: time step, then z (process) order.
+MappingStats merge_stats(const Gathered& got, uint32_t T, int size) {
+  MappingStats m;
+  for (uint32_t t = 0; t < T; ++t)
+    for (int p = 0; p < size; ++p) {
+      MappingStats s;
+      std::memcpy(&s, got.stats[size_t(p)].data() + t * sizeof(MappingStats), sizeof s);
+      m.merge(s);
+    }
+  return m;
+}
+
+// On process 0: merges what was gathered, adds the per-process counters to the summary, reserves
+// the payload range the processes wrote (it must start at base) and writes the tables.
+Status write_tables_on_root(VolumeEngine& e, ArchiveWriter& writer, uint32_t T, uint64_t layers_total, int size,
+                            const Gathered& got, uint64_t base, uint64_t payload_end) {
+  auto dirs = e.empty_directories();
+  double fill_sum = 0;
+  uint64_t fill_count = 0;
+  Status st = merge_directories(e.schedule(), layers_total, size, got, dirs, fill_sum, fill_count);
+  const MappingStats m = merge_stats(got, T, size);
+  for (int p = 0; p < size && st.is_ok(); ++p) {
+    uint64_t c[2];
+    std::memcpy(c, got.counters[size_t(p)].data(), sizeof c);
+    e.summary().bytes_read_per_process.push_back(c[0]);
+    e.summary().peak_buffer_bytes = std::max(e.summary().peak_buffer_bytes, c[1]);
+  }
+  if (st.is_ok() && payload_end > base) {
+    auto r = writer.reserve_payload(payload_end - base);
+    if (!r) st = r.status();
+    else assert(*r == base);
+  }
+  if (st.is_ok()) st = e.write_tables(writer, dirs, m, fill_sum, fill_count);
+  return st;
+}
+
+}  // namespace
+
+// Every process makes the same collective calls in the same order, also when one fails: each step
+// ends with an agreement (all_ok) after which every process returns, or none does.
+Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const VolumeConvertOptions& options,
+                                                  ProcessGroup& group, ArchiveWriter* writer,
+                                                  const std::string& temp_path) {
+  const int rank = group.rank(), size = group.size();
+  assert((rank == 0) == (writer != nullptr));
+  const char* fail_env = std::getenv("SOKUDO_TEST_FAIL_RANK");
+  const int fail_rank = fail_env && *fail_env ? std::atoi(fail_env) : -1;
+  const uint32_t T = reader.info().timesteps;
+
+  // 1. Mapping, with the pre-pass split over the processes.
+  VolumeEngine e(reader, options);
+  Status st = prepare_mapping(e, group, rank, size);
   if (!group.all_ok(st.is_ok())) return st.is_ok() ? other_failed() : st;
   const LodSchedule& S = e.schedule();
 
@@ -243,98 +377,14 @@ Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const Vo
 
   // 3. Offsets: replay the serial layer order over the summed layer sizes.
   const uint64_t layers_total = uint64_t(T) * S.order().size();
-  std::vector<uint64_t> sizes(size_t(layers_total), 0);
-  for (const auto& L : sink.layers) sizes[size_t(L.global)] = L.size;
-  group.all_sum(sizes.data(), sizes.size());
-  uint64_t base = rank == 0 ? align_up(writer->bytes_written()) : 0;
-  group.broadcast(&base, sizeof base, 0);
-  std::vector<uint64_t> offsets(sizes.size());
-  uint64_t cursor = base, payload_end = 0;
-  for (size_t i = 0; i < sizes.size(); ++i) {
-    offsets[i] = cursor;
-    if (sizes[i]) {
-      payload_end = cursor + sizes[i];
-      cursor += align_up(sizes[i]);
-    }
-  }
-  {
-    const int out = ::open(temp_path.c_str(), O_WRONLY | O_CLOEXEC);
-    if (out < 0) st = io_error("cannot open the shared temporary file", temp_path);
-    for (const auto& L : sink.layers) {
-      if (!st.is_ok()) break;
-      if (L.size) st = copy_range(spool, L.spool_start, out, offsets[size_t(L.global)], L.size, temp_path);
-    }
-    if (out >= 0) {
-      if (st.is_ok() && ::fsync(out) != 0) st = io_error("fsync failed", temp_path);
-      ::close(out);
-    }
-  }
+  uint64_t base = 0, payload_end = 0;
+  const std::vector<uint64_t> offsets = layer_offsets(group, rank, sink, layers_total, writer, base, payload_end);
+  st = copy_layers(spool, sink, offsets, temp_path);
   if (!group.all_ok(st.is_ok())) return st.is_ok() ? other_failed() : st;
 
   // 4. Gather directories, fills and statistics on process 0, in serial order.
-  std::sort(sink.layers.begin(), sink.layers.end(), [](const LayerRecord& a, const LayerRecord& b) { return a.global < b.global; });
-  std::vector<unsigned char> entries, fills, stats;
-  for (auto& L : sink.layers) {
-    for (auto& en : L.entries)
-      if (en.state == uint8_t(sok::BrickState::kStored)) en.offset += offsets[size_t(L.global)];
-    append_bytes(entries, L.entries.data(), L.entries.size());
-    append_bytes(fills, L.fills.data(), L.fills.size());
-  }
-  append_bytes(stats, e.stats_per_timestep().data(), e.stats_per_timestep().size());
-  const uint64_t mine[2] = {reader.bytes_read(), e.peak_buffer_bytes()};
-  auto all_entries = group.gather(entries.data(), entries.size(), 0);
-  auto all_fills = group.gather(fills.data(), fills.size(), 0);
-  auto all_stats = group.gather(stats.data(), stats.size(), 0);
-  auto all_counters = group.gather(mine, sizeof mine, 0);
-
-  if (rank == 0) {
-    auto dirs = e.empty_directories();
-    std::vector<size_t> entry_pos(size_t(size), 0), fill_pos(size_t(size), 0);
-    double fill_sum = 0;
-    uint64_t fill_count = 0;
-    for (uint64_t g = 0; g < layers_total && st.is_ok(); ++g) {
-      const uint32_t t = uint32_t(g / S.order().size());
-      const LayerId id = S.order()[size_t(g % S.order().size())];
-      const uint32_t p = S.owner(id.level, id.layer);
-      const uint64_t n = S.bricks_per_layer(id.level);
-      const auto& src = all_entries[p];
-      if ((entry_pos[p] + n) * sizeof(sok::BrickEntry) > src.size()) {
-        st = error(ErrorCode::kInternal, "process " + std::to_string(p) + " sent too few directory entries");
-        break;
-      }
-      auto& dir = dirs[size_t(t) * S.levels() + id.level];
-      std::memcpy(&dir[size_t(id.layer * n)], src.data() + entry_pos[p] * sizeof(sok::BrickEntry), size_t(n) * sizeof(sok::BrickEntry));
-      entry_pos[p] += size_t(n);
-      if (id.level != 0) continue;
-      for (uint64_t b = 0; b < n; ++b) {
-        if (dir[size_t(id.layer * n + b)].state != uint8_t(sok::BrickState::kEmpty)) continue;
-        FillRecord f;
-        std::memcpy(&f, all_fills[p].data() + fill_pos[p]++ * sizeof(FillRecord), sizeof f);
-        fill_sum += f.sum;
-        fill_count += f.count;
-      }
-    }
-    // Mapping statistics merge in serial order: time step, then z (process) order.
-    MappingStats m;
-    for (uint32_t t = 0; t < T; ++t)
-      for (int p = 0; p < size; ++p) {
-        MappingStats s;
-        std::memcpy(&s, all_stats[size_t(p)].data() + t * sizeof(MappingStats), sizeof s);
-        m.merge(s);
-      }
-    for (int p = 0; p < size && st.is_ok(); ++p) {
-      uint64_t c[2];
-      std::memcpy(c, all_counters[size_t(p)].data(), sizeof c);
-      e.summary().bytes_read_per_process.push_back(c[0]);
-      e.summary().peak_buffer_bytes = std::max(e.summary().peak_buffer_bytes, c[1]);
-    }
-    if (st.is_ok() && payload_end > base) {
-      auto r = writer->reserve_payload(payload_end - base);
-      if (!r) st = r.status();
-      else assert(*r == base);
-    }
-    if (st.is_ok()) st = e.write_tables(*writer, dirs, m, fill_sum, fill_count);
-  }
+  const Gathered got = gather_tables(group, sink, offsets, e, reader);
+  if (rank == 0) st = write_tables_on_root(e, *writer, T, layers_total, size, got, base, payload_end);
   if (!group.all_ok(st.is_ok())) return st.is_ok() ? other_failed() : st;
   if (rank != 0) {
     e.summary().bytes_read_per_process = {reader.bytes_read()};

@@ -53,44 +53,33 @@ struct PageWorker {
   PageWorker(sok::Codec c, int level) : encoder(c, level) {}
 };
 
-void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks, const std::vector<MeshletRef>& refs,
-                   const PagePlan& plan, const MeshConvertOptions& o, PageWorker& w, AssembledPage& out) {
-  uint32_t V = 0, T = 0;
-  for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
-    const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
-    V += m.vertex_count;
-    T += m.triangle_count;
-  }
-  const PageLayout lay = page_layout(o.positions, o.normals, V, T);
-  w.raw.assign(lay.size, 0);
-  // Source positions of the page's vertices, in page order.
+// Copies the source positions of the page's V vertices into w.local, in page order, widening
+// lo/hi to their box (the Q16 grid spans it).
+void gather_positions(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks,
+                      const std::vector<MeshletRef>& refs, const PagePlan& plan, uint32_t V, PageWorker& w,
+                      float (&lo)[3], float (&hi)[3]) {
   w.local.resize(size_t(V) * 3);
-  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  {
-    size_t k = 0;
-    for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
-      const auto& c = chunks[refs[i].chunk];
-      const auto& m = c.meshlets[refs[i].meshlet];
-      for (uint32_t j = 0; j < m.vertex_count; ++j, ++k) {
-        const float* p = &mesh.positions[size_t(c.vertices[m.vertex_offset + j]) * 3];
-        for (int a = 0; a < 3; ++a) {
-          w.local[k * 3 + a] = p[a];
-          lo[a] = std::min(lo[a], p[a]);
-          hi[a] = std::max(hi[a], p[a]);
-        }
+  size_t k = 0;
+  for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
+    const auto& c = chunks[refs[i].chunk];
+    const auto& m = c.meshlets[refs[i].meshlet];
+    for (uint32_t j = 0; j < m.vertex_count; ++j, ++k) {
+      const float* p = &mesh.positions[size_t(c.vertices[m.vertex_offset + j]) * 3];
+      for (int a = 0; a < 3; ++a) {
+        w.local[k * 3 + a] = p[a];
+        lo[a] = std::min(lo[a], p[a]);
+        hi[a] = std::max(hi[a], p[a]);
       }
     }
   }
+}
+
+// Writes the page's positions (w.local, box lo/hi) into w.raw in the page's format and keeps the
+// values a reader decodes in w.decoded: the bounds and meshlet spheres are computed from those, so
+// they hold for what the player draws. Sets the record's Q16 scale and out.max_error.
+void encode_positions(const MeshConvertOptions& o, uint32_t V, const float (&lo)[3], const float (&hi)[3],
+                      PageWorker& w, AssembledPage& out) {
   auto& rec = out.record;
-  rec = {};
-  rec.part = plan.part;
-  rec.meshlet_count = uint32_t(plan.count);
-  rec.vertex_count = V;
-  rec.triangle_count = T;
-  rec.normals_offset = lay.normals_offset;
-  rec.indices_offset = lay.indices_offset;
-  rec.decoded_size = lay.size;
-  // Positions (decoded copy kept for the bounds).
   w.decoded.resize(size_t(V) * 3);
   out.max_error = 0;
   if (o.positions == sok::PositionFormat::kQ16) {
@@ -126,6 +115,13 @@ void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunk
     std::memcpy(w.decoded.data(), w.local.data(), w.local.size() * sizeof(float));
     std::memcpy(w.raw.data(), w.local.data(), w.local.size() * sizeof(float));
   }
+}
+
+// The page's box from its decoded positions, into out.lo/hi and the record. For Q16 the record's
+// minimum stays the grid origin lo, which decoding adds the steps to.
+void decoded_box(const MeshConvertOptions& o, uint32_t V, const float (&lo)[3], const PageWorker& w,
+                 AssembledPage& out) {
+  auto& rec = out.record;
   for (int a = 0; a < 3; ++a) {
     out.lo[a] = INFINITY;
     out.hi[a] = -INFINITY;
@@ -139,7 +135,13 @@ void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunk
     rec.box_min[a] = o.positions == sok::PositionFormat::kQ16 ? lo[a] : float(out.lo[a]);
     rec.box_max[a] = float(out.hi[a]);
   }
-  // Normals, indices, meshlet records.
+}
+
+// Writes the page's normals and indices into w.raw (layout lay) and fills out.meshlets, each
+// meshlet's bounds computed from the decoded positions.
+void write_meshlets(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks,
+                    const std::vector<MeshletRef>& refs, const PagePlan& plan, const MeshConvertOptions& o,
+                    const PageLayout& lay, PageWorker& w, AssembledPage& out) {
   unsigned char* nrm = w.raw.data() + lay.normals_offset;
   unsigned char* idx = w.raw.data() + lay.indices_offset;
   out.meshlets.clear();
@@ -158,8 +160,8 @@ void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunk
       }
     }
     std::memcpy(idx + size_t(to) * 3, &c.triangles[size_t(m.triangle_offset) * 3], size_t(m.triangle_count) * 3);
-    const MeshletBounds b = compute_meshlet_bounds(&w.decoded[size_t(vo) * 3], m.vertex_count, &c.triangles[size_t(m.triangle_offset) * 3],
-                                                   m.triangle_count);
+    const MeshletBounds b = compute_meshlet_bounds(&w.decoded[size_t(vo) * 3], m.vertex_count,
+                                                   &c.triangles[size_t(m.triangle_offset) * 3], m.triangle_count);
     sok::MeshletRecord r{};
     std::memcpy(r.center, b.center, sizeof r.center);
     r.radius = b.radius;
@@ -175,7 +177,12 @@ void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunk
     vo += m.vertex_count;
     to += m.triangle_count;
   }
-  // Page sphere around the box centre, containing every meshlet sphere.
+}
+
+// Page sphere around the box centre, containing every meshlet sphere. The radius also covers the
+// centre's rounding to float and is rounded up, so the stored sphere still contains them.
+void page_sphere(AssembledPage& out) {
+  auto& rec = out.record;
   double c[3], r = 0;
   for (int a = 0; a < 3; ++a) c[a] = 0.5 * (out.lo[a] + out.hi[a]);
   for (const auto& m : out.meshlets) {
@@ -189,43 +196,75 @@ void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunk
     shift2 += (double(rec.sphere[a]) - c[a]) * (double(rec.sphere[a]) - c[a]);
   }
   rec.sphere[3] = std::nextafter(float(r + std::sqrt(shift2)), INFINITY);
+}
+
+// Builds one page (record, meshlet records, compressed payload) from its planned meshlets. Runs
+// on the worker pool: touches only `w` and `out`.
+void assemble_page(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks, const std::vector<MeshletRef>& refs,
+                   const PagePlan& plan, const MeshConvertOptions& o, PageWorker& w, AssembledPage& out) {
+  uint32_t V = 0, T = 0;
+  for (size_t i = plan.first; i < plan.first + plan.count; ++i) {
+    const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
+    V += m.vertex_count;
+    T += m.triangle_count;
+  }
+  const PageLayout lay = page_layout(o.positions, o.normals, V, T);
+  w.raw.assign(lay.size, 0);
+  // Source positions of the page's vertices, in page order.
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  gather_positions(mesh, chunks, refs, plan, V, w, lo, hi);
+  auto& rec = out.record;
+  rec = {};
+  rec.part = plan.part;
+  rec.meshlet_count = uint32_t(plan.count);
+  rec.vertex_count = V;
+  rec.triangle_count = T;
+  rec.normals_offset = lay.normals_offset;
+  rec.indices_offset = lay.indices_offset;
+  rec.decoded_size = lay.size;
+  // Positions (decoded copy kept for the bounds).
+  encode_positions(o, V, lo, hi, w, out);
+  decoded_box(o, V, lo, w, out);
+  // Normals, indices, meshlet records.
+  write_meshlets(mesh, chunks, refs, plan, o, lay, w, out);
+  page_sphere(out);
   rec.codec = uint8_t(w.encoder.encode(w.raw.data(), w.raw.size(), out.payload));
   rec.stored_size = uint32_t(out.payload.size());
   rec.checksum = checksum64(out.payload.data(), out.payload.size());
 }
 
-}  // namespace
-
-Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& s) {
-  s.input_triangles = mesh.triangles.size() / 3;
-  s.polygons = mesh.polygons;
-  // Weld the ranges that share nothing.
-  {
-    std::vector<uint32_t> remap;
-    for (const auto& [b, e] : mesh.weld_ranges) {
-      // The STL reader appends a range's corners and its facets' indices in step, so the indices
-      // hold the run b, b+1, .., e-1 once (the range shares nothing): the welder then writes its
-      // remap straight over that run, with no second array of 4 bytes per corner.
-      const size_t n = size_t(e - b);
-      const auto run = std::find(mesh.triangles.begin(), mesh.triangles.end(), uint32_t(b));
-      const size_t f = size_t(run - mesh.triangles.begin());
-      bool in_step = n > 0 && f + n <= mesh.triangles.size();
-      for (size_t i = 0; in_step && i < n; ++i) in_step = mesh.triangles[f + i] == uint32_t(b + i);
-      if (in_step) {
-        s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, &mesh.triangles[f]);
-        continue;
-      }
-      remap.resize(n);
-      s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap.data());
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-          const uint32_t v = mesh.triangles[i];
-          if (v >= b && v < e) mesh.triangles[i] = remap[v - b];
-        }
-      });
+// Welds each STL range (corners that share nothing with the rest), rewriting the indices to the
+// welded vertices.
+void weld_stl_ranges(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& s) {
+  std::vector<uint32_t> remap;
+  for (const auto& [b, e] : mesh.weld_ranges) {
+    // The STL reader appends a range's corners and its facets' indices in step, so the indices
+    // hold the run b, b+1, .., e-1 once (the range shares nothing): the welder then writes its
+    // remap straight over that run, with no second array of 4 bytes per corner.
+    const size_t n = size_t(e - b);
+    const auto run = std::find(mesh.triangles.begin(), mesh.triangles.end(), uint32_t(b));
+    const size_t f = size_t(run - mesh.triangles.begin());
+    bool in_step = n > 0 && f + n <= mesh.triangles.size();
+    for (size_t i = 0; in_step && i < n; ++i) in_step = mesh.triangles[f + i] == uint32_t(b + i);
+    if (in_step) {
+      s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, &mesh.triangles[f]);
+      continue;
     }
+    remap.resize(n);
+    s.welded += weld_vertices(mesh.positions, b, e, weld_tolerance, remap.data());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i < r.end(); ++i) {
+                          const uint32_t v = mesh.triangles[i];
+                          if (v >= b && v < e) mesh.triangles[i] = remap[v - b];
+                        }
+                      });
   }
-  // Drop degenerate triangles, part by part (stable).
+}
+
+// Drops degenerate triangles, part by part (stable), and the parts left empty. Returns the
+// number of triangles kept.
+size_t drop_degenerate(MeshInput& mesh, MeshConvertSummary& s) {
   size_t out = 0;
   for (auto& part : mesh.parts) {
     const size_t first = out;
@@ -247,12 +286,14 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
   mesh.triangles.resize(out * 3);
   mesh.triangles.shrink_to_fit();
   std::erase_if(mesh.parts, [](const MeshInput::Part& p) { return p.triangle_count == 0; });
-  s.triangles = out;
-  // Keep only the vertices the remaining triangles use, in their order: STL corners welded away
-  // (five of six on a closed surface) and vertices of dropped triangles would otherwise cost
-  // their positions, normals and the clusterizer's per-vertex tables for nothing.
+  return out;
+}
+
+// Keeps only the vertices the remaining triangles use, in their order: STL corners welded away
+// (five of six on a closed surface) and vertices of dropped triangles would otherwise cost
+// their positions, normals and the clusterizer's per-vertex tables for nothing.
+void drop_unused_vertices(MeshInput& mesh, bool had_normals, MeshConvertSummary& s) {
   const size_t nv_in = mesh.positions.size() / 3;
-  const bool had_normals = !mesh.normals.empty();
   {
     std::vector<uint32_t> renumber(nv_in, 0);
     for (uint32_t v : mesh.triangles) renumber[v] = 1;
@@ -265,9 +306,10 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
       }
       renumber[v] = next++;
     }
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i < r.end(); ++i) mesh.triangles[i] = renumber[mesh.triangles[i]];
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 16),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t i = r.begin(); i < r.end(); ++i) mesh.triangles[i] = renumber[mesh.triangles[i]];
+                      });
     s.vertices = next;
   }
   // Shrunk after the renumbering table is gone (the shrink copies, so the two would add up).
@@ -277,50 +319,88 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
     mesh.normals.resize(size_t(s.vertices) * 3);
     mesh.normals.shrink_to_fit();
   }
-  mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
-  // Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
+}
+
+// Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
+// `triangles` is the number of triangles kept.
+void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, MeshConvertSummary& s) {
   const size_t nv = mesh.positions.size() / 3;
-  const bool from_file = had_normals;
   bool any_missing = !from_file;
   if (from_file) {
     for (size_t i = 0; i < mesh.normals.size() && !any_missing; ++i) any_missing = std::isnan(mesh.normals[i]);
   }
-  if (any_missing) {
-    // Without file normals the sums go straight into the normals (no second array).
-    std::vector<float> acc_own;
-    if (from_file) acc_own.assign(nv * 3, 0.f);
-    else mesh.normals.assign(nv * 3, 0.f);
-    float* acc = from_file ? acc_own.data() : mesh.normals.data();
-    for (size_t t = 0; t < out; ++t) {
-      const uint32_t* tri = &mesh.triangles[t * 3];
-      const float* a = &mesh.positions[size_t(tri[0]) * 3];
-      const float* b = &mesh.positions[size_t(tri[1]) * 3];
-      const float* c = &mesh.positions[size_t(tri[2]) * 3];
-      const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-      const float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-      for (int k = 0; k < 3; ++k)
-        for (int q = 0; q < 3; ++q) acc[size_t(tri[k]) * 3 + q] += n[q];
-    }
-    for (size_t v = 0; v < nv; ++v) {
-      float* n = &mesh.normals[v * 3];
-      if (from_file && !std::isnan(n[0])) continue;
-      const float a[3] = {acc[v * 3], acc[v * 3 + 1], acc[v * 3 + 2]};  // may alias n
-      const float l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-      for (int q = 0; q < 3; ++q) n[q] = l > 0 && std::isfinite(l) ? a[q] / l : (q == 2 ? 1.f : 0.f);
-    }
-    s.normal_source = from_file ? sok::NormalSource::kMixed : sok::NormalSource::kAreaWeighted;
-  } else {
+  if (!any_missing) {
     s.normal_source = sok::NormalSource::kFile;
+    return;
   }
+  // Without file normals the sums go straight into the normals (no second array).
+  std::vector<float> acc_own;
+  if (from_file) acc_own.assign(nv * 3, 0.f);
+  else mesh.normals.assign(nv * 3, 0.f);
+  float* acc = from_file ? acc_own.data() : mesh.normals.data();
+  for (size_t t = 0; t < triangles; ++t) {
+    const uint32_t* tri = &mesh.triangles[t * 3];
+    const float* a = &mesh.positions[size_t(tri[0]) * 3];
+    const float* b = &mesh.positions[size_t(tri[1]) * 3];
+    const float* c = &mesh.positions[size_t(tri[2]) * 3];
+    const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    for (int k = 0; k < 3; ++k)
+      for (int q = 0; q < 3; ++q) acc[size_t(tri[k]) * 3 + q] += n[q];
+  }
+  for (size_t v = 0; v < nv; ++v) {
+    float* n = &mesh.normals[v * 3];
+    if (from_file && !std::isnan(n[0])) continue;
+    const float a[3] = {acc[v * 3], acc[v * 3 + 1], acc[v * 3 + 2]};  // may alias n
+    const float l = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    for (int q = 0; q < 3; ++q) n[q] = l > 0 && std::isfinite(l) ? a[q] / l : (q == 2 ? 1.f : 0.f);
+  }
+  s.normal_source = from_file ? sok::NormalSource::kMixed : sok::NormalSource::kAreaWeighted;
+}
+
+}  // namespace
+
+Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& s) {
+  s.input_triangles = mesh.triangles.size() / 3;
+  s.polygons = mesh.polygons;
+  // Weld the ranges that share nothing.
+  weld_stl_ranges(mesh, weld_tolerance, s);
+  // Drop degenerate triangles, part by part (stable).
+  const size_t out = drop_degenerate(mesh, s);
+  s.triangles = out;
+  // Keep only the vertices the remaining triangles use.
+  const bool had_normals = !mesh.normals.empty();
+  drop_unused_vertices(mesh, had_normals, s);
+  mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
+  // Normals: the file's where it gave them, area-weighted elsewhere.
+  fill_normals(mesh, had_normals, out, s);
   return Status::ok();
 }
 
-Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
-                                        ArchiveWriter& writer) {
-  MeshConvertSummary s;
-  s.object_name = o.object_name;
-  auto t0 = Clock::now();
-  MeshInput mesh;
+namespace {
+
+// What convert_mesh carries from part to part: the per-thread page workers, the tables in archive
+// order and the totals the summary derives from them.
+struct MeshRun {
+  MeshRun(const MeshConvertOptions& opt, size_t vertices, uint64_t units)
+      : o(opt), total_units(units), workers([&opt] { return PageWorker(opt.codec, opt.zstd_level); }),
+        part_mark(vertices, 0) {}
+  const MeshConvertOptions& o;
+  const uint64_t total_units;  // progress: triangles clustered + triangles written
+  std::atomic<uint64_t> units_done{0};
+  tbb::enumerable_thread_specific<PageWorker> workers;
+  std::vector<uint32_t> part_mark;  // per vertex: 1 + the last part that counted it
+  std::vector<sok::MeshPartRecord> parts;
+  std::vector<sok::MeshPageRecord> pages;
+  std::vector<sok::MeshletRecord> meshlets;
+  double radius_sum = 0, max_error = 0;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+};
+
+// Reads every input into one mesh (a part per file / group / solid, names cut to fit the part
+// record) and prepares it. An input without faces, or no triangle left, is an error.
+Status read_mesh(const std::vector<std::string>& inputs, double weld_tolerance, MeshInput& mesh,
+                 MeshConvertSummary& s) {
   for (const auto& path : inputs) {
     const size_t before = mesh.parts.size();
     SOKUDO_TRY(read_mesh_file(path, file_stem(path, "mesh"), mesh));
@@ -331,126 +411,146 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
     if (p.name.size() > 63) p.name.resize(63);
   }
   s.input_bytes = mesh.bytes_read;
-  SOKUDO_TRY(prepare_mesh(mesh, o.weld_tolerance, s));
+  SOKUDO_TRY(prepare_mesh(mesh, weld_tolerance, s));
   if (s.triangles == 0) {
     return error(ErrorCode::kFormat, inputs[0] + (inputs.size() > 1 ? " (and the other inputs)" : "") +
-                                         ": no triangles left after dropping " + std::to_string(s.degenerate) + " degenerate ones");
+                                         ": no triangles left after dropping " + std::to_string(s.degenerate) +
+                                         " degenerate ones");
   }
-  s.read_seconds = since(t0);
+  return Status::ok();
+}
 
-  const uint64_t total_units = s.triangles * 2;
-  std::atomic<uint64_t> units_done{0};
-  std::vector<sok::MeshPartRecord> parts;
-  std::vector<sok::MeshPageRecord> pages;
-  std::vector<sok::MeshletRecord> meshlets;
-  double radius_sum = 0, max_error = 0;
-  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+// Plans part pi's pages: runs of consecutive meshlets (spatial order), each as long as its layout
+// stays within the page budget; a page takes at least one meshlet.
+std::vector<PagePlan> plan_pages(const std::vector<MeshletChunk>& chunks, const std::vector<MeshletRef>& refs,
+                                 const MeshConvertOptions& o, uint32_t pi) {
   const uint32_t page_budget = sok::kMeshPageBytes;
-  tbb::enumerable_thread_specific<PageWorker> workers([&] { return PageWorker(o.codec, o.zstd_level); });
-  const size_t nv = mesh.positions.size() / 3;
-  std::vector<uint32_t> part_mark(nv, 0);  // per vertex: 1 + the last part that counted it
-
-  for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) {
-    const auto& part = mesh.parts[pi];
-    auto tb = Clock::now();
-    const uint64_t units_base = units_done.load();
-    auto chunks = build_meshlets(mesh.positions.data(), nv,
-                                 std::span<const uint32_t>(&mesh.triangles[part.first_triangle * 3], part.triangle_count * 3),
-                                 o.meshlets, [&](uint64_t d) {
-                                   if (o.progress) o.progress(units_base + d, total_units);
-                                 });
-    units_done += part.triangle_count;
-    s.build_seconds += since(tb);
-    auto tw = Clock::now();
-    // Flatten and plan pages: consecutive meshlets (spatial order) up to the page budget.
-    std::vector<MeshletRef> refs;
-    for (uint32_t c = 0; c < chunks.size(); ++c)
-      for (uint32_t m = 0; m < chunks[c].meshlets.size(); ++m) refs.push_back({c, m});
-    std::vector<PagePlan> plan;
-    {
-      uint32_t V = 0, T = 0;
-      size_t first = 0;
-      for (size_t i = 0; i < refs.size(); ++i) {
-        const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
-        if (i > first && page_layout(o.positions, o.normals, V + m.vertex_count, T + m.triangle_count).size > page_budget) {
-          plan.push_back({pi, first, i - first});
-          first = i;
-          V = T = 0;
-        }
-        V += m.vertex_count;
-        T += m.triangle_count;
-      }
-      if (first < refs.size()) plan.push_back({pi, first, refs.size() - first});
+  std::vector<PagePlan> plan;
+  uint32_t V = 0, T = 0;
+  size_t first = 0;
+  for (size_t i = 0; i < refs.size(); ++i) {
+    const auto& m = chunks[refs[i].chunk].meshlets[refs[i].meshlet];
+    const bool full =
+        i > first && page_layout(o.positions, o.normals, V + m.vertex_count, T + m.triangle_count).size > page_budget;
+    if (full) {
+      plan.push_back({pi, first, i - first});
+      first = i;
+      V = T = 0;
     }
-    sok::MeshPartRecord pr{};
-    std::strncpy(pr.name, part.name.c_str(), sizeof pr.name - 1);
-    pr.first_page = uint32_t(pages.size());
-    pr.page_count = uint32_t(plan.size());
-    pr.first_meshlet = uint32_t(meshlets.size());
-    pr.meshlet_count = uint32_t(refs.size());
-    pr.triangle_count = part.triangle_count;
-    {  // distinct vertices of the part: one pass marking them with the part's number
-      const uint32_t mark = pi + 1;
-      uint64_t count = 0;
-      for (uint64_t i = part.first_triangle * 3; i < (part.first_triangle + part.triangle_count) * 3; ++i) {
-        const uint32_t v = mesh.triangles[i];
-        if (part_mark[v] != mark) {
-          part_mark[v] = mark;
-          ++count;
-        }
-      }
-      pr.vertex_count = count;
-    }
-    double plo[3] = {INFINITY, INFINITY, INFINITY}, phi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    std::vector<AssembledPage> batch;
-    for (size_t b0 = 0; b0 < plan.size(); b0 += kPageBatch) {
-      const size_t bn = std::min(kPageBatch, plan.size() - b0);
-      batch.resize(bn);
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, bn, 1), [&](const tbb::blocked_range<size_t>& r) {
-        PageWorker& w = workers.local();
-        for (size_t i = r.begin(); i < r.end(); ++i) assemble_page(mesh, chunks, refs, plan[b0 + i], o, w, batch[i]);
-      });
-      for (size_t i = 0; i < bn; ++i) {
-        auto& pg = batch[i];
-        auto off = writer.append_payload(pg.payload.data(), pg.payload.size());
-        if (!off) return off.status();
-        pg.record.offset = *off;
-        pg.record.first_meshlet = uint32_t(meshlets.size());
-        const uint32_t page_index = uint32_t(pages.size());
-        for (auto& m : pg.meshlets) {
-          m.page = page_index;
-          radius_sum += m.radius;
-          meshlets.push_back(m);
-        }
-        pages.push_back(pg.record);
-        s.meshlet_vertices += pg.record.vertex_count;
-        s.payload_bytes += pg.payload.size();
-        max_error = std::max(max_error, pg.max_error);
-        for (int a = 0; a < 3; ++a) {
-          plo[a] = std::min(plo[a], pg.lo[a]);
-          phi[a] = std::max(phi[a], pg.hi[a]);
-        }
-        units_done += pg.record.triangle_count;
-      }
-      if (o.progress) o.progress(units_done.load(), total_units);
-    }
-    for (int a = 0; a < 3; ++a) {
-      pr.bounds_min[a] = float(plo[a]);
-      pr.bounds_max[a] = float(phi[a]);
-      lo[a] = std::min(lo[a], plo[a]);
-      hi[a] = std::max(hi[a], phi[a]);
-    }
-    parts.push_back(pr);
-    s.write_seconds += since(tw);
+    V += m.vertex_count;
+    T += m.triangle_count;
   }
-  s.parts = uint32_t(parts.size());
-  s.pages = uint32_t(pages.size());
-  s.meshlets = meshlets.size();
-  s.mean_radius = meshlets.empty() ? 0 : radius_sum / double(meshlets.size());
-  s.position_error = max_error;
+  if (first < refs.size()) plan.push_back({pi, first, refs.size() - first});
+  return plan;
+}
+
+// Distinct vertices of a part: one pass marking them with `mark` (1 + the part's number), so the
+// marks left by earlier parts need no clearing.
+uint64_t part_vertex_count(const MeshInput& mesh, const MeshInput::Part& part, uint32_t mark,
+                           std::vector<uint32_t>& part_mark) {
+  uint64_t count = 0;
+  for (uint64_t i = part.first_triangle * 3; i < (part.first_triangle + part.triangle_count) * 3; ++i) {
+    const uint32_t v = mesh.triangles[i];
+    if (part_mark[v] != mark) {
+      part_mark[v] = mark;
+      ++count;
+    }
+  }
+  return count;
+}
+
+// Appends the first bn assembled pages of the batch, in page order: payload to the writer, page
+// and meshlet records to the tables, their box into plo/phi and their triangles to the progress.
+Status append_pages(std::vector<AssembledPage>& batch, size_t bn, MeshRun& run, ArchiveWriter& writer,
+                    MeshConvertSummary& s, double (&plo)[3], double (&phi)[3]) {
+  for (size_t i = 0; i < bn; ++i) {
+    auto& pg = batch[i];
+    auto off = writer.append_payload(pg.payload.data(), pg.payload.size());
+    if (!off) return off.status();
+    pg.record.offset = *off;
+    pg.record.first_meshlet = uint32_t(run.meshlets.size());
+    const uint32_t page_index = uint32_t(run.pages.size());
+    for (auto& m : pg.meshlets) {
+      m.page = page_index;
+      run.radius_sum += m.radius;
+      run.meshlets.push_back(m);
+    }
+    run.pages.push_back(pg.record);
+    s.meshlet_vertices += pg.record.vertex_count;
+    s.payload_bytes += pg.payload.size();
+    run.max_error = std::max(run.max_error, pg.max_error);
+    for (int a = 0; a < 3; ++a) {
+      plo[a] = std::min(plo[a], pg.lo[a]);
+      phi[a] = std::max(phi[a], pg.hi[a]);
+    }
+    run.units_done += pg.record.triangle_count;
+  }
+  return Status::ok();
+}
+
+// Converts part pi: builds its meshlets, plans its pages, then assembles them on the pool
+// kPageBatch at a time (so only a batch of pages is held in memory) and appends them in order.
+Status convert_part(const MeshInput& mesh, uint32_t pi, MeshRun& run, ArchiveWriter& writer, MeshConvertSummary& s) {
+  const MeshConvertOptions& o = run.o;
+  const auto& part = mesh.parts[pi];
+  const size_t nv = mesh.positions.size() / 3;
+  auto tb = Clock::now();
+  const uint64_t units_base = run.units_done.load();
+  const std::span<const uint32_t> indices(&mesh.triangles[part.first_triangle * 3], part.triangle_count * 3);
+  auto chunks = build_meshlets(mesh.positions.data(), nv, indices, o.meshlets, [&](uint64_t d) {
+    if (o.progress) o.progress(units_base + d, run.total_units);
+  });
+  run.units_done += part.triangle_count;
+  s.build_seconds += since(tb);
+  auto tw = Clock::now();
+  // Flatten and plan pages: consecutive meshlets (spatial order) up to the page budget.
+  std::vector<MeshletRef> refs;
+  for (uint32_t c = 0; c < chunks.size(); ++c)
+    for (uint32_t m = 0; m < chunks[c].meshlets.size(); ++m) refs.push_back({c, m});
+  const std::vector<PagePlan> plan = plan_pages(chunks, refs, o, pi);
+  sok::MeshPartRecord pr{};
+  std::strncpy(pr.name, part.name.c_str(), sizeof pr.name - 1);
+  pr.first_page = uint32_t(run.pages.size());
+  pr.page_count = uint32_t(plan.size());
+  pr.first_meshlet = uint32_t(run.meshlets.size());
+  pr.meshlet_count = uint32_t(refs.size());
+  pr.triangle_count = part.triangle_count;
+  pr.vertex_count = part_vertex_count(mesh, part, pi + 1, run.part_mark);
+  double plo[3] = {INFINITY, INFINITY, INFINITY}, phi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  std::vector<AssembledPage> batch;
+  for (size_t b0 = 0; b0 < plan.size(); b0 += kPageBatch) {
+    const size_t bn = std::min(kPageBatch, plan.size() - b0);
+    batch.resize(bn);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, bn, 1), [&](const tbb::blocked_range<size_t>& r) {
+      PageWorker& w = run.workers.local();
+      for (size_t i = r.begin(); i < r.end(); ++i) assemble_page(mesh, chunks, refs, plan[b0 + i], o, w, batch[i]);
+    });
+    SOKUDO_TRY(append_pages(batch, bn, run, writer, s, plo, phi));
+    if (o.progress) o.progress(run.units_done.load(), run.total_units);
+  }
   for (int a = 0; a < 3; ++a) {
-    s.bounds_min[a] = lo[a];
-    s.bounds_max[a] = hi[a];
+    pr.bounds_min[a] = float(plo[a]);
+    pr.bounds_max[a] = float(phi[a]);
+    run.lo[a] = std::min(run.lo[a], plo[a]);
+    run.hi[a] = std::max(run.hi[a], phi[a]);
+  }
+  run.parts.push_back(pr);
+  s.write_seconds += since(tw);
+  return Status::ok();
+}
+
+// Completes the summary from the tables and appends the mesh object: its parameters, then the
+// part, page and meshlet tables (an object's sections follow it contiguously).
+Status write_mesh_object(const MeshRun& run, MeshConvertSummary& s, ArchiveWriter& writer) {
+  const MeshConvertOptions& o = run.o;
+  s.parts = uint32_t(run.parts.size());
+  s.pages = uint32_t(run.pages.size());
+  s.meshlets = run.meshlets.size();
+  s.mean_radius = run.meshlets.empty() ? 0 : run.radius_sum / double(run.meshlets.size());
+  s.position_error = run.max_error;
+  for (int a = 0; a < 3; ++a) {
+    s.bounds_min[a] = run.lo[a];
+    s.bounds_max[a] = run.hi[a];
   }
   sok::MeshParams p{};
   p.part_count = s.parts;
@@ -468,21 +568,44 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
   p.normal_source = uint8_t(s.normal_source);
   p.codec = uint8_t(o.codec);
   for (int a = 0; a < 3; ++a) {
-    p.bounds_min[a] = lo[a];
-    p.bounds_max[a] = hi[a];
+    p.bounds_min[a] = run.lo[a];
+    p.bounds_max[a] = run.hi[a];
   }
-  p.position_error_bound = max_error;
+  p.position_error_bound = run.max_error;
   p.mean_sphere_radius = s.mean_radius;
   p.weld_tolerance = o.weld_tolerance;
   p.input_bytes = s.input_bytes;
   auto obj = writer.add_object(o.object_name, sok::ObjectKind::kMesh, &p, sizeof p);
   if (!obj) return obj.status();
-  auto r1 = writer.add_section(uint32_t(sok::MeshSection::kMeshParts), parts.data(), parts.size(), sizeof(sok::MeshPartRecord));
+  const auto& parts = run.parts;
+  const auto& pages = run.pages;
+  const auto& meshlets = run.meshlets;
+  auto r1 = writer.add_section(uint32_t(sok::MeshSection::kMeshParts), parts.data(), parts.size(),
+                               sizeof(sok::MeshPartRecord));
   if (!r1) return r1.status();
-  auto r2 = writer.add_section(uint32_t(sok::MeshSection::kMeshPages), pages.data(), pages.size(), sizeof(sok::MeshPageRecord));
+  auto r2 = writer.add_section(uint32_t(sok::MeshSection::kMeshPages), pages.data(), pages.size(),
+                               sizeof(sok::MeshPageRecord));
   if (!r2) return r2.status();
-  auto r3 = writer.add_section(uint32_t(sok::MeshSection::kMeshlets), meshlets.data(), meshlets.size(), sizeof(sok::MeshletRecord));
+  auto r3 = writer.add_section(uint32_t(sok::MeshSection::kMeshlets), meshlets.data(), meshlets.size(),
+                               sizeof(sok::MeshletRecord));
   if (!r3) return r3.status();
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
+                                        ArchiveWriter& writer) {
+  MeshConvertSummary s;
+  s.object_name = o.object_name;
+  auto t0 = Clock::now();
+  MeshInput mesh;
+  SOKUDO_TRY(read_mesh(inputs, o.weld_tolerance, mesh, s));
+  s.read_seconds = since(t0);
+
+  MeshRun run(o, mesh.positions.size() / 3, s.triangles * 2);
+  for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) SOKUDO_TRY(convert_part(mesh, pi, run, writer, s));
+  SOKUDO_TRY(write_mesh_object(run, s, writer));
   return s;
 }
 

@@ -11,6 +11,7 @@
 
 #include "formats/archive/atomic_file.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 
 namespace sokudo {
 

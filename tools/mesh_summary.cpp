@@ -1,5 +1,6 @@
 // Mesh objects in `sokudo info`: the counts, meshlet averages, bounds and position error.
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 #include "tools/archive_summary.h"
 
 namespace sokudo {

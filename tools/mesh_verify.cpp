@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 #include "tools/archive_verify.h"
 
 namespace sokudo {

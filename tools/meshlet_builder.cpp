@@ -185,20 +185,9 @@ struct Scratch {
   }
 };
 
-// Greedy meshlet growth after meshoptimizer 0.18's meshopt_buildMeshlets: the next triangle is the
-// candidate that adds the fewest vertices (triangles with a vertex whose other triangles are all
-// used count as adding none, so no slivers are left behind), ties broken by meshoptimizer's score
-// (distance of the centroid to the meshlet's centre against the expected radius, weighted with
-// the normal's spread from the meshlet's average normal by cone_weight). A meshlet closes when
-// that candidate does not fit; the next one starts at the candidate with the fewest unused
-// triangles around it. When a meshlet's island is used up it continues, like meshopt, at the
-// unused triangle nearest to its centre (kd-tree query). Unlike meshopt, the candidates are kept
-// in frontier lists by priority (triangles adjacent to the meshlet's vertices, with their
-// centroid and normal inline) whose per-triangle state is updated as vertices join, so a step
-// scores only the best non-empty priority instead of rescanning every meshlet vertex's triangles.
-void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
-  const uint32_t T = uint32_t(s.idx.size() / 3), V = uint32_t(s.globals.size());
-  // Adjacency (CSR) and live counts.
+// Adjacency (CSR: the triangles of local vertex v are adj[adj_offset[v], adj_offset[v + 1]), in
+// triangle order) and each vertex's live count (its unused triangles; all of them at first).
+void build_adjacency(Scratch& s, uint32_t T, uint32_t V) {
   s.adj_offset.assign(V + 1, 0);
   for (uint32_t v : s.idx) ++s.adj_offset[v + 1];
   for (uint32_t v = 0; v < V; ++v) s.adj_offset[v + 1] += s.adj_offset[v];
@@ -207,7 +196,11 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
   for (uint32_t t = 0; t < T; ++t)
     for (int k = 0; k < 3; ++k) s.adj[s.live[s.idx[t * 3 + k]]++] = t;
   for (uint32_t v = 0; v < V; ++v) s.live[v] = s.adj_offset[v + 1] - s.adj_offset[v];
-  // Triangle centroids and unit normals; the expected meshlet radius from the mean area.
+}
+
+// Triangle centroids and unit normals (s.cone); returns the expected meshlet radius, that of
+// max_triangles triangles of the mean area (the scale of the score's distance term).
+float triangle_cones(Scratch& s, uint32_t T, uint32_t max_triangles) {
   s.cone.resize(size_t(T) * 6);
   double area_sum = 0;
   for (uint32_t t = 0; t < T; ++t) {
@@ -225,158 +218,268 @@ void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
       q[3 + k] = n[k] * inv;
     }
   }
-  const float expected_radius = std::max(1e-30f, float(std::sqrt(area_sum / std::max<uint32_t>(T, 1) * o.max_triangles) * 0.5));
-  const float cw = o.cone_weight;
-  const float distance_weight = (1.f - cw) / expected_radius;
+  return std::max(1e-30f, float(std::sqrt(area_sum / std::max<uint32_t>(T, 1) * max_triangles) * 0.5));
+}
+
+// Resets the per-triangle and per-vertex clusterizer state for a chunk of T triangles and V
+// vertices: nothing used, no vertex in a meshlet, no candidates; a triangle dangles from the
+// start when it is the only one at one of its vertices.
+void reset_growth_state(Scratch& s, uint32_t T, uint32_t V) {
   s.used.assign(T, 0);
   s.kd.init(s.cone.data(), s.used.data(), T);
   s.vstamp.assign(V, UINT32_MAX);
   s.vslot.resize(V);
   s.tri.assign(T, Scratch::TriState{UINT32_MAX, 0, 0, 0});
-  auto file = [&](uint32_t u) {
-    const float* q = &s.cone[size_t(u) * 6];
-    s.frontier[Scratch::priority(s.tri[u])].push_back({{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, u});
-  };
   for (uint32_t v = 0; v < V; ++v) {
     if (s.live[v] == 1) s.tri[s.adj[s.adj_offset[v]]].dangling = 1;
   }
   for (auto& f : s.frontier) f.clear();
+}
 
-  uint32_t id = 0;  // current meshlet's stamp
-  uint32_t cursor = 0, emitted = 0;
-  BuiltMeshlet cur{uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
-  float acc[6] = {0, 0, 0, 0, 0, 0};
-  auto flush = [&] {
-    if (cur.triangle_count == 0) return;
-    out.meshlets.push_back(cur);
-    ++id;
-    cur = {uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
-    std::fill(acc, acc + 6, 0.f);
-    for (auto& f : s.frontier) f.clear();
-  };
-  auto add = [&](uint32_t t) {
-    s.used[t] = 1;
-    s.tri[t].used = 1;
-    s.kd.remove(t);
-    ++emitted;
-    for (int k = 0; k < 3; ++k) {
-      const uint32_t v = s.idx[t * 3 + k];
-      if (s.vstamp[v] != id) {
-        s.vstamp[v] = id;
-        s.vslot[v] = uint8_t(cur.vertex_count++);
-        out.vertices.push_back(s.globals[v]);
-        for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
-          const uint32_t u = s.adj[j];
-          if (s.used[u]) continue;
-          auto& st = s.tri[u];
-          if (st.stamp != id) {
-            st.stamp = id;
-            st.in = 1;
-            file(u);
-          } else {
-            const uint32_t before = Scratch::priority(st);
-            ++st.in;
-            if (Scratch::priority(st) != before) file(u);
-          }
-        }
-      }
-      if (--s.live[v] == 1) {  // the one unused triangle left at v now dangles
-        for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
-          const uint32_t u = s.adj[j];
-          if (!s.used[u]) {
-            auto& st = s.tri[u];
-            const uint32_t before = Scratch::priority(st);
-            st.dangling = 1;
-            if (st.stamp == id && Scratch::priority(st) != before) file(u);
-            break;
-          }
-        }
-      }
-      out.triangles.push_back(s.vslot[v]);
+// Files triangle u in the frontier list of its current priority, centroid and normal inline.
+// (inline: it runs for every filing, and GCC would otherwise keep it out of line.)
+inline void file_candidate(Scratch& s, uint32_t u) {
+  const float* q = &s.cone[size_t(u) * 6];
+  s.frontier[Scratch::priority(s.tri[u])].push_back({{q[0], q[1], q[2]}, {q[3], q[4], q[5]}, u});
+}
+
+// An empty meshlet starting at the chunk's current ends.
+BuiltMeshlet empty_meshlet(const MeshletChunk& out) {
+  return {uint32_t(out.vertices.size()), uint32_t(out.triangles.size() / 3), 0, 0};
+}
+
+// The state of one chunk's meshlet growth, shared by greedy_meshlets' steps (by reference: the
+// steps work on the scratch vectors in place).
+struct Growth {
+  Scratch& s;
+  MeshletChunk& out;
+  const uint32_t T;
+  const float cw, distance_weight;     // the score's weights of normal spread and distance
+  BuiltMeshlet cur;                    // the meshlet growing
+  uint32_t id = 0;                     // its stamp (in vstamp and TriState::stamp)
+  float acc[6] = {0, 0, 0, 0, 0, 0};   // sums of its triangles' centroids and unit normals
+  uint32_t cursor = 0;                 // every triangle before it is used
+  uint32_t emitted = 0;                // triangles in meshlets so far
+  uint32_t pending = UINT32_MAX;       // the seed the last closed meshlet chose for the next
+};
+
+// Vertex v joins the current meshlet: it takes the next local slot, and each unused triangle
+// around it becomes a candidate (first meeting) or, with one more vertex in, is filed again
+// should its priority change.
+void join_vertex(Growth& g, uint32_t v) {
+  Scratch& s = g.s;
+  const uint32_t id = g.id;
+  s.vstamp[v] = id;
+  s.vslot[v] = uint8_t(g.cur.vertex_count++);
+  g.out.vertices.push_back(s.globals[v]);
+  for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
+    const uint32_t u = s.adj[j];
+    if (s.used[u]) continue;
+    auto& st = s.tri[u];
+    if (st.stamp != id) {
+      st.stamp = id;
+      st.in = 1;
+      file_candidate(s, u);
+    } else {
+      const uint32_t before = Scratch::priority(st);
+      ++st.in;
+      if (Scratch::priority(st) != before) file_candidate(s, u);
     }
-    ++cur.triangle_count;
-    const float* q = &s.cone[size_t(t) * 6];
-    for (int k = 0; k < 6; ++k) acc[k] += q[k];
-  };
-  uint32_t pending = UINT32_MAX;
-  while (emitted < T) {
-    if (cur.triangle_count == 0) {
-      uint32_t seed = pending;
-      if (seed == UINT32_MAX || s.used[seed]) {
-        while (s.used[cursor]) ++cursor;
-        seed = cursor;
-      }
-      pending = UINT32_MAX;
-      add(seed);
-      continue;
-    }
-    const float inv = 1.f / float(cur.triangle_count);
-    const float cx = acc[0] * inv, cy = acc[1] * inv, cz = acc[2] * inv;
-    const float nl = std::sqrt(acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5]);
-    const float ninv = nl > 0 ? 1.f / nl : 0.f;
-    const float ax = acc[3] * ninv, ay = acc[4] * ninv, az = acc[5] * ninv;
-    uint32_t best = UINT32_MAX, best_new = 0;
-    float best_score = INFINITY;
-    // The best priority list with a live entry wins outright; within it, the lowest score.
-    for (uint32_t k = 0; k < Scratch::kPriorities && best == UINT32_MAX; ++k) {
-      auto& list = s.frontier[k];
-      for (size_t i = 0; i < list.size();) {
-        const Scratch::Candidate& e = list[i];
-        const uint32_t t = e.t;
-        const Scratch::TriState st = s.tri[t];
-        if (st.used || Scratch::priority(st) != k) {  // used, or filed again under a better priority
-          list[i] = list.back();
-          list.pop_back();
-          continue;
-        }
-        ++i;
-        const float dx = e.c[0] - cx, dy = e.c[1] - cy, dz = e.c[2] - cz;
-        const float spread = e.n[0] * ax + e.n[1] * ay + e.n[2] * az;
-        const float conef = std::max(1.f - spread * cw, 1e-3f);
-        const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) * distance_weight) * conef;
-        if (score < best_score) {
-          best = t;
-          best_score = score;
-          best_new = 3u - st.in;
-        }
-      }
-    }
-    if (best == UINT32_MAX) {
-      // The meshlet's island is used up: like meshopt, continue with the unused triangle whose
-      // centroid is nearest to the meshlet's centre.
-      const float p[3] = {cx, cy, cz};
-      float best_d = INFINITY;
-      s.kd.nearest(0, 0, T, p, best_d, best);
-      assert(best != UINT32_MAX);
-      const uint32_t* tri = &s.idx[size_t(best) * 3];
-      best_new = (s.vstamp[tri[0]] != id) + (s.vstamp[tri[1]] != id) + (s.vstamp[tri[2]] != id);
-    }
-    if (cur.vertex_count + best_new > o.max_vertices || cur.triangle_count + 1 > o.max_triangles) {
-      // Like meshopt's topological re-selection, the next meshlet starts at the candidate with
-      // the fewest unused triangles left around its vertices (ties: fewest new vertices), so
-      // meshlets grow from the used region's edge instead of leaving slivers between them.
-      // (Ranking by unused triangles before new vertices, unlike meshopt, gave rounder meshlets
-      // on every mesh of scripts/bench-meshlets.)
-      uint32_t seed = best, seed_live = UINT32_MAX;
-      for (uint32_t k = 0; k < Scratch::kPriorities; ++k) {  // in priority order: ties keep the better
-        for (const auto& e : s.frontier[k]) {
-          const Scratch::TriState st = s.tri[e.t];
-          if (st.used || Scratch::priority(st) != k) continue;
-          const uint32_t* tri = &s.idx[size_t(e.t) * 3];
-          const uint32_t live = s.live[tri[0]] + s.live[tri[1]] + s.live[tri[2]];
-          if (live < seed_live) {
-            seed = e.t;
-            seed_live = live;
-          }
-        }
-      }
-      flush();
-      pending = seed;
-      continue;
-    }
-    add(best);
   }
-  flush();
+}
+
+// A triangle at v was used: v has one unused triangle fewer. When one is left it now dangles
+// (taking it next leaves no lone triangle at v); it is filed again only if it is a candidate
+// of the current meshlet whose priority changed.
+void drop_live(Growth& g, uint32_t v) {
+  Scratch& s = g.s;
+  if (--s.live[v] != 1) return;
+  for (uint32_t j = s.adj_offset[v]; j < s.adj_offset[v + 1]; ++j) {
+    const uint32_t u = s.adj[j];
+    if (!s.used[u]) {
+      auto& st = s.tri[u];
+      const uint32_t before = Scratch::priority(st);
+      st.dangling = 1;
+      if (st.stamp == g.id && Scratch::priority(st) != before) file_candidate(s, u);
+      break;
+    }
+  }
+}
+
+// Adds triangle t to the current meshlet: marks it used (state, kd-tree), joins its new vertices,
+// updates the live counts, writes its local indices and adds it to the centroid / normal sums.
+void add_triangle(Growth& g, uint32_t t) {
+  Scratch& s = g.s;
+  s.used[t] = 1;
+  s.tri[t].used = 1;
+  s.kd.remove(t);
+  ++g.emitted;
+  for (int k = 0; k < 3; ++k) {
+    const uint32_t v = s.idx[t * 3 + k];
+    if (s.vstamp[v] != g.id) join_vertex(g, v);
+    drop_live(g, v);
+    g.out.triangles.push_back(s.vslot[v]);
+  }
+  ++g.cur.triangle_count;
+  const float* q = &s.cone[size_t(t) * 6];
+  for (int k = 0; k < 6; ++k) g.acc[k] += q[k];
+}
+
+// Closes the current meshlet (if it has triangles) and starts an empty one: a new stamp, zero
+// sums, and no candidates (every frontier entry belonged to the closed one).
+void flush_meshlet(Growth& g) {
+  if (g.cur.triangle_count == 0) return;
+  g.out.meshlets.push_back(g.cur);
+  ++g.id;
+  g.cur = empty_meshlet(g.out);
+  std::fill(g.acc, g.acc + 6, 0.f);
+  for (auto& f : g.s.frontier) f.clear();
+}
+
+// The first triangle of a new meshlet: the seed the closed one chose, or (for the first meshlet,
+// or should that seed be used) the first unused triangle in chunk order.
+uint32_t take_seed(Growth& g) {
+  uint32_t seed = g.pending;
+  if (seed == UINT32_MAX || g.s.used[seed]) {
+    while (g.s.used[g.cursor]) ++g.cursor;
+    seed = g.cursor;
+  }
+  g.pending = UINT32_MAX;
+  return seed;
+}
+
+// The current meshlet's mean centroid and the direction of its summed normals (zero should they
+// cancel out), as the score measures them.
+struct MeshletCentre {
+  float c[3], n[3];
+};
+MeshletCentre meshlet_centre(const Growth& g) {
+  MeshletCentre m;
+  const float inv = 1.f / float(g.cur.triangle_count);
+  m.c[0] = g.acc[0] * inv;
+  m.c[1] = g.acc[1] * inv;
+  m.c[2] = g.acc[2] * inv;
+  const float nl = std::sqrt(g.acc[3] * g.acc[3] + g.acc[4] * g.acc[4] + g.acc[5] * g.acc[5]);
+  const float ninv = nl > 0 ? 1.f / nl : 0.f;
+  m.n[0] = g.acc[3] * ninv;
+  m.n[1] = g.acc[4] * ninv;
+  m.n[2] = g.acc[5] * ninv;
+  return m;
+}
+
+// A triangle to add next and the number of vertices it would add; t = UINT32_MAX: none.
+struct Pick {
+  uint32_t t, fresh;
+};
+
+// The best candidate: the best priority list with a live entry wins outright; within it, the
+// lowest score (on a tie, the entry met first). Entries that went stale (used, or filed again
+// under a better priority) are dropped on the way, the list's last entry taking their place.
+Pick best_candidate(Growth& g, const MeshletCentre& m) {
+  Scratch& s = g.s;
+  const float cx = m.c[0], cy = m.c[1], cz = m.c[2];
+  const float ax = m.n[0], ay = m.n[1], az = m.n[2];
+  const float cw = g.cw, distance_weight = g.distance_weight;
+  Pick best{UINT32_MAX, 0};
+  float best_score = INFINITY;
+  for (uint32_t k = 0; k < Scratch::kPriorities && best.t == UINT32_MAX; ++k) {
+    auto& list = s.frontier[k];
+    for (size_t i = 0; i < list.size();) {
+      const Scratch::Candidate& e = list[i];
+      const uint32_t t = e.t;
+      const Scratch::TriState st = s.tri[t];
+      if (st.used || Scratch::priority(st) != k) {  // used, or filed again under a better priority
+        list[i] = list.back();
+        list.pop_back();
+        continue;
+      }
+      ++i;
+      const float dx = e.c[0] - cx, dy = e.c[1] - cy, dz = e.c[2] - cz;
+      const float spread = e.n[0] * ax + e.n[1] * ay + e.n[2] * az;
+      const float conef = std::max(1.f - spread * cw, 1e-3f);
+      const float score = (1.f + std::sqrt(dx * dx + dy * dy + dz * dz) * distance_weight) * conef;
+      if (score < best_score) {
+        best.t = t;
+        best_score = score;
+        best.fresh = 3u - st.in;
+      }
+    }
+  }
+  return best;
+}
+
+// The meshlet's island is used up: like meshopt, continue with the unused triangle whose
+// centroid is nearest to the meshlet's centre (kd-tree query).
+Pick nearest_unused(const Growth& g, const MeshletCentre& m) {
+  const Scratch& s = g.s;
+  Pick best{UINT32_MAX, 0};
+  float best_d = INFINITY;
+  s.kd.nearest(0, 0, g.T, m.c, best_d, best.t);
+  assert(best.t != UINT32_MAX);
+  const uint32_t* tri = &s.idx[size_t(best.t) * 3];
+  best.fresh = (s.vstamp[tri[0]] != g.id) + (s.vstamp[tri[1]] != g.id) + (s.vstamp[tri[2]] != g.id);
+  return best;
+}
+
+// Like meshopt's topological re-selection, the next meshlet starts at the candidate with the
+// fewest unused triangles left around its vertices (ties: fewest new vertices), so meshlets grow
+// from the used region's edge instead of leaving slivers between them; `best` when no candidate
+// is live. (Ranking by unused triangles before new vertices, unlike meshopt, gave rounder
+// meshlets on every mesh of scripts/bench-meshlets.) Reads the frontier: call before the flush.
+uint32_t next_seed(const Growth& g, uint32_t best) {
+  const Scratch& s = g.s;
+  uint32_t seed = best, seed_live = UINT32_MAX;
+  for (uint32_t k = 0; k < Scratch::kPriorities; ++k) {  // in priority order: ties keep the better
+    for (const auto& e : s.frontier[k]) {
+      const Scratch::TriState st = s.tri[e.t];
+      if (st.used || Scratch::priority(st) != k) continue;
+      const uint32_t* tri = &s.idx[size_t(e.t) * 3];
+      const uint32_t live = s.live[tri[0]] + s.live[tri[1]] + s.live[tri[2]];
+      if (live < seed_live) {
+        seed = e.t;
+        seed_live = live;
+      }
+    }
+  }
+  return seed;
+}
+
+// Greedy meshlet growth after meshoptimizer 0.18's meshopt_buildMeshlets: the next triangle is the
+// candidate that adds the fewest vertices (triangles with a vertex whose other triangles are all
+// used count as adding none, so no slivers are left behind), ties broken by meshoptimizer's score
+// (distance of the centroid to the meshlet's centre against the expected radius, weighted with
+// the normal's spread from the meshlet's average normal by cone_weight). A meshlet closes when
+// that candidate does not fit; the next one starts at the candidate with the fewest unused
+// triangles around it. When a meshlet's island is used up it continues, like meshopt, at the
+// unused triangle nearest to its centre (kd-tree query). Unlike meshopt, the candidates are kept
+// in frontier lists by priority (triangles adjacent to the meshlet's vertices, with their
+// centroid and normal inline) whose per-triangle state is updated as vertices join, so a step
+// scores only the best non-empty priority instead of rescanning every meshlet vertex's triangles.
+void greedy_meshlets(Scratch& s, const MeshletOptions& o, MeshletChunk& out) {
+  const uint32_t T = uint32_t(s.idx.size() / 3), V = uint32_t(s.globals.size());
+  build_adjacency(s, T, V);
+  const float expected_radius = triangle_cones(s, T, o.max_triangles);
+  const float cw = o.cone_weight;
+  const float distance_weight = (1.f - cw) / expected_radius;
+  reset_growth_state(s, T, V);
+
+  Growth g{s, out, T, cw, distance_weight, empty_meshlet(out)};
+  while (g.emitted < T) {
+    if (g.cur.triangle_count == 0) {
+      add_triangle(g, take_seed(g));
+      continue;
+    }
+    const MeshletCentre m = meshlet_centre(g);
+    Pick best = best_candidate(g, m);
+    if (best.t == UINT32_MAX) best = nearest_unused(g, m);
+    if (g.cur.vertex_count + best.fresh > o.max_vertices || g.cur.triangle_count + 1 > o.max_triangles) {
+      g.pending = next_seed(g, best.t);
+      flush_meshlet(g);
+      continue;
+    }
+    add_triangle(g, best.t);
+  }
+  flush_meshlet(g);
 }
 
 uint32_t spread_bits(uint32_t x) {  // 10 bits -> every third bit
@@ -591,6 +694,149 @@ class MinSphere {
   Ball ball_{};
 };
 
+// Squared distance from cc to the farthest of the meshlet's vertices.
+double radius2(const float* verts, uint32_t vcount, const double* cc) {
+  double r2 = 0;
+  for (uint32_t i = 0; i < vcount; ++i) {
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double d = double(verts[i * 3 + a]) - cc[a];
+      d2 += d * d;
+    }
+    r2 = std::max(r2, d2);
+  }
+  return r2;
+}
+
+// Centre: the smallest enclosing sphere's, or the box centre should rounding have made that
+// one worse; the radius is measured around the chosen centre either way. Returns the squared
+// radius; `c` gets the centre.
+double sphere_centre(const float* verts, uint32_t vcount, double c[3]) {
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (uint32_t i = 0; i < vcount; ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], double(verts[i * 3 + a]));
+      hi[a] = std::max(hi[a], double(verts[i * 3 + a]));
+    }
+  for (int a = 0; a < 3; ++a) c[a] = 0.5 * (lo[a] + hi[a]);
+  double r2 = radius2(verts, vcount, c);
+  thread_local MinSphere welzl;
+  double wc[3];
+  welzl.run(verts, vcount, wc);
+  if (std::isfinite(wc[0]) && std::isfinite(wc[1]) && std::isfinite(wc[2])) {
+    if (const double wr2 = radius2(verts, vcount, wc); wr2 < r2) {
+      r2 = wr2;
+      for (int a = 0; a < 3; ++a) c[a] = wc[a];
+    }
+  }
+  return r2;
+}
+
+// The bounding sphere in b (float centre, radius rounded up so it holds every vertex); `c` gets
+// the exact (double) centre. Returns the double radius, the apex margin's scale.
+double bounding_sphere(const float* verts, uint32_t vcount, MeshletBounds& b, double c[3]) {
+  const double r2 = sphere_centre(verts, vcount, c);
+  for (int a = 0; a < 3; ++a) b.center[a] = float(c[a]);
+  // The centre itself was rounded to float: add that rounding to the radius.
+  double shift2 = 0;
+  for (int a = 0; a < 3; ++a) shift2 += (double(b.center[a]) - c[a]) * (double(b.center[a]) - c[a]);
+  const double r = std::sqrt(r2) + std::sqrt(shift2);
+  b.radius = std::nextafter(float(r), INFINITY);
+  return r;
+}
+
+using UnitNormals = std::vector<std::array<double, 4>>;  // unit normal, triangle index
+
+// The unit normals of the triangles with an area (in triangle order) into nrm, and their sum
+// into axis.
+void unit_normals(const float* verts, const uint8_t* tris, uint32_t tcount, UnitNormals& nrm, double axis[3]) {
+  nrm.clear();
+  for (uint32_t t = 0; t < tcount; ++t) {
+    const float* p0 = verts + size_t(tris[t * 3]) * 3;
+    const float* p1 = verts + size_t(tris[t * 3 + 1]) * 3;
+    const float* p2 = verts + size_t(tris[t * 3 + 2]) * 3;
+    const double e1[3] = {double(p1[0]) - p0[0], double(p1[1]) - p0[1], double(p1[2]) - p0[2]};
+    const double e2[3] = {double(p2[0]) - p0[0], double(p2[1]) - p0[1], double(p2[2]) - p0[2]};
+    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(l > 0)) continue;  // zero area: faces nowhere
+    for (double& x : n) x /= l;
+    nrm.push_back({n[0], n[1], n[2], double(t)});
+    for (int a = 0; a < 3; ++a) axis[a] += n[a];
+  }
+}
+
+// The cosine of the widest angle between axis ax and a normal (1 with no normals).
+double widest(const UnitNormals& nrm, const double* ax) {
+  double m = 1;
+  for (const auto& n : nrm) m = std::min(m, n[0] * ax[0] + n[1] * ax[1] + n[2] * ax[2]);
+  return m;
+}
+
+// meshoptimizer's axis: the direction of the centre of the smallest sphere around the unit
+// normals (in float, as MinSphere takes them). False when that centre has no direction.
+bool normal_sphere_axis(const UnitNormals& nrm, double cand[3]) {
+  thread_local std::vector<float> unit;
+  thread_local MinSphere normal_sphere;
+  unit.resize(nrm.size() * 3);
+  for (size_t i = 0; i < nrm.size(); ++i)
+    for (int a = 0; a < 3; ++a) unit[i * 3 + a] = float(nrm[i][a]);
+  double nc[3];
+  normal_sphere.run(unit.data(), uint32_t(nrm.size()), nc);
+  const double nl = std::sqrt(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]);
+  if (!(nl > 0 && std::isfinite(nl))) return false;
+  for (int a = 0; a < 3; ++a) cand[a] = nc[a] / nl;
+  return true;
+}
+
+// Two candidate axes: the mean normal (`axis` holds the normals' sum on entry), and the centre of
+// the smallest sphere around the unit normals (meshoptimizer's choice; much tighter when most
+// triangles share one direction and a few do not). The one whose widest normal is closer wins
+// and is left in `axis`; `al` > 0 says it has a direction. Returns mindp, the cosine of the
+// widest normal's angle to it (measured exactly either way), -1 without an axis.
+double cone_axis(const UnitNormals& nrm, double axis[3], double& al) {
+  al = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+  double mindp = -1;
+  if (al > 0) {
+    for (int a = 0; a < 3; ++a) axis[a] /= al;
+    mindp = widest(nrm, axis);
+  }
+  double cand[3];
+  if (nrm.size() > 1 && normal_sphere_axis(nrm, cand)) {
+    if (const double m = widest(nrm, cand); m > mindp) {
+      mindp = m;
+      for (int a = 0; a < 3; ++a) axis[a] = cand[a];
+      al = 1;
+    }
+  }
+  return mindp;
+}
+
+// Marks b's cone unusable (cutoff 1), apex at the centre and the axis kept where there is one.
+void no_cone(MeshletBounds& b, const double axis[3], double al) {
+  for (int a = 0; a < 3; ++a) {
+    b.cone_apex[a] = b.center[a];
+    b.cone_axis[a] = al > 0 ? float(axis[a]) : 0.f;
+  }
+  b.cone_cutoff = 1.f;
+}
+
+// The apex's distance behind centre c along the axis: the point there lies behind every
+// triangle's plane, pushed a little further back (relative to the sphere radius r) to absorb
+// float rounding.
+double apex_distance(const float* verts, const uint8_t* tris, const UnitNormals& nrm, const double c[3],
+                     const double axis[3], double r) {
+  double maxt = 0;
+  for (const auto& n : nrm) {
+    const float* p0 = verts + size_t(tris[size_t(n[3]) * 3]) * 3;
+    const double dc = (c[0] - p0[0]) * n[0] + (c[1] - p0[1]) * n[1] + (c[2] - p0[2]) * n[2];
+    const double dn = axis[0] * n[0] + axis[1] * n[1] + axis[2] * n[2];
+    maxt = std::max(maxt, dc / dn);
+  }
+  maxt += 1e-5 * (r + 1e-30);
+  return maxt;
+}
+
 }  // namespace
 
 std::vector<MeshletChunk> build_meshlets(const float* positions, size_t vertex_count, std::span<const uint32_t> indices,
@@ -632,122 +878,27 @@ std::vector<MeshletChunk> build_meshlets(const float* positions, size_t vertex_c
 MeshletBounds compute_meshlet_bounds(const float* verts, uint32_t vcount, const uint8_t* tris, uint32_t tcount) {
   assert(vcount >= 1 && vcount <= 256);
   MeshletBounds b{};
-  auto radius2 = [&](const double* cc) {
-    double r2 = 0;
-    for (uint32_t i = 0; i < vcount; ++i) {
-      double d2 = 0;
-      for (int a = 0; a < 3; ++a) {
-        const double d = double(verts[i * 3 + a]) - cc[a];
-        d2 += d * d;
-      }
-      r2 = std::max(r2, d2);
-    }
-    return r2;
-  };
-  // Centre: the smallest enclosing sphere's, or the box centre should rounding have made that
-  // one worse; the radius is measured around the chosen centre either way.
-  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (uint32_t i = 0; i < vcount; ++i)
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], double(verts[i * 3 + a]));
-      hi[a] = std::max(hi[a], double(verts[i * 3 + a]));
-    }
-  double c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
-  double r2 = radius2(c);
-  {
-    thread_local MinSphere welzl;
-    double wc[3];
-    welzl.run(verts, vcount, wc);
-    if (std::isfinite(wc[0]) && std::isfinite(wc[1]) && std::isfinite(wc[2])) {
-      if (const double wr2 = radius2(wc); wr2 < r2) {
-        r2 = wr2;
-        for (int a = 0; a < 3; ++a) c[a] = wc[a];
-      }
-    }
-  }
-  for (int a = 0; a < 3; ++a) b.center[a] = float(c[a]);
-  // The centre itself was rounded to float: add that rounding to the radius.
-  double shift2 = 0;
-  for (int a = 0; a < 3; ++a) shift2 += (double(b.center[a]) - c[a]) * (double(b.center[a]) - c[a]);
-  const double r = std::sqrt(r2) + std::sqrt(shift2);
-  b.radius = std::nextafter(float(r), INFINITY);
+  double c[3];
+  const double r = bounding_sphere(verts, vcount, b, c);
 
   // Normal cone over unit triangle normals.
   double axis[3] = {0, 0, 0};
-  thread_local std::vector<std::array<double, 4>> nrm;  // unit normal, triangle index
-  nrm.clear();
-  for (uint32_t t = 0; t < tcount; ++t) {
-    const float* p0 = verts + size_t(tris[t * 3]) * 3;
-    const float* p1 = verts + size_t(tris[t * 3 + 1]) * 3;
-    const float* p2 = verts + size_t(tris[t * 3 + 2]) * 3;
-    const double e1[3] = {double(p1[0]) - p0[0], double(p1[1]) - p0[1], double(p1[2]) - p0[2]};
-    const double e2[3] = {double(p2[0]) - p0[0], double(p2[1]) - p0[1], double(p2[2]) - p0[2]};
-    double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-    const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (!(l > 0)) continue;  // zero area: faces nowhere
-    for (double& x : n) x /= l;
-    nrm.push_back({n[0], n[1], n[2], double(t)});
-    for (int a = 0; a < 3; ++a) axis[a] += n[a];
-  }
-  // Two candidate axes: the mean normal, and the centre of the smallest sphere around the unit
-  // normals (meshoptimizer's choice; much tighter when most triangles share one direction and a
-  // few do not). The one whose widest normal is closer wins; mindp is measured exactly either way.
-  auto widest = [&](const double* ax) {
-    double m = 1;
-    for (const auto& n : nrm) m = std::min(m, n[0] * ax[0] + n[1] * ax[1] + n[2] * ax[2]);
-    return m;
-  };
-  double al = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
-  double mindp = -1;
-  if (al > 0) {
-    for (double& x : axis) x /= al;
-    mindp = widest(axis);
-  }
-  if (nrm.size() > 1) {
-    thread_local std::vector<float> unit;
-    thread_local MinSphere normal_sphere;
-    unit.resize(nrm.size() * 3);
-    for (size_t i = 0; i < nrm.size(); ++i)
-      for (int a = 0; a < 3; ++a) unit[i * 3 + a] = float(nrm[i][a]);
-    double nc[3];
-    normal_sphere.run(unit.data(), uint32_t(nrm.size()), nc);
-    const double nl = std::sqrt(nc[0] * nc[0] + nc[1] * nc[1] + nc[2] * nc[2]);
-    if (nl > 0 && std::isfinite(nl)) {
-      const double cand[3] = {nc[0] / nl, nc[1] / nl, nc[2] / nl};
-      if (const double m = widest(cand); m > mindp) {
-        mindp = m;
-        for (int a = 0; a < 3; ++a) axis[a] = cand[a];
-        al = 1;
-      }
-    }
-  }
-  auto no_cone = [&] {
-    for (int a = 0; a < 3; ++a) {
-      b.cone_apex[a] = b.center[a];
-      b.cone_axis[a] = al > 0 ? float(axis[a]) : 0.f;
-    }
-    b.cone_cutoff = 1.f;
-  };
+  thread_local UnitNormals nrm;
+  unit_normals(verts, tris, tcount, nrm, axis);
+  double al = 0;
+  double mindp = cone_axis(nrm, axis, al);
   if (nrm.empty() || !(al > 0)) {
-    no_cone();
+    no_cone(b, axis, al);
     return b;
   }
   // Margin for the float rounding of axis and apex.
   mindp -= 1e-4;
   if (mindp <= 0.1) {
-    no_cone();
+    no_cone(b, axis, al);
     return b;
   }
   // Apex: the point on the axis behind the centre that lies behind every triangle's plane.
-  double maxt = 0;
-  for (const auto& n : nrm) {
-    const float* p0 = verts + size_t(tris[size_t(n[3]) * 3]) * 3;
-    const double dc = (c[0] - p0[0]) * n[0] + (c[1] - p0[1]) * n[1] + (c[2] - p0[2]) * n[2];
-    const double dn = axis[0] * n[0] + axis[1] * n[1] + axis[2] * n[2];
-    maxt = std::max(maxt, dc / dn);
-  }
-  // Push the apex a little further back (relative to the sphere) to absorb float rounding.
-  maxt += 1e-5 * (r + 1e-30);
+  const double maxt = apex_distance(verts, tris, nrm, c, axis, r);
   for (int a = 0; a < 3; ++a) {
     b.cone_axis[a] = float(axis[a]);
     b.cone_apex[a] = float(c[a] - axis[a] * maxt);

@@ -11,6 +11,7 @@
 
 #include "formats/archive/atomic_file.h"
 #include "formats/archive/checksum.h"
+#include "formats/archive/file_io.h"
 
 namespace sokudo {
 
@@ -83,21 +84,7 @@ void ArchiveWriter::abandon() {
 
 Status ArchiveWriter::write_fully(uint64_t offset, const void* data, size_t size) {
   if (fd_ < 0) return error(ErrorCode::kIo, destination_ + ": writer is closed");
-  const auto* p = static_cast<const unsigned char*>(data);
-  while (size > 0) {
-    const ssize_t n = ::pwrite(fd_, p, size, off_t(offset));
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return io_error("write failed at offset " + std::to_string(offset) + " (destination " +
-                          destination_ + ")",
-                      temp_path_, errno);
-    }
-    if (n == 0) return error(ErrorCode::kIo, temp_path_ + ": write returned 0 bytes");
-    p += n;
-    size -= size_t(n);
-    offset += uint64_t(n);
-  }
-  return Status::ok();
+  return pwrite_all(fd_, data, size, offset, temp_path_, " (destination " + destination_ + ")");
 }
 
 // Appends go through one buffer written in large sequential writes (kWriteBuffer), so a

@@ -1,6 +1,6 @@
-// The mesh object of a .sok archive: on-disk records and the MeshView reader. The layout is
-// specified in formats/archive/archive_format.md ("Mesh objects"); this header is its machine-readable
-// half and the two must agree.
+// The mesh object of a .sok archive: on-disk records and page encoding (MeshView, which reads them,
+// is formats/archive/mesh_view.h). The layout is specified in formats/archive/archive_format.md
+// ("Mesh objects"); this header is its machine-readable half and the two must agree.
 //
 // A mesh object is: MeshParams in ObjectRecord::params, then three sections:
 //   kMeshParts    MeshPartRecord[part_count]     one per input file / OBJ group / STL solid
@@ -126,47 +126,6 @@ PageLayout page_layout(sok::PositionFormat pf, sok::NormalFormat nf, uint32_t ve
 // Independent Unit Vectors", JCGT 2014), snorm16 per component.
 void encode_oct16(const float n[3], int16_t out[2]);
 void decode_oct16(const int16_t in[2], float n[3]);
-
-// A decoded page, with accessors that apply the page's decoding rules.
-struct DecodedPage {
-  const sok::MeshPageRecord* record = nullptr;
-  sok::PositionFormat position_format{};
-  sok::NormalFormat normal_format{};
-  std::vector<unsigned char> bytes;
-  void position(uint32_t vertex, float out[3]) const;
-  void normal(uint32_t vertex, float out[3]) const;
-  const uint8_t* indices() const { return bytes.data() + record->indices_offset; }
-};
-
-// A mesh object inside an Archive, every table validated on open: section strides and counts
-// against MeshParams, parts / pages / meshlets ranges contiguous and in order, every meshlet's
-// vertex and triangle range inside its page, counts within the limits, payload ranges inside the
-// file and 4 KiB aligned. Payload checksums and local indices are checked by decode_page (and
-// so by verify). The Archive must outlive it.
-class MeshView {
- public:
-  static Result<MeshView> open(const Archive& archive, size_t object);
-
-  const Archive& archive() const { return *archive_; }
-  size_t object_index() const { return object_; }
-  const sok::MeshParams& params() const { return params_; }
-  std::span<const sok::MeshPartRecord> parts() const { return parts_; }
-  std::span<const sok::MeshPageRecord> pages() const { return pages_; }
-  std::span<const sok::MeshletRecord> meshlets() const { return meshlets_; }
-  std::string part_name(uint32_t part) const;
-
-  // Decodes page `page` (checksum, codec, exact size) and checks every local index of its
-  // meshlets against the meshlet's vertex count.
-  Status decode_page(uint32_t page, DecodedPage& out, bool verify_checksum = true) const;
-
- private:
-  const Archive* archive_ = nullptr;
-  size_t object_ = 0;
-  sok::MeshParams params_{};
-  std::span<const sok::MeshPartRecord> parts_;
-  std::span<const sok::MeshPageRecord> pages_;
-  std::span<const sok::MeshletRecord> meshlets_;
-};
 
 // Re-appends the payloads a mesh section points at into `to` and rewrites `table` (the section's
 // bytes) to the new offsets; sections that point at no payload are left as they are.

@@ -17,133 +17,189 @@ namespace {
 
 constexpr uint32_t kNoNormal = 0xffffffffu;
 
+// One read_obj call's state, passed by reference through the steps below. v and vn hold the
+// file's own arrays; the polygon buffers are reused from face to face so faces do not allocate.
+struct ObjReader {
+  GzStream& in;
+  const std::string& path;
+  const std::string& stem;
+  MeshInput& mesh;
+  size_t first_part = 0;
+  uint32_t base_vertex = 0;
+  std::vector<float> v, vn;                 // as defined in the file
+  std::unordered_map<uint64_t, uint32_t> corner_vertex;  // (v, vn) -> output vertex, when normals exist
+  bool with_normals = false;                // vn lines came before the first face: use them
+  bool seen_face = false;
+  std::string group;
+  std::vector<uint32_t> poly;
+  std::vector<float> poly_pos;              // positions of the polygon's corners (for triangulation)
+  std::vector<uint32_t> local, tri;
+  uint64_t line_no = 0, faces = 0;  // faces of this file (mesh may hold earlier inputs' already)
+
+  Status fail(const std::string& why) const {
+    return error(ErrorCode::kFormat, path + ":" + std::to_string(line_no) + ": " + why);
+  }
+};
+
+// Resolves one 1-based (or negative: counted back from the latest) index t among the count
+// defined so far into a 0-based out; `what` ("vertex" / "normal") names it in errors.
+Status resolve(const ObjReader& r, std::string_view t, size_t count, const char* what, uint32_t& out) {
+  long long k = 0;
+  if (!text::parse_number(t, k)) return r.fail(std::string("bad ") + what + " index '" + std::string(t) + "'");
+  long long idx = k > 0 ? k - 1 : (long long)count + k;
+  if (k == 0 || idx < 0 || idx >= (long long)count) {
+    const char* noun = std::string(what) == "vertex" ? (count == 1 ? "vertex" : "vertices")
+                                                     : (count == 1 ? "normal" : "normals");
+    return r.fail(std::string(what) + " index " + std::string(t) + " out of range (" + std::to_string(count) + " " +
+                  noun + " defined so far)");
+  }
+  out = uint32_t(idx);
+  return Status::ok();
+}
+
+// Parses the x y z of a "v" or "vn" line (s: what follows the keyword; a w or colour values after
+// them are ignored) and appends them to v or vn. Coordinates must be finite.
+Status read_coords(ObjReader& r, std::string_view kw, std::string_view s) {
+  float xyz[3];
+  for (int a = 0; a < 3; ++a) {
+    const std::string_view t = text::token(s);
+    if (!text::parse_number(t, xyz[a])) {
+      return r.fail(std::string(kw == "v" ? "vertex " : "normal ") +
+                    std::to_string((kw == "v" ? r.v.size() : r.vn.size()) / 3 + 1) + ": bad coordinate '" +
+                    std::string(t) + "'");
+    }
+    if (!std::isfinite(xyz[a])) {
+      return r.fail(std::string(kw == "v" ? "vertex " : "normal ") +
+                    std::to_string((kw == "v" ? r.v.size() : r.vn.size()) / 3 + 1) +
+                    " has a non-finite coordinate (" + std::string(t) + ")");
+    }
+  }
+  auto& dst = kw == "v" ? r.v : r.vn;
+  dst.insert(dst.end(), xyz, xyz + 3);
+  return Status::ok();
+}
+
+// The output vertex of a corner (vi, ni: 0-based file indices). Without normals the file's
+// vertices are appended as they are, at the end; with them every distinct (v, vn) pair becomes
+// its own output vertex, appended the first time a face uses it.
+uint32_t output_vertex(ObjReader& r, uint32_t vi, uint32_t ni) {
+  if (!r.with_normals) return r.base_vertex + vi;
+  MeshInput& mesh = r.mesh;
+  const uint64_t key = (uint64_t(vi) << 32) | ni;
+  auto [it, inserted] = r.corner_vertex.try_emplace(key, uint32_t(mesh.positions.size() / 3));
+  if (inserted) {
+    mesh.positions.insert(mesh.positions.end(), &r.v[size_t(vi) * 3], &r.v[size_t(vi) * 3] + 3);
+    if (ni != kNoNormal) mesh.normals.insert(mesh.normals.end(), &r.vn[size_t(ni) * 3], &r.vn[size_t(ni) * 3] + 3);
+    else mesh.normals.insert(mesh.normals.end(), 3, std::nanf(""));
+  }
+  return it->second;
+}
+
+// Parses the corners of an "f" line (s: what follows the keyword; v, v/vt, v//vn or v/vt/vn each,
+// texture indices ignored) into r.poly as output vertices.
+Status read_corners(ObjReader& r, std::string_view s) {
+  r.poly.clear();
+  const size_t nv = r.v.size() / 3, nn = r.vn.size() / 3;
+  for (std::string_view t = text::token(s); !t.empty(); t = text::token(s)) {
+    const size_t s1 = t.find('/');
+    uint32_t vi = 0, ni = kNoNormal;
+    SOKUDO_TRY(resolve(r, t.substr(0, s1), nv, "vertex", vi));
+    if (s1 != std::string_view::npos) {
+      const std::string_view rest = t.substr(s1 + 1);
+      const size_t s2 = rest.find('/');
+      if (s2 != std::string_view::npos && s2 + 1 < rest.size()) {
+        SOKUDO_TRY(resolve(r, rest.substr(s2 + 1), nn, "normal", ni));
+      }
+    }
+    r.poly.push_back(output_vertex(r, vi, ni));
+  }
+  return Status::ok();
+}
+
+// Appends the triangles of the face in r.poly to the current group's part: a new part when the
+// group changed, unless this file's last part holds no triangles yet (then it takes the name).
+void add_polygon(ObjReader& r) {
+  MeshInput& mesh = r.mesh;
+  const std::vector<uint32_t>& poly = r.poly;
+  if (mesh.parts.size() == r.first_part || mesh.parts.back().name != r.group) {
+    if (mesh.parts.size() > r.first_part && mesh.parts.back().triangle_count == 0) mesh.parts.back().name = r.group;
+    else mesh.parts.push_back({r.group, mesh.triangles.size() / 3, 0});
+  }
+  const size_t before = mesh.triangles.size();
+  if (poly.size() == 3) {
+    mesh.triangles.insert(mesh.triangles.end(), poly.begin(), poly.end());
+  } else {
+    // Triangulate on local copies of the corner positions: the output arrays may not hold the
+    // file's vertices yet (no normals: vertices are appended at the end).
+    r.poly_pos.resize(poly.size() * 3);
+    r.local.resize(poly.size());
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const float* src =
+          r.with_normals ? &mesh.positions[size_t(poly[i]) * 3] : &r.v[size_t(poly[i] - r.base_vertex) * 3];
+      std::copy(src, src + 3, &r.poly_pos[i * 3]);
+      r.local[i] = uint32_t(i);
+    }
+    r.tri.clear();
+    triangulate_polygon(r.local, r.poly_pos.data(), r.tri);
+    for (uint32_t k : r.tri) mesh.triangles.push_back(poly[k]);
+  }
+  mesh.parts.back().triangle_count += (mesh.triangles.size() - before) / 3;
+}
+
+// Reads an "f" line (s: what follows the keyword). The first face fixes whether the file's
+// normals are used: only vn lines before it count.
+Status read_face(ObjReader& r, std::string_view s) {
+  if (!r.seen_face) {
+    r.seen_face = true;
+    r.with_normals = !r.vn.empty();
+    if (r.with_normals) r.mesh.normals.resize(r.mesh.positions.size(), std::nanf(""));
+  }
+  SOKUDO_TRY(read_corners(r, s));
+  if (r.poly.size() < 3) return r.fail("face with " + std::to_string(r.poly.size()) + " vertices (needs at least 3)");
+  ++r.faces;
+  add_polygon(r);
+  return Status::ok();
+}
+
 }  // namespace
 
 Status read_obj(const std::string& path, const std::string& stem, MeshInput& mesh) {
   auto st = GzStream::open(path);
   if (!st) return st.status();
-  GzStream& in = **st;
-  const size_t first_part = mesh.parts.size();
-  const uint32_t base_vertex = uint32_t(mesh.positions.size() / 3);
-  std::vector<float> v, vn;                 // as defined in the file
-  std::unordered_map<uint64_t, uint32_t> corner_vertex;  // (v, vn) -> output vertex, when normals exist
-  bool with_normals = false;                // vn lines came before the first face: use them
-  bool seen_face = false;
-  std::string group = stem;
-  std::vector<uint32_t> poly;
-  std::vector<float> poly_pos;              // positions of the polygon's corners (for triangulation)
-  std::vector<uint32_t> local, tri;
-  uint64_t line_no = 0, faces = 0;  // faces of this file (mesh may hold earlier inputs' already)
+  ObjReader r{**st, path, stem, mesh};
+  r.first_part = mesh.parts.size();
+  r.base_vertex = uint32_t(mesh.positions.size() / 3);
+  r.group = stem;
   std::string_view line;
-  auto fail = [&](const std::string& why) { return error(ErrorCode::kFormat, path + ":" + std::to_string(line_no) + ": " + why); };
-  auto resolve = [&](std::string_view t, size_t count, const char* what, uint32_t& out) -> Status {
-    long long k = 0;
-    if (!text::parse_number(t, k)) return fail(std::string("bad ") + what + " index '" + std::string(t) + "'");
-    long long idx = k > 0 ? k - 1 : (long long)count + k;
-    if (k == 0 || idx < 0 || idx >= (long long)count) {
-      return fail(std::string(what) + " index " + std::string(t) + " out of range (" + std::to_string(count) + " " + (std::string(what) == "vertex" ? (count == 1 ? "vertex" : "vertices") : (count == 1 ? "normal" : "normals")) +
-                  " defined so far)");
-    }
-    out = uint32_t(idx);
-    return Status::ok();
-  };
-  while (in.next_line(line)) {
-    ++line_no;
+  while (r.in.next_line(line)) {
+    ++r.line_no;
     std::string_view s = line;
     const std::string_view kw = text::token(s);
     if (kw.empty() || kw[0] == '#') continue;
     if (kw == "v" || kw == "vn") {
-      float xyz[3];
-      for (int a = 0; a < 3; ++a) {
-        const std::string_view t = text::token(s);
-        if (!text::parse_number(t, xyz[a])) {
-          return fail(std::string(kw == "v" ? "vertex " : "normal ") + std::to_string((kw == "v" ? v.size() : vn.size()) / 3 + 1) +
-                      ": bad coordinate '" + std::string(t) + "'");
-        }
-        if (!std::isfinite(xyz[a])) {
-          return fail(std::string(kw == "v" ? "vertex " : "normal ") + std::to_string((kw == "v" ? v.size() : vn.size()) / 3 + 1) +
-                      " has a non-finite coordinate (" + std::string(t) + ")");
-        }
-      }
-      auto& dst = kw == "v" ? v : vn;
-      dst.insert(dst.end(), xyz, xyz + 3);
+      SOKUDO_TRY(read_coords(r, kw, s));
       continue;
     }
     if (kw == "o" || kw == "g") {
       text::skip_space(s);
       while (!s.empty() && text::is_space(s.back())) s.remove_suffix(1);
-      group = s.empty() ? stem : std::string(s);
+      r.group = s.empty() ? stem : std::string(s);
       continue;
     }
     if (kw != "f") continue;
-    if (!seen_face) {
-      seen_face = true;
-      with_normals = !vn.empty();
-      if (with_normals) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
-    }
-    poly.clear();
-    const size_t nv = v.size() / 3, nn = vn.size() / 3;
-    for (std::string_view t = text::token(s); !t.empty(); t = text::token(s)) {
-      const size_t s1 = t.find('/');
-      uint32_t vi = 0, ni = kNoNormal;
-      SOKUDO_TRY(resolve(t.substr(0, s1), nv, "vertex", vi));
-      if (s1 != std::string_view::npos) {
-        const std::string_view rest = t.substr(s1 + 1);
-        const size_t s2 = rest.find('/');
-        if (s2 != std::string_view::npos && s2 + 1 < rest.size()) {
-          SOKUDO_TRY(resolve(rest.substr(s2 + 1), nn, "normal", ni));
-        }
-      }
-      uint32_t out;
-      if (!with_normals) {
-        out = base_vertex + vi;
-      } else {
-        const uint64_t key = (uint64_t(vi) << 32) | ni;
-        auto [it, inserted] = corner_vertex.try_emplace(key, uint32_t(mesh.positions.size() / 3));
-        if (inserted) {
-          mesh.positions.insert(mesh.positions.end(), &v[size_t(vi) * 3], &v[size_t(vi) * 3] + 3);
-          if (ni != kNoNormal) mesh.normals.insert(mesh.normals.end(), &vn[size_t(ni) * 3], &vn[size_t(ni) * 3] + 3);
-          else mesh.normals.insert(mesh.normals.end(), 3, std::nanf(""));
-        }
-        out = it->second;
-      }
-      poly.push_back(out);
-    }
-    if (poly.size() < 3) return fail("face with " + std::to_string(poly.size()) + " vertices (needs at least 3)");
-    ++faces;
-    if (mesh.parts.size() == first_part || mesh.parts.back().name != group) {
-      if (mesh.parts.size() > first_part && mesh.parts.back().triangle_count == 0) mesh.parts.back().name = group;
-      else mesh.parts.push_back({group, mesh.triangles.size() / 3, 0});
-    }
-    const size_t before = mesh.triangles.size();
-    if (poly.size() == 3) {
-      mesh.triangles.insert(mesh.triangles.end(), poly.begin(), poly.end());
-    } else {
-      // Triangulate on local copies of the corner positions: the output arrays may not hold the
-      // file's vertices yet (no normals: vertices are appended at the end).
-      poly_pos.resize(poly.size() * 3);
-      local.resize(poly.size());
-      for (size_t i = 0; i < poly.size(); ++i) {
-        const float* src = with_normals ? &mesh.positions[size_t(poly[i]) * 3] : &v[size_t(poly[i] - base_vertex) * 3];
-        std::copy(src, src + 3, &poly_pos[i * 3]);
-        local[i] = uint32_t(i);
-      }
-      tri.clear();
-      triangulate_polygon(local, poly_pos.data(), tri);
-      for (uint32_t k : tri) mesh.triangles.push_back(poly[k]);
-    }
-    mesh.parts.back().triangle_count += (mesh.triangles.size() - before) / 3;
+    SOKUDO_TRY(read_face(r, s));
   }
-  if (!in.status().is_ok()) return in.status();
-  if (!with_normals) mesh.positions.insert(mesh.positions.end(), v.begin(), v.end());
+  if (!r.in.status().is_ok()) return r.in.status();
+  if (!r.with_normals) mesh.positions.insert(mesh.positions.end(), r.v.begin(), r.v.end());
   // Files without normals next to files with them: NaN marks the ones the converter computes.
   if (!mesh.normals.empty()) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
-  if (mesh.parts.size() == first_part) mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
-  mesh.polygons += faces;
-  mesh.bytes_read += in.position();
+  if (mesh.parts.size() == r.first_part) mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
+  mesh.polygons += r.faces;
+  mesh.bytes_read += r.in.position();
   mesh.format = mesh.format.empty() ? "obj" : mesh.format;
-  mesh.description = "OBJ, " + std::to_string(v.size() / 3) + " vertices" + (with_normals ? ", " + std::to_string(vn.size() / 3) + " normals" : "") +
-                     ", " + std::to_string(faces) + " faces";
+  mesh.description = "OBJ, " + std::to_string(r.v.size() / 3) + " vertices" +
+                     (r.with_normals ? ", " + std::to_string(r.vn.size() / 3) + " normals" : "") + ", " +
+                     std::to_string(r.faces) + " faces";
   return Status::ok();
 }
 

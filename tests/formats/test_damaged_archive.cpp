@@ -16,6 +16,8 @@
 #include "formats/archive/brick_codec.h"
 #include "formats/archive/checksum.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
+#include "formats/archive/volume_view.h"
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 

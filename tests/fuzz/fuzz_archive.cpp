@@ -17,6 +17,8 @@
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/checksum.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
+#include "formats/archive/volume_view.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace sokudo;

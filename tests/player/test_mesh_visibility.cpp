@@ -6,6 +6,7 @@
 
 #include <random>
 
+#include "formats/archive/mesh_view.h"
 #include "player/camera.h"
 #include "player/mesh_visibility.h"
 
@@ -135,7 +136,9 @@ TEST(MeshView, PageSelectionKeepsEveryPageInView) {
     const glm::dvec3 c(pages[i].sphere[0], pages[i].sphere[1], pages[i].sphere[2]);
     const bool visible = sphere_in_frustum(v, c, pages[i].sphere[3]);
     in_view += visible;
-    if (visible) EXPECT_TRUE(chosen[i]) << i;
+    if (visible) {
+      EXPECT_TRUE(chosen[i]) << i;
+    }
   }
   EXPECT_GT(in_view, 0u);
   EXPECT_LT(sel.size(), pages.size()) << "a close-up leaves pages out";

@@ -17,6 +17,7 @@
 #include "formats/archive/archive_writer.h"
 #include "formats/archive/brick_codec.h"
 #include "formats/archive/checksum.h"
+#include "formats/archive/volume_view.h"
 #include "formats/io/volume_reader.h"
 #include "tests/support/test_support.h"
 #include "tools/volume_converter.h"

@@ -14,6 +14,7 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 #include "formats/io/mesh_reader.h"
 #include "tools/meshlet_builder.h"
 #include "tests/support/test_support.h"

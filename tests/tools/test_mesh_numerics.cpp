@@ -13,6 +13,7 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/mesh_format.h"
+#include "formats/archive/mesh_view.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;

@@ -9,6 +9,7 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/dtype.h"
+#include "formats/archive/volume_view.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;
@@ -60,9 +61,9 @@ INSTANTIATE_TEST_SUITE_P(
                                          DType::kU64, DType::kI64, DType::kF32, DType::kF64),
                        ::testing::Values(std::array<uint64_t, 3>{257, 129, 33}, std::array<uint64_t, 3>{1, 1, 1},
                                          std::array<uint64_t, 3>{65, 33, 33})),
-    [](const auto& info) {
-      const auto& d = std::get<1>(info.param);
-      return std::string(dtype_name(std::get<0>(info.param))) + "_" + std::to_string(d[0]) + "x" +
+    [](const auto& param_info) {
+      const auto& d = std::get<1>(param_info.param);
+      return std::string(dtype_name(std::get<0>(param_info.param))) + "_" + std::to_string(d[0]) + "x" +
              std::to_string(d[1]) + "x" + std::to_string(d[2]);
     });
 

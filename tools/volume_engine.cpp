@@ -1,0 +1,410 @@
+#include "tools/volume_engine.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include <unistd.h>
+
+#include "formats/archive/archive_reader.h"
+#include "formats/archive/brick_codec.h"
+#include "formats/archive/checksum.h"
+#include "formats/archive/volume_view.h"
+#include "tools/lod_pyramid.h"
+#include "tools/slab_stream.h"
+#include "tools/value_histogram.h"
+
+namespace sokudo {
+
+VolumeEngine::VolumeEngine(VolumeReader& reader, const VolumeConvertOptions& options) : r_(reader), o_(options) {}
+
+Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
+  start_ = std::chrono::steady_clock::now();
+  const VolumeInfo& info = r_.info();
+  for (int a = 0; a < 3; ++a) {
+    dims0_[a] = info.dims[a];
+    if (dims0_[a] == 0) return error(ErrorCode::kFormat, info.description + ": a dimension is zero");
+  }
+  const uint64_t bx = (dims0_[0] + sok::kBrickX - 1) / sok::kBrickX, by = (dims0_[1] + sok::kBrickY - 1) / sok::kBrickY;
+  if (bx > UINT32_MAX || by > UINT32_MAX || (dims0_[2] + sok::kBrickZ - 1) / sok::kBrickZ > UINT32_MAX) {
+    return error(ErrorCode::kOutOfRange, "volume too large: brick grid exceeds 2^32 per axis");
+  }
+  levels_ = level_count(dims0_);
+  if (o_.max_levels) levels_ = std::min(levels_, o_.max_levels);
+  schedule_ = std::make_unique<LodSchedule>(dims0_, levels_, parts);
+
+  // Slab depth: the reader's preference rounded up to whole layers, at most 8 layers.
+  uint64_t depth = std::max<uint64_t>(r_.preferred_slab_depth(), sok::kBrickZ);
+  depth = std::min<uint64_t>((depth + sok::kBrickZ - 1) / sok::kBrickZ * sok::kBrickZ, 8 * sok::kBrickZ);
+  r_.set_slab_depth(depth);
+  depth_ = depth;
+
+  // Value mapping, with the automatic choices from a pre-pass where asked for.
+  const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
+  ValueMapping probe = ValueMapping::make(info.dtype, info.value_scale, info.value_offset, StoreMode::kNative, 0, 1);
+  std::array<double, 2> window{0, 1};
+  std::optional<ValueHistogram> hist;
+  if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
+    SOKUDO_TRY(buffers_fit(depth, 0));  // the pre-pass reads slabs too
+    auto h = histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth);
+    if (!h) return h.status();
+    hist = std::move(*h);
+  }
+  if (quantized) {
+    if (o_.window) {
+      window = *o_.window;
+    } else {
+      window = {hist->percentile(0.001), hist->percentile(0.999)};
+      sum_.window = window;
+      if (o_.note) {
+        char b[160];
+        std::snprintf(b, sizeof b, "window auto: [%.6g, %.6g] (0.1%% and 99.9%% percentiles)", window[0], window[1]);
+        o_.note(b);
+      }
+    }
+    if (!(window[1] > window[0])) {
+      return error(ErrorCode::kInvalidArgument, "--window: HI must be greater than LO");
+    }
+    sum_.window = window;
+  }
+  map_ = ValueMapping::make(info.dtype, info.value_scale, info.value_offset, o_.store, window[0], window[1]);
+  mapper_ = std::make_unique<ValueMapper>(map_);
+  switch (o_.empty) {
+    case VolumeConvertOptions::Empty::kNone:
+      if (info.background) band_ = {true, *info.background, *info.background};
+      break;
+    case VolumeConvertOptions::Empty::kBelow: band_ = {true, -INFINITY, o_.empty_hi}; break;
+    case VolumeConvertOptions::Empty::kBand: band_ = {true, o_.empty_lo, o_.empty_hi}; break;
+    case VolumeConvertOptions::Empty::kAuto: {
+      const double th = hist->otsu_threshold();
+      band_ = {true, -INFINITY, th};
+      sum_.auto_threshold = th;
+      if (o_.note) {
+        char b[160];
+        std::snprintf(b, sizeof b, "empty auto: bricks with every voxel <= %.6g are empty (Otsu threshold)", th);
+        o_.note(b);
+      }
+      break;
+    }
+  }
+  slots_.resize(kBatchBricks);
+  pending_.assign(levels_, {});
+  spare_.assign(levels_, {});
+  stats_.assign(info.timesteps, {});
+  return Status::ok();
+}
+
+std::vector<std::vector<sok::BrickEntry>> VolumeEngine::empty_directories() const {
+  std::vector<std::vector<sok::BrickEntry>> dirs(size_t(r_.info().timesteps) * levels_);
+  for (uint32_t t = 0; t < r_.info().timesteps; ++t)
+    for (uint32_t l = 0; l < levels_; ++l)
+      dirs[size_t(t) * levels_ + l].resize(size_t(schedule_->bricks_per_layer(l) * schedule_->layers(l)));
+  return dirs;
+}
+
+Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink) {
+  const uint64_t* dims = schedule_->level_dims(id.level);
+  const uint64_t gx = (dims[0] + sok::kBrickX - 1) / sok::kBrickX;
+  const LayerView layer{data, map_.stored_dtype, dims[0], dims[1], schedule_->layer_depth(id.level, id.layer)};
+  const uint64_t count = schedule_->bricks_per_layer(id.level);
+  const size_t es = dtype_size(map_.stored_dtype);
+  const bool level0 = id.level == 0;
+  for (uint64_t first = 0; first < count; first += kBatchBricks) {
+    const size_t n = size_t(std::min<uint64_t>(kBatchBricks, count - first));
+    tbb::parallel_for(size_t(0), n, [&](size_t i) {
+      thread_local std::unique_ptr<BrickEncoder> enc;
+      thread_local std::pair<int, int> enc_key{-1, -1};
+      if (!enc || enc_key != std::pair<int, int>(int(o_.codec), o_.zstd_level)) {
+        enc = std::make_unique<BrickEncoder>(o_.codec, o_.zstd_level);
+        enc_key = {int(o_.codec), o_.zstd_level};
+      }
+      BrickSlot& s = slots_[i];
+      s.raw.resize(sok::kBrickVoxels * es);
+      const uint64_t b = first + i;
+      sok::BrickEntry e{};
+      {
+        StageClock clock(times_, Stage::kCut);
+        cut_brick(layer, b % gx, b / gx, s.raw.data(), e.extent);
+      }
+      BrickStats st;
+      {
+        StageClock clock(times_, Stage::kClassify);
+        st = classify_brick(s.raw.data(), map_.stored_dtype, e.extent, map_.scale, map_.offset, band_);
+      }
+      e.state = uint8_t(st.state);
+      e.min = st.min;
+      e.max = st.max;
+      e.mean = st.mean;
+      e.occupied = st.occupied;
+      e.constant_bits = st.constant_bits;
+      s.fill_sum = st.state == sok::BrickState::kEmpty && level0 ? st.sum_for_fill : 0;
+      s.fill_count = st.state == sok::BrickState::kEmpty && level0 ? st.count_for_fill : 0;
+      if (st.state == sok::BrickState::kStored) {
+        {
+          StageClock clock(times_, Stage::kCompress);
+          e.codec = uint8_t(enc->encode(s.raw.data(), s.raw.size(), s.payload));
+        }
+        e.stored_size = uint32_t(s.payload.size());
+        StageClock clock(times_, Stage::kChecksum);
+        e.checksum = checksum64(s.payload.data(), s.payload.size());
+      }
+      s.entry = e;
+    });
+    StageClock clock(times_, Stage::kWrite);
+    for (size_t i = 0; i < n; ++i) SOKUDO_TRY(sink.take(t, id, first + i, slots_[i]));
+  }
+  return Status::ok();
+}
+
+Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
+                              HalfExchange* exchange) {
+  SOKUDO_TRY(encode_layer(t, id, data, sink));
+  if (id.level + 1 >= levels_) return Status::ok();
+  return add_half(t, {id.level + 1, id.layer / 2}, uint32_t(id.layer % 2), data, id, part, sink, exchange);
+}
+
+// The next level's (depth + 1) / 2 slices of a child layer, one output slice per task: each reads
+// only its own pair of input slices, so the result does not depend on the thread count.
+void VolumeEngine::reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out) {
+  const size_t es = dtype_size(map_.stored_dtype);
+  const size_t in_slice = size_t(nx * ny) * es, out_slice = size_t(((nx + 1) / 2) * ((ny + 1) / 2)) * es;
+  tbb::parallel_for(uint32_t(0), (depth + 1) / 2, [&](uint32_t k) {
+    StageClock clock(times_, Stage::kLod);
+    reduce_slices(map_.stored_dtype, o_.lod_filter, static_cast<const unsigned char*>(child) + 2 * size_t(k) * in_slice, nx,
+                  ny, std::min(2u, depth - 2 * k), static_cast<unsigned char*>(out) + size_t(k) * out_slice);
+  });
+}
+
+Status VolumeEngine::add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
+                              uint32_t part, LayerSink& sink, HalfExchange* exchange) {
+  const LodSchedule& S = *schedule_;
+  const uint64_t* cd = S.level_dims(child.level);
+  const uint32_t cdepth = S.layer_depth(child.level, child.layer);
+  const uint64_t* pd = S.level_dims(parent.level);
+  const size_t slice = size_t(pd[0] * pd[1] * dtype_size(map_.stored_dtype));
+  const uint32_t owner = S.owner(parent.level, parent.layer);
+  if (owner != part) {
+    assert(exchange && owner > part);
+    half_.resize(slice * ((cdepth + 1) / 2));
+    reduce_layer(child_data, cd[0], cd[1], cdepth, half_.data());
+    exchange->send(owner, t, child, half_.data(), half_.size());
+    return Status::ok();
+  }
+  Pending& P = pending_[parent.level][parent.layer];
+  if (P.data.empty()) P.data = take_spare(parent.level, slice * sok::kBrickZ);
+  reduce_layer(child_data, cd[0], cd[1], cdepth, P.data.data() + size_t(half) * (sok::kBrickZ / 2) * slice);
+  P.children |= 1u << half;
+  if (P.children != (S.child_count(parent.level, parent.layer) == 2 ? 3u : 1u)) return Status::ok();
+  PageBuffer data = std::move(P.data);
+  pending_[parent.level].erase(parent.layer);
+  const Status s = complete(t, parent, data.data(), part, sink, exchange);
+  spare_[parent.level].push_back(std::move(data));
+  return s;
+}
+
+// A layer buffer of `bytes` for `level`, reused when one is spare: fresh pages fault in slowly
+// (BUILD-NOTES: 0.2-0.4 GB/s), and every coarse layer is filled completely before it is read.
+PageBuffer VolumeEngine::take_spare(uint32_t level, size_t bytes) {
+  PageBuffer b;
+  if (!spare_[level].empty()) {
+    b = std::move(spare_[level].back());
+    spare_[level].pop_back();
+  }
+  b.resize(bytes);
+  return b;
+}
+
+// The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
+// before allocating, a volume whose slices make those larger than the machine's memory
+// (65536 x 65536 u8 needs 384 GiB), instead of dying of bad_alloc or the OOM killer.
+Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
+  const VolumeInfo& info = r_.info();
+  const unsigned __int128 need =
+      (unsigned __int128)dims0_[0] * dims0_[1] * (2 * depth * dtype_size(info.dtype) + sok::kBrickZ * stored_es);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
+    char b[256];
+    std::snprintf(b, sizeof b,
+                  ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
+                  "32-slice layer), more than this machine's %.1f GiB of memory",
+                  (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
+                  (unsigned long long)depth, double(pages) * double(page) / 1073741824.0);
+    return error(ErrorCode::kUnsupported, info.description + b);
+  }
+  return Status::ok();
+}
+
+Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
+  const LodSchedule& S = *schedule_;
+  const VolumeInfo& info = r_.info();
+  const uint64_t L0 = S.first_layer(part), L1 = S.first_layer(part + 1);
+  const size_t file_es = dtype_size(info.dtype), stored_es = dtype_size(map_.stored_dtype);
+  const uint64_t slice = dims0_[0] * dims0_[1];
+  const uint64_t z_end = std::min(L1 * sok::kBrickZ, dims0_[2]);
+  const uint64_t part_voxels = (z_end - std::min(z_end, L0 * sok::kBrickZ)) * slice * info.timesteps;
+  SOKUDO_TRY(buffers_fit(depth_, stored_es));
+  if (L0 < L1) {
+    PageBuffer layer(size_t(slice * sok::kBrickZ * stored_es));
+    SlabStream stream(r_, t, depth_, L0 * sok::kBrickZ, z_end, times_);
+    for (;;) {
+      uint64_t z0 = 0, nz = 0;
+      const void* slab = nullptr;
+      SOKUDO_TRY(stream.next(z0, nz, slab));
+      if (nz == 0) break;
+      for (uint64_t lz = 0; lz < nz; lz += sok::kBrickZ) {
+        const uint32_t d = uint32_t(std::min<uint64_t>(sok::kBrickZ, nz - lz));
+        const auto* src = static_cast<const unsigned char*>(slab) + lz * slice * file_es;
+        // Map values in parallel over rows; the mapper's statistics merge order-independently.
+        const uint64_t rows = uint64_t(d) * dims0_[1];
+        const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
+        tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
+          const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
+          if (r0 >= r1) return;
+          StageClock clock(times_, Stage::kMap);
+          mapper_->map(src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
+                       size_t((r1 - r0) * dims0_[0]));
+        });
+        stats_[t].merge(mapper_->take());
+        SOKUDO_TRY(complete(t, {0, (z0 + lz) / sok::kBrickZ}, layer.data(), part, sink, exchange));
+        done_voxels_ += uint64_t(d) * slice;
+        if (o_.progress) o_.progress(done_voxels_, part_voxels);
+      }
+      uint64_t held = 0;
+      for (const auto& lv : pending_)
+        for (const auto& [j, p] : lv) held += p.data.capacity();
+      for (const auto& lv : spare_)
+        for (const auto& b : lv) held += b.capacity();
+      peak_ = std::max(peak_, stream.bytes_held() + layer.capacity() + held + half_.capacity() +
+                                  kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
+    }
+  }
+  // Coarse layers whose first child belongs to a lower part, finest level first: their halves
+  // come from below, so completing them never waits on a higher part.
+  for (uint32_t k = 1; k < levels_; ++k) {
+    while (!pending_[k].empty()) {
+      auto it = pending_[k].begin();
+      const LayerId parent{k, it->first};
+      const uint32_t need = S.child_count(k, parent.layer) == 2 ? 3u : 1u;
+      for (uint32_t h = 0; h < 2; ++h) {
+        if (!(need & (1u << h)) || (it->second.children & (1u << h))) continue;
+        const LayerId child{k - 1, 2 * parent.layer + h};
+        const uint32_t from = S.owner(child.level, child.layer);
+        assert(exchange && from < part);
+        const uint64_t* pd = S.level_dims(k);
+        const size_t ps = size_t(pd[0] * pd[1] * stored_es);
+        const uint32_t half = (S.layer_depth(child.level, child.layer) + 1) / 2;
+        SOKUDO_TRY(exchange->receive(from, t, child, it->second.data.data() + size_t(h) * (sok::kBrickZ / 2) * ps,
+                                     ps * half));
+        it->second.children |= 1u << h;
+      }
+      PageBuffer data = std::move(it->second.data);
+      pending_[k].erase(it);
+      SOKUDO_TRY(complete(t, parent, data.data(), part, sink, exchange));
+      spare_[k].push_back(std::move(data));
+    }
+  }
+  return Status::ok();
+}
+
+Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vector<sok::BrickEntry>>& dirs,
+                                  const MappingStats& mstats, double fill_sum, uint64_t fill_count) {
+  const VolumeInfo& info = r_.info();
+  const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
+  sok::VolumeParams p{};
+  for (int a = 0; a < 3; ++a) {
+    p.dims[a] = dims0_[a];
+    p.spacing[a] = info.spacing[a];
+    p.origin[a] = info.origin[a];
+  }
+  p.timesteps = info.timesteps;
+  p.levels = levels_;
+  p.brick[0] = sok::kBrickX;
+  p.brick[1] = sok::kBrickY;
+  p.brick[2] = sok::kBrickZ;
+  p.source_dtype = uint8_t(map_.source_dtype);
+  p.stored_dtype = uint8_t(map_.stored_dtype);
+  p.lod_filter = uint8_t(o_.lod_filter);
+  p.empty_rule = uint8_t(band_.enabled ? sok::EmptyRule::kBand : sok::EmptyRule::kNone);
+  p.time_step = info.time_step;
+  p.scale = map_.scale;
+  p.offset = map_.offset;
+  p.value_min = mstats.any_finite ? mstats.value_min : 0;
+  p.value_max = mstats.any_finite ? mstats.value_max : 0;
+  p.error_bound = mstats.max_error;
+  p.empty_lo = band_.lo;
+  p.empty_hi = band_.hi;
+  // Empty bricks read back as the mean of the voxels they replaced, snapped to a stored value.
+  double fill = fill_count ? fill_sum / double(fill_count) : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
+  {
+    unsigned char b[8];
+    fill_stored(map_.stored_dtype, map_.scale, map_.offset, fill, b, 1);
+    p.empty_fill = map_.physical_from_stored(load_as_double(map_.stored_dtype, b, 0));
+  }
+  p.nonfinite_count = mstats.nonfinite;
+  p.clamped_count = mstats.clamped;
+  std::strncpy(p.units, info.units.c_str(), sizeof p.units - 1);
+
+  auto obj = w.add_object(o_.object_name, sok::ObjectKind::kVolume, &p, sizeof p);
+  if (!obj) return obj.status();
+  std::vector<sok::LevelRecord> table(size_t(info.timesteps) * levels_);
+  sum_.per_level.assign(levels_, {});
+  // Directory sections follow the object; the level table is the last section.
+  for (uint32_t t = 0; t < info.timesteps; ++t)
+    for (uint32_t l = 0; l < levels_; ++l) {
+      auto& dir = dirs[size_t(t) * levels_ + l];
+      auto sec = w.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
+      if (!sec) return sec.status();
+      sok::LevelRecord& L = table[size_t(t) * levels_ + l];
+      L.time = t;
+      L.level = l;
+      level_dims(dims0_, l, L.dims);
+      L.grid[0] = uint32_t((L.dims[0] + 63) / 64);
+      L.grid[1] = uint32_t((L.dims[1] + 31) / 32);
+      L.grid[2] = uint32_t((L.dims[2] + 31) / 32);
+      L.directory_section = *sec;
+      L.brick_count = dir.size();
+      for (const auto& e : dir) {
+        if (e.state == uint8_t(sok::BrickState::kEmpty)) ++L.empty_count;
+        else if (e.state == uint8_t(sok::BrickState::kConstant)) ++L.constant_count;
+        else { ++L.stored_count; L.stored_bytes += e.stored_size; }
+      }
+      LevelSummary& ls = sum_.per_level[l];
+      ls.total += L.brick_count;
+      ls.empty += L.empty_count;
+      ls.constant += L.constant_count;
+      ls.stored += L.stored_count;
+      ls.stored_bytes += L.stored_bytes;
+    }
+  auto sec = w.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
+  if (!sec) return sec.status();
+
+  sum_.object_name = o_.object_name;
+  sum_.input_description = info.description;
+  sum_.reader = r_.format_name();
+  sum_.dims = {dims0_[0], dims0_[1], dims0_[2]};
+  sum_.timesteps = info.timesteps;
+  sum_.levels = levels_;
+  sum_.source_dtype = map_.source_dtype;
+  sum_.stored_dtype = map_.stored_dtype;
+  sum_.scale = map_.scale;
+  sum_.offset = map_.offset;
+  sum_.error_bound = mstats.max_error;
+  sum_.step_error = quantized ? map_.scale / 2 : 0;
+  sum_.value_min = p.value_min;
+  sum_.value_max = p.value_max;
+  sum_.nonfinite = mstats.nonfinite;
+  sum_.clamped = mstats.clamped;
+  sum_.input_bytes = dims0_[0] * dims0_[1] * dims0_[2] * info.timesteps * dtype_size(info.dtype);
+  sum_.payload_bytes = 0;
+  for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
+  sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
+  sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  sum_.stage_seconds = times_.seconds();
+  sum_.map_kernel = ValueMapper::kernel_name(mapper_->kernel());
+  return Status::ok();
+}
+
+}  // namespace sokudo
