@@ -51,6 +51,7 @@ sokudo_add_test(test_formats_tiff_reader SOURCES formats/test_tiff_reader.cpp)
 sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_value_mapper SOURCES tools/test_value_mapper.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_brick_classifier SOURCES tools/test_brick_classifier.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_vertex_welder SOURCES tools/test_vertex_welder.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
@@ -85,6 +86,9 @@ sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sok
 # Layering in every direction (also checked by the build: target sokudo_layering).
 add_test(NAME layering_every_direction
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
+# No function over 120 lines in formats/, tools/, player/; prints the ten longest (docs/style.md).
+add_test(NAME function_lengths
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py ${PROJECT_SOURCE_DIR})
 add_subdirectory(bench)
 
 # Player tests: only where the player was configured (Vulkan, GLFW, glslang found).
@@ -108,6 +112,9 @@ if(TARGET sokudo-play)
                   player/test_budget_plan.cpp
                   LIBS sokudo_player_core)
   sokudo_add_test(test_player_mesh_visibility SOURCES player/test_mesh_visibility.cpp LIBS sokudo_player)
+  # In-process checks of the player's algorithms on archives the library converts (no CLI, no device).
+  sokudo_add_test(test_player_algorithms SOURCES player/test_apron_assembly.cpp player/test_skip_rules.cpp
+                  LIBS sokudo_player sokudo_tools)
   # sokudo_player_test(NAME SOURCES ... [LIBS ...]): a suite that runs sokudo-play, registered
   # twice: on the system's Vulkan driver, and as mesa25.* on Mesa 25 lavapipe (player_test_env.h).
   function(sokudo_player_test name)

@@ -138,7 +138,7 @@ void map_values(const ValueMapping& m, const void* src, void* dst, size_t n, Map
     const double fv = load_as_double(m.file_dtype, src, i);
     const double phys = m.physical_from_file(fv);
     const bool finite = std::isfinite(phys);
-    double stored;
+    double stored = 0;
     switch (m.mode) {
       case StoreMode::kNative: stored = fv; break;
       case StoreMode::kU8:

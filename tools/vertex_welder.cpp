@@ -85,10 +85,12 @@ uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t e
     if (remap[i] != v) continue;
     const float* p = &pos[size_t(v) * 3];
     const int64_t cx = cell_of(p[0]), cy = cell_of(p[1]), cz = cell_of(p[2]);
+    // The earliest representative within T: every one of the 27 cells is searched (stopping at
+    // the first cell with a match would pick by cell order, not file order).
     uint32_t found = UINT32_MAX;
-    for (int64_t dz = -1; dz <= 1 && found == UINT32_MAX; ++dz)
-      for (int64_t dy = -1; dy <= 1 && found == UINT32_MAX; ++dy)
-        for (int64_t dx = -1; dx <= 1 && found == UINT32_MAX; ++dx) {
+    for (int64_t dz = -1; dz <= 1; ++dz)
+      for (int64_t dy = -1; dy <= 1; ++dy)
+        for (int64_t dx = -1; dx <= 1; ++dx) {
           auto [a, b] = grid.equal_range(key(cx + dx, cy + dy, cz + dz));
           for (auto it = a; it != b; ++it) {
             const float* q = &pos[size_t(it->second) * 3];

@@ -36,8 +36,12 @@ bool sanitized() { return false; }
 void expect_refused(const test::RunResult& r, const std::string& dir, const std::string& name, const std::string& needle,
                     const std::string& what, int code = 2) {
   EXPECT_EQ(r.exit_code, code) << what << "\n" << r.err;
-  if (!name.empty()) EXPECT_NE(r.err.find(name), std::string::npos) << what << ": stderr does not name " << name << "\n" << r.err;
-  if (!needle.empty()) EXPECT_NE(r.err.find(needle), std::string::npos) << what << ": expected '" << needle << "'\n" << r.err;
+  if (!name.empty()) {
+    EXPECT_NE(r.err.find(name), std::string::npos) << what << ": stderr does not name " << name << "\n" << r.err;
+  }
+  if (!needle.empty()) {
+    EXPECT_NE(r.err.find(needle), std::string::npos) << what << ": expected '" << needle << "'\n" << r.err;
+  }
   for (const auto& n : test::list_dir(dir)) {
     EXPECT_EQ(n.find(".sok"), std::string::npos) << what << ": left " << n;
   }

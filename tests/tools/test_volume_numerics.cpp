@@ -191,7 +191,9 @@ TEST(Numerics, FullU16AndF32RangesQuantizeWithinTheirBounds) {
     ASSERT_EQ(p.exit_code, 0) << p.err;
     const double measured = std::strtod(p.out.c_str(), nullptr);
     EXPECT_LE(measured, bound) << what << ": extracted values differ by more than the recorded bound";
-    if (c.max_bound == 0) EXPECT_EQ(test::read_file(d.file("o.raw")), test::read_file(d.file(c.in))) << what;
+    if (c.max_bound == 0) {
+      EXPECT_EQ(test::read_file(d.file("o.raw")), test::read_file(d.file(c.in))) << what;
+    }
   }
 }
 
