@@ -28,9 +28,10 @@ ValueRange value_range_of(const VolumeView& v) {
 }
 
 BrickStreamer::BrickStreamer(const VolumeView& view, ValueRange range, int threads, size_t cache_bricks)
-    : view_(view), range_(range), cache_cap_(cache_bricks), queue_(threads, [this](const BrickKey& k) {
-        return assemble(k);
-      }) {}
+    : view_(view),
+      range_(range),
+      cache_cap_(cache_bricks),
+      queue_(threads, [this](const BrickKey& k) { return assemble(k); }) {}
 
 BrickStreamer::~BrickStreamer() = default;
 
@@ -90,7 +91,8 @@ StreamedBrick BrickStreamer::assemble(const BrickKey& key) {
   sb.key = key;
   const auto& lr = view_.level(key.t, key.level);
   const uint32_t gx = lr.grid[0], gy = lr.grid[1], gz = lr.grid[2];
-  const int64_t bx = int64_t(key.index % gx), by = int64_t((key.index / gx) % gy), bz = int64_t(key.index / (uint64_t(gx) * gy));
+  const int64_t bx = int64_t(key.index % gx), by = int64_t((key.index / gx) % gy),
+                bz = int64_t(key.index / (uint64_t(gx) * gy));
   const int64_t B[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
   const int64_t dims[3] = {int64_t(lr.dims[0]), int64_t(lr.dims[1]), int64_t(lr.dims[2])};
   // The 3x3x3 neighbourhood; a neighbour outside the grid is never read (coordinates clamp).

@@ -24,8 +24,10 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
     auto bricks = v.bricks(t, l);
     auto own = [&](int64_t i, double& mn, double& mx, bool& constant) {
       const auto& e = bricks[size_t(i)];
-      if (e.state == uint8_t(sok::BrickState::kEmpty)) mn = mx = fill, constant = true;
-      else mn = e.min, mx = e.max, constant = e.state == uint8_t(sok::BrickState::kConstant) || e.min == e.max;
+      if (e.state == uint8_t(sok::BrickState::kEmpty))
+        mn = mx = fill, constant = true;
+      else
+        mn = e.min, mx = e.max, constant = e.state == uint8_t(sok::BrickState::kConstant) || e.min == e.max;
     };
     const int64_t gx = L.grid[0], gy = L.grid[1], gz = L.grid[2];
     for (int64_t z = 0; z < gz; ++z)
@@ -71,7 +73,8 @@ void BrickTable::neighbours(uint32_t entry, std::vector<uint32_t>& out) const {
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
         const int64_t x = int64_t(b[0]) + dx, y = int64_t(b[1]) + dy, z = int64_t(b[2]) + dz;
-        if ((dx | dy | dz) == 0 || x < 0 || y < 0 || z < 0 || x >= L.grid[0] || y >= L.grid[1] || z >= L.grid[2]) continue;
+        if ((dx | dy | dz) == 0 || x < 0 || y < 0 || z < 0 || x >= L.grid[0] || y >= L.grid[1] || z >= L.grid[2])
+          continue;
         out.push_back(L.first + uint32_t(x + int64_t(L.grid[0]) * (y + int64_t(L.grid[1]) * z)));
       }
 }
@@ -97,9 +100,12 @@ std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& r) {
   for (uint32_t e = 0; e < table.entries(); ++e) {
     const auto& b = table.info(e);
     bool skip = false;
-    if (r.mode == SOKUDO_MODE_MIP) skip = b.dmax <= r.lo;
-    else if (r.mode == SOKUDO_MODE_ISO) skip = b.dmax < r.iso || b.dmin > r.iso;
-    else skip = r.tf->max_alpha((b.dmin - r.lo) / span, (b.dmax - r.lo) / span) <= 0.0f;
+    if (r.mode == SOKUDO_MODE_MIP)
+      skip = b.dmax <= r.lo;
+    else if (r.mode == SOKUDO_MODE_ISO)
+      skip = b.dmax < r.iso || b.dmin > r.iso;
+    else
+      skip = r.tf->max_alpha((b.dmin - r.lo) / span, (b.dmax - r.lo) / span) <= 0.0f;
     out[e] = skip;
   }
   return out;
@@ -227,16 +233,16 @@ std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<
       for (uint32_t c = 0; c < 8; ++c)
         stack.push_back({n.level - 1, {n.b[0] * 2 + (c & 1), n.b[1] * 2 + ((c >> 1) & 1), n.b[2] * 2 + (c >> 2)}});
   }
-  std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
-    return a.level != b.level ? a.level > b.level : a.dist < b.dist;
-  });
+  std::sort(hits.begin(), hits.end(),
+            [](const Hit& a, const Hit& b) { return a.level != b.level ? a.level > b.level : a.dist < b.dist; });
   std::vector<uint32_t> out;
   out.reserve(hits.size());
   for (const auto& h : hits) out.push_back(h.entry);
   return out;
 }
 
-std::vector<uint32_t> filter_support(const BrickTable& table, const std::vector<uint32_t>& visible, const ViewQuery& q) {
+std::vector<uint32_t> filter_support(const BrickTable& table, const std::vector<uint32_t>& visible,
+                                     const ViewQuery& q) {
   const ViewBounds view = view_bounds(table, q);
   std::vector<uint8_t> seen(table.entries(), 0);
   for (uint32_t e : visible) seen[e] = 1;

@@ -55,9 +55,9 @@ class BrickTable {
 };
 
 struct SkipRule {
-  int mode = 0;             // SOKUDO_MODE_*
-  double lo = 0, hi = 1;    // window, physical
-  double iso = 0.5;         // physical
+  int mode = 0;           // SOKUDO_MODE_*
+  double lo = 0, hi = 1;  // window, physical
+  double iso = 0.5;       // physical
   const TransferFunction* tf = nullptr;
   bool enabled = true;
 };

@@ -45,7 +45,7 @@ LayerDemand volume_demand(uint64_t budget, uint64_t slot_bytes, uint64_t rendere
   if (staging_slots) *staging_slots = staging;
   LayerDemand d;
   d.fixed = renderer_fixed + staging * slot_bytes + 65536;  // + the feedback readback
-  d.min_store = 4 * slot_bytes;  // headroom for the store's own rounding
+  d.min_store = 4 * slot_bytes;                             // headroom for the store's own rounding
   return d;
 }
 

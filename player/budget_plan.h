@@ -20,9 +20,9 @@ struct LayerDemand {
 };
 
 struct BudgetSplit {
-  uint64_t fixed = 0;          // readback + every layer's fixed bytes and smallest store
+  uint64_t fixed = 0;           // readback + every layer's fixed bytes and smallest store
   std::vector<uint64_t> store;  // per layer, in the order given: min_store + its share of the rest
-  std::string error;           // non-empty: the budget cannot hold the fixed part (says how much it needs)
+  std::string error;            // non-empty: the budget cannot hold the fixed part (says how much it needs)
 };
 
 BudgetSplit split_budget(uint64_t budget, uint64_t readback, const std::vector<LayerDemand>& layers);
@@ -34,7 +34,7 @@ LayerDemand volume_demand(uint64_t budget, uint64_t slot_bytes, uint64_t rendere
 LayerDemand mesh_demand(uint64_t page_slot, uint64_t renderer_fixed, uint64_t pages);
 
 struct BudgetInputs {
-  uint64_t budget = 0;  // bytes (--budget)
+  uint64_t budget = 0;    // bytes (--budget)
   uint64_t readback = 0;  // image readback buffer
   // Volume (volume_slot == 0: no volume): bytes of one brick slot and of the renderer's fixed
   // resources (tables, targets, feedback).

@@ -13,12 +13,18 @@ Result<Camera> make_camera(const std::string& view, const double dims[3], bool o
   c.zoom = zoom > 0 ? zoom : 1;
   const glm::dvec3 X(1, 0, 0), Y(0, 1, 0), Z(0, 0, 1);
   bool axis = true;
-  if (view == "+z") c.forward = Z, c.right = X, c.down = Y;
-  else if (view == "-z") c.forward = -Z, c.right = -X, c.down = Y;
-  else if (view == "+x") c.forward = X, c.right = Y, c.down = Z;
-  else if (view == "-x") c.forward = -X, c.right = -Y, c.down = Z;
-  else if (view == "+y") c.forward = Y, c.right = -X, c.down = Z;
-  else if (view == "-y") c.forward = -Y, c.right = X, c.down = Z;
+  if (view == "+z")
+    c.forward = Z, c.right = X, c.down = Y;
+  else if (view == "-z")
+    c.forward = -Z, c.right = -X, c.down = Y;
+  else if (view == "+x")
+    c.forward = X, c.right = Y, c.down = Z;
+  else if (view == "-x")
+    c.forward = -X, c.right = -Y, c.down = Z;
+  else if (view == "+y")
+    c.forward = Y, c.right = -X, c.down = Z;
+  else if (view == "-y")
+    c.forward = -Y, c.right = X, c.down = Z;
   else if (view == "iso") {
     axis = false;
     c.forward = glm::normalize(glm::dvec3(-1, -1, -1));

@@ -16,10 +16,10 @@ namespace sokudo {
 
 struct Camera {
   glm::dvec3 target{0}, forward{0, 0, 1}, right{1, 0, 0}, down{0, 1, 0};
-  double radius = 1;             // bounding-sphere radius of the volume
+  double radius = 1;  // bounding-sphere radius of the volume
   double zoom = 1;
   bool ortho = false;
-  double fit_w = 0, fit_h = 0;   // ortho half extents at zoom 1 (axis views); 0: fit the sphere
+  double fit_w = 0, fit_h = 0;        // ortho half extents at zoom 1 (axis views); 0: fit the sphere
   double fov_y = 0.5235987755982988;  // 30 degrees
 };
 

@@ -47,9 +47,9 @@ struct SceneSpace {
 
 // One frame as every layer sees it.
 struct FrameView {
-  uint64_t frame = 0;           // the frame counter (LRU clock of the caches)
+  uint64_t frame = 0;              // the frame counter (LRU clock of the caches)
   uint32_t width = 0, height = 0;  // per eye
-  std::vector<RaySetup> rays;   // per eye, in scene (voxel) space
+  std::vector<RaySetup> rays;      // per eye, in scene (voxel) space
 };
 
 // What a layer leaves for the next one and for the readback.
@@ -77,9 +77,9 @@ struct LayerSetup {
   const TransferFunction* tf = nullptr;
   std::chrono::steady_clock::time_point start;
   int threads = 1;
-  uint64_t store_bytes = 0;           // its share of the budget (LayerDemand::min_store at least)
+  uint64_t store_bytes = 0;             // its share of the budget (LayerDemand::min_store at least)
   const LayerPicture* below = nullptr;  // the picture drawn before this layer (nullptr: none)
-  bool covered = false;               // a layer is drawn over this one (it needs the scene positions)
+  bool covered = false;                 // a layer is drawn over this one (it needs the scene positions)
 };
 
 class Layer {

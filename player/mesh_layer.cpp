@@ -48,8 +48,10 @@ void MeshLayer::stream(const FrameView& f) {
   std::vector<uint32_t> wanted;
   for (uint32_t pg : needed_) {
     if (failed_[pg]) continue;
-    if (auto slot = cache_->find(BrickKey{0, 0, pg})) cache_->touch(*slot, f.frame);
-    else wanted.push_back(pg);
+    if (auto slot = cache_->find(BrickKey{0, 0, pg}))
+      cache_->touch(*slot, f.frame);
+    else
+      wanted.push_back(pg);
   }
   for (auto& [slot, k] : cache_->evict_unseen(f.frame, settings_.evict_after)) renderer_impl_->evict(uint32_t(k.index));
   // Take what the workers finished: a slot each (the least recently seen page not needed by
@@ -83,8 +85,10 @@ LayerFrame MeshLayer::finish(const FrameView&) {
   uint32_t resident = 0, missing = 0;
   for (uint32_t pg : needed_) {
     if (failed_[pg]) continue;
-    if (renderer_impl_->resident(pg)) ++resident;
-    else ++missing;
+    if (renderer_impl_->resident(pg))
+      ++resident;
+    else
+      ++missing;
   }
   r.missing = missing;
   r.all_visible = missing == 0;

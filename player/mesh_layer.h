@@ -47,8 +47,8 @@ class MeshLayer final : public Layer {
   std::vector<uint8_t> failed_;
   std::unordered_set<uint32_t> logged_failures_;
   std::unordered_set<uint32_t> ever_uploaded_;  // for pages_reuploaded
-  std::vector<MeshViewSetup> views_;  // this frame's, one per eye
-  std::vector<uint32_t> needed_;      // this frame's visible pages
+  std::vector<MeshViewSetup> views_;            // this frame's, one per eye
+  std::vector<uint32_t> needed_;                // this frame's visible pages
   uint64_t meshlets_drawn_ = 0, triangles_drawn_ = 0, pages_visible_ = 0, pages_uploaded_ = 0, pages_reuploaded_ = 0;
 };
 

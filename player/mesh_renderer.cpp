@@ -163,8 +163,15 @@ uint64_t MeshRenderer::fixed_bytes(const MeshView& mesh, uint32_t w, uint32_t h,
 
 MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const MeshView& mesh, const SceneMap& map,
                            const Config& c)
-    : device_(d), tracker_(t), mesh_(mesh), width_(c.width), height_(c.height), views_(c.views), cull_(c.cull),
-      position_target_(c.position_target), mesh_shader_(c.mesh_shader) {
+    : device_(d),
+      tracker_(t),
+      mesh_(mesh),
+      width_(c.width),
+      height_(c.height),
+      views_(c.views),
+      cull_(c.cull),
+      position_target_(c.position_target),
+      mesh_shader_(c.mesh_shader) {
   const auto& prm = mesh.params();
   const uint32_t nm = uint32_t(mesh.meshlets().size()), np = uint32_t(mesh.pages().size());
   slot_bytes_ = slot_bytes(mesh);
@@ -179,16 +186,16 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   slots_ = vk::create_host_buffer(d, t, std::max<uint64_t>(np, 1) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(slots_.mapped, 0xff, std::max<uint64_t>(np, 1) * 4);
   pool_ = vk::create_host_buffer(d, t, uint64_t(capacity_) * slot_bytes_, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  draws_ = vk::create_host_buffer(d, t, SOKUDO_MESH_DRAW_HEADER_BYTES + uint64_t(std::max<uint32_t>(nm, 1)) * 4,
-                                  VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT |
-                                      VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  draws_ = vk::create_host_buffer(
+      d, t, SOKUDO_MESH_DRAW_HEADER_BYTES + uint64_t(std::max<uint32_t>(nm, 1)) * 4,
+      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
   std::memset(draws_.mapped, 0, SOKUDO_MESH_DRAW_HEADER_BYTES);
   view_ubo_ = create_view_ubo(d, t);
 
   // Targets: colour (rgba8), scene position (rgba32f, w = 1 where a surface is; mixed scenes
   // only), depth.
-  const VkImageUsageFlags color_use = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
-                                      VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  const VkImageUsageFlags color_use =
+      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
   color_ = vk::create_target(d, t, VK_FORMAT_R8G8B8A8_UNORM, width_, height_, views_, color_use);
   if (position_target_)
     position_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, width_, height_, views_,
@@ -198,8 +205,8 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
 
   // Render pass and framebuffer over the targets, then one descriptor set for both pipelines.
   create_render_pass();
-  desc_ = create_descriptors(d, mesh_shader_, {view_ubo_.buffer, meshlets_.buffer, pages_.buffer, slots_.buffer,
-                                               pool_.buffer, draws_.buffer});
+  desc_ = create_descriptors(
+      d, mesh_shader_, {view_ubo_.buffer, meshlets_.buffer, pages_.buffer, slots_.buffer, pool_.buffer, draws_.buffer});
 
   // Pipelines, specialised for the page formats and culling.
   const Spec spec{q16 ? 1 : 0, prm.normal_format == uint8_t(sok::NormalFormat::kOct16) ? 1 : 0, cull_ ? 1 : 0,
@@ -280,8 +287,8 @@ void MeshRenderer::create_pipelines(const VkSpecializationInfo& si) {
   const vk::Device& d = device_;
   frag_module_ = vk::create_shader_module(d, meshlet_frag_spv, sizeof(meshlet_frag_spv));
   VkPipelineShaderStageCreateInfo stages[3] = {};
-  for (auto& st : stages) st.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, st.pName = "main",
-                          st.pSpecializationInfo = &si;
+  for (auto& st : stages)
+    st.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, st.pName = "main", st.pSpecializationInfo = &si;
   uint32_t stage_count = 2;
   if (mesh_shader_) {
     draw_mesh_tasks_ =
@@ -297,8 +304,13 @@ void MeshRenderer::create_pipelines(const VkSpecializationInfo& si) {
     cull_module_ = vk::create_shader_module(d, meshlet_cull_spv, sizeof(meshlet_cull_spv));
     vert_module_ = vk::create_shader_module(d, meshlet_vert_spv, sizeof(meshlet_vert_spv));
     VkComputePipelineCreateInfo cci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
-    cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
-                 cull_module_, "main", &si};
+    cci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO,
+                 nullptr,
+                 0,
+                 VK_SHADER_STAGE_COMPUTE_BIT,
+                 cull_module_,
+                 "main",
+                 &si};
     cci.layout = desc_.layout;
     VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT, stages[0].module = vert_module_;
@@ -410,18 +422,18 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
   const VkPipelineStageFlags cull_stage =
       mesh_shader_ ? VK_PIPELINE_STAGE_TASK_SHADER_BIT_EXT : VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT, cull_stage, 0, 1,
-                       &mb, 0, nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT, cull_stage, 0, 1, &mb,
+                       0, nullptr, 0, nullptr);
   if (!mesh_shader_) {
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, cull_pipeline_);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
     if (nm) vkCmdDispatch(cmd, (nm + SOKUDO_MESH_CULL_LOCAL - 1) / SOKUDO_MESH_CULL_LOCAL, 1, 1);
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
     mb.dstAccessMask = VK_ACCESS_INDIRECT_COMMAND_READ_BIT | VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_HOST_READ_BIT;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                         VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_VERTEX_SHADER_BIT |
-                             VK_PIPELINE_STAGE_HOST_BIT,
-                         0, 1, &mb, 0, nullptr, 0, nullptr);
+    vkCmdPipelineBarrier(
+        cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+        VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0, 1,
+        &mb, 0, nullptr, 0, nullptr);
   }
 
   VkClearValue clear[3] = {};
@@ -436,8 +448,10 @@ void MeshRenderer::record(VkCommandBuffer cmd, std::span<const MeshViewSetup> vi
   vkCmdBeginRenderPass(cmd, &rb, VK_SUBPASS_CONTENTS_INLINE);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, draw_pipeline_);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
-  if (nm && mesh_shader_) draw_mesh_tasks_(cmd, (nm + SOKUDO_MESH_TASK_GROUP - 1) / SOKUDO_MESH_TASK_GROUP, 1, 1);
-  else if (nm) vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
+  if (nm && mesh_shader_)
+    draw_mesh_tasks_(cmd, (nm + SOKUDO_MESH_TASK_GROUP - 1) / SOKUDO_MESH_TASK_GROUP, 1, 1);
+  else if (nm)
+    vkCmdDrawIndirect(cmd, draws_.buffer, 0, 1, 16);
   vkCmdEndRenderPass(cmd);
   if (mesh_shader_) {  // the task stage's counters, for stats
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;

@@ -44,7 +44,9 @@ MeshViewSetup mesh_view(const RaySetup& r, uint32_t w, uint32_t h, const glm::dv
   }
   v.view_proj = proj * view;
   // Gribb-Hartmann plane extraction with Vulkan's 0..w depth.
-  auto row = [&](int i) { return glm::dvec4(v.view_proj[0][i], v.view_proj[1][i], v.view_proj[2][i], v.view_proj[3][i]); };
+  auto row = [&](int i) {
+    return glm::dvec4(v.view_proj[0][i], v.view_proj[1][i], v.view_proj[2][i], v.view_proj[3][i]);
+  };
   const glm::dvec4 r0 = row(0), r1 = row(1), r2 = row(2), r3 = row(3);
   v.planes = {r3 + r0, r3 - r0, r3 + r1, r3 - r1, r2, r3 - r2};
   for (auto& p : v.planes) {

@@ -28,15 +28,14 @@ struct SceneMap {
 };
 
 struct MeshViewSetup {
-  glm::dmat4 view_proj{1};               // scene -> Vulkan clip space (x, y in [-w, w], z in [0, w])
-  std::array<glm::dvec4, 6> planes{};    // inward, xyz unit: dot(n, p) + w >= 0 inside
+  glm::dmat4 view_proj{1};             // scene -> Vulkan clip space (x, y in [-w, w], z in [0, w])
+  std::array<glm::dvec4, 6> planes{};  // inward, xyz unit: dot(n, p) + w >= 0 inside
   glm::dvec3 eye{0}, forward{0, 0, 1};
   bool ortho = false;
 };
 // The view matching ray_setup(camera, width, height): pixel (i, j)'s centre projects to the
 // ray through i + 0.5, j + 0.5. Near and far planes enclose the sphere (center, radius).
-MeshViewSetup mesh_view(const RaySetup& rays, uint32_t width, uint32_t height, const glm::dvec3& center,
-                        double radius);
+MeshViewSetup mesh_view(const RaySetup& rays, uint32_t width, uint32_t height, const glm::dvec3& center, double radius);
 
 // The cull test on one sphere + cone in scene space (cone_cutoff >= 1: no cone culling).
 bool sphere_in_frustum(const MeshViewSetup& v, const glm::dvec3& c, double r);

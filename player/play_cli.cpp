@@ -32,8 +32,8 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--mesh", s.mesh_object, "Mesh object name (default: the only mesh)");
   app.add_option("--only", s.only, "Draw only one kind of a mixed archive: volume | mesh")
       ->check(CLI::IsMember({"volume", "mesh"}));
-  app.add_flag("--no-cull", [&](int64_t) { s.cull = false; },
-               "Draw every resident meshlet (the reference for meshlet culling)");
+  app.add_flag(
+      "--no-cull", [&](int64_t) { s.cull = false; }, "Draw every resident meshlet (the reference for meshlet culling)");
   app.add_flag("--stereo", s.stereo, "Two eyes (multiview), written side by side (headless)");
   app.add_option("--ipd", s.ipd, "--stereo: eye separation in model units (default: 1/20 of the scene radius)")
       ->check(CLI::NonNegativeNumber);
@@ -58,10 +58,14 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--tf", s.tf, "Transfer-function preset: grey, hot, bone, cool-warm, steps")->capture_default_str();
   app.add_option("--lut", s.lut_file, "Transfer function from a text LUT file (r g b a per line)");
   app.add_option("--step", s.step, "Sample step in voxels")->check(CLI::PositiveNumber)->capture_default_str();
-  app.add_flag("--no-jitter", [&](int64_t) { s.jitter = false; }, "Start every ray at the first voxel centre (half a step in for steps below 1)");
+  app.add_flag(
+      "--no-jitter", [&](int64_t) { s.jitter = false; },
+      "Start every ray at the first voxel centre (half a step in for steps below 1)");
   app.add_option("--lod-bias", s.lod_bias, "Sample this many levels coarser than the pixel footprint needs")
-      ->check(CLI::Range(0.0, 16.0))->capture_default_str();
-  app.add_flag("--no-skip", [&](int64_t) { s.skip = false; }, "Turn empty-space skipping off");
+      ->check(CLI::Range(0.0, 16.0))
+      ->capture_default_str();
+  app.add_flag(
+      "--no-skip", [&](int64_t) { s.skip = false; }, "Turn empty-space skipping off");
   app.add_option("--clip", clip, "Clip box x0,y0,z0,x1,y1,z1 in voxels");
   app.add_option("--budget", budget_mib, "GPU memory budget in MiB (never exceeded)")->capture_default_str();
   app.add_option("--threads", s.threads, "Streaming worker threads (default: all cores)");

@@ -21,12 +21,12 @@ struct PlayerSettings {
   double zoom = 1, orbit_deg = 0;
   uint32_t time = 0;
   double step = 1;
-  double lod_bias = 0;      // levels coarser than the pixels need (the budget may add more)
+  double lod_bias = 0;  // levels coarser than the pixels need (the budget may add more)
   bool jitter = true, skip = true;
-  bool cull = true;         // meshlet culling (--no-cull draws every resident meshlet)
-  bool stereo = false;      // two eyes, side by side
-  double ipd = -1;          // eye separation in model units (< 0: 1/20 of the scene radius)
-  double eye_offset = 0;    // mono: moves the eye along the camera's right axis (model units)
+  bool cull = true;       // meshlet culling (--no-cull draws every resident meshlet)
+  bool stereo = false;    // two eyes, side by side
+  double ipd = -1;        // eye separation in model units (< 0: 1/20 of the scene radius)
+  double eye_offset = 0;  // mono: moves the eye along the camera's right axis (model units)
   std::optional<std::pair<double, double>> window;
   std::optional<double> iso;
   std::string tf = "grey", lut_file;

@@ -28,8 +28,8 @@ Result<std::optional<size_t>> pick_object(const Archive& a, const LayerKind& kin
     std::string names;
     for (size_t i = 0; i < a.object_count(); ++i)
       if (a.object(i).kind == uint32_t(kind.object)) names += (names.empty() ? "" : ", ") + a.object_name(i);
-    return error(ErrorCode::kInvalidArgument, a.path() + ": holds several " + kind.plural + " (" + names +
-                                                  "); choose one with " + kind.option);
+    return error(ErrorCode::kInvalidArgument,
+                 a.path() + ": holds several " + kind.plural + " (" + names + "); choose one with " + kind.option);
   }
   return r.status();
 }
@@ -38,7 +38,7 @@ Result<std::optional<size_t>> pick_object(const Archive& a, const LayerKind& kin
 int play_exit_code(const Status& s) { return s.code() == ErrorCode::kUnsupported ? kExitNoDevice : kExitInput; }
 
 Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSettings& s, vk::DeviceOptions dopt,
-                                                            Clock::time_point start) {
+                                                             Clock::time_point start) {
   std::unique_ptr<PlayerSession> p(new PlayerSession());
   p->settings_ = s;
   p->start_ = start;
@@ -59,7 +59,8 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   p->camera_ = cam.value();
 
   // Sparse residency is enabled where the device has it; the registry decides whether to use it.
-  dopt.sparse = std::any_of(p->sources_.begin(), p->sources_.end(), [](const auto& src) { return src->volume.has_value(); });
+  dopt.sparse =
+      std::any_of(p->sources_.begin(), p->sources_.end(), [](const auto& src) { return src->volume.has_value(); });
   dopt.validation = s.validation;
   auto dev = vk::create_device(dopt);
   if (!dev) return dev.status();
@@ -161,7 +162,8 @@ Status PlayerSession::build_layers(int threads) {
         break;
       }
       const RendererEntry* next = next_renderer(device_, *e, needs);
-      if (!next) return error(ErrorCode::kUnsupported, e->name + " cannot draw this " + kinds_[i]->noun + ": " + cannot_hold);
+      if (!next)
+        return error(ErrorCode::kUnsupported, e->name + " cannot draw this " + kinds_[i]->noun + ": " + cannot_hold);
       // This object or budget, not the device: the next entry of the kind can still draw it.
       std::fprintf(stderr, "sokudo-play: %s residency cannot hold this %s (%s): using %s\n", e->residency.c_str(),
                    kinds_[i]->noun, cannot_hold.c_str(), next->name.c_str());
@@ -258,7 +260,7 @@ void PlayerSession::record_copy_to_readback(VkCommandBuffer cmd, const LayerPict
 }
 
 PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::function<void(VkCommandBuffer)>& extra,
-                                               VkSemaphore wait, VkSemaphore signal) {
+                                                VkSemaphore wait, VkSemaphore signal) {
   const auto t0 = Clock::now();
   FrameView f;
   f.frame = ++frame_;

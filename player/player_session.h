@@ -108,7 +108,7 @@ class PlayerSession {
   vk::Commands commands_;
   std::vector<std::unique_ptr<Layer>> layers_;  // draw order
   VolumeLayer* volume_ = nullptr;               // the layer the interactive controls address
-  std::string renderer_fallback_;  // why a registry choice could not be used ("" when every one was)
+  std::string renderer_fallback_;               // why a registry choice could not be used ("" when every one was)
   uint64_t frame_ = 0;
   std::vector<double> frame_ms_;
   double first_complete_ms_ = -1;

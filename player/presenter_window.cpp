@@ -33,35 +33,59 @@ void on_key(GLFWwindow* w, int key, int, int action, int) {
   auto [lo, hi] = p.window();
   const double span = hi - lo;
   switch (key) {
-    case GLFW_KEY_ESCAPE: case GLFW_KEY_Q: glfwSetWindowShouldClose(w, 1); break;
-    case GLFW_KEY_M: p.set_mode((p.mode() + 1) % 3); break;
-    case GLFW_KEY_W: p.set_window(lo + 0.05 * span, hi + 0.05 * span); break;
-    case GLFW_KEY_S: p.set_window(lo - 0.05 * span, hi - 0.05 * span); break;
-    case GLFW_KEY_A: p.set_window(lo + 0.05 * span, hi - 0.05 * span); break;
-    case GLFW_KEY_D: p.set_window(lo - 0.05 * span, hi + 0.05 * span); break;
+    case GLFW_KEY_ESCAPE:
+    case GLFW_KEY_Q:
+      glfwSetWindowShouldClose(w, 1);
+      break;
+    case GLFW_KEY_M:
+      p.set_mode((p.mode() + 1) % 3);
+      break;
+    case GLFW_KEY_W:
+      p.set_window(lo + 0.05 * span, hi + 0.05 * span);
+      break;
+    case GLFW_KEY_S:
+      p.set_window(lo - 0.05 * span, hi - 0.05 * span);
+      break;
+    case GLFW_KEY_A:
+      p.set_window(lo + 0.05 * span, hi - 0.05 * span);
+      break;
+    case GLFW_KEY_D:
+      p.set_window(lo - 0.05 * span, hi + 0.05 * span);
+      break;
     case GLFW_KEY_T:
       in->preset = (in->preset + 1) % transfer_presets().size();
       (void)p.set_transfer(transfer_presets()[in->preset]);
       break;
-    case GLFW_KEY_PERIOD: p.set_time((p.time() + 1) % p.timesteps()); break;
-    case GLFW_KEY_COMMA: p.set_time((p.time() + p.timesteps() - 1) % p.timesteps()); break;
-    case GLFW_KEY_O: p.camera().ortho = !p.camera().ortho; break;
+    case GLFW_KEY_PERIOD:
+      p.set_time((p.time() + 1) % p.timesteps());
+      break;
+    case GLFW_KEY_COMMA:
+      p.set_time((p.time() + p.timesteps() - 1) % p.timesteps());
+      break;
+    case GLFW_KEY_O:
+      p.camera().ortho = !p.camera().ortho;
+      break;
     case GLFW_KEY_K: {
       static bool skip = true;
       skip = !skip;
       p.set_skip(skip);
       break;
     }
-    case GLFW_KEY_P: in->screenshot = true; break;
-    default: break;
+    case GLFW_KEY_P:
+      in->screenshot = true;
+      break;
+    default:
+      break;
   }
 }
 
 void on_button(GLFWwindow* w, int button, int action, int) {
   auto* in = static_cast<Input*>(glfwGetWindowUserPointer(w));
   glfwGetCursorPos(w, &in->last_x, &in->last_y);
-  if (button == GLFW_MOUSE_BUTTON_LEFT) in->orbiting = action == GLFW_PRESS;
-  else in->panning = action == GLFW_PRESS;
+  if (button == GLFW_MOUSE_BUTTON_LEFT)
+    in->orbiting = action == GLFW_PRESS;
+  else
+    in->panning = action == GLFW_PRESS;
 }
 
 void on_move(GLFWwindow* w, double x, double y) {
@@ -117,8 +141,7 @@ void recreate_swapchain(const vk::Device& d, GLFWwindow* win, VkSurfaceKHR surfa
   int fw, fh;
   vkDeviceWaitIdle(d.device);
   glfwGetFramebufferSize(win, &fw, &fh);
-  while ((fw == 0 || fh == 0) && !glfwWindowShouldClose(win))
-    glfwWaitEvents(), glfwGetFramebufferSize(win, &fw, &fh);
+  while ((fw == 0 || fh == 0) && !glfwWindowShouldClose(win)) glfwWaitEvents(), glfwGetFramebufferSize(win, &fw, &fh);
   vk::Swapchain fresh = vk::create_swapchain(d, surface, uint32_t(fw), uint32_t(fh), sc.swapchain);
   vk::destroy_swapchain(d, sc);
   sc = fresh;
@@ -184,19 +207,24 @@ void frame_loop(const PlayerSettings& s, PlayerSession& p, Input& in, GLFWwindow
     if (s.quit_after && frames++ >= s.quit_after) break;
     uint32_t index = 0;
     VkResult ar = vk::acquire(d, sc, acquired, &index);
-    if (ar == VK_ERROR_OUT_OF_DATE_KHR) { recreate_swapchain(d, win, surface, sc); continue; }
+    if (ar == VK_ERROR_OUT_OF_DATE_KHR) {
+      recreate_swapchain(d, win, surface, sc);
+      continue;
+    }
     if (ar != VK_SUCCESS && ar != VK_SUBOPTIMAL_KHR) vk::fail("vkAcquireNextImageKHR", ar, __FILE__, __LINE__);
     VkImage target = sc.images[index];
     VkImageLayout from = sc.layouts[index];
     const bool shot = in.screenshot;
     in.screenshot = false;
-    auto r = p.frame(shot, [&](VkCommandBuffer cmd) { record_blit(cmd, p, target, from, sc.extent); }, acquired,
-                     rendered);
+    auto r = p.frame(
+        shot, [&](VkCommandBuffer cmd) { record_blit(cmd, p, target, from, sc.extent); }, acquired, rendered);
     sc.layouts[index] = VK_IMAGE_LAYOUT_PRESENT_SRC_KHR;
     if (shot) save_screenshot(p, shots++);
     VkResult pr = vk::present(d, sc, rendered, index);
-    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR) recreate_swapchain(d, win, surface, sc);
-    else if (pr != VK_SUCCESS) vk::fail("vkQueuePresentKHR", pr, __FILE__, __LINE__);
+    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR)
+      recreate_swapchain(d, win, surface, sc);
+    else if (pr != VK_SUCCESS)
+      vk::fail("vkQueuePresentKHR", pr, __FILE__, __LINE__);
     update_title(win, p, r, title_at);
   }
 }

@@ -77,8 +77,8 @@ const std::vector<RendererEntry>& renderer_registry() {
 
 const std::vector<LayerKind>& layer_kinds() {
   static const std::vector<LayerKind> k = {
-      {RendererKind::kMesh, sok::ObjectKind::kMesh, "mesh", "meshes", "--mesh", &PlayerSettings::mesh_object,
-       open_mesh, mesh_layer_stats_absent},
+      {RendererKind::kMesh, sok::ObjectKind::kMesh, "mesh", "meshes", "--mesh", &PlayerSettings::mesh_object, open_mesh,
+       mesh_layer_stats_absent},
       {RendererKind::kVolume, sok::ObjectKind::kVolume, "volume", "volumes", "--object", &PlayerSettings::object,
        open_volume, volume_layer_stats_absent},
   };
@@ -101,7 +101,8 @@ Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::str
     const std::string why = e.unsupported(d, needs);
     if (why.empty()) return &e;
     if (!forced.empty())
-      return error(ErrorCode::kUnsupported, "renderer '" + forced + "' not supported on " + d.props.deviceName + ": " + why);
+      return error(ErrorCode::kUnsupported,
+                   "renderer '" + forced + "' not supported on " + d.props.deviceName + ": " + why);
     reasons += (reasons.empty() ? "" : "; ") + e.name + ": " + why;
   }
   if (!forced.empty()) {
@@ -109,7 +110,8 @@ Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::str
     for (const auto& e : renderer_registry()) names += (names.empty() ? "" : ", ") + e.name;
     return error(ErrorCode::kInvalidArgument, "unknown renderer '" + forced + "' (have " + names + ")");
   }
-  return error(ErrorCode::kUnsupported, std::string("no renderer supported on ") + d.props.deviceName + " (" + reasons + ")");
+  return error(ErrorCode::kUnsupported,
+               std::string("no renderer supported on ") + d.props.deviceName + " (" + reasons + ")");
 }
 
 const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& after, const SceneNeeds& needs) {
@@ -120,11 +122,12 @@ const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& aft
 }
 
 std::string describe_renderers(const vk::Device& d) {
-  std::string out = std::string("device: ") + d.props.deviceName + (d.driver.empty() ? "" : ", driver " + d.driver) + "\n";
+  std::string out =
+      std::string("device: ") + d.props.deviceName + (d.driver.empty() ? "" : ", driver " + d.driver) + "\n";
   for (const auto& e : renderer_registry()) {
     const std::string why = e.unsupported(d, SceneNeeds{});
-    out += e.name + "  priority " + std::to_string(e.priority) + "  supported: " +
-           (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
+    out += e.name + "  priority " + std::to_string(e.priority) +
+           "  supported: " + (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
            (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description;
     const std::string stereo = e.unsupported(d, SceneNeeds{2});
     if (why.empty() && !stereo.empty()) {

@@ -53,9 +53,9 @@ struct RendererEntry {
 struct LayerKind {
   RendererKind kind;
   sok::ObjectKind object;
-  const char* noun;    // "volume", "mesh" (--only takes it)
-  const char* plural;  // "volumes", "meshes"
-  const char* option;  // "--object", "--mesh"
+  const char* noun;                    // "volume", "mesh" (--only takes it)
+  const char* plural;                  // "volumes", "meshes"
+  const char* option;                  // "--object", "--mesh"
   std::string PlayerSettings::*named;  // the settings field that option fills
   // Opens its source (views, checks against the settings).
   Result<LayerSource> (*open)(const Archive& a, size_t object, const PlayerSettings& s);

@@ -18,19 +18,24 @@ AtlasResidency* AtlasResidency::create(const vk::Device& d, vk::MemoryTracker& t
   for (;;) {
     if (n == 0) return nullptr;
     // The smallest slot grid holding n slots, then trimmed back under the byte limit.
-    uint64_t nx = std::min(sx, n), ny = std::min(sy, (n + nx - 1) / nx), nz = std::min(sz, (n + nx * ny - 1) / (nx * ny));
+    uint64_t nx = std::min(sx, n), ny = std::min(sy, (n + nx - 1) / nx),
+             nz = std::min(sz, (n + nx * ny - 1) / (nx * ny));
     while (nx * ny * nz * slot_bytes() > max_bytes) {
-      if (nz > 1) --nz;
-      else if (ny > 1) --ny;
-      else --nx;
+      if (nz > 1)
+        --nz;
+      else if (ny > 1)
+        --ny;
+      else
+        --nx;
     }
     if (nx * ny * nz == 0) return nullptr;
     std::unique_ptr<AtlasResidency> a(new AtlasResidency(d, t));  // freed if create_image throws
     a->slots_[0] = uint32_t(nx), a->slots_[1] = uint32_t(ny), a->slots_[2] = uint32_t(nz);
     a->capacity_ = uint32_t(nx * ny * nz);
-    a->image_ = vk::create_image(d, t, VK_IMAGE_TYPE_3D, VK_FORMAT_R16_UNORM,
-                                 {uint32_t(nx * SOKUDO_SLOT_X), uint32_t(ny * SOKUDO_SLOT_Y), uint32_t(nz * SOKUDO_SLOT_Z)},
-                                 VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
+    a->image_ =
+        vk::create_image(d, t, VK_IMAGE_TYPE_3D, VK_FORMAT_R16_UNORM,
+                         {uint32_t(nx * SOKUDO_SLOT_X), uint32_t(ny * SOKUDO_SLOT_Y), uint32_t(nz * SOKUDO_SLOT_Z)},
+                         VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
     if (a->image_.allocated <= max_bytes) return a.release();
     // Tiling padding made it larger than allowed: shrink and retry.
     a.reset();

@@ -14,8 +14,8 @@ constexpr uint32_t kPagesPerPool = 64;  // at most 4 MiB pools of 64 KiB blocks
 const uint32_t kBrickDims[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
 
 std::string address_space_reason(uint64_t need, uint64_t have) {
-  return "the levels need " + std::to_string((need + (1 << 20) - 1) >> 20) + " MiB of sparse address space, the device has " +
-         std::to_string(have >> 20) + " MiB";
+  return "the levels need " + std::to_string((need + (1 << 20) - 1) >> 20) +
+         " MiB of sparse address space, the device has " + std::to_string(have >> 20) + " MiB";
 }
 }  // namespace
 
@@ -51,7 +51,8 @@ SparseResidency* SparseResidency::create(const vk::Device& d, vk::MemoryTracker&
   const uint64_t limit = d.props.limits.sparseAddressSpaceSize;
   uint64_t texel_bytes = 0;
   for (size_t l = 0; l < grids.size() && l < SOKUDO_MAX_LEVELS; ++l)
-    texel_bytes += uint64_t(grids[l][0]) * grids[l][1] * grids[l][2] * SOKUDO_BRICK_X * SOKUDO_BRICK_Y * SOKUDO_BRICK_Z * 2;
+    texel_bytes +=
+        uint64_t(grids[l][0]) * grids[l][1] * grids[l][2] * SOKUDO_BRICK_X * SOKUDO_BRICK_Y * SOKUDO_BRICK_Z * 2;
   if (texel_bytes > limit) {
     *why = address_space_reason(texel_bytes, limit);
     return nullptr;
@@ -183,8 +184,10 @@ bool SparseResidency::place(const StagedBrick& b) {
     if (r != VK_SUCCESS) {
       if (!out_of_memory(r)) vk::fail("vkAllocateMemory (sparse page pool)", r, __FILE__, __LINE__);
       if (!logged_pool_failure_)
-        std::fprintf(stderr, "sokudo-play: sparse page pool allocation failed (%s): bricks without pages are drawn "
-                             "from coarser levels (logged once)\n", vk::result_name(r));
+        std::fprintf(stderr,
+                     "sokudo-play: sparse page pool allocation failed (%s): bricks without pages are drawn "
+                     "from coarser levels (logged once)\n",
+                     vk::result_name(r));
       logged_pool_failure_ = true;
       map_->unbind_brick(b.key.level, b.brick);  // its pages go back; the pool is tried again later
       return false;
@@ -242,8 +245,10 @@ std::vector<BrickKey> SparseResidency::unbind_failed_batch(const std::vector<Spa
   }
   pending_.clear();
   if (!logged_bind_failure_)
-    std::fprintf(stderr, "sokudo-play: vkQueueBindSparse failed (%s): %zu brick(s) not bound, drawn from coarser "
-                         "levels (logged once)\n", vk::result_name(r), failed.size());
+    std::fprintf(stderr,
+                 "sokudo-play: vkQueueBindSparse failed (%s): %zu brick(s) not bound, drawn from coarser "
+                 "levels (logged once)\n",
+                 vk::result_name(r), failed.size());
   logged_bind_failure_ = true;
   return failed;
 }
@@ -262,8 +267,9 @@ void SparseResidency::record_uploads(VkCommandBuffer cmd, VkBuffer staging) {
   mb.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
   vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr,
                        0, nullptr);
-  const VkDeviceSize interior = (uint64_t(SOKUDO_APRON) * SOKUDO_SLOT_X * SOKUDO_SLOT_Y +
-                                 uint64_t(SOKUDO_APRON) * SOKUDO_SLOT_X + SOKUDO_APRON) * 2;
+  const VkDeviceSize interior =
+      (uint64_t(SOKUDO_APRON) * SOKUDO_SLOT_X * SOKUDO_SLOT_Y + uint64_t(SOKUDO_APRON) * SOKUDO_SLOT_X + SOKUDO_APRON) *
+      2;
   for (const auto& b : pending_) {
     VkBufferImageCopy c{};
     c.bufferOffset = b.staging_offset + interior;

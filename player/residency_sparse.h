@@ -20,8 +20,9 @@ class SparseResidency final : public Residency {
   // Why the device cannot run this backend, or "" when it can.
   static std::string unsupported_reason(const vk::Device& d);
   // grids: bricks along x, y, z of every level. max_bytes bounds the page pools and mip tails.
-  static SparseResidency* create(const vk::Device& d, vk::MemoryTracker& t, const std::vector<std::array<uint32_t, 3>>& grids,
-                                 uint64_t max_bytes, std::string* why);
+  static SparseResidency* create(const vk::Device& d, vk::MemoryTracker& t,
+                                 const std::vector<std::array<uint32_t, 3>>& grids, uint64_t max_bytes,
+                                 std::string* why);
   ~SparseResidency() override;
 
   const char* name() const override { return "sparse"; }

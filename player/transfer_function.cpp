@@ -83,7 +83,8 @@ Result<TransferFunction> load_transfer_lut(const std::string& path) {
     const double x = double(i) / 255.0 * double(rows.size() - 1);
     const size_t j = std::min(size_t(x), rows.size() - 2);
     const float f = float(x - double(j));
-    for (int k = 0; k < 4; ++k) tf.rgba[size_t(i)][size_t(k)] = rows[j][size_t(k)] * (1 - f) + rows[j + 1][size_t(k)] * f;
+    for (int k = 0; k < 4; ++k)
+      tf.rgba[size_t(i)][size_t(k)] = rows[j][size_t(k)] * (1 - f) + rows[j + 1][size_t(k)] * f;
   }
   return tf;
 }

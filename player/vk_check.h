@@ -24,9 +24,8 @@ class VulkanError : public std::runtime_error {
 
 }  // namespace sokudo::vk
 
-#define VK_CHECK(call)                                                          \
-  do {                                                                          \
-    VkResult vk_check_result_ = (call);                                         \
-    if (vk_check_result_ != VK_SUCCESS)                                         \
-      ::sokudo::vk::fail(#call, vk_check_result_, __FILE__, __LINE__);          \
+#define VK_CHECK(call)                                                                                   \
+  do {                                                                                                   \
+    VkResult vk_check_result_ = (call);                                                                  \
+    if (vk_check_result_ != VK_SUCCESS) ::sokudo::vk::fail(#call, vk_check_result_, __FILE__, __LINE__); \
   } while (0)

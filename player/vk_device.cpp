@@ -8,6 +8,8 @@
 namespace sokudo::vk {
 
 const char* result_name(VkResult r) {
+  // One case per name, listed densely.
+  // clang-format off
   switch (r) {
 #define SOKUDO_VK_NAME(x) case x: return #x;
     SOKUDO_VK_NAME(VK_SUCCESS) SOKUDO_VK_NAME(VK_NOT_READY) SOKUDO_VK_NAME(VK_TIMEOUT)
@@ -22,11 +24,12 @@ const char* result_name(VkResult r) {
 #undef SOKUDO_VK_NAME
     default: return "VK_RESULT_UNKNOWN";
   }
+  // clang-format on
 }
 
 void fail(const char* call, VkResult r, const char* file, int line) {
-  throw VulkanError(std::string(call) + " failed: " + result_name(r) + " (" + std::to_string(int(r)) + ") at " +
-                        file + ":" + std::to_string(line),
+  throw VulkanError(std::string(call) + " failed: " + result_name(r) + " (" + std::to_string(int(r)) + ") at " + file +
+                        ":" + std::to_string(line),
                     r);
 }
 
@@ -72,8 +75,10 @@ static VkResult create_instance(const DeviceOptions& o, VkInstance* instance) {
     ici.enabledLayerCount = 1;
     ici.ppEnabledLayerNames = &validation;
   } else if (o.validation) {
-    std::fprintf(stderr, "sokudo-play: --validation: %s is not installed (Debian: vulkan-validationlayers); "
-                         "running without it\n", validation);
+    std::fprintf(stderr,
+                 "sokudo-play: --validation: %s is not installed (Debian: vulkan-validationlayers); "
+                 "running without it\n",
+                 validation);
   }
   return vkCreateInstance(&ici, nullptr, instance);
 }
@@ -118,8 +123,9 @@ static std::string choose_physical_device(Device& d) {
       rejected += std::string("\n  ") + props.deviceName + ": " + why;
       continue;
     }
-    int score = props.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU ? 3
-                : props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2 : 1;
+    int score = props.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
+                : props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
+                                                                             : 1;
     if (score > best_score) {
       best_score = score;
       d.physical = p;

@@ -24,7 +24,7 @@ struct Device {
   VkDevice device = VK_NULL_HANDLE;
   VkQueue queue = VK_NULL_HANDLE;  // graphics + compute (+ sparse binding when enabled)
   uint32_t queue_family = 0;
-  bool queue_sparse = false;       // the queue family supports sparse binding
+  bool queue_sparse = false;  // the queue family supports sparse binding
   VkPhysicalDeviceProperties props{};
   std::string driver;  // driver name and version (Vulkan 1.2+), e.g. "llvmpipe Mesa 25.0.7 (LLVM 15.0.6)"
   VkPhysicalDeviceFeatures features{};  // as supported

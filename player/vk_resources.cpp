@@ -59,7 +59,7 @@ bool fault_fires(FaultSite site, std::atomic<uint64_t>& calls, bool from_then_on
 
 void queue_submit(const Device& d, const VkSubmitInfo& si, VkFence fence, int line) {
   VkResult r = fault_fires(FaultSite::kSubmit, g_submits, true) ? injected_fault().result
-                                                                 : vkQueueSubmit(d.queue, 1, &si, fence);
+                                                                : vkQueueSubmit(d.queue, 1, &si, fence);
   if (r != VK_SUCCESS) fail("vkQueueSubmit", r, __FILE__, line);
 }
 
@@ -95,8 +95,8 @@ Buffer create_host_buffer(const Device& d, MemoryTracker& t, VkDeviceSize size, 
   vkGetBufferMemoryRequirements(d.device, b.buffer, &req);
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   ai.allocationSize = req.size;
-  ai.memoryTypeIndex =
-      find_memory_type(d, req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+  ai.memoryTypeIndex = find_memory_type(d, req.memoryTypeBits,
+                                        VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
   if (VkResult r = allocate_memory(d, ai, &b.memory); r != VK_SUCCESS) {
     vkDestroyBuffer(d.device, b.buffer, nullptr);  // nothing of a failed buffer outlives the throw
     fail("vkAllocateMemory", r, __FILE__, __LINE__);
@@ -120,8 +120,9 @@ void destroy_buffer(const Device& d, MemoryTracker& t, Buffer& b) {
 VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkFormat format) {
   VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   vi.image = image;
-  vi.viewType = type == VK_IMAGE_TYPE_1D ? VK_IMAGE_VIEW_TYPE_1D
-                : type == VK_IMAGE_TYPE_2D ? VK_IMAGE_VIEW_TYPE_2D : VK_IMAGE_VIEW_TYPE_3D;
+  vi.viewType = type == VK_IMAGE_TYPE_1D   ? VK_IMAGE_VIEW_TYPE_1D
+                : type == VK_IMAGE_TYPE_2D ? VK_IMAGE_VIEW_TYPE_2D
+                                           : VK_IMAGE_VIEW_TYPE_3D;
   vi.format = format;
   vi.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
   VkImageView v;
@@ -213,9 +214,12 @@ DescriptorSet create_descriptor_set(const Device& d, const VkDescriptorSetLayout
   // The pool holds exactly this one set: one size entry per descriptor type the bindings use.
   std::vector<VkDescriptorPoolSize> sizes;
   for (uint32_t i = 0; i < count; ++i) {
-    auto it = std::find_if(sizes.begin(), sizes.end(), [&](const auto& z) { return z.type == bindings[i].descriptorType; });
-    if (it == sizes.end()) sizes.push_back({bindings[i].descriptorType, bindings[i].descriptorCount});
-    else it->descriptorCount += bindings[i].descriptorCount;
+    auto it =
+        std::find_if(sizes.begin(), sizes.end(), [&](const auto& z) { return z.type == bindings[i].descriptorType; });
+    if (it == sizes.end())
+      sizes.push_back({bindings[i].descriptorType, bindings[i].descriptorCount});
+    else
+      it->descriptorCount += bindings[i].descriptorCount;
   }
   VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pi.maxSets = 1;
@@ -254,8 +258,8 @@ void destroy_descriptor_set(const Device& d, DescriptorSet& s) {
 }
 
 void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, uint32_t layers, VkImageLayout from,
-                    VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access, VkPipelineStageFlags src_stage,
-                    VkPipelineStageFlags dst_stage) {
+                    VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access,
+                    VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage) {
   VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
   b.srcAccessMask = src_access;
   b.dstAccessMask = dst_access;

@@ -14,7 +14,10 @@ namespace sokudo::vk {
 struct MemoryTracker {
   uint64_t current = 0;
   uint64_t peak = 0;
-  void add(uint64_t b) { current += b; if (current > peak) peak = current; }
+  void add(uint64_t b) {
+    current += b;
+    if (current > peak) peak = current;
+  }
   void sub(uint64_t b) { current -= b; }
 };
 
@@ -52,8 +55,8 @@ void destroy_image(const Device& d, MemoryTracker& t, Image& img);
 Image create_target(const Device& d, MemoryTracker& t, VkFormat format, uint32_t width, uint32_t height,
                     uint32_t layers, VkImageUsageFlags usage);
 // Layout transition of every layer of a render target (colour or depth aspect by `aspect`).
-void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, uint32_t layers,
-                    VkImageLayout from, VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access,
+void target_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, uint32_t layers, VkImageLayout from,
+                    VkImageLayout to, VkAccessFlags src_access, VkAccessFlags dst_access,
                     VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage);
 VkImageView create_view(const Device& d, VkImage image, VkImageType type, VkFormat format);
 
@@ -80,9 +83,8 @@ inline void write_descriptors(const Device& d, VkDescriptorSet set, std::initial
 }
 
 // One-shot layout transition recorded into cmd (whole image, colour aspect).
-void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayout to,
-                   VkAccessFlags src_access, VkAccessFlags dst_access, VkPipelineStageFlags src_stage,
-                   VkPipelineStageFlags dst_stage);
+void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayout to, VkAccessFlags src_access,
+                   VkAccessFlags dst_access, VkPipelineStageFlags src_stage, VkPipelineStageFlags dst_stage);
 
 // A command pool with one primary buffer and a fence: record, submit, wait.
 struct Commands {

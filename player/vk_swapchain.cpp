@@ -10,8 +10,9 @@ Swapchain create_swapchain(const Device& d, VkSurfaceKHR surface, uint32_t w, ui
   Swapchain s;
   VkBool32 supported = VK_FALSE;
   VK_CHECK(vkGetPhysicalDeviceSurfaceSupportKHR(d.physical, d.queue_family, surface, &supported));
-  if (!supported) fail("vkGetPhysicalDeviceSurfaceSupportKHR (queue cannot present)", VK_ERROR_FEATURE_NOT_PRESENT,
-                       __FILE__, __LINE__);
+  if (!supported)
+    fail("vkGetPhysicalDeviceSurfaceSupportKHR (queue cannot present)", VK_ERROR_FEATURE_NOT_PRESENT, __FILE__,
+         __LINE__);
   VkSurfaceCapabilitiesKHR caps;
   VK_CHECK(vkGetPhysicalDeviceSurfaceCapabilitiesKHR(d.physical, surface, &caps));
   uint32_t n = 0;

@@ -78,8 +78,8 @@ VolumeLayer::VolumeLayer(const LayerSetup& su, std::unique_ptr<BrickTable> table
   cache_ = std::make_unique<BrickCache>(residency_->capacity());
   const VkImageView mc = su.below ? su.below->color : VK_NULL_HANDLE;
   const VkImageView mpos = su.below ? su.below->position : VK_NULL_HANDLE;
-  renderer_impl_ = std::make_unique<VolumeRenderer>(device_, tracker_, *residency_, std::strcmp(renderer, "sparse") == 0,
-                                                    entries, s.width, s.height, mc, mpos);
+  renderer_impl_ = std::make_unique<VolumeRenderer>(
+      device_, tracker_, *residency_, std::strcmp(renderer, "sparse") == 0, entries, s.width, s.height, mc, mpos);
   renderer_impl_->set_transfer_function(tf_);
   staging_ = vk::create_host_buffer(device_, tracker_, staging_slots_ * AtlasResidency::slot_bytes(),
                                     VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
@@ -206,7 +206,8 @@ std::vector<uint32_t> VolumeLayer::select_with_lod(const FrameView& f) {
   q.rays = f.rays[0];
   q.width = f.width, q.height = f.height;
   if (settings_.clip)
-    for (int i = 0; i < 3; ++i) q.clip_lo[i] = (*settings_.clip)[size_t(i)], q.clip_hi[i] = (*settings_.clip)[size_t(i) + 3];
+    for (int i = 0; i < 3; ++i)
+      q.clip_lo[i] = (*settings_.clip)[size_t(i)], q.clip_hi[i] = (*settings_.clip)[size_t(i) + 3];
   q.lod_bias = lod_bias_;
   const uint32_t cap = cache_->capacity();
   size_t visible = 0;  // of the last selection, neighbours not counted
@@ -246,8 +247,10 @@ std::vector<BrickKey> VolumeLayer::wanted_bricks(const std::vector<uint32_t>& ne
     const bool needs_slot = contiguous ? !tab.info(e).uniform2 : !tab.info(e).uniform;
     if (listed[e] || !needs_slot || failed_[e]) return;
     listed[e] = 1;
-    if (slot_of_[e] >= 0) cache_->touch(uint32_t(slot_of_[e]), frame);
-    else wanted.push_back(tab.key(e));
+    if (slot_of_[e] >= 0)
+      cache_->touch(uint32_t(slot_of_[e]), frame);
+    else
+      wanted.push_back(tab.key(e));
   };
   // The coarsest level first: it is what a missing brick falls back to.
   for (uint32_t e = tab.levels().back().first; e < tab.entries(); ++e)
@@ -264,8 +267,8 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
     // Log each unreadable brick once per session: several requests for it (its own and as a
     // neighbour) can be in flight, and revisiting a time step requests it again.
     if (logged_failures_.insert((uint64_t(b.key.t) << 32) | e).second)
-      std::fprintf(stderr, "sokudo-play: brick t=%u level=%u #%llu unreadable, shown empty: %s\n", b.key.t,
-                   b.key.level, (unsigned long long)b.key.index, b.error.c_str());
+      std::fprintf(stderr, "sokudo-play: brick t=%u level=%u #%llu unreadable, shown empty: %s\n", b.key.t, b.key.level,
+                   (unsigned long long)b.key.index, b.error.c_str());
     return false;
   }
   if (cache_->find(b.key)) return false;
@@ -414,7 +417,8 @@ void VolumeLayer::stats(nlohmann::json& j) const {
 
 void volume_layer_stats_absent(nlohmann::json& j) {
   j["first_request_ms"] = -1.0;
-  for (const char* k : {"bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bricks_skippable"})
+  for (const char* k :
+       {"bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bricks_skippable"})
     j[k] = uint64_t(0);
 }
 

@@ -93,10 +93,10 @@ class VolumeLayer final : public Layer {
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
   std::vector<uint8_t> failed_;
   std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
-  std::unordered_set<uint64_t> logged_failures_;  // (time << 32) | entry of bricks already reported
-  std::vector<uint32_t> requested_;  // from the last frame's feedback
-  std::vector<uint32_t> needed_;     // this frame's visible set
-  bool slots_exhausted_ = false;     // this frame a brick found no slot, at the coarsest level
+  std::unordered_set<uint64_t> logged_failures_;              // (time << 32) | entry of bricks already reported
+  std::vector<uint32_t> requested_;                           // from the last frame's feedback
+  std::vector<uint32_t> needed_;                              // this frame's visible set
+  bool slots_exhausted_ = false;                              // this frame a brick found no slot, at the coarsest level
   TransferFunction tf_;
   int mode_ = 0;
   double lo_ = 0, hi_ = 1;

@@ -95,17 +95,17 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   auto vol = residency_.descriptors(volume_sampler_);
   VkDescriptorImageInfo mcinfo{VK_NULL_HANDLE, mesh_color, VK_IMAGE_LAYOUT_GENERAL};
   VkDescriptorImageInfo mpinfo{VK_NULL_HANDLE, mesh_pos, VK_IMAGE_LAYOUT_GENERAL};
-  vk::write_descriptors(d, desc_.set,
-                        {{SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &ub},
-                         {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &pb},
-                         {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &fb},
-                         {SOKUDO_BIND_LUT, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &lutinfo},
-                         {SOKUDO_BIND_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &outinfo},
-                         {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, vol.data(),
-                          uint32_t(vol.size())},
-                         {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mcinfo},
-                         {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mpinfo},
-                         {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb}});
+  vk::write_descriptors(
+      d, desc_.set,
+      {{SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, &ub},
+       {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &pb},
+       {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &fb},
+       {SOKUDO_BIND_LUT, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, &lutinfo},
+       {SOKUDO_BIND_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &outinfo},
+       {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, vol.data(), uint32_t(vol.size())},
+       {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mcinfo},
+       {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mpinfo},
+       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb}});
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -135,7 +135,8 @@ void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
 void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u, int mesh_layer) {
   if (!initialised_) {
     vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
-                      VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+                      VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
     for (auto* img : {&placeholder_color_, &placeholder_pos_})
       if (img->image)
         vk::image_barrier(cmd, img->image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
@@ -180,7 +181,8 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   const bool mesh = mesh_layer >= 0 && pipelines_[mode][1];
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode][mesh ? 1 : 0]);
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
-  vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y, 1);
+  vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y,
+                1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;

@@ -21,7 +21,7 @@ struct FrameUniforms {
   uint32_t levels = 1;
   double step = 1;
   bool jitter = true;
-  double iso_window = 0.5;          // iso value in window units
+  double iso_window = 0.5;                     // iso value in window units
   double window_scale = 1, window_offset = 0;  // window units = unorm * scale + offset
   double empty_unorm = 0;
   double lod_bias = 0;

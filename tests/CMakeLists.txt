@@ -86,6 +86,8 @@ sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sok
 # Layering in every direction (also checked by the build: target sokudo_layering).
 add_test(NAME layering_every_direction
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.sh ${PROJECT_SOURCE_DIR})
+# Every source as clang-format formats it (.clang-format, docs/style.md).
+add_test(NAME formatting COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_format.sh ${PROJECT_SOURCE_DIR})
 # No function over 120 lines in formats/, tools/, player/; prints the ten longest (docs/style.md).
 add_test(NAME function_lengths
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py ${PROJECT_SOURCE_DIR})

@@ -7,7 +7,9 @@
 namespace sokudo {
 
 namespace {
-nlohmann::ordered_json num(double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); }
+nlohmann::ordered_json num(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+}
 }  // namespace
 
 Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object) {
@@ -52,10 +54,16 @@ Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object)
       ls += L.stored_count;
       lb += L.stored_bytes;
     }
-    if (l == 0) { total = lt; empty = le; constant = lc; stored = ls; }
+    if (l == 0) {
+      total = lt;
+      empty = le;
+      constant = lc;
+      stored = ls;
+    }
     bytes += lb;
     const auto& L0 = v->level(0, l);
-    levels.push_back({{"level", l}, {"dims", {L0.dims[0], L0.dims[1], L0.dims[2]}},
+    levels.push_back({{"level", l},
+                      {"dims", {L0.dims[0], L0.dims[1], L0.dims[2]}},
                       {"grid", {L0.grid[0], L0.grid[1], L0.grid[2]}},
                       {"bricks", {{"total", lt}, {"empty", le}, {"constant", lc}, {"stored", ls}}},
                       {"bytes_stored", lb}});
@@ -74,9 +82,13 @@ Result<nlohmann::ordered_json> summarize_archive(const Archive& a) {
   j["objects"] = nlohmann::ordered_json::array();
   for (size_t i = 0; i < a.object_count(); ++i) {
     const auto kind = a.object(i).kind;
-    Result<nlohmann::ordered_json> o = kind == uint32_t(sok::ObjectKind::kVolume) ? summarize_volume(a, i)
-                                       : kind == uint32_t(sok::ObjectKind::kMesh) ? summarize_mesh(a, i)
-                                       : Result<nlohmann::ordered_json>(error(ErrorCode::kUnsupported, a.where("object '" + a.object_name(i) + "' has unknown kind " + std::to_string(kind))));
+    Result<nlohmann::ordered_json> o =
+        kind == uint32_t(sok::ObjectKind::kVolume) ? summarize_volume(a, i)
+        : kind == uint32_t(sok::ObjectKind::kMesh)
+            ? summarize_mesh(a, i)
+            : Result<nlohmann::ordered_json>(
+                  error(ErrorCode::kUnsupported,
+                        a.where("object '" + a.object_name(i) + "' has unknown kind " + std::to_string(kind))));
     if (!o) return o.status();
     j["objects"].push_back(std::move(*o));
   }

@@ -53,9 +53,12 @@ VerifyReport verify_archive(const Archive& a) {
   std::vector<PayloadSpan> spans;
   for (size_t o = 0; o < a.object_count(); ++o) {
     const auto kind = a.object(o).kind;
-    if (kind == uint32_t(sok::ObjectKind::kVolume)) verify_volume(a, o, rep, spans);
-    else if (kind == uint32_t(sok::ObjectKind::kMesh)) verify_mesh_object(a, o, rep, spans);
-    else rep.problems.push_back(a.where("object '" + a.object_name(o) + "' has unknown kind"));
+    if (kind == uint32_t(sok::ObjectKind::kVolume))
+      verify_volume(a, o, rep, spans);
+    else if (kind == uint32_t(sok::ObjectKind::kMesh))
+      verify_mesh_object(a, o, rep, spans);
+    else
+      rep.problems.push_back(a.where("object '" + a.object_name(o) + "' has unknown kind"));
   }
   // Tables share the payload area (they are written between an object's payloads).
   for (uint32_t i = 0; i < a.sections().size(); ++i) {
@@ -75,8 +78,8 @@ VerifyReport verify_archive(const Archive& a) {
     const auto& s = spans[i];
     if (s.begin < sizeof(sok::FileHeader) || s.end < s.begin || !range_ok(s.begin, s.end - s.begin, limit)) {
       rep.problems.push_back(a.where(s.what + " payload [" + std::to_string(s.begin) + ", " + std::to_string(s.end) +
-                                     ") lies outside the payload area [" + std::to_string(sizeof(sok::FileHeader)) + ", " +
-                                     std::to_string(limit) + ")"));
+                                     ") lies outside the payload area [" + std::to_string(sizeof(sok::FileHeader)) +
+                                     ", " + std::to_string(limit) + ")"));
     }
     if (reach != SIZE_MAX && s.begin < spans[reach].end) {
       rep.problems.push_back(a.where(s.what + " payload overlaps " + spans[reach].what));

@@ -58,8 +58,10 @@ bool band_interval(T lo, T hi, double scale, double offset, const EmptyBand& ban
     Wide end = to + 1;
     while (from < end) {
       const Wide mid = from + (end - from) / 2;
-      if (pred(T(mid))) end = mid;
-      else from = mid + 1;
+      if (pred(T(mid)))
+        end = mid;
+      else
+        from = mid + 1;
     }
     return from;
   };
@@ -99,8 +101,10 @@ SOKUDO_TARGET_CLONES void integer_stats(const T* v, const uint16_t ext[3], T& lo
       for (uint32_t x = 0; x < ext[0]; ++x) {
         lo = std::min(lo, row[x]);
         hi = std::max(hi, row[x]);
-        if constexpr (sizeof(T) < 8) rs += Acc(row[x]);
-        else sum += double(row[x]);
+        if constexpr (sizeof(T) < 8)
+          rs += Acc(row[x]);
+        else
+          sum += double(row[x]);
       }
       if constexpr (sizeof(T) < 8) sum += double(rs);
     }
@@ -129,7 +133,10 @@ BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, dou
   BrickStats st;
   bool constant = true;
   for (size_t i = 1; i < sok::kBrickVoxels; ++i) {
-    if (v[i] != v[0]) { constant = false; break; }
+    if (v[i] != v[0]) {
+      constant = false;
+      break;
+    }
   }
   T lo, hi;
   double sum;
@@ -179,8 +186,10 @@ BrickStats classify_float(const T* v, const uint16_t ext[3], double scale, doubl
       const T* row = v + (size_t(z) * sok::kBrickY + y) * sok::kBrickX;
       for (uint32_t x = 0; x < ext[0]; ++x) {
         double p;
-        if constexpr (kHalf) p = double(half_to_float(row[x]));
-        else p = double(row[x]);
+        if constexpr (kHalf)
+          p = double(half_to_float(row[x]));
+        else
+          p = double(row[x]);
         p = p * scale + offset;
         if (band.enabled) {
           if (!(p >= band.lo && p <= band.hi)) {  // NaN is never in the band
@@ -221,17 +230,28 @@ BrickStats classify_float(const T* v, const uint16_t ext[3], double scale, doubl
 BrickStats classify_brick(const void* brick, DType stored, const uint16_t extent[3], double scale, double offset,
                           const EmptyBand& band) {
   switch (stored) {
-    case DType::kU8: return classify_integer(static_cast<const uint8_t*>(brick), extent, scale, offset, band);
-    case DType::kI8: return classify_integer(static_cast<const int8_t*>(brick), extent, scale, offset, band);
-    case DType::kU16: return classify_integer(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
-    case DType::kI16: return classify_integer(static_cast<const int16_t*>(brick), extent, scale, offset, band);
-    case DType::kU32: return classify_integer(static_cast<const uint32_t*>(brick), extent, scale, offset, band);
-    case DType::kI32: return classify_integer(static_cast<const int32_t*>(brick), extent, scale, offset, band);
-    case DType::kU64: return classify_integer(static_cast<const uint64_t*>(brick), extent, scale, offset, band);
-    case DType::kI64: return classify_integer(static_cast<const int64_t*>(brick), extent, scale, offset, band);
-    case DType::kF16: return classify_float<uint16_t, true>(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
-    case DType::kF32: return classify_float<float, false>(static_cast<const float*>(brick), extent, scale, offset, band);
-    case DType::kF64: return classify_float<double, false>(static_cast<const double*>(brick), extent, scale, offset, band);
+    case DType::kU8:
+      return classify_integer(static_cast<const uint8_t*>(brick), extent, scale, offset, band);
+    case DType::kI8:
+      return classify_integer(static_cast<const int8_t*>(brick), extent, scale, offset, band);
+    case DType::kU16:
+      return classify_integer(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
+    case DType::kI16:
+      return classify_integer(static_cast<const int16_t*>(brick), extent, scale, offset, band);
+    case DType::kU32:
+      return classify_integer(static_cast<const uint32_t*>(brick), extent, scale, offset, band);
+    case DType::kI32:
+      return classify_integer(static_cast<const int32_t*>(brick), extent, scale, offset, band);
+    case DType::kU64:
+      return classify_integer(static_cast<const uint64_t*>(brick), extent, scale, offset, band);
+    case DType::kI64:
+      return classify_integer(static_cast<const int64_t*>(brick), extent, scale, offset, band);
+    case DType::kF16:
+      return classify_float<uint16_t, true>(static_cast<const uint16_t*>(brick), extent, scale, offset, band);
+    case DType::kF32:
+      return classify_float<float, false>(static_cast<const float*>(brick), extent, scale, offset, band);
+    case DType::kF64:
+      return classify_float<double, false>(static_cast<const double*>(brick), extent, scale, offset, band);
   }
   return {};
 }

@@ -40,7 +40,7 @@ struct BrickStats {
   uint64_t count_for_fill = 0;
 };
 
-BrickStats classify_brick(const void* brick, DType stored, const uint16_t extent[3], double scale,
-                          double offset, const EmptyBand& band);
+BrickStats classify_brick(const void* brick, DType stored, const uint16_t extent[3], double scale, double offset,
+                          const EmptyBand& band);
 
 }  // namespace sokudo

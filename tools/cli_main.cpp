@@ -29,7 +29,8 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
   while (pos <= s.size() && i < 4) {
     const size_t comma = s.find(',', pos);
     const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos) throw CLI::ValidationError("--dims", "expects X,Y,Z[,T] positive integers, got '" + s + "'");
+    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos)
+      throw CLI::ValidationError("--dims", "expects X,Y,Z[,T] positive integers, got '" + s + "'");
     const auto v = parse_u64(part);
     if (!v) throw CLI::ValidationError("--dims", "'" + part + "' does not fit 64 bits in '" + s + "'");
     d[i++] = *v;
@@ -47,17 +48,21 @@ int main(int argc, char** argv) {
   std::unique_ptr<ProcessGroup> group = join_process_group(&argc, &argv);
   CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
   app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format " +
-                                        std::to_string(sok::kVersionMajor) + "." + std::to_string(sok::kVersionMinor) + ")");
+                                        std::to_string(sok::kVersionMajor) + "." + std::to_string(sok::kVersionMinor) +
+                                        ")");
   app.require_subcommand(1);
 
   // volume
   VolumeCommand vol;
   std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd";
-  auto* v = app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
-  v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")->required();
+  auto* v =
+      app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
+  v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")
+      ->required();
   v->add_option("-o,--output", vol.output, "Output archive (.sok)");
   v->add_option("--output-dir", vol.output_dir, "Batch: one archive DIR/<stem>.sok per input (spread over MPI ranks)");
-  v->add_option("--part", vol.part, "Batch: convert only part I of N (0 <= I < N; input k is in part k mod N), e.g. a Slurm array task");
+  v->add_option("--part", vol.part,
+                "Batch: convert only part I of N (0 <= I < N; input k is in part k mod N), e.g. a Slurm array task");
   v->add_flag("--resume", vol.resume, "Batch: skip archives that already exist and verify");
   v->add_flag("--append", vol.append, "Add to an existing archive (rewritten atomically)");
   v->add_option("--name", vol.name, "Object name (default: 'volume', or the file stem with several inputs)");
@@ -66,23 +71,31 @@ int main(int argc, char** argv) {
   v->add_option("--dtype", dtype, "raw: u8|i8|u16|i16|u32|i32|u64|i64|f32|f64");
   v->add_option("--endian", endian, "raw: little|big")->check(CLI::IsMember({"little", "big"}));
   v->add_option("--offset", vol.reader.raw_offset, "raw: header bytes to skip");
-  v->add_option("--dataset", vol.reader.dataset, "HDF5: dataset path (default /exchange/data, else the only 3D/4D dataset)");
+  v->add_option("--dataset", vol.reader.dataset,
+                "HDF5: dataset path (default /exchange/data, else the only 3D/4D dataset)");
   v->add_option("--grid", vol.reader.grid, "OpenVDB: grid name (default: the only float grid, else the first)");
   v->add_option("--store", vol.store, "Stored type: native (lossless), u8, u16, f16, f32")->capture_default_str();
   v->add_option("--window", vol.window, "u8/u16: source window LO:HI, or auto (0.1/99.9 percentiles)");
   v->add_option("--empty-below", vol.empty_below, "Bricks with every voxel <= V are empty");
   v->add_option("--empty-band", vol.empty_band, "Bricks with every voxel in LO:HI are empty");
-  v->add_option("--empty", vol.empty, "auto: Otsu threshold on the global histogram; none")->check(CLI::IsMember({"auto", "none"}));
-  v->add_option("--lod-filter", lod, "mean or max (keeps thin bright structures)")->check(CLI::IsMember({"mean", "max"}))->capture_default_str();
+  v->add_option("--empty", vol.empty, "auto: Otsu threshold on the global histogram; none")
+      ->check(CLI::IsMember({"auto", "none"}));
+  v->add_option("--lod-filter", lod, "mean or max (keeps thin bright structures)")
+      ->check(CLI::IsMember({"mean", "max"}))
+      ->capture_default_str();
   v->add_option("--codec", codec, "none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
-  v->add_option("--zstd-level", vol.convert.zstd_level, "zstd level (1..22)")->check(CLI::Range(1, 22))->capture_default_str();
+  v->add_option("--zstd-level", vol.convert.zstd_level, "zstd level (1..22)")
+      ->check(CLI::Range(1, 22))
+      ->capture_default_str();
   v->add_option("--levels", vol.convert.max_levels, "At most this many LOD levels (default: down to one brick)");
-  v->add_option("--threads", vol.threads, "Worker threads (default: all cores; 1: one core, the input read inline, "
-                                         "else a reader thread beside them); output is identical for any value");
+  v->add_option("--threads", vol.threads,
+                "Worker threads (default: all cores; 1: one core, the input read inline, "
+                "else a reader thread beside them); output is identical for any value");
   v->add_flag("-q,--quiet", vol.quiet, "No progress bar and no summary");
   v->add_option("--summary-json", vol.summary_json, "Also write the summary as JSON to this file");
-  v->add_flag("--profile", vol.profile, "Print the time per stage (read, map, cut, classify, compress, checksum, lod, "
-                                        "write) and which stage bounds the run; also in --summary-json");
+  v->add_flag("--profile", vol.profile,
+              "Print the time per stage (read, map, cut, classify, compress, checksum, lod, "
+              "write) and which stage bounds the run; also in --summary-json");
 
   InfoCommand info;
   auto* i = app.add_subcommand("info", "Describe an archive");
@@ -96,7 +109,8 @@ int main(int argc, char** argv) {
 
   ExtractCommand ex;
   std::string region;
-  auto* e = app.add_subcommand("extract", "Write an object back: volumes to .raw/.nii/.nii.gz/.vdb, meshes to .ply/.obj");
+  auto* e =
+      app.add_subcommand("extract", "Write an object back: volumes to .raw/.nii/.nii.gz/.vdb, meshes to .ply/.obj");
   e->add_option("archive", ex.archive, "Archive (.sok)")->required();
   e->add_option("-o,--output", ex.output, "Output file; its extension picks the format")->required();
   e->add_option("--object", ex.object, "Object name (default: the only one of the kind)");

@@ -19,14 +19,19 @@ namespace {
 
 int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
   auto v = VolumeView::open(a, object);
-  if (!v) { print_error(v.status()); return kExitInput; }
+  if (!v) {
+    print_error(v.status());
+    return kExitInput;
+  }
   const auto& p = v->params();
   if (cmd.level >= p.levels) {
-    print_error(error(ErrorCode::kInvalidArgument, "--level " + std::to_string(cmd.level) + ": the volume has " + std::to_string(p.levels) + " levels"));
+    print_error(error(ErrorCode::kInvalidArgument, "--level " + std::to_string(cmd.level) + ": the volume has " +
+                                                       std::to_string(p.levels) + " levels"));
     return kExitUsage;
   }
   if (cmd.time && *cmd.time >= p.timesteps) {
-    print_error(error(ErrorCode::kInvalidArgument, "--time " + std::to_string(*cmd.time) + ": the volume has " + std::to_string(p.timesteps) + " time steps"));
+    print_error(error(ErrorCode::kInvalidArgument, "--time " + std::to_string(*cmd.time) + ": the volume has " +
+                                                       std::to_string(p.timesteps) + " time steps"));
     return kExitUsage;
   }
   const auto& L = v->level(0, cmd.level);
@@ -37,7 +42,8 @@ int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
       hi[a3] = (*cmd.region)[3 + a3];
       if (lo[a3] >= hi[a3] || hi[a3] > L.dims[a3]) {
         print_error(error(ErrorCode::kInvalidArgument, "--region must satisfy 0 <= lo < hi <= level dims (" +
-                                                           std::to_string(L.dims[0]) + "," + std::to_string(L.dims[1]) + "," + std::to_string(L.dims[2]) + ")"));
+                                                           std::to_string(L.dims[0]) + "," + std::to_string(L.dims[1]) +
+                                                           "," + std::to_string(L.dims[2]) + ")"));
         return kExitUsage;
       }
     }
@@ -81,7 +87,10 @@ int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
     return Status::ok();
   };
   Status s = write_volume(q);
-  if (!s.is_ok()) { print_error(s); return exit_code_for(s, s.code() == ErrorCode::kIo); }
+  if (!s.is_ok()) {
+    print_error(s);
+    return exit_code_for(s, s.code() == ErrorCode::kIo);
+  }
   return kExitOk;
 }
 
@@ -90,10 +99,17 @@ int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
 int run_extract(const ExtractCommand& cmd) {
   signal(SIGXFSZ, SIG_IGN);
   auto a = Archive::open(cmd.archive);
-  if (!a) { print_error(a.status()); return exit_code_for(a.status(), false); }
+  if (!a) {
+    print_error(a.status());
+    return exit_code_for(a.status(), false);
+  }
   const bool mesh_out = cmd.output.ends_with(".ply") || cmd.output.ends_with(".obj");
-  auto obj = (*a)->default_object(mesh_out ? uint32_t(sok::ObjectKind::kMesh) : uint32_t(sok::ObjectKind::kVolume), cmd.object);
-  if (!obj) { print_error(obj.status()); return exit_code_for(obj.status(), false); }
+  auto obj = (*a)->default_object(mesh_out ? uint32_t(sok::ObjectKind::kMesh) : uint32_t(sok::ObjectKind::kVolume),
+                                  cmd.object);
+  if (!obj) {
+    print_error(obj.status());
+    return exit_code_for(obj.status(), false);
+  }
   if (mesh_out) return extract_mesh(**a, *obj, cmd);
   return extract_volume(**a, *obj, cmd);
 }

@@ -12,9 +12,15 @@ namespace sokudo {
 
 int run_info(const InfoCommand& cmd) {
   auto a = Archive::open(cmd.archive);
-  if (!a) { print_error(a.status()); return exit_code_for(a.status(), false); }
+  if (!a) {
+    print_error(a.status());
+    return exit_code_for(a.status(), false);
+  }
   auto j = summarize_archive(**a);
-  if (!j) { print_error(j.status()); return exit_code_for(j.status(), false); }
+  if (!j) {
+    print_error(j.status());
+    return exit_code_for(j.status(), false);
+  }
   if (cmd.json) {
     std::printf("%s\n", j->dump(2).c_str());
     return kExitOk;

@@ -21,22 +21,35 @@ namespace sokudo {
 
 void add_mesh_subcommand(CLI::App& app, MeshCommand& cmd) {
   auto* m = app.add_subcommand("mesh", "Convert meshes (OBJ, PLY, STL) into meshlets in a .sok archive");
-  m->add_option("inputs", cmd.inputs, "Input mesh file(s): .obj, .ply, .ply.gz, .stl; several become parts of one mesh")->required();
+  m->add_option("inputs", cmd.inputs, "Input mesh file(s): .obj, .ply, .ply.gz, .stl; several become parts of one mesh")
+      ->required();
   m->add_option("-o,--output", cmd.output, "Output archive (.sok)")->required();
   m->add_flag("--append", cmd.append, "Add the mesh to an existing archive (rewritten atomically)");
   m->add_option("--name", cmd.name, "Object name (default 'mesh')");
-  m->add_option("--max-vertices", cmd.max_vertices, "Vertices per meshlet (3..256)")->check(CLI::Range(3, 256))->capture_default_str();
-  m->add_option("--max-triangles", cmd.max_triangles, "Triangles per meshlet (1..256)")->check(CLI::Range(1, 256))->capture_default_str();
+  m->add_option("--max-vertices", cmd.max_vertices, "Vertices per meshlet (3..256)")
+      ->check(CLI::Range(3, 256))
+      ->capture_default_str();
+  m->add_option("--max-triangles", cmd.max_triangles, "Triangles per meshlet (1..256)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   m->add_option("--positions", cmd.positions, "f32 (exact) or q16 (16 bits per axis in the page box)")
-      ->check(CLI::IsMember({"f32", "q16"}))->capture_default_str();
-  m->add_option("--normals", cmd.normals, "f32 or oct16 (octahedral, 2 x 16 bits)")->check(CLI::IsMember({"f32", "oct16"}))->capture_default_str();
-  m->add_option("--codec", cmd.codec, "Page payloads: none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
+      ->check(CLI::IsMember({"f32", "q16"}))
+      ->capture_default_str();
+  m->add_option("--normals", cmd.normals, "f32 or oct16 (octahedral, 2 x 16 bits)")
+      ->check(CLI::IsMember({"f32", "oct16"}))
+      ->capture_default_str();
+  m->add_option("--codec", cmd.codec, "Page payloads: none or zstd")
+      ->check(CLI::IsMember({"none", "zstd"}))
+      ->capture_default_str();
   m->add_option("--zstd-level", cmd.zstd_level, "zstd level (1..22)")->check(CLI::Range(1, 22))->capture_default_str();
   m->add_option("--weld-tolerance", cmd.weld_tolerance,
                 "STL welding: corners within this distance per axis merge (model units; 0 = equal coordinates)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
-  m->add_option("--cone-weight", cmd.cone_weight, "Clusterizer trade-off between meshlet size and normal-cone spread (0..1)")
-      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  m->add_option("--cone-weight", cmd.cone_weight,
+                "Clusterizer trade-off between meshlet size and normal-cone spread (0..1)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   m->add_option("--threads", cmd.threads, "Worker threads (default: all cores)");
   m->add_flag("-q,--quiet", cmd.quiet, "No progress bar and no summary");
 }
@@ -47,9 +60,12 @@ namespace {
 
 const char* normal_source_name(sok::NormalSource s) {
   switch (s) {
-    case sok::NormalSource::kFile: return "from the file";
-    case sok::NormalSource::kAreaWeighted: return "area-weighted";
-    default: return "from the file, missing ones area-weighted";
+    case sok::NormalSource::kFile:
+      return "from the file";
+    case sok::NormalSource::kAreaWeighted:
+      return "area-weighted";
+    default:
+      return "from the file, missing ones area-weighted";
   }
 }
 
@@ -57,20 +73,23 @@ void print_summary(const MeshConvertSummary& s, const MeshCommand& c, const std:
   std::printf("mesh '%s' <- %s%s\n", s.object_name.c_str(), inputs[0].c_str(),
               inputs.size() > 1 ? (" (+" + std::to_string(inputs.size() - 1) + " files)").c_str() : "");
   for (size_t i = 0; i < s.descriptions.size(); ++i) std::printf("  input       %s\n", s.descriptions[i].c_str());
-  std::printf("  triangles   %llu stored of %llu read (%llu faces); %llu degenerate dropped\n", (unsigned long long)s.triangles,
-              (unsigned long long)s.input_triangles, (unsigned long long)s.polygons, (unsigned long long)s.degenerate);
-  std::printf("  vertices    %llu distinct; %llu welded (tolerance %g)\n", (unsigned long long)s.vertices, (unsigned long long)s.welded,
-              c.weld_tolerance);
+  std::printf("  triangles   %llu stored of %llu read (%llu faces); %llu degenerate dropped\n",
+              (unsigned long long)s.triangles, (unsigned long long)s.input_triangles, (unsigned long long)s.polygons,
+              (unsigned long long)s.degenerate);
+  std::printf("  vertices    %llu distinct; %llu welded (tolerance %g)\n", (unsigned long long)s.vertices,
+              (unsigned long long)s.welded, c.weld_tolerance);
   std::printf("  meshlets    %llu in %u pages, %u part%s; %.1f vertices, %.1f triangles per meshlet (limits %u / %u)\n",
               (unsigned long long)s.meshlets, s.pages, s.parts, s.parts == 1 ? "" : "s",
-              s.meshlets ? double(s.meshlet_vertices) / double(s.meshlets) : 0.0, s.meshlets ? double(s.triangles) / double(s.meshlets) : 0.0,
-              c.max_vertices, c.max_triangles);
-  std::printf("  bounds      [%g, %g, %g] .. [%g, %g, %g], mean meshlet radius %g\n", s.bounds_min[0], s.bounds_min[1], s.bounds_min[2],
-              s.bounds_max[0], s.bounds_max[1], s.bounds_max[2], s.mean_radius);
-  std::printf("  positions   %s, max position error %.6g model units%s; normals %s, %s\n", c.positions.c_str(), s.position_error,
-              s.position_error == 0 ? " (exact)" : "", c.normals.c_str(), normal_source_name(s.normal_source));
-  std::printf("  payload     %s in pages (%s), read %.2f s, meshlets %.2f s, pages %.2f s\n", human_bytes(double(s.payload_bytes)).c_str(),
-              c.codec.c_str(), s.read_seconds, s.build_seconds, s.write_seconds);
+              s.meshlets ? double(s.meshlet_vertices) / double(s.meshlets) : 0.0,
+              s.meshlets ? double(s.triangles) / double(s.meshlets) : 0.0, c.max_vertices, c.max_triangles);
+  std::printf("  bounds      [%g, %g, %g] .. [%g, %g, %g], mean meshlet radius %g\n", s.bounds_min[0], s.bounds_min[1],
+              s.bounds_min[2], s.bounds_max[0], s.bounds_max[1], s.bounds_max[2], s.mean_radius);
+  std::printf("  positions   %s, max position error %.6g model units%s; normals %s, %s\n", c.positions.c_str(),
+              s.position_error, s.position_error == 0 ? " (exact)" : "", c.normals.c_str(),
+              normal_source_name(s.normal_source));
+  std::printf("  payload     %s in pages (%s), read %.2f s, meshlets %.2f s, pages %.2f s\n",
+              human_bytes(double(s.payload_bytes)).c_str(), c.codec.c_str(), s.read_seconds, s.build_seconds,
+              s.write_seconds);
 }
 
 }  // namespace
@@ -78,7 +97,8 @@ void print_summary(const MeshConvertSummary& s, const MeshCommand& c, const std:
 int run_mesh(MeshCommand& cmd) {
   signal(SIGXFSZ, SIG_IGN);
   std::unique_ptr<tbb::global_control> threads;
-  if (cmd.threads > 0) threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(cmd.threads));
+  if (cmd.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(cmd.threads));
   MeshConvertOptions o;
   o.meshlets.max_vertices = cmd.max_vertices;
   o.meshlets.max_triangles = cmd.max_triangles;
@@ -99,20 +119,31 @@ int run_mesh(MeshCommand& cmd) {
   std::unique_ptr<Archive> previous;
   if (cmd.append) {
     auto a = Archive::open(cmd.output);
-    if (!a) { print_error(a.status()); return exit_code_for(a.status(), false); }
+    if (!a) {
+      print_error(a.status());
+      return exit_code_for(a.status(), false);
+    }
     previous = std::move(*a);
-    if (cmd.name.empty() && previous->find_object(o.object_name)) o.object_name += "_" + std::to_string(previous->object_count());
+    if (cmd.name.empty() && previous->find_object(o.object_name))
+      o.object_name += "_" + std::to_string(previous->object_count());
     if (previous->find_object(o.object_name)) {
-      print_error(error(ErrorCode::kInvalidArgument, cmd.output + ": already holds an object named '" + o.object_name + "'"));
+      print_error(
+          error(ErrorCode::kInvalidArgument, cmd.output + ": already holds an object named '" + o.object_name + "'"));
       return kExitUsage;
     }
   }
   auto w = ArchiveWriter::create(cmd.output);
-  if (!w) { print_error(w.status()); return exit_code_for(w.status(), true); }
+  if (!w) {
+    print_error(w.status());
+    return exit_code_for(w.status(), true);
+  }
   ArchiveWriter& writer = **w;
   if (previous) {
     Status s = copy_archive_objects(*previous, writer);
-    if (!s.is_ok()) { print_error(s); return exit_code_for(s, true); }
+    if (!s.is_ok()) {
+      print_error(s);
+      return exit_code_for(s, true);
+    }
   }
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("meshlets " + o.object_name, 1, !cmd.quiet);
@@ -123,15 +154,21 @@ int run_mesh(MeshCommand& cmd) {
   };
   auto sum = convert_mesh(cmd.inputs, o, writer);
   bar.finish();
-  if (!sum) { print_error(sum.status()); return exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo); }
+  if (!sum) {
+    print_error(sum.status());
+    return exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo);
+  }
   Status s = writer.publish();
-  if (!s.is_ok()) { print_error(s); return kExitOutput; }
+  if (!s.is_ok()) {
+    print_error(s);
+    return kExitOutput;
+  }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!cmd.quiet) {
     print_summary(*sum, cmd, cmd.inputs);
     std::printf("archive %s: %s, %.2f s, %.2f M triangles/s, peak memory %s\n", cmd.output.c_str(),
-                human_bytes(double(writer.bytes_written())).c_str(), secs, secs > 0 ? double(sum->triangles) / secs / 1e6 : 0.0,
-                human_bytes(double(peak_rss_bytes())).c_str());
+                human_bytes(double(writer.bytes_written())).c_str(), secs,
+                secs > 0 ? double(sum->triangles) / secs / 1e6 : 0.0, human_bytes(double(peak_rss_bytes())).c_str());
   }
   return kExitOk;
 }

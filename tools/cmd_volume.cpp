@@ -55,7 +55,8 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
               s.levels, s.levels == 1 ? "" : "s");
   std::printf("  values      source %s, stored %s (physical = stored * %.9g + %.9g), range [%.6g, %.6g]\n",
               dtype_name(s.source_dtype), dtype_name(s.stored_dtype), s.scale, s.offset, s.value_min, s.value_max);
-  std::printf("  error       max |extracted - source| = %.6g%s", s.error_bound, s.error_bound == 0 ? " (lossless)" : "");
+  std::printf("  error       max |extracted - source| = %.6g%s", s.error_bound,
+              s.error_bound == 0 ? " (lossless)" : "");
   if (s.step_error > 0) std::printf(", half step %.6g", s.step_error);
   std::printf("\n");
   if (s.clamped || s.nonfinite) {
@@ -92,7 +93,10 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["clamped"] = s.clamped;
   nlohmann::ordered_json levels = nlohmann::ordered_json::array();
   for (const auto& l : s.per_level) {
-    levels.push_back({{"total", l.total}, {"empty", l.empty}, {"constant", l.constant}, {"stored", l.stored},
+    levels.push_back({{"total", l.total},
+                      {"empty", l.empty},
+                      {"constant", l.constant},
+                      {"stored", l.stored},
                       {"bytes_stored", l.stored_bytes}});
   }
   j["per_level"] = levels;
@@ -126,8 +130,8 @@ void print_profile(const VolumeConvertSummary& s) {
 // Converts `groups` (one object each) into the archive `output`. With a process group every
 // process takes part in every object (tools/distributed_converter.h); process 0 owns the archive.
 int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
-                   const std::vector<std::vector<std::string>>& groups, const std::string& output,
-                   ProcessGroup* group, bool quiet) {
+                   const std::vector<std::vector<std::string>>& groups, const std::string& output, ProcessGroup* group,
+                   bool quiet) {
   const int rank = group ? group->rank() : 0;
   const bool root = rank == 0;
   const bool talk = root && !quiet;
@@ -140,7 +144,11 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
   int code = kExitOk;
   for (const auto& g : groups) {
     auto r = open_volume(g, cmd.reader);
-    if (!r) { if (root || !group) print_error(r.status()); code = exit_code_for(r.status(), false); break; }
+    if (!r) {
+      if (root || !group) print_error(r.status());
+      code = exit_code_for(r.status(), false);
+      break;
+    }
     readers.push_back(std::move(*r));
   }
   if ((code = agree(code)) != kExitOk) return finish(code);
@@ -151,17 +159,26 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
   if (root) {
     if (cmd.append) {
       auto a = Archive::open(output);
-      if (!a) { print_error(a.status()); code = exit_code_for(a.status(), false); }
-      else previous = std::move(*a);
+      if (!a) {
+        print_error(a.status());
+        code = exit_code_for(a.status(), false);
+      } else
+        previous = std::move(*a);
     }
     if (code == kExitOk) {
       auto w = ArchiveWriter::create(output);
-      if (!w) { print_error(w.status()); code = exit_code_for(w.status(), true); }
-      else writer = std::move(*w);
+      if (!w) {
+        print_error(w.status());
+        code = exit_code_for(w.status(), true);
+      } else
+        writer = std::move(*w);
     }
     if (code == kExitOk && previous) {
       Status s = copy_archive_objects(*previous, *writer);
-      if (!s.is_ok()) { print_error(s); code = exit_code_for(s, true); }
+      if (!s.is_ok()) {
+        print_error(s);
+        code = exit_code_for(s, true);
+      }
     }
     if (writer) temp_path = writer->temp_path();
   }
@@ -179,8 +196,11 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
   for (size_t i = 0; i < readers.size(); ++i) {
     auto& r = *readers[i];
     VolumeConvertOptions opt = o;
-    opt.object_name = !cmd.name.empty() ? cmd.name : (readers.size() == 1 && !cmd.append ? std::string("volume") : file_stem(groups[i][0], "volume"));
-    if (previous && previous->find_object(opt.object_name)) opt.object_name += "_" + std::to_string(previous->object_count());
+    opt.object_name = !cmd.name.empty() ? cmd.name
+                                        : (readers.size() == 1 && !cmd.append ? std::string("volume")
+                                                                              : file_stem(groups[i][0], "volume"));
+    if (previous && previous->find_object(opt.object_name))
+      opt.object_name += "_" + std::to_string(previous->object_count());
     ProgressBar bar("converting " + opt.object_name, dtype_size(r.info().dtype), talk);
     opt.progress = [&](uint64_t d, uint64_t t) { bar.update(d, t); };
     opt.note = [&](const std::string& s) {
@@ -195,7 +215,7 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
         // Engine errors name the input by its description only: add the file.
         const std::string& msg = sum.status().message();
         print_error(msg.find(groups[i][0]) == std::string::npos ? error(sum.status().code(), groups[i][0] + ": " + msg)
-                                                                 : sum.status());
+                                                                : sum.status());
       }
       return finish(other ? kExitOutput : exit_code_for(sum.status(), sum.status().code() == ErrorCode::kIo));
     }
@@ -203,7 +223,9 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
     if (root) objects.push_back(summary_json(*sum));
     if (root && cmd.profile) print_profile(*sum);
     if (talk) {
-      print_summary(*sum, groups[i].size() == 1 ? groups[i][0] : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
+      print_summary(*sum, groups[i].size() == 1
+                              ? groups[i][0]
+                              : groups[i][0] + " (+" + std::to_string(groups[i].size() - 1) + " files)");
       if (group) {
         std::printf("  processes   %d, input bytes read by each:", group->size());
         for (uint64_t b : sum->bytes_read_per_process) std::printf(" %llu", (unsigned long long)b);
@@ -213,14 +235,18 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
   }
   if (root) {
     Status s = writer->publish();
-    if (!s.is_ok()) { print_error(s); code = kExitOutput; }
+    if (!s.is_ok()) {
+      print_error(s);
+      code = kExitOutput;
+    }
   }
   if ((code = agree(code)) != kExitOk) return finish(code);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (talk) {
     std::printf("archive %s: %s, %.2f s, %s/s of input, peak memory %s\n", output.c_str(),
                 human_bytes(double(writer->bytes_written())).c_str(), secs,
-                human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(), human_bytes(double(peak_rss_bytes())).c_str());
+                human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(),
+                human_bytes(double(peak_rss_bytes())).c_str());
   }
   if (root && !cmd.summary_json.empty() && output == cmd.output) {
     nlohmann::ordered_json j;
@@ -297,11 +323,16 @@ int run_volume(VolumeCommand& cmd) {
   signal(SIGXFSZ, SIG_IGN);  // a file-size limit must surface as EFBIG, not kill us mid-write
   auto& o = cmd.convert;
   // --store / --window
-  if (cmd.store == "native") o.store = StoreMode::kNative;
-  else if (cmd.store == "u8") o.store = StoreMode::kU8;
-  else if (cmd.store == "u16") o.store = StoreMode::kU16;
-  else if (cmd.store == "f16") o.store = StoreMode::kF16;
-  else if (cmd.store == "f32") o.store = StoreMode::kF32;
+  if (cmd.store == "native")
+    o.store = StoreMode::kNative;
+  else if (cmd.store == "u8")
+    o.store = StoreMode::kU8;
+  else if (cmd.store == "u16")
+    o.store = StoreMode::kU16;
+  else if (cmd.store == "f16")
+    o.store = StoreMode::kF16;
+  else if (cmd.store == "f32")
+    o.store = StoreMode::kF32;
   else {
     print_error(error(ErrorCode::kInvalidArgument, "--store must be native, u8, u16, f16 or f32"));
     return kExitUsage;
@@ -313,8 +344,14 @@ int run_volume(VolumeCommand& cmd) {
   }
   if (!cmd.window.empty() && cmd.window != "auto") {
     auto w = parse_pair(cmd.window, "--window");
-    if (!w) { print_error(w.status()); return kExitUsage; }
-    if (!((*w)[1] > (*w)[0])) { print_error(error(ErrorCode::kInvalidArgument, "--window: HI must be greater than LO")); return kExitUsage; }
+    if (!w) {
+      print_error(w.status());
+      return kExitUsage;
+    }
+    if (!((*w)[1] > (*w)[0])) {
+      print_error(error(ErrorCode::kInvalidArgument, "--window: HI must be greater than LO"));
+      return kExitUsage;
+    }
     o.window = *w;
   }
   // --empty-below / --empty-band / --empty auto
@@ -328,23 +365,29 @@ int run_volume(VolumeCommand& cmd) {
     o.empty_hi = *cmd.empty_below;
   } else if (!cmd.empty_band.empty()) {
     auto b = parse_pair(cmd.empty_band, "--empty-band");
-    if (!b) { print_error(b.status()); return kExitUsage; }
+    if (!b) {
+      print_error(b.status());
+      return kExitUsage;
+    }
     o.empty = VolumeConvertOptions::Empty::kBand;
     o.empty_lo = (*b)[0];
     o.empty_hi = (*b)[1];
   } else if (!cmd.empty.empty()) {
-    if (cmd.empty == "auto") o.empty = VolumeConvertOptions::Empty::kAuto;
+    if (cmd.empty == "auto")
+      o.empty = VolumeConvertOptions::Empty::kAuto;
     else if (cmd.empty != "none") {
       print_error(error(ErrorCode::kInvalidArgument, "--empty takes auto or none"));
       return kExitUsage;
     }
   }
   std::unique_ptr<tbb::global_control> threads;
-  if (cmd.threads > 0) threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(cmd.threads));
+  if (cmd.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(cmd.threads));
 
   if (!cmd.output_dir.empty()) return run_batch(cmd, o);
   if (cmd.output.empty()) {
-    print_error(error(ErrorCode::kInvalidArgument, "give -o/--output (one archive) or --output-dir (one archive per input)"));
+    print_error(
+        error(ErrorCode::kInvalidArgument, "give -o/--output (one archive) or --output-dir (one archive per input)"));
     return kExitUsage;
   }
   if (cmd.resume || !cmd.part.empty()) {
@@ -356,8 +399,10 @@ int run_volume(VolumeCommand& cmd) {
   std::vector<std::vector<std::string>> groups;
   bool all_tiff = cmd.inputs.size() > 1;
   for (const auto& p : cmd.inputs) all_tiff = all_tiff && is_tiff_name(p);
-  if (all_tiff) groups.push_back(cmd.inputs);
-  else for (const auto& p : cmd.inputs) groups.push_back({p});
+  if (all_tiff)
+    groups.push_back(cmd.inputs);
+  else
+    for (const auto& p : cmd.inputs) groups.push_back({p});
   if (!cmd.name.empty() && groups.size() > 1) {
     print_error(error(ErrorCode::kInvalidArgument, "--name needs a single input volume"));
     return kExitUsage;

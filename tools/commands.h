@@ -48,10 +48,16 @@ struct VolumeCommand {
 };
 int run_volume(VolumeCommand& cmd);
 
-struct InfoCommand { std::string archive; bool json = false; };
+struct InfoCommand {
+  std::string archive;
+  bool json = false;
+};
 int run_info(const InfoCommand& cmd);
 
-struct VerifyCommand { std::string archive; bool quiet = false; };
+struct VerifyCommand {
+  std::string archive;
+  bool quiet = false;
+};
 int run_verify(const VerifyCommand& cmd);
 
 struct ExtractCommand {

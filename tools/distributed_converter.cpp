@@ -70,9 +70,9 @@ struct FillRecord {
 
 // A layer completed by this process.
 struct LayerRecord {
-  uint64_t global = 0;       // index in the archive's layer order (time step, then schedule order)
-  uint64_t spool_start = 0;  // aligned offset in the spool
-  uint64_t size = 0;         // bytes from the first payload's start to the last payload's end
+  uint64_t global = 0;                   // index in the archive's layer order (time step, then schedule order)
+  uint64_t spool_start = 0;              // aligned offset in the spool
+  uint64_t size = 0;                     // bytes from the first payload's start to the last payload's end
   std::vector<sok::BrickEntry> entries;  // offsets relative to the layer's start until placed
   std::vector<FillRecord> fills;         // empty level-0 bricks, in brick order
 };
@@ -139,7 +139,9 @@ class GroupExchange : public HalfExchange {
   }
   void fail_remaining(uint32_t timesteps) {
     const uint32_t me = uint32_t(g_.rank());
-    struct Due { uint32_t t, level, from; };
+    struct Due {
+      uint32_t t, level, from;
+    };
     std::vector<Due> due;
     for (uint32_t t = 0; t < timesteps; ++t)
       for (uint32_t k = 1; k < s_.levels(); ++k)
@@ -151,7 +153,8 @@ class GroupExchange : public HalfExchange {
               g_.send(int(parent_owner), tag(t, k - 1), nullptr, 0);
               sent_.insert({t, k - 1});
             }
-            if (parent_owner == me && child_owner != me && !received_.count({t, k - 1})) due.push_back({t, k - 1, child_owner});
+            if (parent_owner == me && child_owner != me && !received_.count({t, k - 1}))
+              due.push_back({t, k - 1, child_owner});
           }
         }
     for (const Due& d : due) {
@@ -334,8 +337,10 @@ Status write_tables_on_root(VolumeEngine& e, ArchiveWriter& writer, uint32_t T, 
   }
   if (st.is_ok() && payload_end > base) {
     auto r = writer.reserve_payload(payload_end - base);
-    if (!r) st = r.status();
-    else assert(*r == base);
+    if (!r)
+      st = r.status();
+    else
+      assert(*r == base);
   }
   if (st.is_ok()) st = e.write_tables(writer, dirs, m, fill_sum, fill_count);
   return st;
@@ -362,11 +367,15 @@ Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const Vo
 
   // 2. This process's layers, payloads into the spool.
   int spool = -1;
-  if (auto fd = open_spool(temp_path)) spool = *fd;
-  else st = fd.status();
+  if (auto fd = open_spool(temp_path))
+    spool = *fd;
+  else
+    st = fd.status();
   struct SpoolCloser {
     int& fd;
-    ~SpoolCloser() { if (fd >= 0) ::close(fd); }
+    ~SpoolCloser() {
+      if (fd >= 0) ::close(fd);
+    }
   } spool_closer{spool};
   SpoolSink sink(spool, temp_path + " (spool)", S, fail_rank, rank);
   GroupExchange exchange(group, S);
@@ -388,8 +397,8 @@ Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const Vo
   if (!group.all_ok(st.is_ok())) return st.is_ok() ? other_failed() : st;
   if (rank != 0) {
     e.summary().bytes_read_per_process = {reader.bytes_read()};
-    e.summary().input_bytes = reader.info().dims[0] * reader.info().dims[1] * reader.info().dims[2] * T *
-                              dtype_size(reader.info().dtype);
+    e.summary().input_bytes =
+        reader.info().dims[0] * reader.info().dims[1] * reader.info().dims[2] * T * dtype_size(reader.info().dtype);
   }
   return e.summary();
 }

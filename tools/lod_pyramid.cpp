@@ -33,8 +33,10 @@ namespace {
 
 template <typename T, bool kHalf>
 inline double ld(const T* p, uint64_t i) {
-  if constexpr (kHalf) return half_to_float(p[i]);
-  else return double(p[i]);
+  if constexpr (kHalf)
+    return half_to_float(p[i]);
+  else
+    return double(p[i]);
 }
 
 // Stores v with the stored type's rounding (half to even, saturating) without a per-voxel switch.
@@ -117,8 +119,10 @@ void reduce_typed(sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, 
             for (uint64_t dx = 2 * x; dx < std::min<uint64_t>(2 * x + 2, nx); ++dx) {
               const double v = ld<T, kHalf>(in, (dz * ny + dy) * nx + dx);
               if (kCanBeNan && std::isnan(v)) continue;
-              if (is_max) acc = std::max(acc, v);
-              else acc += v;
+              if (is_max)
+                acc = std::max(acc, v);
+              else
+                acc += v;
               ++n;
             }
         dst[x] = to_stored<T, kHalf>(n == 0 ? NAN : (is_max ? acc : acc / n));
@@ -131,17 +135,31 @@ void reduce_typed(sok::LodFilter filter, const T* in, uint64_t nx, uint64_t ny, 
 
 void reduce_slices(DType t, sok::LodFilter f, const void* in, uint64_t nx, uint64_t ny, uint32_t nz, void* out) {
   switch (t) {
-    case DType::kU8: return reduce_typed<uint8_t, false>(f, static_cast<const uint8_t*>(in), nx, ny, nz, static_cast<uint8_t*>(out));
-    case DType::kI8: return reduce_typed<int8_t, false>(f, static_cast<const int8_t*>(in), nx, ny, nz, static_cast<int8_t*>(out));
-    case DType::kU16: return reduce_typed<uint16_t, false>(f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
-    case DType::kF16: return reduce_typed<uint16_t, true>(f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
-    case DType::kI16: return reduce_typed<int16_t, false>(f, static_cast<const int16_t*>(in), nx, ny, nz, static_cast<int16_t*>(out));
-    case DType::kU32: return reduce_typed<uint32_t, false>(f, static_cast<const uint32_t*>(in), nx, ny, nz, static_cast<uint32_t*>(out));
-    case DType::kI32: return reduce_typed<int32_t, false>(f, static_cast<const int32_t*>(in), nx, ny, nz, static_cast<int32_t*>(out));
-    case DType::kU64: return reduce_typed<uint64_t, false>(f, static_cast<const uint64_t*>(in), nx, ny, nz, static_cast<uint64_t*>(out));
-    case DType::kI64: return reduce_typed<int64_t, false>(f, static_cast<const int64_t*>(in), nx, ny, nz, static_cast<int64_t*>(out));
-    case DType::kF32: return reduce_typed<float, false>(f, static_cast<const float*>(in), nx, ny, nz, static_cast<float*>(out));
-    case DType::kF64: return reduce_typed<double, false>(f, static_cast<const double*>(in), nx, ny, nz, static_cast<double*>(out));
+    case DType::kU8:
+      return reduce_typed<uint8_t, false>(f, static_cast<const uint8_t*>(in), nx, ny, nz, static_cast<uint8_t*>(out));
+    case DType::kI8:
+      return reduce_typed<int8_t, false>(f, static_cast<const int8_t*>(in), nx, ny, nz, static_cast<int8_t*>(out));
+    case DType::kU16:
+      return reduce_typed<uint16_t, false>(f, static_cast<const uint16_t*>(in), nx, ny, nz,
+                                           static_cast<uint16_t*>(out));
+    case DType::kF16:
+      return reduce_typed<uint16_t, true>(f, static_cast<const uint16_t*>(in), nx, ny, nz, static_cast<uint16_t*>(out));
+    case DType::kI16:
+      return reduce_typed<int16_t, false>(f, static_cast<const int16_t*>(in), nx, ny, nz, static_cast<int16_t*>(out));
+    case DType::kU32:
+      return reduce_typed<uint32_t, false>(f, static_cast<const uint32_t*>(in), nx, ny, nz,
+                                           static_cast<uint32_t*>(out));
+    case DType::kI32:
+      return reduce_typed<int32_t, false>(f, static_cast<const int32_t*>(in), nx, ny, nz, static_cast<int32_t*>(out));
+    case DType::kU64:
+      return reduce_typed<uint64_t, false>(f, static_cast<const uint64_t*>(in), nx, ny, nz,
+                                           static_cast<uint64_t*>(out));
+    case DType::kI64:
+      return reduce_typed<int64_t, false>(f, static_cast<const int64_t*>(in), nx, ny, nz, static_cast<int64_t*>(out));
+    case DType::kF32:
+      return reduce_typed<float, false>(f, static_cast<const float*>(in), nx, ny, nz, static_cast<float*>(out));
+    case DType::kF64:
+      return reduce_typed<double, false>(f, static_cast<const double*>(in), nx, ny, nz, static_cast<double*>(out));
   }
 }
 

@@ -22,9 +22,12 @@ LodSchedule::LodSchedule(const uint64_t dims0[3], uint32_t levels, uint32_t part
     for (uint32_t k = 1; k < levels; ++k) {
       const uint64_t span = uint64_t(1) << std::min<uint32_t>(k, 63);
       uint64_t j;
-      if ((L + 1) % span == 0) j = (L + 1) / span - 1;
-      else if (L == n0 - 1) j = layers_[k] - 1;
-      else break;
+      if ((L + 1) % span == 0)
+        j = (L + 1) / span - 1;
+      else if (L == n0 - 1)
+        j = layers_[k] - 1;
+      else
+        break;
       assert(j < layers_[k] && fire_point(k, j) == L);
       order_.push_back({k, j});
     }
@@ -59,8 +62,10 @@ uint32_t LodSchedule::owner(uint32_t level, uint64_t j) const {
   uint32_t lo = 0, hi = parts_ - 1;
   while (lo < hi) {
     const uint32_t mid = lo + (hi - lo + 1) / 2;
-    if (first_layer(mid) <= L) lo = mid;
-    else hi = mid - 1;
+    if (first_layer(mid) <= L)
+      lo = mid;
+    else
+      hi = mid - 1;
   }
   return lo;
 }

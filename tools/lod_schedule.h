@@ -47,7 +47,9 @@ class LodSchedule {
   const std::vector<LayerId>& order() const { return order_; }
 
  private:
-  struct Dims { uint64_t d[3]; };
+  struct Dims {
+    uint64_t d[3];
+  };
   std::vector<Dims> dims_;
   std::vector<uint64_t> layers_;
   uint32_t parts_;

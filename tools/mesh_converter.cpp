@@ -24,7 +24,8 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 bool zero_area(const float* a, const float* b, const float* c) {
   const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
   const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
-  const double n0 = e1[1] * e2[2] - e1[2] * e2[1], n1 = e1[2] * e2[0] - e1[0] * e2[2], n2 = e1[0] * e2[1] - e1[1] * e2[0];
+  const double n0 = e1[1] * e2[2] - e1[2] * e2[1], n1 = e1[2] * e2[0] - e1[0] * e2[2],
+               n2 = e1[0] * e2[1] - e1[1] * e2[0];
   return n0 == 0 && n1 == 0 && n2 == 0;
 }
 
@@ -139,9 +140,9 @@ void decoded_box(const MeshConvertOptions& o, uint32_t V, const float (&lo)[3], 
 
 // Writes the page's normals and indices into w.raw (layout lay) and fills out.meshlets, each
 // meshlet's bounds computed from the decoded positions.
-void write_meshlets(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks,
-                    const std::vector<MeshletRef>& refs, const PagePlan& plan, const MeshConvertOptions& o,
-                    const PageLayout& lay, PageWorker& w, AssembledPage& out) {
+void write_meshlets(const MeshInput& mesh, const std::vector<MeshletChunk>& chunks, const std::vector<MeshletRef>& refs,
+                    const PagePlan& plan, const MeshConvertOptions& o, const PageLayout& lay, PageWorker& w,
+                    AssembledPage& out) {
   unsigned char* nrm = w.raw.data() + lay.normals_offset;
   unsigned char* idx = w.raw.data() + lay.indices_offset;
   out.meshlets.clear();
@@ -335,8 +336,10 @@ void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, MeshConvert
   }
   // Without file normals the sums go straight into the normals (no second array).
   std::vector<float> acc_own;
-  if (from_file) acc_own.assign(nv * 3, 0.f);
-  else mesh.normals.assign(nv * 3, 0.f);
+  if (from_file)
+    acc_own.assign(nv * 3, 0.f);
+  else
+    mesh.normals.assign(nv * 3, 0.f);
   float* acc = from_file ? acc_own.data() : mesh.normals.data();
   for (size_t t = 0; t < triangles; ++t) {
     const uint32_t* tri = &mesh.triangles[t * 3];
@@ -383,7 +386,9 @@ namespace {
 // order and the totals the summary derives from them.
 struct MeshRun {
   MeshRun(const MeshConvertOptions& opt, size_t vertices, uint64_t units)
-      : o(opt), total_units(units), workers([&opt] { return PageWorker(opt.codec, opt.zstd_level); }),
+      : o(opt),
+        total_units(units),
+        workers([&opt] { return PageWorker(opt.codec, opt.zstd_level); }),
         part_mark(vertices, 0) {}
   const MeshConvertOptions& o;
   const uint64_t total_units;  // progress: triangles clustered + triangles written

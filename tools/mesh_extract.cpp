@@ -32,7 +32,7 @@ struct VertexKeyHash {
 };
 
 struct Extracted {
-  std::vector<float> vertices;          // x y z nx ny nz
+  std::vector<float> vertices;  // x y z nx ny nz
   std::vector<uint32_t> triangles;
   std::vector<std::pair<std::string, size_t>> parts;  // name, first triangle
 };
@@ -53,7 +53,8 @@ Status gather(const MeshView& v, Extracted& out) {
         VertexKey k{};
         page.position(i, k.v);
         page.normal(i, k.v + 3);
-        for (float& f : k.v) if (f == 0.f) f = 0.f;  // one key for -0 and +0
+        for (float& f : k.v)
+          if (f == 0.f) f = 0.f;  // one key for -0 and +0
         auto [it, inserted] = index.try_emplace(k, uint32_t(out.vertices.size() / 6));
         if (inserted) out.vertices.insert(out.vertices.end(), k.v, k.v + 6);
         local[i] = it->second;
@@ -62,7 +63,8 @@ Status gather(const MeshView& v, Extracted& out) {
       for (uint32_t m = pg.first_meshlet; m < pg.first_meshlet + pg.meshlet_count; ++m) {
         const auto& ml = v.meshlets()[m];
         for (uint32_t t = 0; t < ml.triangle_count; ++t)
-          for (int k = 0; k < 3; ++k) out.triangles.push_back(local[ml.vertex_offset + idx[(size_t(ml.triangle_offset) + t) * 3 + k]]);
+          for (int k = 0; k < 3; ++k)
+            out.triangles.push_back(local[ml.vertex_offset + idx[(size_t(ml.triangle_offset) + t) * 3 + k]]);
       }
     }
   }
@@ -71,12 +73,14 @@ Status gather(const MeshView& v, Extracted& out) {
 
 Status write_ply(const Extracted& e, FILE* f) {
   const size_t nv = e.vertices.size() / 6, nt = e.triangles.size() / 3;
-  std::fprintf(f,
-               "ply\nformat binary_little_endian 1.0\ncomment written by sokudo extract\nelement vertex %zu\n"
-               "property float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
-               "element face %zu\nproperty list uchar int vertex_indices\nend_header\n",
-               nv, nt);
-  if (std::fwrite(e.vertices.data(), sizeof(float), e.vertices.size(), f) != e.vertices.size()) return error(ErrorCode::kIo, "write failed");
+  std::fprintf(
+      f,
+      "ply\nformat binary_little_endian 1.0\ncomment written by sokudo extract\nelement vertex %zu\n"
+      "property float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
+      "element face %zu\nproperty list uchar int vertex_indices\nend_header\n",
+      nv, nt);
+  if (std::fwrite(e.vertices.data(), sizeof(float), e.vertices.size(), f) != e.vertices.size())
+    return error(ErrorCode::kIo, "write failed");
   std::vector<unsigned char> buf;
   buf.reserve(13 * 4096);
   for (size_t t = 0; t < nt; ++t) {
@@ -125,10 +129,16 @@ Status write_obj(const Extracted& e, FILE* f) {
 
 int extract_mesh(const Archive& archive, size_t object, const ExtractCommand& cmd) {
   auto v = MeshView::open(archive, object);
-  if (!v) { print_error(v.status()); return kExitInput; }
+  if (!v) {
+    print_error(v.status());
+    return kExitInput;
+  }
   Extracted e;
   Status s = gather(*v, e);
-  if (!s.is_ok()) { print_error(s); return exit_code_for(s, false); }
+  if (!s.is_ok()) {
+    print_error(s);
+    return exit_code_for(s, false);
+  }
   const bool obj = cmd.output.size() >= 4 && cmd.output.compare(cmd.output.size() - 4, 4, ".obj") == 0;
   TemporaryFile tmp(temporary_name_for(cmd.output));
   FILE* f = std::fopen(tmp.path().c_str(), "wb");
@@ -144,7 +154,10 @@ int extract_mesh(const Archive& archive, size_t object, const ExtractCommand& cm
     return kExitOutput;
   }
   s = tmp.publish(cmd.output);
-  if (!s.is_ok()) { print_error(s); return kExitOutput; }
+  if (!s.is_ok()) {
+    print_error(s);
+    return kExitOutput;
+  }
   return kExitOk;
 }
 

@@ -21,13 +21,15 @@ Result<nlohmann::ordered_json> summarize_mesh(const Archive& a, size_t object) {
   o["avg_triangles_per_meshlet"] = p.meshlet_count ? double(p.triangle_count) / double(p.meshlet_count) : 0.0;
   o["mean_sphere_radius"] = p.mean_sphere_radius;
   o["position_error_bound"] = p.position_error_bound;
-  o["bounds"] = {{p.bounds_min[0], p.bounds_min[1], p.bounds_min[2]}, {p.bounds_max[0], p.bounds_max[1], p.bounds_max[2]}};
+  o["bounds"] = {{p.bounds_min[0], p.bounds_min[1], p.bounds_min[2]},
+                 {p.bounds_max[0], p.bounds_max[1], p.bounds_max[2]}};
   o["max_vertices"] = p.max_vertices;
   o["max_triangles"] = p.max_triangles;
   o["positions"] = p.position_format == uint8_t(sok::PositionFormat::kQ16) ? "q16" : "f32";
   o["normals"] = p.normal_format == uint8_t(sok::NormalFormat::kOct16) ? "oct16" : "f32";
-  o["normal_source"] = p.normal_source == uint8_t(sok::NormalSource::kFile) ? "file"
-                       : p.normal_source == uint8_t(sok::NormalSource::kAreaWeighted) ? "area_weighted" : "mixed";
+  o["normal_source"] = p.normal_source == uint8_t(sok::NormalSource::kFile)           ? "file"
+                       : p.normal_source == uint8_t(sok::NormalSource::kAreaWeighted) ? "area_weighted"
+                                                                                      : "mixed";
   o["degenerate_dropped"] = p.degenerate_count;
   o["welded"] = p.welded_count;
   o["weld_tolerance"] = p.weld_tolerance;
@@ -37,8 +39,11 @@ Result<nlohmann::ordered_json> summarize_mesh(const Archive& a, size_t object) {
   nlohmann::ordered_json names = nlohmann::ordered_json::array();
   for (uint32_t i = 0; i < p.part_count; ++i) {
     const auto& pr = v->parts()[i];
-    names.push_back({{"name", v->part_name(i)}, {"triangles", pr.triangle_count}, {"vertices", pr.vertex_count},
-                     {"meshlets", pr.meshlet_count}, {"pages", pr.page_count}});
+    names.push_back({{"name", v->part_name(i)},
+                     {"triangles", pr.triangle_count},
+                     {"vertices", pr.vertex_count},
+                     {"meshlets", pr.meshlet_count},
+                     {"pages", pr.page_count}});
   }
   o["part_list"] = names;
   return o;

@@ -1,6 +1,7 @@
 // Sources: meshoptimizer 0.18 (Kapoulkine; meshopt_buildMeshlets, meshopt_computeMeshletBounds,
-// src/clusterizer.cpp), E. Welzl, "Smallest enclosing disks (balls and ellipsoids)" (1991), G. Wihlidal, "Optimizing the Graphics Pipeline with Compute", GDC 2016
-// (cluster cone culling), niagara (Kapoulkine; meshlet cone / sphere culling in mesh shaders).
+// src/clusterizer.cpp), E. Welzl, "Smallest enclosing disks (balls and ellipsoids)" (1991), G. Wihlidal, "Optimizing
+// the Graphics Pipeline with Compute", GDC 2016 (cluster cone culling), niagara (Kapoulkine; meshlet cone / sphere
+// culling in mesh shaders).
 #include "tools/meshlet_builder.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -34,12 +35,14 @@ void bisect(TriRef* b, TriRef* e, size_t leaf) {
     }
   }
   int axis = 0;
-  for (int a = 1; a < 3; ++a) if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
+  for (int a = 1; a < 3; ++a)
+    if (hi[a] - lo[a] > hi[axis] - lo[axis]) axis = a;
   TriRef* mid = b + n / 2;
   std::nth_element(b, mid, e, [axis](const TriRef& x, const TriRef& y) {
     return x.c[axis] < y.c[axis] || (x.c[axis] == y.c[axis] && x.tri < y.tri);
   });
-  if (n > 65536) tbb::parallel_invoke([&] { bisect(b, mid, leaf); }, [&] { bisect(mid, e, leaf); });
+  if (n > 65536)
+    tbb::parallel_invoke([&] { bisect(b, mid, leaf); }, [&] { bisect(mid, e, leaf); });
   else {
     bisect(b, mid, leaf);
     bisect(mid, e, leaf);
@@ -60,9 +63,9 @@ void leaves(size_t begin, size_t n, size_t leaf, std::vector<std::pair<size_t, s
 // centroids; alive counts let queries skip used triangles (meshopt's kdtree does the same).
 struct KdTree {
   static constexpr uint32_t kLeaf = 8;
-  std::vector<float> box;        // per node: min xyz, max xyz
-  std::vector<uint32_t> alive;   // per node: unused triangles below
-  const float* cone = nullptr;   // per triangle: centroid xyz first
+  std::vector<float> box;       // per node: min xyz, max xyz
+  std::vector<uint32_t> alive;  // per node: unused triangles below
+  const float* cone = nullptr;  // per triangle: centroid xyz first
   const uint8_t* used = nullptr;
   uint32_t n = 0;
 
@@ -73,7 +76,10 @@ struct KdTree {
     }
     float* bx = &box[size_t(node) * 6];
     if (e - b <= kLeaf) {
-      for (int a = 0; a < 3; ++a) { bx[a] = INFINITY; bx[3 + a] = -INFINITY; }
+      for (int a = 0; a < 3; ++a) {
+        bx[a] = INFINITY;
+        bx[3 + a] = -INFINITY;
+      }
       for (uint32_t t = b; t < e; ++t)
         for (int a = 0; a < 3; ++a) {
           bx[a] = std::min(bx[a], cone[size_t(t) * 6 + a]);
@@ -108,8 +114,13 @@ struct KdTree {
       --alive[node];
       if (e - b <= kLeaf) return;
       const uint32_t mid = b + (e - b) / 2;
-      if (t < mid) { node = 2 * node + 1; e = mid; }
-      else { node = 2 * node + 2; b = mid; }
+      if (t < mid) {
+        node = 2 * node + 1;
+        e = mid;
+      } else {
+        node = 2 * node + 2;
+        b = mid;
+      }
     }
   }
   void nearest(uint32_t node, uint32_t b, uint32_t e, const float* p, float& best_d, uint32_t& best) const {
@@ -126,7 +137,10 @@ struct KdTree {
         if (used[t]) continue;
         const float* c = &cone[size_t(t) * 6];
         const float dd = (c[0] - p[0]) * (c[0] - p[0]) + (c[1] - p[1]) * (c[1] - p[1]) + (c[2] - p[2]) * (c[2] - p[2]);
-        if (dd < best_d) { best_d = dd; best = t; }
+        if (dd < best_d) {
+          best_d = dd;
+          best = t;
+        }
       }
       return;
     }
@@ -152,14 +166,14 @@ struct Scratch {
   KdTree kd;
   std::vector<uint64_t> keys;
   std::vector<TriRef> tmp;
-  std::vector<uint32_t> stamp;          // global vertex -> local id, UINT32_MAX when unused
-  std::vector<uint32_t> globals;        // local id -> global vertex
-  std::vector<float> pos;               // local positions
-  std::vector<uint32_t> idx;            // local indices of the chunk
+  std::vector<uint32_t> stamp;    // global vertex -> local id, UINT32_MAX when unused
+  std::vector<uint32_t> globals;  // local id -> global vertex
+  std::vector<float> pos;         // local positions
+  std::vector<uint32_t> idx;      // local indices of the chunk
   // Clusterizer state, per local vertex / triangle.
   std::vector<uint32_t> adj_offset, adj, live, vstamp;
   std::vector<uint8_t> vslot, used;
-  std::vector<float> cone;              // per triangle: centroid xyz, unit normal xyz
+  std::vector<float> cone;  // per triangle: centroid xyz, unit normal xyz
   // Per triangle, kept up to date as vertices join the current meshlet (so scoring a candidate
   // reads one record instead of its three vertices' states).
   struct TriState {
@@ -254,13 +268,13 @@ struct Growth {
   Scratch& s;
   MeshletChunk& out;
   const uint32_t T;
-  const float cw, distance_weight;     // the score's weights of normal spread and distance
-  BuiltMeshlet cur;                    // the meshlet growing
-  uint32_t id = 0;                     // its stamp (in vstamp and TriState::stamp)
-  float acc[6] = {0, 0, 0, 0, 0, 0};   // sums of its triangles' centroids and unit normals
-  uint32_t cursor = 0;                 // every triangle before it is used
-  uint32_t emitted = 0;                // triangles in meshlets so far
-  uint32_t pending = UINT32_MAX;       // the seed the last closed meshlet chose for the next
+  const float cw, distance_weight;    // the score's weights of normal spread and distance
+  BuiltMeshlet cur;                   // the meshlet growing
+  uint32_t id = 0;                    // its stamp (in vstamp and TriState::stamp)
+  float acc[6] = {0, 0, 0, 0, 0, 0};  // sums of its triangles' centroids and unit normals
+  uint32_t cursor = 0;                // every triangle before it is used
+  uint32_t emitted = 0;               // triangles in meshlets so far
+  uint32_t pending = UINT32_MAX;      // the seed the last closed meshlet chose for the next
 };
 
 // Vertex v joins the current meshlet: it takes the next local slot, and each unused triangle
@@ -648,7 +662,7 @@ class MinSphere {
                      c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
         const double det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
         const double lengths = std::sqrt(8 * rhs[0] * rhs[1] * rhs[2]);  // |m0| |m1| |m2|
-        if (!(std::fabs(det) > 1e-9 * lengths)) {  // coplanar: the best ball of three
+        if (!(std::fabs(det) > 1e-9 * lengths)) {                        // coplanar: the best ball of three
           Ball c[4];
           for (int drop = 0; drop < 4; ++drop) {
             uint32_t sub[3];
@@ -660,9 +674,15 @@ class MinSphere {
           return best_of(c, 4, s, 4);
         }
         // Cramer's rule on m x = rhs.
-        const double x0 = (rhs[0] * c00 + rhs[1] * (m[0][2] * m[2][1] - m[0][1] * m[2][2]) + rhs[2] * (m[0][1] * m[1][2] - m[0][2] * m[1][1])) / det;
-        const double x1 = (rhs[0] * c01 + rhs[1] * (m[0][0] * m[2][2] - m[0][2] * m[2][0]) + rhs[2] * (m[0][2] * m[1][0] - m[0][0] * m[1][2])) / det;
-        const double x2 = (rhs[0] * c02 + rhs[1] * (m[0][1] * m[2][0] - m[0][0] * m[2][1]) + rhs[2] * (m[0][0] * m[1][1] - m[0][1] * m[1][0])) / det;
+        const double x0 = (rhs[0] * c00 + rhs[1] * (m[0][2] * m[2][1] - m[0][1] * m[2][2]) +
+                           rhs[2] * (m[0][1] * m[1][2] - m[0][2] * m[1][1])) /
+                          det;
+        const double x1 = (rhs[0] * c01 + rhs[1] * (m[0][0] * m[2][2] - m[0][2] * m[2][0]) +
+                           rhs[2] * (m[0][2] * m[1][0] - m[0][0] * m[1][2])) /
+                          det;
+        const double x2 = (rhs[0] * c02 + rhs[1] * (m[0][1] * m[2][0] - m[0][0] * m[2][1]) +
+                           rhs[2] * (m[0][0] * m[1][1] - m[0][1] * m[1][0])) /
+                          det;
         b.c[0] = a[0] + x0;
         b.c[1] = a[1] + x1;
         b.c[2] = a[2] + x2;

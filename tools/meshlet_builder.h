@@ -30,9 +30,9 @@
 namespace sokudo {
 
 struct MeshletOptions {
-  uint32_t max_vertices = 64;    // 3..256
-  uint32_t max_triangles = 124;  // 1..256
-  float cone_weight = 0.25f;     // meshopt_buildMeshlets' trade-off between size and cone spread
+  uint32_t max_vertices = 64;         // 3..256
+  uint32_t max_triangles = 124;       // 1..256
+  float cone_weight = 0.25f;          // meshopt_buildMeshlets' trade-off between size and cone spread
   uint32_t chunk_triangles = 131072;  // spatial chunk size (the unit of parallel work)
 };
 
@@ -44,8 +44,8 @@ struct BuiltMeshlet {
 // The meshlets of one spatial chunk.
 struct MeshletChunk {
   std::vector<BuiltMeshlet> meshlets;
-  std::vector<uint32_t> vertices;   // global vertex ids
-  std::vector<uint8_t> triangles;   // 3 local indices per triangle, no padding
+  std::vector<uint32_t> vertices;  // global vertex ids
+  std::vector<uint8_t> triangles;  // 3 local indices per triangle, no padding
 };
 
 // Clusterizes `indices` (triangles; global vertex ids into positions, xyz floats). Chunks come back

@@ -75,8 +75,10 @@ class MpiProcessGroup : public ProcessGroup {
     }
     all.resize(size_t(size_));
     for (int r = 0; r < size_; ++r) {
-      if (r == root) all[size_t(r)].assign(static_cast<const unsigned char*>(data), static_cast<const unsigned char*>(data) + bytes);
-      else all[size_t(r)] = receive(r, tag_ub_);
+      if (r == root)
+        all[size_t(r)].assign(static_cast<const unsigned char*>(data), static_cast<const unsigned char*>(data) + bytes);
+      else
+        all[size_t(r)] = receive(r, tag_ub_);
     }
     return all;
   }

@@ -60,16 +60,23 @@ std::string human_bytes(double b) {
 
 int exit_code_for(const Status& s, bool writing) {
   switch (s.code()) {
-    case ErrorCode::kOk: return kExitOk;
-    case ErrorCode::kInvalidArgument: return kExitUsage;
+    case ErrorCode::kOk:
+      return kExitOk;
+    case ErrorCode::kInvalidArgument:
+      return kExitUsage;
     case ErrorCode::kNotFound:
     case ErrorCode::kFormat:
     case ErrorCode::kUnsupported:
-    case ErrorCode::kOutOfRange: return kExitInput;
-    case ErrorCode::kChecksum: return kExitDamaged;
-    case ErrorCode::kIo: return writing ? kExitOutput : kExitInput;
-    case ErrorCode::kInternal: return kExitInternal;
-    case ErrorCode::kAborted: return kExitOutput;  // nothing was published
+    case ErrorCode::kOutOfRange:
+      return kExitInput;
+    case ErrorCode::kChecksum:
+      return kExitDamaged;
+    case ErrorCode::kIo:
+      return writing ? kExitOutput : kExitInput;
+    case ErrorCode::kInternal:
+      return kExitInternal;
+    case ErrorCode::kAborted:
+      return kExitOutput;  // nothing was published
   }
   return kExitInternal;
 }

@@ -25,7 +25,12 @@ namespace sokudo {
 class SlabStream {
  public:
   SlabStream(VolumeReader& r, uint32_t t, uint64_t depth, uint64_t z_begin, uint64_t z_end, StageTimes& times)
-      : r_(r), t_(t), depth_(depth), z_begin_(z_begin), z_end_(z_end), times_(times),
+      : r_(r),
+        t_(t),
+        depth_(depth),
+        z_begin_(z_begin),
+        z_end_(z_end),
+        times_(times),
         inline_(tbb::this_task_arena::max_concurrency() <= 1) {
     const auto& info = r.info();
     const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));

@@ -5,7 +5,8 @@
 namespace sokudo {
 
 const char* stage_name(Stage s) {
-  static const char* const names[kStageCount] = {"read", "map", "cut", "classify", "compress", "checksum", "lod", "write"};
+  static const char* const names[kStageCount] = {"read",     "map",      "cut", "classify",
+                                                 "compress", "checksum", "lod", "write"};
   return names[size_t(s)];
 }
 

@@ -44,7 +44,8 @@ double ValueHistogram::otsu_threshold() const {
 namespace {
 
 template <typename F>
-Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* split, std::vector<unsigned char>& buf, F&& f) {
+Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* split, std::vector<unsigned char>& buf,
+                     F&& f) {
   const auto& info = r.info();
   const size_t es = dtype_size(info.dtype);
   const uint64_t slice = info.dims[0] * info.dims[1];

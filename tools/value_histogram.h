@@ -15,9 +15,9 @@
 namespace sokudo {
 
 struct ValueHistogram {
-  double lo = 0, hi = 0;         // physical range covered by the bins
-  std::vector<uint64_t> bins;    // equal width
-  uint64_t total = 0;            // finite values counted
+  double lo = 0, hi = 0;       // physical range covered by the bins
+  std::vector<uint64_t> bins;  // equal width
+  uint64_t total = 0;          // finite values counted
   double bin_width() const { return (hi - lo) / double(bins.size()); }
   double bin_center(size_t i) const { return lo + (double(i) + 0.5) * bin_width(); }
   // Value below which fraction p (0..1) of the values lie (bin edge, interpolated).

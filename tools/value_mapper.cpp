@@ -29,17 +29,22 @@ ValueMapper::~ValueMapper() = default;
 
 const char* ValueMapper::kernel_name(Kernel k) {
   switch (k) {
-    case Kernel::kCopy: return "copy";
-    case Kernel::kTable: return "table";
-    case Kernel::kGeneral: return "general";
+    case Kernel::kCopy:
+      return "copy";
+    case Kernel::kTable:
+      return "table";
+    case Kernel::kGeneral:
+      return "general";
   }
   return "?";
 }
 
 void ValueMapper::map(const void* src, void* dst, size_t n) {
   Impl::Acc& a = impl_->acc.local();
-  if (kernel_ == Kernel::kTable) impl_->table->map(src, dst, n, a.occurred);
-  else map_values(impl_->mapping, src, dst, n, a.stats);
+  if (kernel_ == Kernel::kTable)
+    impl_->table->map(src, dst, n, a.occurred);
+  else
+    map_values(impl_->mapping, src, dst, n, a.stats);
 }
 
 MappingStats ValueMapper::take() {

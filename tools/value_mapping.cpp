@@ -50,8 +50,12 @@ ValueMapping ValueMapping::make(DType file_dtype, double file_scale, double file
       m.offset = m.window_lo;
       break;
     }
-    case StoreMode::kF16: m.stored_dtype = DType::kF16; break;
-    case StoreMode::kF32: m.stored_dtype = DType::kF32; break;
+    case StoreMode::kF16:
+      m.stored_dtype = DType::kF16;
+      break;
+    case StoreMode::kF32:
+      m.stored_dtype = DType::kF32;
+      break;
   }
   return m;
 }
@@ -85,7 +89,10 @@ SOKUDO_TARGET_CLONES void range_stats(const F* v, size_t n, MappingStats& st) {
   bool any = false;
   if constexpr (std::is_floating_point_v<F>) {
     for (size_t i = 0; i < n; ++i) {
-      if (!std::isfinite(v[i])) { ++nonfinite; continue; }
+      if (!std::isfinite(v[i])) {
+        ++nonfinite;
+        continue;
+      }
       lo = std::min(lo, v[i]);
       hi = std::max(hi, v[i]);
       any = true;
@@ -115,17 +122,28 @@ void native_unscaled(const void* src, void* dst, size_t n, MappingStats& st) {
 void map_values(const ValueMapping& m, const void* src, void* dst, size_t n, MappingStats& st) {
   if (m.mode == StoreMode::kNative && !m.file_is_scaled()) {
     switch (m.file_dtype) {
-      case DType::kU8: return native_unscaled<uint8_t>(src, dst, n, st);
-      case DType::kI8: return native_unscaled<int8_t>(src, dst, n, st);
-      case DType::kU16: return native_unscaled<uint16_t>(src, dst, n, st);
-      case DType::kI16: return native_unscaled<int16_t>(src, dst, n, st);
-      case DType::kU32: return native_unscaled<uint32_t>(src, dst, n, st);
-      case DType::kI32: return native_unscaled<int32_t>(src, dst, n, st);
-      case DType::kU64: return native_unscaled<uint64_t>(src, dst, n, st);
-      case DType::kI64: return native_unscaled<int64_t>(src, dst, n, st);
-      case DType::kF32: return native_unscaled<float>(src, dst, n, st);
-      case DType::kF64: return native_unscaled<double>(src, dst, n, st);
-      case DType::kF16: break;
+      case DType::kU8:
+        return native_unscaled<uint8_t>(src, dst, n, st);
+      case DType::kI8:
+        return native_unscaled<int8_t>(src, dst, n, st);
+      case DType::kU16:
+        return native_unscaled<uint16_t>(src, dst, n, st);
+      case DType::kI16:
+        return native_unscaled<int16_t>(src, dst, n, st);
+      case DType::kU32:
+        return native_unscaled<uint32_t>(src, dst, n, st);
+      case DType::kI32:
+        return native_unscaled<int32_t>(src, dst, n, st);
+      case DType::kU64:
+        return native_unscaled<uint64_t>(src, dst, n, st);
+      case DType::kI64:
+        return native_unscaled<int64_t>(src, dst, n, st);
+      case DType::kF32:
+        return native_unscaled<float>(src, dst, n, st);
+      case DType::kF64:
+        return native_unscaled<double>(src, dst, n, st);
+      case DType::kF16:
+        break;
     }
   }
   // General path, in double. Native with a file scaling: stored = file value (copied), the
@@ -140,7 +158,9 @@ void map_values(const ValueMapping& m, const void* src, void* dst, size_t n, Map
     const bool finite = std::isfinite(phys);
     double stored = 0;
     switch (m.mode) {
-      case StoreMode::kNative: stored = fv; break;
+      case StoreMode::kNative:
+        stored = fv;
+        break;
       case StoreMode::kU8:
       case StoreMode::kU16:
         if (std::isnan(phys)) {

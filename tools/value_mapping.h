@@ -22,7 +22,7 @@ namespace sokudo {
 enum class StoreMode { kNative, kU8, kU16, kF16, kF32 };
 
 struct ValueMapping {
-  DType file_dtype = DType::kU8;    // what the reader delivers
+  DType file_dtype = DType::kU8;  // what the reader delivers
   double file_scale = 1, file_offset = 0;
   DType source_dtype = DType::kU8;  // dtype of physical source values (file dtype, or scaled_source_dtype)
   DType stored_dtype = DType::kU8;
@@ -30,8 +30,8 @@ struct ValueMapping {
   double window_lo = 0, window_hi = 1;  // quantized modes
   double scale = 1, offset = 0;         // stored -> physical
 
-  static ValueMapping make(DType file_dtype, double file_scale, double file_offset, StoreMode mode,
-                           double window_lo, double window_hi);
+  static ValueMapping make(DType file_dtype, double file_scale, double file_offset, StoreMode mode, double window_lo,
+                           double window_hi);
   bool file_is_scaled() const { return file_scale != 1.0 || file_offset != 0.0; }
   double physical_from_file(double v) const { return v * file_scale + file_offset; }
   double physical_from_stored(double s) const { return s * scale + offset; }
@@ -48,9 +48,9 @@ DType scaled_source_dtype(DType file_dtype, double scale, double offset);
 struct MappingStats {
   double value_min = 0, value_max = 0;  // physical, finite values only
   bool any_finite = false;
-  double max_error = 0;                 // max |extracted - source physical|
+  double max_error = 0;  // max |extracted - source physical|
   uint64_t nonfinite = 0;
-  uint64_t clamped = 0;                 // outside the quantization window
+  uint64_t clamped = 0;  // outside the quantization window
   void merge(const MappingStats& o);
 };
 

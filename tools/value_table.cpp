@@ -16,9 +16,12 @@ bool small_integer(DType t) { return t == DType::kU8 || t == DType::kI8 || t == 
 // The source value of bit pattern p (8 or 16 bits wide).
 int32_t value_of_pattern(DType t, uint32_t p) {
   switch (t) {
-    case DType::kI8: return int8_t(uint8_t(p));
-    case DType::kI16: return int16_t(uint16_t(p));
-    default: return int32_t(p);
+    case DType::kI8:
+      return int8_t(uint8_t(p));
+    case DType::kI16:
+      return int16_t(uint16_t(p));
+    default:
+      return int32_t(p);
   }
 }
 
@@ -47,10 +50,14 @@ template <typename S>
 uint16_t lookup_to(const S* src, void* dst, size_t n, const unsigned char* table, size_t es, const uint16_t* rank,
                    uint16_t r) {
   switch (es) {
-    case 1: return lookup(src, static_cast<uint8_t*>(dst), n, reinterpret_cast<const uint8_t*>(table), rank, r);
-    case 2: return lookup(src, static_cast<uint16_t*>(dst), n, reinterpret_cast<const uint16_t*>(table), rank, r);
-    case 4: return lookup(src, static_cast<uint32_t*>(dst), n, reinterpret_cast<const uint32_t*>(table), rank, r);
-    default: return lookup(src, static_cast<uint64_t*>(dst), n, reinterpret_cast<const uint64_t*>(table), rank, r);
+    case 1:
+      return lookup(src, static_cast<uint8_t*>(dst), n, reinterpret_cast<const uint8_t*>(table), rank, r);
+    case 2:
+      return lookup(src, static_cast<uint16_t*>(dst), n, reinterpret_cast<const uint16_t*>(table), rank, r);
+    case 4:
+      return lookup(src, static_cast<uint32_t*>(dst), n, reinterpret_cast<const uint32_t*>(table), rank, r);
+    default:
+      return lookup(src, static_cast<uint64_t*>(dst), n, reinterpret_cast<const uint64_t*>(table), rank, r);
   }
 }
 
@@ -68,10 +75,14 @@ SOKUDO_TARGET_CLONES void min_max(const T* v, size_t n, int32_t& lo, int32_t& hi
 
 void min_max(DType t, const void* src, size_t n, int32_t& lo, int32_t& hi) {
   switch (t) {
-    case DType::kU8: return min_max(static_cast<const uint8_t*>(src), n, lo, hi);
-    case DType::kI8: return min_max(static_cast<const int8_t*>(src), n, lo, hi);
-    case DType::kU16: return min_max(static_cast<const uint16_t*>(src), n, lo, hi);
-    default: return min_max(static_cast<const int16_t*>(src), n, lo, hi);
+    case DType::kU8:
+      return min_max(static_cast<const uint8_t*>(src), n, lo, hi);
+    case DType::kI8:
+      return min_max(static_cast<const int8_t*>(src), n, lo, hi);
+    case DType::kU16:
+      return min_max(static_cast<const uint16_t*>(src), n, lo, hi);
+    default:
+      return min_max(static_cast<const int16_t*>(src), n, lo, hi);
   }
 }
 
@@ -85,10 +96,14 @@ SOKUDO_TARGET_CLONES uint64_t count_outside(const T* v, size_t n, T lo, T hi) {
 
 uint64_t count_outside(DType t, const void* src, size_t n, int32_t lo, int32_t hi) {
   switch (t) {
-    case DType::kU8: return count_outside(static_cast<const uint8_t*>(src), n, uint8_t(lo), uint8_t(hi));
-    case DType::kI8: return count_outside(static_cast<const int8_t*>(src), n, int8_t(lo), int8_t(hi));
-    case DType::kU16: return count_outside(static_cast<const uint16_t*>(src), n, uint16_t(lo), uint16_t(hi));
-    default: return count_outside(static_cast<const int16_t*>(src), n, int16_t(lo), int16_t(hi));
+    case DType::kU8:
+      return count_outside(static_cast<const uint8_t*>(src), n, uint8_t(lo), uint8_t(hi));
+    case DType::kI8:
+      return count_outside(static_cast<const int8_t*>(src), n, int8_t(lo), int8_t(hi));
+    case DType::kU16:
+      return count_outside(static_cast<const uint16_t*>(src), n, uint16_t(lo), uint16_t(hi));
+    default:
+      return count_outside(static_cast<const int16_t*>(src), n, int16_t(lo), int16_t(hi));
   }
 }
 
@@ -165,16 +180,19 @@ void ValueTable::map(const void* src, void* dst, size_t n, Occurrence& occ) cons
   if (n == 0) return;
   const size_t es = dtype_size(stored_dtype_);
   const uint16_t r = occ.any ? occ.max_rank : 0;
-  occ.max_rank = patterns_ == 256 ? lookup_to(static_cast<const uint8_t*>(src), dst, n, stored_.data(), es, rank_.data(), r)
-                                  : lookup_to(static_cast<const uint16_t*>(src), dst, n, stored_.data(), es, rank_.data(), r);
+  occ.max_rank = patterns_ == 256
+                     ? lookup_to(static_cast<const uint8_t*>(src), dst, n, stored_.data(), es, rank_.data(), r)
+                     : lookup_to(static_cast<const uint16_t*>(src), dst, n, stored_.data(), es, rank_.data(), r);
   int32_t lo = 0, hi = 0;
   min_max(file_dtype_, src, n, lo, hi);
   occ.min = occ.any ? std::min(occ.min, lo) : lo;
   occ.max = occ.any ? std::max(occ.max, hi) : hi;
   occ.any = true;
   if (!any_clamped_) return;
-  if (keep_lo_ > keep_hi_) occ.clamped += n;
-  else occ.clamped += count_outside(file_dtype_, src, n, keep_lo_, keep_hi_);
+  if (keep_lo_ > keep_hi_)
+    occ.clamped += n;
+  else
+    occ.clamped += count_outside(file_dtype_, src, n, keep_lo_, keep_hi_);
 }
 
 MappingStats ValueTable::stats(const Occurrence& occ) const {

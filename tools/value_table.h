@@ -45,9 +45,9 @@ class ValueTable {
   DType file_dtype_ = DType::kU8, stored_dtype_ = DType::kU8;
   uint32_t patterns_ = 0;
   std::vector<unsigned char> stored_;  // patterns_ stored values of stored_dtype_
-  std::vector<double> physical_;    // per pattern
-  std::vector<uint16_t> rank_;      // per pattern: index of its error in errors_
-  std::vector<double> errors_;      // distinct errors, ascending
+  std::vector<double> physical_;       // per pattern
+  std::vector<uint16_t> rank_;         // per pattern: index of its error in errors_
+  std::vector<double> errors_;         // distinct errors, ascending
   // Source values (as int) outside [keep_lo, keep_hi] are clamped; none when !any_clamped_.
   bool any_clamped_ = false;
   int32_t keep_lo_ = 0, keep_hi_ = 0;

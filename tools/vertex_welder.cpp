@@ -23,7 +23,9 @@ uint64_t mix(uint64_t h) {
   return h;
 }
 
-uint64_t hash3(uint32_t x, uint32_t y, uint32_t z) { return mix((uint64_t(x) << 32 | y) ^ mix(z + 0x9e3779b97f4a7c15ull)); }
+uint64_t hash3(uint32_t x, uint32_t y, uint32_t z) {
+  return mix((uint64_t(x) << 32 | y) ^ mix(z + 0x9e3779b97f4a7c15ull));
+}
 
 }  // namespace
 
@@ -34,9 +36,7 @@ uint64_t weld_vertices(const std::vector<float>& pos, uint64_t begin, uint64_t e
   // six corners, so sizing it for every corner would cost 8 bytes per corner for nothing.
   uint64_t cap = 1 << 12, stored = 0;
   std::vector<uint32_t> table(cap, UINT32_MAX);
-  auto slot_of = [&](const float* p) {
-    return hash3(bits_of(p[0]), bits_of(p[1]), bits_of(p[2])) & (cap - 1);
-  };
+  auto slot_of = [&](const float* p) { return hash3(bits_of(p[0]), bits_of(p[1]), bits_of(p[2])) & (cap - 1); };
   uint64_t merged = 0;
   for (uint64_t i = 0; i < n; ++i) {
     const float* p = &pos[(begin + i) * 3];

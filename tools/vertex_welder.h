@@ -15,6 +15,7 @@ namespace sokudo {
 // For vertices [begin, end) of positions (xyz floats) sets remap[v - begin] (end - begin entries,
 // which the caller provides; they are written, never read before) to the vertex that v welds onto
 // (itself when it is a representative). Returns how many vertices were merged away.
-uint64_t weld_vertices(const std::vector<float>& positions, uint64_t begin, uint64_t end, double tolerance, uint32_t* remap);
+uint64_t weld_vertices(const std::vector<float>& positions, uint64_t begin, uint64_t end, double tolerance,
+                       uint32_t* remap);
 
 }  // namespace sokudo

@@ -56,7 +56,7 @@ struct VolumeConvertSummary {
   uint64_t nonfinite = 0, clamped = 0;
   std::vector<LevelSummary> per_level;  // summed over time steps
   uint64_t input_bytes = 0, payload_bytes = 0;
-  uint64_t peak_buffer_bytes = 0;       // bytes held by the converter's own buffers
+  uint64_t peak_buffer_bytes = 0;  // bytes held by the converter's own buffers
   // Input bytes each process read (VolumeReader::bytes_read), one entry per process.
   std::vector<uint64_t> bytes_read_per_process;
   double seconds = 0;

@@ -76,8 +76,12 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
     case VolumeConvertOptions::Empty::kNone:
       if (info.background) band_ = {true, *info.background, *info.background};
       break;
-    case VolumeConvertOptions::Empty::kBelow: band_ = {true, -INFINITY, o_.empty_hi}; break;
-    case VolumeConvertOptions::Empty::kBand: band_ = {true, o_.empty_lo, o_.empty_hi}; break;
+    case VolumeConvertOptions::Empty::kBelow:
+      band_ = {true, -INFINITY, o_.empty_hi};
+      break;
+    case VolumeConvertOptions::Empty::kBand:
+      band_ = {true, o_.empty_lo, o_.empty_hi};
+      break;
     case VolumeConvertOptions::Empty::kAuto: {
       const double th = hist->otsu_threshold();
       band_ = {true, -INFINITY, th};
@@ -173,8 +177,8 @@ void VolumeEngine::reduce_layer(const void* child, uint64_t nx, uint64_t ny, uin
   const size_t in_slice = size_t(nx * ny) * es, out_slice = size_t(((nx + 1) / 2) * ((ny + 1) / 2)) * es;
   tbb::parallel_for(uint32_t(0), (depth + 1) / 2, [&](uint32_t k) {
     StageClock clock(times_, Stage::kLod);
-    reduce_slices(map_.stored_dtype, o_.lod_filter, static_cast<const unsigned char*>(child) + 2 * size_t(k) * in_slice, nx,
-                  ny, std::min(2u, depth - 2 * k), static_cast<unsigned char*>(out) + size_t(k) * out_slice);
+    reduce_slices(map_.stored_dtype, o_.lod_filter, static_cast<const unsigned char*>(child) + 2 * size_t(k) * in_slice,
+                  nx, ny, std::min(2u, depth - 2 * k), static_cast<unsigned char*>(out) + size_t(k) * out_slice);
   });
 }
 
@@ -227,11 +231,12 @@ Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
   if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
     char b[256];
-    std::snprintf(b, sizeof b,
-                  ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
-                  "32-slice layer), more than this machine's %.1f GiB of memory",
-                  (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
-                  (unsigned long long)depth, double(pages) * double(page) / 1073741824.0);
+    std::snprintf(
+        b, sizeof b,
+        ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
+        "32-slice layer), more than this machine's %.1f GiB of memory",
+        (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
+        (unsigned long long)depth, double(pages) * double(page) / 1073741824.0);
     return error(ErrorCode::kUnsupported, info.description + b);
   }
   return Status::ok();
@@ -296,8 +301,8 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
         const uint64_t* pd = S.level_dims(k);
         const size_t ps = size_t(pd[0] * pd[1] * stored_es);
         const uint32_t half = (S.layer_depth(child.level, child.layer) + 1) / 2;
-        SOKUDO_TRY(exchange->receive(from, t, child, it->second.data.data() + size_t(h) * (sok::kBrickZ / 2) * ps,
-                                     ps * half));
+        SOKUDO_TRY(
+            exchange->receive(from, t, child, it->second.data.data() + size_t(h) * (sok::kBrickZ / 2) * ps, ps * half));
         it->second.children |= 1u << h;
       }
       PageBuffer data = std::move(it->second.data);
@@ -337,7 +342,8 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   p.empty_lo = band_.lo;
   p.empty_hi = band_.hi;
   // Empty bricks read back as the mean of the voxels they replaced, snapped to a stored value.
-  double fill = fill_count ? fill_sum / double(fill_count) : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
+  double fill = fill_count ? fill_sum / double(fill_count)
+                           : (band_.enabled ? std::max(band_.lo, std::min(band_.hi, p.value_min)) : 0);
   {
     unsigned char b[8];
     fill_stored(map_.stored_dtype, map_.scale, map_.offset, fill, b, 1);
@@ -355,7 +361,8 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   for (uint32_t t = 0; t < info.timesteps; ++t)
     for (uint32_t l = 0; l < levels_; ++l) {
       auto& dir = dirs[size_t(t) * levels_ + l];
-      auto sec = w.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
+      auto sec =
+          w.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
       if (!sec) return sec.status();
       sok::LevelRecord& L = table[size_t(t) * levels_ + l];
       L.time = t;
@@ -367,9 +374,14 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
       L.directory_section = *sec;
       L.brick_count = dir.size();
       for (const auto& e : dir) {
-        if (e.state == uint8_t(sok::BrickState::kEmpty)) ++L.empty_count;
-        else if (e.state == uint8_t(sok::BrickState::kConstant)) ++L.constant_count;
-        else { ++L.stored_count; L.stored_bytes += e.stored_size; }
+        if (e.state == uint8_t(sok::BrickState::kEmpty))
+          ++L.empty_count;
+        else if (e.state == uint8_t(sok::BrickState::kConstant))
+          ++L.constant_count;
+        else {
+          ++L.stored_count;
+          L.stored_bytes += e.stored_size;
+        }
       }
       LevelSummary& ls = sum_.per_level[l];
       ls.total += L.brick_count;
@@ -378,7 +390,8 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
       ls.stored += L.stored_count;
       ls.stored_bytes += L.stored_bytes;
     }
-  auto sec = w.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
+  auto sec =
+      w.add_section(uint32_t(sok::SectionType::kLevelTable), table.data(), table.size(), sizeof(sok::LevelRecord));
   if (!sec) return sec.status();
 
   sum_.object_name = o_.object_name;

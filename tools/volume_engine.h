@@ -79,18 +79,17 @@ class VolumeEngine {
 
  private:
   struct Pending {
-    PageBuffer data;  // one layer of the level
-    uint32_t children = 0;            // halves present
+    PageBuffer data;        // one layer of the level
+    uint32_t children = 0;  // halves present
   };
   // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
   Status buffers_fit(uint64_t depth, size_t stored_es) const;
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
-  Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
-                  HalfExchange* exchange);
+  Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   PageBuffer take_spare(uint32_t level, size_t bytes);
   void reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out);
-  Status add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child,
-                  uint32_t part, LayerSink& sink, HalfExchange* exchange);
+  Status add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child, uint32_t part,
+                  LayerSink& sink, HalfExchange* exchange);
 
   VolumeReader& r_;
   const VolumeConvertOptions& o_;

@@ -21,21 +21,21 @@ inline constexpr uint64_t kIncompatKnown = 0;
 // Compatible features: informational, unknown bits are ignored.
 inline constexpr uint64_t kCompatMpiWritten = 1ull << 0;  // written by the MPI path (same bytes)
 
-struct FileHeader {                 // at offset 0, padded with zeros to kPayloadAlignment
+struct FileHeader {  // at offset 0, padded with zeros to kPayloadAlignment
   unsigned char magic[8];
   uint16_t version_major;
   uint16_t version_minor;
-  uint32_t header_size;             // sizeof(FileHeader)
+  uint32_t header_size;  // sizeof(FileHeader)
   uint64_t incompat_flags;
   uint64_t compat_flags;
-  uint64_t file_size;               // the whole file, for truncation checks
-  uint64_t toc_offset;              // ObjectRecord[object_count] then SectionRecord[section_count]
+  uint64_t file_size;   // the whole file, for truncation checks
+  uint64_t toc_offset;  // ObjectRecord[object_count] then SectionRecord[section_count]
   uint64_t toc_size;
-  uint64_t toc_checksum;            // XXH3-64 of the toc bytes
+  uint64_t toc_checksum;  // XXH3-64 of the toc bytes
   uint32_t object_count;
   uint32_t section_count;
   uint64_t reserved[6];
-  uint64_t header_checksum;         // XXH3-64 of this struct with this field zero
+  uint64_t header_checksum;  // XXH3-64 of this struct with this field zero
 };
 static_assert(sizeof(FileHeader) == 128);
 
@@ -46,38 +46,38 @@ enum class Codec : uint8_t { kNone = 0, kZstd = 1 };
 enum class BrickState : uint8_t { kEmpty = 0, kConstant = 1, kStored = 2 };
 enum class EmptyRule : uint8_t { kNone = 0, kBand = 1 };
 
-struct VolumeParams {               // ObjectRecord::params for kVolume
-  uint64_t dims[3];                 // level 0, voxels
+struct VolumeParams {  // ObjectRecord::params for kVolume
+  uint64_t dims[3];    // level 0, voxels
   uint32_t timesteps;
-  uint32_t levels;                  // level 0 .. levels-1; the last fits in one brick
-  uint32_t brick[3];                // 64, 32, 32
-  uint8_t source_dtype;             // DType of the values the input described (after its scaling)
-  uint8_t stored_dtype;             // DType of brick voxels
-  uint8_t lod_filter;               // LodFilter
-  uint8_t empty_rule;               // EmptyRule
+  uint32_t levels;       // level 0 .. levels-1; the last fits in one brick
+  uint32_t brick[3];     // 64, 32, 32
+  uint8_t source_dtype;  // DType of the values the input described (after its scaling)
+  uint8_t stored_dtype;  // DType of brick voxels
+  uint8_t lod_filter;    // LodFilter
+  uint8_t empty_rule;    // EmptyRule
   double spacing[3];
-  double origin[3];                 // physical position of voxel (0,0,0)'s corner
-  double time_step;                 // seconds, 0 unknown
-  double scale;                     // physical value = stored * scale + offset
+  double origin[3];  // physical position of voxel (0,0,0)'s corner
+  double time_step;  // seconds, 0 unknown
+  double scale;      // physical value = stored * scale + offset
   double offset;
-  double value_min, value_max;      // physical, over all finite level-0 voxels
-  double error_bound;               // max |extracted - source| measured during conversion
-  double empty_lo, empty_hi;        // physical band whose bricks are empty (when empty_rule=kBand)
-  double empty_fill;                // physical value an empty brick reads back as
-  uint64_t nonfinite_count;         // NaN / Inf voxels met in a float source
-  uint64_t clamped_count;           // voxels outside the quantization window (clamped)
-  char units[16];                   // spatial units, NUL padded
+  double value_min, value_max;  // physical, over all finite level-0 voxels
+  double error_bound;           // max |extracted - source| measured during conversion
+  double empty_lo, empty_hi;    // physical band whose bricks are empty (when empty_rule=kBand)
+  double empty_fill;            // physical value an empty brick reads back as
+  uint64_t nonfinite_count;     // NaN / Inf voxels met in a float source
+  uint64_t clamped_count;       // voxels outside the quantization window (clamped)
+  char units[16];               // spatial units, NUL padded
   uint64_t reserved[6];
 };
 static_assert(sizeof(VolumeParams) == 248);
 
 struct ObjectRecord {
-  char name[64];                    // NUL padded, unique within the archive
-  uint32_t kind;                    // ObjectKind
+  char name[64];  // NUL padded, unique within the archive
+  uint32_t kind;  // ObjectKind
   uint32_t flags;
-  uint32_t first_section;           // index into the SectionRecord array
+  uint32_t first_section;  // index into the SectionRecord array
   uint32_t section_count;
-  unsigned char params[432];        // VolumeParams, or the mesh's params (formats/archive/mesh_format.h)
+  unsigned char params[432];  // VolumeParams, or the mesh's params (formats/archive/mesh_format.h)
 };
 static_assert(sizeof(ObjectRecord) == 512);
 
@@ -88,14 +88,14 @@ enum class SectionType : uint32_t {
 };
 
 struct SectionRecord {
-  uint32_t object;                  // owning object index
-  uint32_t type;                    // SectionType
-  uint64_t offset;                  // multiple of kTableAlignment
-  uint64_t size;                    // bytes = count * stride
+  uint32_t object;  // owning object index
+  uint32_t type;    // SectionType
+  uint64_t offset;  // multiple of kTableAlignment
+  uint64_t size;    // bytes = count * stride
   uint64_t count;
   uint32_t stride;
   uint32_t flags;
-  uint64_t checksum;                // XXH3-64 of the section bytes
+  uint64_t checksum;  // XXH3-64 of the section bytes
   uint64_t reserved;
 };
 static_assert(sizeof(SectionRecord) == 56);
@@ -103,12 +103,12 @@ static_assert(sizeof(SectionRecord) == 56);
 struct LevelRecord {
   uint32_t time;
   uint32_t level;
-  uint64_t dims[3];                 // this level's voxel dims: ceil(previous / 2)
-  uint32_t grid[3];                 // bricks along x, y, z
-  uint32_t directory_section;       // index into the SectionRecord array
-  uint64_t brick_count;             // grid[0] * grid[1] * grid[2]
+  uint64_t dims[3];            // this level's voxel dims: ceil(previous / 2)
+  uint32_t grid[3];            // bricks along x, y, z
+  uint32_t directory_section;  // index into the SectionRecord array
+  uint64_t brick_count;        // grid[0] * grid[1] * grid[2]
   uint64_t empty_count, constant_count, stored_count;
-  uint64_t stored_bytes;            // payload bytes of this level (without alignment padding)
+  uint64_t stored_bytes;  // payload bytes of this level (without alignment padding)
 };
 static_assert(sizeof(LevelRecord) == 88);
 
@@ -116,16 +116,16 @@ static_assert(sizeof(LevelRecord) == 88);
 // A stored payload always holds a full 64x32x32 brick, x fastest; voxels beyond the true extent
 // repeat the nearest edge voxel (clamp to edge), so filtering at the volume border needs no case.
 struct BrickEntry {
-  uint64_t offset;                  // payload offset (multiple of kPayloadAlignment), 0 if none
-  uint64_t checksum;                // XXH3-64 of the stored payload bytes, 0 if none
-  uint32_t stored_size;             // payload bytes as stored (compressed size for zstd)
-  uint16_t extent[3];               // true voxel extent inside the brick (<= brick dims)
-  uint8_t codec;                    // Codec
-  uint8_t state;                    // BrickState
-  uint32_t occupied;                // voxels outside the empty band (all voxels without a band)
-  double min, max;                  // physical values over the true extent; constant: min == max
-  uint64_t constant_bits;           // kConstant: the stored-type bit pattern of the value
-  double mean;                      // physical mean over the true extent
+  uint64_t offset;         // payload offset (multiple of kPayloadAlignment), 0 if none
+  uint64_t checksum;       // XXH3-64 of the stored payload bytes, 0 if none
+  uint32_t stored_size;    // payload bytes as stored (compressed size for zstd)
+  uint16_t extent[3];      // true voxel extent inside the brick (<= brick dims)
+  uint8_t codec;           // Codec
+  uint8_t state;           // BrickState
+  uint32_t occupied;       // voxels outside the empty band (all voxels without a band)
+  double min, max;         // physical values over the true extent; constant: min == max
+  uint64_t constant_bits;  // kConstant: the stored-type bit pattern of the value
+  double mean;             // physical mean over the true extent
 };
 static_assert(sizeof(BrickEntry) == 64);
 

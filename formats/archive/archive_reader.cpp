@@ -32,13 +32,13 @@ Result<std::unique_ptr<Archive>> Archive::open(const std::string& path) {
     return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
                  path + ": cannot open: " + std::strerror(errno));
   }
-  struct stat st{};
+  struct stat st {};
   if (fstat(a->fd_, &st) != 0) return error(ErrorCode::kIo, path + ": stat failed: " + std::strerror(errno));
   if (!S_ISREG(st.st_mode)) return error(ErrorCode::kFormat, path + ": not a regular file");
   a->size_ = uint64_t(st.st_size);
   if (a->size_ < sizeof(sok::FileHeader)) {
-    return error(ErrorCode::kFormat, path + ": file is " + std::to_string(a->size_) +
-                                         " bytes, too short for a .sok header (truncated?)");
+    return error(ErrorCode::kFormat,
+                 path + ": file is " + std::to_string(a->size_) + " bytes, too short for a .sok header (truncated?)");
   }
   void* m = mmap(nullptr, size_t(a->size_), PROT_READ, MAP_SHARED, a->fd_, 0);
   if (m == MAP_FAILED) return error(ErrorCode::kIo, path + ": mmap failed: " + std::strerror(errno));
@@ -91,8 +91,8 @@ Status Archive::validate() {
   const unsigned char* toc = base_ + header_.toc_offset;
   const uint64_t tc = checksum64(toc, size_t(header_.toc_size));
   if (tc != header_.toc_checksum) {
-    return error(ErrorCode::kChecksum, where("table of contents checksum mismatch at offset " +
-                                             std::to_string(header_.toc_offset)));
+    return error(ErrorCode::kChecksum,
+                 where("table of contents checksum mismatch at offset " + std::to_string(header_.toc_offset)));
   }
   objects_.resize(header_.object_count);
   sections_.resize(header_.section_count);
@@ -102,7 +102,8 @@ Status Archive::validate() {
   for (size_t i = 0; i < sections_.size(); ++i) {
     const auto& s = sections_[i];
     const std::string what = "section " + std::to_string(i);
-    if (s.object >= objects_.size()) return error(ErrorCode::kFormat, where(what + " names object " + std::to_string(s.object)));
+    if (s.object >= objects_.size())
+      return error(ErrorCode::kFormat, where(what + " names object " + std::to_string(s.object)));
     if (s.stride == 0 || s.count > UINT64_MAX / s.stride || s.count * s.stride != s.size) {
       return error(ErrorCode::kFormat, where(what + ": count x stride does not equal its size"));
     }
@@ -112,8 +113,8 @@ Status Archive::validate() {
     }
     // Tables are read in place as arrays of 8-byte-aligned records (section_as).
     if (s.offset % sok::kTableAlignment != 0) {
-      return error(ErrorCode::kFormat, where(what + " at offset " + std::to_string(s.offset) + " is not a multiple of " +
-                                             std::to_string(sok::kTableAlignment)));
+      return error(ErrorCode::kFormat, where(what + " at offset " + std::to_string(s.offset) +
+                                             " is not a multiple of " + std::to_string(sok::kTableAlignment)));
     }
     if (checksum64(base_ + s.offset, size_t(s.size)) != s.checksum) {
       return error(ErrorCode::kChecksum, where(what + " (type " + std::to_string(s.type) + ", offset " +
@@ -129,7 +130,8 @@ Status Archive::validate() {
       return error(ErrorCode::kFormat, where("object '" + std::string(o.name) + "' section range is out of bounds"));
     }
     for (uint32_t s = o.first_section; s < o.first_section + o.section_count; ++s) {
-      if (sections_[s].object != i) return error(ErrorCode::kFormat, where("section " + std::to_string(s) + " owner mismatch"));
+      if (sections_[s].object != i)
+        return error(ErrorCode::kFormat, where("section " + std::to_string(s) + " owner mismatch"));
     }
   }
   return Status::ok();

@@ -45,7 +45,7 @@ int remove_stale_temporaries(const std::string& destination) {
 
 Result<std::unique_ptr<ArchiveWriter>> ArchiveWriter::create(const std::string& destination) {
   if (destination.empty()) return error(ErrorCode::kInvalidArgument, "no output path given");
-  struct stat st{};
+  struct stat st {};
   if (stat(destination.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
     return error(ErrorCode::kInvalidArgument, destination + ": is a directory");
   }
@@ -140,12 +140,12 @@ Status ArchiveWriter::write_at(uint64_t offset, const void* data, size_t size) {
   return write_fully(offset, data, size);
 }
 
-Result<uint32_t> ArchiveWriter::add_object(const std::string& name, sok::ObjectKind kind,
-                                           const void* params, size_t params_size) {
+Result<uint32_t> ArchiveWriter::add_object(const std::string& name, sok::ObjectKind kind, const void* params,
+                                           size_t params_size) {
   sok::ObjectRecord rec{};
   if (name.empty() || name.size() >= sizeof rec.name) {
-    return error(ErrorCode::kInvalidArgument, "object name '" + name + "' must have 1 to " +
-                                                  std::to_string(sizeof rec.name - 1) + " bytes");
+    return error(ErrorCode::kInvalidArgument,
+                 "object name '" + name + "' must have 1 to " + std::to_string(sizeof rec.name - 1) + " bytes");
   }
   for (const auto& o : objects_) {
     if (name == o.name) return error(ErrorCode::kInvalidArgument, "object name '" + name + "' is used twice");

@@ -38,8 +38,7 @@ class ArchiveWriter {
   Status write_at(uint64_t offset, const void* data, size_t size);
 
   // Starts an object; its sections follow. Returns the object index.
-  Result<uint32_t> add_object(const std::string& name, sok::ObjectKind kind, const void* params,
-                              size_t params_size);
+  Result<uint32_t> add_object(const std::string& name, sok::ObjectKind kind, const void* params, size_t params_size);
   // Adds a table section for the latest object; returns the section index.
   Result<uint32_t> add_section(uint32_t type, const void* data, uint64_t count, uint32_t stride);
   uint32_t section_count() const { return uint32_t(sections_.size()); }
@@ -58,13 +57,13 @@ class ArchiveWriter {
   static constexpr size_t kWriteBuffer = size_t(8) << 20;
   Status write_fully(uint64_t offset, const void* data, size_t size);
   Status append(const void* data, size_t size);  // buffered, at end_
-  Status flush();                                 // writes the buffered tail
+  Status flush();                                // writes the buffered tail
   Status pad_to(uint64_t alignment);
 
   std::string destination_, temp_path_;
   int fd_ = -1;
-  uint64_t end_ = 0;                // bytes in the file so far, the buffered tail included
-  PageBuffer tail_;                  // the last tail_.size() bytes before end_, not yet written
+  uint64_t end_ = 0;  // bytes in the file so far, the buffered tail included
+  PageBuffer tail_;   // the last tail_.size() bytes before end_, not yet written
   bool published_ = false;
   uint64_t compat_flags_ = 0;
   std::vector<sok::ObjectRecord> objects_;

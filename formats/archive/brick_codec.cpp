@@ -19,7 +19,8 @@ sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned 
     // Compress into a scratch buffer of the bound, then copy the result: resizing `out` up to the
     // bound each time would zero-fill it.
     scratch_.resize(std::max(scratch_.size(), ZSTD_compressBound(n)));
-    const size_t r = ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), scratch_.data(), scratch_.size(), src, n, level_);
+    const size_t r =
+        ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), scratch_.data(), scratch_.size(), src, n, level_);
     if (!ZSTD_isError(r) && r < n) {
       out.assign(scratch_.data(), scratch_.data() + r);
       return sok::Codec::kZstd;
@@ -30,8 +31,8 @@ sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned 
   return sok::Codec::kNone;
 }
 
-Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, void* dst,
-                      size_t expected, const std::string& what) {
+Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, void* dst, size_t expected,
+                      const std::string& what) {
   switch (codec) {
     case sok::Codec::kNone:
       if (stored_size != expected) {
@@ -61,8 +62,7 @@ Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, voi
       if (!dctx) return error(ErrorCode::kInternal, what + ": zstd: cannot create a decompression context");
       const size_t r = ZSTD_decompressDCtx(dctx.get(), dst, expected, src, stored_size);
       if (ZSTD_isError(r) || r != expected) {
-        return error(ErrorCode::kFormat, what + ": zstd: " +
-                                             (ZSTD_isError(r) ? ZSTD_getErrorName(r) : "short output"));
+        return error(ErrorCode::kFormat, what + ": zstd: " + (ZSTD_isError(r) ? ZSTD_getErrorName(r) : "short output"));
       }
       return Status::ok();
     }

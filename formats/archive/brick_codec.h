@@ -29,7 +29,7 @@ class BrickEncoder {
 
 // Decodes a payload into dst of exactly `expected` bytes. A frame that declares another content
 // size, is truncated, or has trailing bytes is an error (kFormat); `what` names the brick.
-Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, void* dst,
-                      size_t expected, const std::string& what);
+Status decode_payload(sok::Codec codec, const void* src, size_t stored_size, void* dst, size_t expected,
+                      const std::string& what);
 
 }  // namespace sokudo

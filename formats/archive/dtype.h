@@ -10,15 +10,24 @@ namespace sokudo {
 
 // Values are written to archives: never renumber.
 enum class DType : uint8_t {
-  kU8 = 1, kI8 = 2, kU16 = 3, kI16 = 4, kU32 = 5, kI32 = 6, kU64 = 7, kI64 = 8,
-  kF16 = 9, kF32 = 10, kF64 = 11,
+  kU8 = 1,
+  kI8 = 2,
+  kU16 = 3,
+  kI16 = 4,
+  kU32 = 5,
+  kI32 = 6,
+  kU64 = 7,
+  kI64 = 8,
+  kF16 = 9,
+  kF32 = 10,
+  kF64 = 11,
 };
 
 size_t dtype_size(DType t);
 bool dtype_is_float(DType t);
 bool dtype_is_signed(DType t);
 bool dtype_valid(uint8_t raw);
-const char* dtype_name(DType t);                          // "u8", "i16", "f32", ...
+const char* dtype_name(DType t);                           // "u8", "i16", "f32", ...
 std::optional<DType> dtype_from_name(std::string_view s);  // inverse of dtype_name
 // Smallest and largest finite value representable (as double; u64/i64 rounded outward).
 double dtype_lowest(DType t);

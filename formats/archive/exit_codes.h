@@ -7,12 +7,12 @@ namespace sokudo {
 
 enum ExitCode : int {
   kExitOk = 0,
-  kExitUsage = 1,     // bad command line
-  kExitInput = 2,     // an input could not be read: missing, malformed, unsupported
-  kExitDamaged = 3,   // sokudo verify: the archive is damaged (checksums, undecodable bricks, bad tables)
-  kExitNoDevice = 3,  // sokudo-play: the Vulkan device lacks a feature the run needs (or there is none)
-  kExitOutput = 4,    // the output could not be written; nothing was published
-  kExitInternal = 5,  // sokudo: internal error; sokudo-play: the Vulkan device failed (memory, lost)
+  kExitUsage = 1,       // bad command line
+  kExitInput = 2,       // an input could not be read: missing, malformed, unsupported
+  kExitDamaged = 3,     // sokudo verify: the archive is damaged (checksums, undecodable bricks, bad tables)
+  kExitNoDevice = 3,    // sokudo-play: the Vulkan device lacks a feature the run needs (or there is none)
+  kExitOutput = 4,      // the output could not be written; nothing was published
+  kExitInternal = 5,    // sokudo: internal error; sokudo-play: the Vulkan device failed (memory, lost)
   kExitIncomplete = 6,  // sokudo-play --headless: no complete frame within --max-frames
 };
 

@@ -36,37 +36,37 @@ inline constexpr uint32_t kMeshMaxVertices = 256;   // per meshlet (local indice
 inline constexpr uint32_t kMeshMaxTriangles = 256;  // per meshlet
 inline constexpr uint32_t kMeshPageBytes = 65536;   // decoded page size target (a single meshlet may exceed)
 
-struct MeshParams {                 // ObjectRecord::params for kMesh
+struct MeshParams {  // ObjectRecord::params for kMesh
   uint32_t part_count;
   uint32_t page_count;
   uint64_t meshlet_count;
-  uint64_t vertex_count;            // distinct vertices after welding (what the source shares)
-  uint64_t triangle_count;          // stored triangles (after degenerate removal)
-  uint64_t meshlet_vertex_count;    // vertices stored in pages (shared vertices repeat per meshlet)
-  uint64_t degenerate_count;        // triangles dropped: repeated vertex or zero area
-  uint64_t welded_count;            // input corners / vertices merged into another by welding
-  uint32_t max_vertices;            // limits the meshlets were built with
+  uint64_t vertex_count;          // distinct vertices after welding (what the source shares)
+  uint64_t triangle_count;        // stored triangles (after degenerate removal)
+  uint64_t meshlet_vertex_count;  // vertices stored in pages (shared vertices repeat per meshlet)
+  uint64_t degenerate_count;      // triangles dropped: repeated vertex or zero area
+  uint64_t welded_count;          // input corners / vertices merged into another by welding
+  uint32_t max_vertices;          // limits the meshlets were built with
   uint32_t max_triangles;
-  uint8_t position_format;          // PositionFormat
-  uint8_t normal_format;            // NormalFormat
-  uint8_t normal_source;            // NormalSource
-  uint8_t codec;                    // Codec of the page payloads (per page in MeshPageRecord)
+  uint8_t position_format;  // PositionFormat
+  uint8_t normal_format;    // NormalFormat
+  uint8_t normal_source;    // NormalSource
+  uint8_t codec;            // Codec of the page payloads (per page in MeshPageRecord)
   uint32_t flags;
-  double bounds_min[3];             // over all stored (decoded) positions
+  double bounds_min[3];  // over all stored (decoded) positions
   double bounds_max[3];
-  double position_error_bound;      // max |decoded - source| over all axes and vertices (0: f32)
-  double mean_sphere_radius;        // mean MeshletRecord::radius
-  double weld_tolerance;            // model units; 0: bitwise-equal coordinates only
+  double position_error_bound;  // max |decoded - source| over all axes and vertices (0: f32)
+  double mean_sphere_radius;    // mean MeshletRecord::radius
+  double weld_tolerance;        // model units; 0: bitwise-equal coordinates only
   uint64_t input_bytes;
   uint64_t reserved[32];
 };
 static_assert(sizeof(MeshParams) <= sizeof(ObjectRecord::params));
 
 struct MeshPartRecord {
-  char name[64];                    // NUL padded
+  char name[64];  // NUL padded
   uint32_t first_page, page_count;
   uint32_t first_meshlet, meshlet_count;
-  uint64_t vertex_count;            // distinct vertices of the part
+  uint64_t vertex_count;  // distinct vertices of the part
   uint64_t triangle_count;
   float bounds_min[3], bounds_max[3];
   uint64_t reserved[1];
@@ -74,20 +74,20 @@ struct MeshPartRecord {
 static_assert(sizeof(MeshPartRecord) == 128);
 
 struct MeshPageRecord {
-  uint64_t offset;                  // payload offset (multiple of kPayloadAlignment)
-  uint64_t checksum;                // XXH3-64 of the stored payload bytes
-  uint32_t stored_size;             // bytes as stored (compressed size for zstd)
-  uint32_t decoded_size;            // bytes after decoding
-  uint8_t codec;                    // Codec
+  uint64_t offset;        // payload offset (multiple of kPayloadAlignment)
+  uint64_t checksum;      // XXH3-64 of the stored payload bytes
+  uint32_t stored_size;   // bytes as stored (compressed size for zstd)
+  uint32_t decoded_size;  // bytes after decoding
+  uint8_t codec;          // Codec
   uint8_t reserved0[3];
   uint32_t part;
   uint32_t first_meshlet, meshlet_count;
   uint32_t vertex_count, triangle_count;
-  uint32_t normals_offset;          // byte offsets inside the decoded page
+  uint32_t normals_offset;  // byte offsets inside the decoded page
   uint32_t indices_offset;
-  float box_min[3], box_max[3];     // bounds of the page's decoded positions
-  float sphere[4];                  // center xyz, radius: contains the page's meshlet spheres
-  float q_scale[3];                 // q16: (box_max - box_min) / 65535 as used for decoding
+  float box_min[3], box_max[3];  // bounds of the page's decoded positions
+  float sphere[4];               // center xyz, radius: contains the page's meshlet spheres
+  float q_scale[3];              // q16: (box_max - box_min) / 65535 as used for decoding
   uint32_t reserved1;
 };
 static_assert(sizeof(MeshPageRecord) == 112);
@@ -97,16 +97,16 @@ static_assert(sizeof(MeshPageRecord) == 112);
 // perspective: cull when dot(normalize(cone_apex - camera), cone_axis) >= cone_cutoff.
 // cone_cutoff = 1 means the normals spread too far to cull.
 struct MeshletRecord {
-  float center[3];                  // bounding sphere (model units); contains every vertex
+  float center[3];  // bounding sphere (model units); contains every vertex
   float radius;
   float cone_apex[3];
   float cone_cutoff;
   float cone_axis[3];
   uint32_t page;
-  uint32_t vertex_offset;           // first vertex inside the page's vertex arrays
-  uint32_t triangle_offset;         // first triangle inside the page's index array
-  uint16_t vertex_count;            // 1..256
-  uint16_t triangle_count;          // 1..256
+  uint32_t vertex_offset;    // first vertex inside the page's vertex arrays
+  uint32_t triangle_offset;  // first triangle inside the page's index array
+  uint16_t vertex_count;     // 1..256
+  uint16_t triangle_count;   // 1..256
   uint32_t part;
 };
 static_assert(sizeof(MeshletRecord) == 64);
@@ -129,7 +129,7 @@ void decode_oct16(const int16_t in[2], float n[3]);
 
 // Re-appends the payloads a mesh section points at into `to` and rewrites `table` (the section's
 // bytes) to the new offsets; sections that point at no payload are left as they are.
-Status relocate_mesh_section(const Archive& from, const sok::SectionRecord& section,
-                             std::vector<unsigned char>& table, ArchiveWriter& to);
+Status relocate_mesh_section(const Archive& from, const sok::SectionRecord& section, std::vector<unsigned char>& table,
+                             ArchiveWriter& to);
 
 }  // namespace sokudo

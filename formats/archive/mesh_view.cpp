@@ -41,7 +41,9 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
   v.object_ = object;
   const auto& rec = archive.object(object);
   const std::string name = archive.object_name(object);
-  auto fail = [&](const std::string& why) { return error(ErrorCode::kFormat, archive.where("mesh '" + name + "': " + why)); };
+  auto fail = [&](const std::string& why) {
+    return error(ErrorCode::kFormat, archive.where("mesh '" + name + "': " + why));
+  };
   if (rec.kind != uint32_t(sok::ObjectKind::kMesh)) return fail("object is not a mesh");
   std::memcpy(&v.params_, rec.params, sizeof v.params_);
   const auto& p = v.params_;
@@ -86,7 +88,8 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
     next_meshlet += pr.meshlet_count;
     triangles += pr.triangle_count;
   }
-  if (next_page != p.page_count || next_meshlet != p.meshlet_count) return fail("parts do not cover every page and meshlet");
+  if (next_page != p.page_count || next_meshlet != p.meshlet_count)
+    return fail("parts do not cover every page and meshlet");
   if (triangles != p.triangle_count) return fail("part triangle counts do not add up to the mesh's");
 
   // Pages tile meshlets; every payload inside the file.
@@ -114,7 +117,8 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
     }
     const PageLayout lay = page_layout(sok::PositionFormat(p.position_format), sok::NormalFormat(p.normal_format),
                                        pg.vertex_count, pg.triangle_count);
-    if (pg.normals_offset != lay.normals_offset || pg.indices_offset != lay.indices_offset || pg.decoded_size != lay.size) {
+    if (pg.normals_offset != lay.normals_offset || pg.indices_offset != lay.indices_offset ||
+        pg.decoded_size != lay.size) {
       return fail(at + ": layout offsets do not match its vertex and triangle counts");
     }
     if (pg.offset % sok::kPayloadAlignment != 0 || pg.offset < sok::kPayloadAlignment ||
@@ -136,12 +140,14 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
                     " triangles exceed the limits " + std::to_string(p.max_vertices) + " / " +
                     std::to_string(p.max_triangles));
       }
-      if (ml.vertex_offset != vo || ml.triangle_offset != to) return fail(mw + ": vertex or triangle range out of order");
+      if (ml.vertex_offset != vo || ml.triangle_offset != to)
+        return fail(mw + ": vertex or triangle range out of order");
       vo += ml.vertex_count;
       to += ml.triangle_count;
       if (!(ml.radius >= 0) || !std::isfinite(ml.radius)) return fail(mw + ": bounding sphere radius is not finite");
     }
-    if (vo != pg.vertex_count || to != pg.triangle_count) return fail(at + ": meshlet counts do not add up to the page's");
+    if (vo != pg.vertex_count || to != pg.triangle_count)
+      return fail(at + ": meshlet counts do not add up to the page's");
     tri_total += to;
     vert_total += vo;
   }
@@ -154,7 +160,8 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
 Status MeshView::decode_page(uint32_t page, DecodedPage& out, bool verify_checksum) const {
   assert(page < pages_.size());
   const auto& pg = pages_[page];
-  const std::string what = archive_->where("mesh '" + archive_->object_name(object_) + "' page " + std::to_string(page));
+  const std::string what =
+      archive_->where("mesh '" + archive_->object_name(object_) + "' page " + std::to_string(page));
   const unsigned char* src = archive_->data() + pg.offset;
   if (verify_checksum && checksum64(src, pg.stored_size) != pg.checksum) {
     return error(ErrorCode::kChecksum, what + " (offset " + std::to_string(pg.offset) + "): payload checksum mismatch");

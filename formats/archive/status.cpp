@@ -4,16 +4,26 @@ namespace sokudo {
 
 const char* error_code_name(ErrorCode code) {
   switch (code) {
-    case ErrorCode::kOk: return "ok";
-    case ErrorCode::kInvalidArgument: return "invalid argument";
-    case ErrorCode::kNotFound: return "not found";
-    case ErrorCode::kIo: return "I/O error";
-    case ErrorCode::kFormat: return "format error";
-    case ErrorCode::kUnsupported: return "unsupported";
-    case ErrorCode::kChecksum: return "checksum mismatch";
-    case ErrorCode::kOutOfRange: return "out of range";
-    case ErrorCode::kInternal: return "internal error";
-    case ErrorCode::kAborted: return "aborted";
+    case ErrorCode::kOk:
+      return "ok";
+    case ErrorCode::kInvalidArgument:
+      return "invalid argument";
+    case ErrorCode::kNotFound:
+      return "not found";
+    case ErrorCode::kIo:
+      return "I/O error";
+    case ErrorCode::kFormat:
+      return "format error";
+    case ErrorCode::kUnsupported:
+      return "unsupported";
+    case ErrorCode::kChecksum:
+      return "checksum mismatch";
+    case ErrorCode::kOutOfRange:
+      return "out of range";
+    case ErrorCode::kInternal:
+      return "internal error";
+    case ErrorCode::kAborted:
+      return "aborted";
   }
   return "unknown error";
 }

@@ -22,7 +22,7 @@ enum class ErrorCode : int {
   kChecksum = 6,         // stored checksum does not match
   kOutOfRange = 7,       // size or index overflow / out of bounds
   kInternal = 8,
-  kAborted = 9,          // stopped because another process of a split conversion failed
+  kAborted = 9,  // stopped because another process of a split conversion failed
 };
 
 const char* error_code_name(ErrorCode code);
@@ -48,15 +48,24 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}                                     // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) { assert(!status_.is_ok()); }  // NOLINT
 
   bool is_ok() const { return value_.has_value(); }
   explicit operator bool() const { return is_ok(); }
   const Status& status() const { return status_; }
-  T& value() & { assert(is_ok()); return *value_; }
-  const T& value() const& { assert(is_ok()); return *value_; }
-  T&& value() && { assert(is_ok()); return std::move(*value_); }
+  T& value() & {
+    assert(is_ok());
+    return *value_;
+  }
+  const T& value() const& {
+    assert(is_ok());
+    return *value_;
+  }
+  T&& value() && {
+    assert(is_ok());
+    return std::move(*value_);
+  }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
@@ -70,8 +79,8 @@ inline Status error(ErrorCode code, std::string message) { return Status(code, s
 
 }  // namespace sokudo
 
-#define SOKUDO_TRY(expr)                          \
-  do {                                            \
-    ::sokudo::Status sokudo_try_status_ = (expr); \
+#define SOKUDO_TRY(expr)                                        \
+  do {                                                          \
+    ::sokudo::Status sokudo_try_status_ = (expr);               \
     if (!sokudo_try_status_.is_ok()) return sokudo_try_status_; \
   } while (0)

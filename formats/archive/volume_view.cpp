@@ -111,12 +111,12 @@ Status VolumeView::decode_brick(uint32_t t, uint32_t l, uint64_t index, void* ds
       for (size_t i = 1; i < sok::kBrickVoxels; ++i) std::memcpy(p + i * es, p, es);
       return Status::ok();
     }
-    case sok::BrickState::kStored: break;
+    case sok::BrickState::kStored:
+      break;
   }
   const unsigned char* src = archive_->data() + e.offset;
-  const std::string what = archive_->where("volume '" + archive_->object_name(object_) + "' time " +
-                                           std::to_string(t) + " level " + std::to_string(l) + " brick " +
-                                           std::to_string(index));
+  const std::string what = archive_->where("volume '" + archive_->object_name(object_) + "' time " + std::to_string(t) +
+                                           " level " + std::to_string(l) + " brick " + std::to_string(index));
   if (verify_checksum && checksum64(src, e.stored_size) != e.checksum) {
     return error(ErrorCode::kChecksum, what + ": payload checksum mismatch at offset " + std::to_string(e.offset));
   }
@@ -127,9 +127,10 @@ Status VolumeView::read_region(uint32_t t, uint32_t l, const uint64_t lo[3], con
   const auto& L = level(t, l);
   for (int a = 0; a < 3; ++a) {
     if (lo[a] >= hi[a] || hi[a] > L.dims[a]) {
-      return error(ErrorCode::kOutOfRange, archive_->where("region is empty or outside level " + std::to_string(l) +
-                                                           " (dims " + std::to_string(L.dims[0]) + "x" +
-                                                           std::to_string(L.dims[1]) + "x" + std::to_string(L.dims[2]) + ")"));
+      return error(ErrorCode::kOutOfRange,
+                   archive_->where("region is empty or outside level " + std::to_string(l) + " (dims " +
+                                   std::to_string(L.dims[0]) + "x" + std::to_string(L.dims[1]) + "x" +
+                                   std::to_string(L.dims[2]) + ")"));
     }
   }
   const size_t es = dtype_size(stored_dtype());

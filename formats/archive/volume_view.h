@@ -31,12 +31,10 @@ class VolumeView {
   // Decodes one brick (all 64x32x32 voxels, stored dtype) into dst of brick_bytes(). Empty
   // bricks read as empty_fill, constant ones as their value. Fails (kChecksum / kFormat) on a
   // payload that does not match its checksum or does not decode to exactly brick_bytes().
-  Status decode_brick(uint32_t t, uint32_t level, uint64_t index, void* dst,
-                      bool verify_checksum = true) const;
+  Status decode_brick(uint32_t t, uint32_t level, uint64_t index, void* dst, bool verify_checksum = true) const;
 
   // Reads voxels [x0,x1) x [y0,y1) x [z0,z1) of a level into dst (stored dtype, x fastest).
-  Status read_region(uint32_t t, uint32_t level, const uint64_t lo[3], const uint64_t hi[3],
-                     void* dst) const;
+  Status read_region(uint32_t t, uint32_t level, const uint64_t lo[3], const uint64_t hi[3], void* dst) const;
 
  private:
   const Archive* archive_ = nullptr;

@@ -116,7 +116,8 @@ Status GzStream::read_exact(void* dst, size_t n, const std::string& what) {
   const size_t got = read_some(dst, n);
   if (!status_.is_ok()) return status_;
   if (got != n) {
-    return error(ErrorCode::kFormat, path_ + ": truncated at byte " + std::to_string(at + got) + " while reading " + what);
+    return error(ErrorCode::kFormat,
+                 path_ + ": truncated at byte " + std::to_string(at + got) + " while reading " + what);
   }
   return Status::ok();
 }

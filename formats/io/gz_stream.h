@@ -26,7 +26,10 @@ class GzStream {
   Status read_exact(void* dst, size_t n, const std::string& what);
   // Makes n bytes available without consuming them; null when fewer remain (or on error).
   const unsigned char* peek(size_t n);
-  void advance(size_t n) { begin_ += n; consumed_ += n; }
+  void advance(size_t n) {
+    begin_ += n;
+    consumed_ += n;
+  }
   // Up to n bytes; 0 at the end.
   size_t read_some(void* dst, size_t n);
   // Uncompressed bytes consumed so far, and whether everything has been consumed.

@@ -14,7 +14,7 @@ namespace sokudo {
 struct Hdf5DirectChunks::Chunk {
   hsize_t offset[4] = {};  // first element, dataset coordinates
   bool allocated = false;
-  uint32_t mask = 0;       // bit i set: filter i was not applied to this chunk
+  uint32_t mask = 0;  // bit i set: filter i was not applied to this chunk
   // The chunk's bytes as stored in the file. Not a vector: H5Dread_chunk overwrites them, so a
   // zero fill on every growth would be wasted work.
   std::unique_ptr<unsigned char[]> stored;
@@ -106,9 +106,15 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
     size_t ncd = 8;
     char name[64] = {};
     switch (H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &config)) {
-      case H5Z_FILTER_DEFLATE: d->filters_.push_back(Filter::kDeflate); break;
-      case H5Z_FILTER_SHUFFLE: d->filters_.push_back(Filter::kShuffle); break;
-      case H5Z_FILTER_FLETCHER32: d->filters_.push_back(Filter::kFletcher32); break;
+      case H5Z_FILTER_DEFLATE:
+        d->filters_.push_back(Filter::kDeflate);
+        break;
+      case H5Z_FILTER_SHUFFLE:
+        d->filters_.push_back(Filter::kShuffle);
+        break;
+      case H5Z_FILTER_FLETCHER32:
+        d->filters_.push_back(Filter::kFletcher32);
+        break;
       default:
         why_not = std::string("filter ") + (name[0] ? name : "?") + " is decoded by libhdf5 only";
         return nullptr;
@@ -122,7 +128,8 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
   if (c == H5T_INTEGER) {
     plain = H5Tget_precision(type) == 8 * H5Tget_size(type) && H5Tget_offset(type) == 0;
   } else if (c == H5T_FLOAT) {
-    for (hid_t ieee : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE}) plain |= H5Tequal(type, ieee) > 0;
+    for (hid_t ieee : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE})
+      plain |= H5Tequal(type, ieee) > 0;
   }
   if (type >= 0) H5Tclose(type);
   H5Eclear2(H5E_DEFAULT);
@@ -165,7 +172,8 @@ Status Hdf5DirectChunks::fetch(hid_t dset, const hsize_t offset[4], Chunk& c, co
   uint32_t filters = 0;
   if (H5Dread_chunk(dset, H5P_DEFAULT, offset, &filters, c.stored.get()) < 0) {
     H5Eclear2(H5E_DEFAULT);
-    return error(ErrorCode::kFormat, where + ": reading the chunk at z " + std::to_string(offset[L_.rank - 3]) + " failed");
+    return error(ErrorCode::kFormat,
+                 where + ": reading the chunk at z " + std::to_string(offset[L_.rank - 3]) + " failed");
   }
   c.mask = filters;
   return Status::ok();
@@ -188,14 +196,15 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
       case Filter::kFletcher32: {
         if (n < 4) return damaged("is too short for its Fletcher-32 checksum");
         n -= 4;
-        const uint32_t stored = uint32_t(data[n]) | uint32_t(data[n + 1]) << 8 | uint32_t(data[n + 2]) << 16 |
-                                uint32_t(data[n + 3]) << 24;
+        const uint32_t stored =
+            uint32_t(data[n]) | uint32_t(data[n + 1]) << 8 | uint32_t(data[n + 2]) << 16 | uint32_t(data[n + 3]) << 24;
         if (!fletcher32_matches(stored, fletcher32(data, n))) return damaged("fails its Fletcher-32 checksum");
         break;
       }
       case Filter::kDeflate: {
         unsigned char* dst = data == out.data() ? tmp.data() : out.data();
-        if (libdeflate_zlib_decompress(thread_decompressor(), data, n, dst, chunk_bytes_, nullptr) != LIBDEFLATE_SUCCESS) {
+        if (libdeflate_zlib_decompress(thread_decompressor(), data, n, dst, chunk_bytes_, nullptr) !=
+            LIBDEFLATE_SUCCESS) {
           return damaged("does not inflate to its " + std::to_string(chunk_bytes_) + " bytes");
         }
         data = dst;
@@ -203,7 +212,8 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
         break;
       }
       case Filter::kShuffle: {
-        if (n != chunk_bytes_) return damaged("has " + std::to_string(n) + " bytes where its filters need " + std::to_string(chunk_bytes_));
+        if (n != chunk_bytes_)
+          return damaged("has " + std::to_string(n) + " bytes where its filters need " + std::to_string(chunk_bytes_));
         unsigned char* dst = data == out.data() ? tmp.data() : out.data();
         unshuffle(data, dst, n, L_.elem_size);
         data = dst;
@@ -211,7 +221,8 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
       }
     }
   }
-  if (n != chunk_bytes_) return damaged("decodes to " + std::to_string(n) + " bytes, not " + std::to_string(chunk_bytes_));
+  if (n != chunk_bytes_)
+    return damaged("decodes to " + std::to_string(n) + " bytes, not " + std::to_string(chunk_bytes_));
   if (data != out.data()) std::memcpy(out.data(), data, n);
   return Status::ok();
 }
@@ -229,20 +240,23 @@ void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, uint32_t
     for (hsize_t y = y0; y < ye; ++y) {
       const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - y0)) * cx) * es;
       const size_t to = size_t(((z - z0) * dy + y) * dx + x0) * es;
-      if (data) std::memcpy(dst + to, data + from, row);
+      if (data)
+        std::memcpy(dst + to, data + from, row);
       else
         for (size_t k = 0; k < row; k += es) std::memcpy(dst + to + k, fill_.data(), es);
     }
 }
 
-Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where) {
+Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst,
+                                   const std::string& where) {
   const int a = L_.rank - 3;
   const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
   const hsize_t ny = (L_.dims[a + 1] + cy - 1) / cy, nx = (L_.dims[a + 2] + cx - 1) / cx;
   std::vector<hsize_t> firsts;  // first element of each chunk the slab touches, z-major
   for (hsize_t z = z0 / cz * cz; z < z0 + nz; z += cz)
     for (hsize_t y = 0; y < ny; ++y)
-      for (hsize_t x = 0; x < nx; ++x) firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y * cy, x * cx});
+      for (hsize_t x = 0; x < nx; ++x)
+        firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y * cy, x * cx});
   const size_t count = firsts.size() / 4;
   auto* out = static_cast<unsigned char*>(dst);
   for (size_t first = 0; first < count; first += kBatchChunks) {

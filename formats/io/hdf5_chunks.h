@@ -21,11 +21,11 @@
 namespace sokudo {
 
 struct Hdf5ChunkLayout {
-  int rank = 3;                  // 3: (z, y, x); 4: (t, z, y, x)
-  hsize_t dims[4] = {};          // dataset extent, C order
+  int rank = 3;          // 3: (z, y, x); 4: (t, z, y, x)
+  hsize_t dims[4] = {};  // dataset extent, C order
   hsize_t chunk[4] = {1, 1, 1, 1};
   size_t elem_size = 1;
-  bool big_endian = false;       // stored order; slabs are delivered in native (little-endian) order
+  bool big_endian = false;  // stored order; slabs are delivered in native (little-endian) order
 };
 
 class Hdf5DirectChunks {
@@ -45,7 +45,8 @@ class Hdf5DirectChunks {
   struct Chunk;
   Hdf5DirectChunks() = default;
   Status fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const;
-  Status decode(Chunk& c, std::vector<unsigned char>& out, std::vector<unsigned char>& tmp, const std::string& where) const;
+  Status decode(Chunk& c, std::vector<unsigned char>& out, std::vector<unsigned char>& tmp,
+                const std::string& where) const;
   void place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz, unsigned char* dst) const;
 
   Hdf5ChunkLayout L_;

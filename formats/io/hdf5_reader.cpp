@@ -96,23 +96,35 @@ struct ElementType {
   DType dtype;
   hid_t memtype;  // a library-owned native type, or `owned`
   bool big_endian;
-  H5Id owned;     // the memory type where it is not a library constant (enums)
+  H5Id owned;  // the memory type where it is not a library constant (enums)
 };
 
 const char* class_name(H5T_class_t c) {
   switch (c) {
-    case H5T_INTEGER: return "integer";
-    case H5T_FLOAT: return "float";
-    case H5T_TIME: return "time";
-    case H5T_STRING: return "string";
-    case H5T_BITFIELD: return "bitfield";
-    case H5T_OPAQUE: return "opaque";
-    case H5T_COMPOUND: return "compound";
-    case H5T_REFERENCE: return "reference";
-    case H5T_ENUM: return "enum";
-    case H5T_VLEN: return "variable-length";
-    case H5T_ARRAY: return "array";
-    default: return "unknown";
+    case H5T_INTEGER:
+      return "integer";
+    case H5T_FLOAT:
+      return "float";
+    case H5T_TIME:
+      return "time";
+    case H5T_STRING:
+      return "string";
+    case H5T_BITFIELD:
+      return "bitfield";
+    case H5T_OPAQUE:
+      return "opaque";
+    case H5T_COMPOUND:
+      return "compound";
+    case H5T_REFERENCE:
+      return "reference";
+    case H5T_ENUM:
+      return "enum";
+    case H5T_VLEN:
+      return "variable-length";
+    case H5T_ARRAY:
+      return "array";
+    default:
+      return "unknown";
   }
 }
 
@@ -125,11 +137,16 @@ Result<ElementType> element_type(hid_t type) {
   if (c == H5T_INTEGER) {
     const bool sign = H5Tget_sign(type) == H5T_SGN_2;
     switch (size) {
-      case 1: return ElementType{sign ? DType::kI8 : DType::kU8, sign ? H5T_NATIVE_INT8 : H5T_NATIVE_UINT8, be, {}};
-      case 2: return ElementType{sign ? DType::kI16 : DType::kU16, sign ? H5T_NATIVE_INT16 : H5T_NATIVE_UINT16, be, {}};
-      case 4: return ElementType{sign ? DType::kI32 : DType::kU32, sign ? H5T_NATIVE_INT32 : H5T_NATIVE_UINT32, be, {}};
-      case 8: return ElementType{sign ? DType::kI64 : DType::kU64, sign ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64, be, {}};
-      default: break;
+      case 1:
+        return ElementType{sign ? DType::kI8 : DType::kU8, sign ? H5T_NATIVE_INT8 : H5T_NATIVE_UINT8, be, {}};
+      case 2:
+        return ElementType{sign ? DType::kI16 : DType::kU16, sign ? H5T_NATIVE_INT16 : H5T_NATIVE_UINT16, be, {}};
+      case 4:
+        return ElementType{sign ? DType::kI32 : DType::kU32, sign ? H5T_NATIVE_INT32 : H5T_NATIVE_UINT32, be, {}};
+      case 8:
+        return ElementType{sign ? DType::kI64 : DType::kU64, sign ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64, be, {}};
+      default:
+        break;
     }
     return error(ErrorCode::kUnsupported, std::to_string(size) + "-byte integers are not supported");
   }
@@ -154,8 +171,8 @@ Result<ElementType> element_type(hid_t type) {
     H5Eclear2(H5E_DEFAULT);
     return error(ErrorCode::kUnsupported, "element type is an enum whose base is not a 1 to 8 byte integer");
   }
-  return error(ErrorCode::kUnsupported, std::string("element type is ") + class_name(c) +
-                                            ", not a number (integer or float of 8 to 64 bits)");
+  return error(ErrorCode::kUnsupported,
+               std::string("element type is ") + class_name(c) + ", not a number (integer or float of 8 to 64 bits)");
 }
 
 bool is_numeric(hid_t type) { return bool(element_type(type)); }
@@ -246,8 +263,9 @@ DatasetScan scan_datasets(hid_t file) {
 // "no datasets".
 Status incomplete_scan(const std::string& path, const DatasetScan& scan) {
   const size_t found = scan.candidates.size() + scan.others.size();
-  return error(ErrorCode::kFormat, path + ": libhdf5 failed while listing the file's objects (damaged metadata)" +
-                                       (found ? "; " + std::to_string(found) + " dataset(s) were listed before that" : ""));
+  return error(ErrorCode::kFormat,
+               path + ": libhdf5 failed while listing the file's objects (damaged metadata)" +
+                   (found ? "; " + std::to_string(found) + " dataset(s) were listed before that" : ""));
 }
 
 std::string join_described(hid_t file, const std::vector<std::string>& paths) {
@@ -321,7 +339,8 @@ class Hdf5Reader final : public VolumeReader {
     const uint64_t slots = next_prime(std::min(cap, std::max<uint64_t>({span + 1, std::min(cap, chunks) * 10, 521})));
     H5Id dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
     // w0 = 1: chunks read in full are evicted first; those straddling two slabs stay.
-    if (!dapl.valid() || H5Pset_chunk_cache(dapl.get(), size_t(slots), size_t(std::min<uint64_t>(bytes, SIZE_MAX)), 1.0) < 0) {
+    if (!dapl.valid() ||
+        H5Pset_chunk_cache(dapl.get(), size_t(slots), size_t(std::min<uint64_t>(bytes, SIZE_MAX)), 1.0) < 0) {
       H5Eclear2(H5E_DEFAULT);
       return;
     }
@@ -364,7 +383,8 @@ class Hdf5Reader final : public VolumeReader {
         H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
         H5Dread(dset_.get(), memtype_, mspace.get(), fspace.get(), H5P_DEFAULT, dst) < 0) {
       return error(ErrorCode::kFormat, path_ + ": dataset " + dataset_ + ": reading z " + std::to_string(z0) + ".." +
-                                           std::to_string(z0 + nz - 1) + (rank_ == 4 ? " of time step " + std::to_string(t) : "") +
+                                           std::to_string(z0 + nz - 1) +
+                                           (rank_ == 4 ? " of time step " + std::to_string(t) : "") +
                                            " failed: " + h5_error_text());
     }
     bytes_read_ += n * elem_size_;
@@ -395,9 +415,10 @@ Result<std::string> pick_dataset(hid_t file, const std::string& path, const std:
     if (!scan.complete) return incomplete_scan(path, scan);
     std::vector<std::string> all = scan.candidates;
     all.insert(all.end(), scan.others.begin(), scan.others.end());
-    return error(ErrorCode::kNotFound, path + ": no dataset '" + p + "' (--dataset)" +
-                                           (link_path_exists(file, p) ? ": that path is a group" : "") +
-                                           (all.empty() ? "; the file has no datasets" : "; datasets in the file: " + join(all)));
+    return error(ErrorCode::kNotFound,
+                 path + ": no dataset '" + p + "' (--dataset)" +
+                     (link_path_exists(file, p) ? ": that path is a group" : "") +
+                     (all.empty() ? "; the file has no datasets" : "; datasets in the file: " + join(all)));
   }
   for (const char* p : {"/exchange/data", "/minc-2.0/image/0/image"}) {
     if (is_dataset_at(file, p)) return std::string(p);
@@ -410,8 +431,9 @@ Result<std::string> pick_dataset(hid_t file, const std::string& path, const std:
                                            (scan.others.empty() ? std::string("; the file has no datasets")
                                                                 : "; datasets in the file: " + join(scan.others)));
   }
-  return error(ErrorCode::kNotFound, path + ": several 3D/4D datasets and no /exchange/data; choose one with --dataset: " +
-                                                join_described(file, scan.candidates));
+  return error(ErrorCode::kNotFound, path +
+                                         ": several 3D/4D datasets and no /exchange/data; choose one with --dataset: " +
+                                         join_described(file, scan.candidates));
 }
 
 std::string filter_list(hid_t dcpl, Status& unavailable, const std::string& where) {
@@ -424,19 +446,33 @@ std::string filter_list(hid_t dcpl, Status& unavailable, const std::string& wher
     const H5Z_filter_t id = H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &filter_config);
     std::string label;
     switch (id) {
-      case H5Z_FILTER_DEFLATE: label = "gzip " + std::to_string(ncd > 0 ? cd[0] : 0); break;
-      case H5Z_FILTER_SHUFFLE: label = "shuffle"; break;
-      case H5Z_FILTER_SZIP: label = "szip"; break;
-      case H5Z_FILTER_FLETCHER32: label = "fletcher32"; break;
-      case H5Z_FILTER_NBIT: label = "nbit"; break;
-      case H5Z_FILTER_SCALEOFFSET: label = "scaleoffset"; break;
-      default: label = name[0] ? std::string(name) + " (filter " + std::to_string(id) + ")" : "filter " + std::to_string(id);
+      case H5Z_FILTER_DEFLATE:
+        label = "gzip " + std::to_string(ncd > 0 ? cd[0] : 0);
+        break;
+      case H5Z_FILTER_SHUFFLE:
+        label = "shuffle";
+        break;
+      case H5Z_FILTER_SZIP:
+        label = "szip";
+        break;
+      case H5Z_FILTER_FLETCHER32:
+        label = "fletcher32";
+        break;
+      case H5Z_FILTER_NBIT:
+        label = "nbit";
+        break;
+      case H5Z_FILTER_SCALEOFFSET:
+        label = "scaleoffset";
+        break;
+      default:
+        label = name[0] ? std::string(name) + " (filter " + std::to_string(id) + ")" : "filter " + std::to_string(id);
     }
     if (unavailable.is_ok() && H5Zfilter_avail(id) <= 0) {
-      unavailable = error(ErrorCode::kUnsupported,
-                          where + " is compressed with " + label + ", which this HDF5 library cannot decode (it has " +
-                              "deflate/gzip, shuffle, szip, fletcher32, nbit and scaleoffset; plugins such as Blosc, LZ4 or " +
-                              "Zstandard are not installed)");
+      unavailable =
+          error(ErrorCode::kUnsupported,
+                where + " is compressed with " + label + ", which this HDF5 library cannot decode (it has " +
+                    "deflate/gzip, shuffle, szip, fletcher32, nbit and scaleoffset; plugins such as Blosc, LZ4 or " +
+                    "Zstandard are not installed)");
     }
     s += (s.empty() ? "" : "+") + label;
   }
@@ -504,8 +540,8 @@ Status open_in_child(const std::string& path, const ReaderOptions& options) {
   // by opening in process.
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
-    return error(ErrorCode::kFormat, path + ": libhdf5 crashed reading the file's metadata (signal " + std::to_string(sig) +
-                                         ", " + strsignal(sig) + "): the file is damaged" +
+    return error(ErrorCode::kFormat, path + ": libhdf5 crashed reading the file's metadata (signal " +
+                                         std::to_string(sig) + ", " + strsignal(sig) + "): the file is damaged" +
                                          (sig == SIGKILL ? ", or the machine ran out of memory" : ""));
   }
   return Status();  // it finished: opening here gives the same result, and the same error if any
@@ -517,9 +553,10 @@ Result<std::unique_ptr<VolumeReader>> open_hdf5_volume(const PathList& paths, co
   if (paths.size() != 1) return error(ErrorCode::kInvalidArgument, "HDF5 input takes exactly one file");
   silence_hdf5();
   const std::string& path = paths[0];
-  struct stat st{};
+  struct stat st {};
   if (stat(path.c_str(), &st) != 0) {
-    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
+                 path + ": cannot open: " + std::strerror(errno));
   }
   SOKUDO_TRY(open_in_child(path, options));
   return open_in_process(path, options);
@@ -576,12 +613,15 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
   hsize_t dims[4] = {}, maxdims[4] = {};
   H5Sget_simple_extent_dims(space.get(), dims, maxdims);
   for (int i = 0; i < rank; ++i) {
-    if (dims[i] == 0) return error(ErrorCode::kFormat, where + ": is " + describe_dataset(dset) + ", an empty dataset (a dimension is 0)");
+    if (dims[i] == 0)
+      return error(ErrorCode::kFormat,
+                   where + ": is " + describe_dataset(dset) + ", an empty dataset (a dimension is 0)");
   }
   r->rank_ = rank;
   r->info_.dims = {dims[rank - 1], dims[rank - 2], dims[rank - 3]};
   if (rank == 4) {
-    if (dims[0] > UINT32_MAX) return error(ErrorCode::kOutOfRange, where + ": " + std::to_string(dims[0]) + " time steps is too many");
+    if (dims[0] > UINT32_MAX)
+      return error(ErrorCode::kOutOfRange, where + ": " + std::to_string(dims[0]) + " time steps is too many");
     r->info_.timesteps = uint32_t(dims[0]);
   }
 
@@ -633,8 +673,8 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
 
   // MINC2 stores real values as voxel values scaled per slice by image-min/image-max; we deliver
   // the stored voxel values as they are and leave that mapping out.
-  r->info_.description = "HDF5 " + r->dataset_ + " " + dtype_name(et->dtype) + (et->big_endian ? " (stored big-endian)" : "") +
-                         ", " + layout;
+  r->info_.description = "HDF5 " + r->dataset_ + " " + dtype_name(et->dtype) +
+                         (et->big_endian ? " (stored big-endian)" : "") + ", " + layout;
   return std::unique_ptr<VolumeReader>(std::move(r));
 }
 

@@ -18,24 +18,24 @@
 namespace sokudo {
 
 struct MeshInput {
-  std::vector<float> positions;      // x, y, z per vertex
-  std::vector<float> normals;        // empty, or x, y, z per vertex (from the file)
-  std::vector<uint32_t> triangles;   // three vertex indices per triangle
+  std::vector<float> positions;     // x, y, z per vertex
+  std::vector<float> normals;       // empty, or x, y, z per vertex (from the file)
+  std::vector<uint32_t> triangles;  // three vertex indices per triangle
   struct Part {
     std::string name;
     uint64_t first_triangle = 0, triangle_count = 0;
   };
-  std::vector<Part> parts;           // consecutive triangle ranges, in file order
+  std::vector<Part> parts;  // consecutive triangle ranges, in file order
   // Vertex ranges [begin, end) whose corners share nothing (STL): the converter welds them.
   std::vector<std::pair<uint64_t, uint64_t>> weld_ranges;
-  uint64_t polygons = 0;             // faces read (before triangulation)
-  uint64_t bytes_read = 0;           // file bytes (compressed size for .gz)
-  std::string format;                // "obj", "ply", "stl"
-  std::string description;           // one line for the summary
+  uint64_t polygons = 0;    // faces read (before triangulation)
+  uint64_t bytes_read = 0;  // file bytes (compressed size for .gz)
+  std::string format;       // "obj", "ply", "stl"
+  std::string description;  // one line for the summary
 };
 
 struct MeshReaderEntry {
-  const char* name;                  // "obj"
+  const char* name;  // "obj"
   std::vector<std::string> extensions;
   bool (*probe)(const unsigned char* head, size_t n, uint64_t file_size);  // may be null
   // Appends the file's triangles to `mesh` as one or more parts; `stem` names parts that the file

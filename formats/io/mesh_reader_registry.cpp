@@ -21,7 +21,7 @@ const std::vector<MeshReaderEntry>& mesh_readers() {
 }
 
 Status read_mesh_file(const std::string& path, const std::string& stem, MeshInput& mesh) {
-  struct stat s{};
+  struct stat s {};
   if (stat(path.c_str(), &s) != 0) return error(ErrorCode::kNotFound, path + ": cannot open: " + std::strerror(errno));
   if (!S_ISREG(s.st_mode)) return error(ErrorCode::kInvalidArgument, path + ": not a regular file");
   // The first bytes after gzip decoding (gzread passes plain files through).
@@ -39,10 +39,12 @@ Status read_mesh_file(const std::string& path, const std::string& stem, MeshInpu
   std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   for (const auto& e : mesh_readers()) {
     for (const auto& ext : e.extensions) {
-      if (lower.size() >= ext.size() && lower.compare(lower.size() - ext.size(), ext.size(), ext) == 0) return e.read(path, stem, mesh);
+      if (lower.size() >= ext.size() && lower.compare(lower.size() - ext.size(), ext.size(), ext) == 0)
+        return e.read(path, stem, mesh);
     }
   }
-  return error(ErrorCode::kUnsupported, path + ": unknown mesh format (not PLY or STL by its first bytes, no .obj/.ply/.stl extension)");
+  return error(ErrorCode::kUnsupported,
+               path + ": unknown mesh format (not PLY or STL by its first bytes, no .obj/.ply/.stl extension)");
 }
 
 }  // namespace sokudo

@@ -41,30 +41,49 @@ void quiet_nifti_library() {
 
 std::optional<DType> dtype_from_nifti(int code) {
   switch (code) {
-    case DT_UINT8: return DType::kU8;
-    case DT_INT8: return DType::kI8;
-    case DT_UINT16: return DType::kU16;
-    case DT_INT16: return DType::kI16;
-    case DT_UINT32: return DType::kU32;
-    case DT_INT32: return DType::kI32;
-    case DT_UINT64: return DType::kU64;
-    case DT_INT64: return DType::kI64;
-    case DT_FLOAT32: return DType::kF32;
-    case DT_FLOAT64: return DType::kF64;
-    default: return std::nullopt;
+    case DT_UINT8:
+      return DType::kU8;
+    case DT_INT8:
+      return DType::kI8;
+    case DT_UINT16:
+      return DType::kU16;
+    case DT_INT16:
+      return DType::kI16;
+    case DT_UINT32:
+      return DType::kU32;
+    case DT_INT32:
+      return DType::kI32;
+    case DT_UINT64:
+      return DType::kU64;
+    case DT_INT64:
+      return DType::kI64;
+    case DT_FLOAT32:
+      return DType::kF32;
+    case DT_FLOAT64:
+      return DType::kF64;
+    default:
+      return std::nullopt;
   }
 }
 
 std::string nifti_type_name(int code) {
   switch (code) {
-    case DT_BINARY: return "binary (1 bit)";
-    case DT_COMPLEX64: return "complex64";
-    case DT_COMPLEX128: return "complex128";
-    case DT_COMPLEX256: return "complex256";
-    case DT_RGB24: return "RGB24";
-    case DT_RGBA32: return "RGBA32";
-    case DT_FLOAT128: return "float128";
-    default: return "code " + std::to_string(code);
+    case DT_BINARY:
+      return "binary (1 bit)";
+    case DT_COMPLEX64:
+      return "complex64";
+    case DT_COMPLEX128:
+      return "complex128";
+    case DT_COMPLEX256:
+      return "complex256";
+    case DT_RGB24:
+      return "RGB24";
+    case DT_RGBA32:
+      return "RGBA32";
+    case DT_FLOAT128:
+      return "float128";
+    default:
+      return "code " + std::to_string(code);
   }
 }
 
@@ -88,7 +107,8 @@ struct RawHeader {
 };
 
 Result<RawHeader> parse_raw_header(const std::string& path, const unsigned char* h, size_t n) {
-  if (n < 4) return error(ErrorCode::kFormat, path + ": file has " + std::to_string(n) + " bytes, too short for a NIfTI header");
+  if (n < 4)
+    return error(ErrorCode::kFormat, path + ": file has " + std::to_string(n) + " bytes, too short for a NIfTI header");
   RawHeader r;
   const int32_t size = load<int32_t>(h, false);
   const int32_t size_swapped = load<int32_t>(h, true);
@@ -104,7 +124,8 @@ Result<RawHeader> parse_raw_header(const std::string& path, const unsigned char*
   r.header_size = r.version == 1 ? 348 : 540;
   if (n < r.header_size) {
     return error(ErrorCode::kFormat, path + ": file ends at offset " + std::to_string(n) + ", inside the " +
-                                         std::to_string(r.header_size) + "-byte NIfTI-" + std::to_string(r.version) + " header");
+                                         std::to_string(r.header_size) + "-byte NIfTI-" + std::to_string(r.version) +
+                                         " header");
   }
   const unsigned char* magic = h + (r.version == 1 ? 344 : 4);
   if (std::memcmp(magic, r.version == 1 ? "n+1" : "n+2", 4) == 0) {
@@ -120,7 +141,8 @@ Result<RawHeader> parse_raw_header(const std::string& path, const unsigned char*
     r.datatype = load<int16_t>(h + 70, r.swapped);
     const float vo = load<float>(h + 108, r.swapped);
     if (!std::isfinite(vo) || vo < 0 || vo > 9.0e15f) {
-      return error(ErrorCode::kFormat, path + ": offset 108: vox_offset " + std::to_string(vo) + " is not a valid file offset");
+      return error(ErrorCode::kFormat,
+                   path + ": offset 108: vox_offset " + std::to_string(vo) + " is not a valid file offset");
     }
     r.vox_offset = int64_t(vo);
   } else {
@@ -128,13 +150,14 @@ Result<RawHeader> parse_raw_header(const std::string& path, const unsigned char*
     for (int i = 0; i < 8; ++i) r.dim[i] = load<int64_t>(h + 16 + 8 * i, r.swapped);
     r.vox_offset = load<int64_t>(h + 168, r.swapped);
     if (r.vox_offset < 0) {
-      return error(ErrorCode::kFormat, path + ": offset 168: vox_offset " + std::to_string(r.vox_offset) + " is negative");
+      return error(ErrorCode::kFormat,
+                   path + ": offset 168: vox_offset " + std::to_string(r.vox_offset) + " is negative");
     }
   }
   const size_t dim_at = r.version == 1 ? 40 : 16;
   if (r.dim[0] < 1 || r.dim[0] > 7) {
-    return error(ErrorCode::kFormat, path + ": offset " + std::to_string(dim_at) + ": dim[0] = " + std::to_string(r.dim[0]) +
-                                         " (the number of dimensions must be 1..7)");
+    return error(ErrorCode::kFormat, path + ": offset " + std::to_string(dim_at) + ": dim[0] = " +
+                                         std::to_string(r.dim[0]) + " (the number of dimensions must be 1..7)");
   }
   for (int i = 1; i <= r.dim[0]; ++i) {
     if (r.dim[i] <= 0) {
@@ -157,7 +180,7 @@ Result<RawHeader> parse_raw_header(const std::string& path, const unsigned char*
 }
 
 uint64_t file_size_or_zero(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return stat(path.c_str(), &st) == 0 ? uint64_t(st.st_size) : 0;
 }
 
@@ -192,8 +215,9 @@ class NiftiReader final : public VolumeReader {
       bytes_read_ += got;
       if (got != want) {
         const uint64_t expected_end = data_offset_ + slice * info_.dims[2] * info_.timesteps;
-        return error(ErrorCode::kFormat, image_path_ + ": data ends at offset " + std::to_string(pos_) + " but the header needs " +
-                                             std::to_string(expected_end) + " bytes (truncated file)");
+        return error(ErrorCode::kFormat, image_path_ + ": data ends at offset " + std::to_string(pos_) +
+                                             " but the header needs " + std::to_string(expected_end) +
+                                             " bytes (truncated file)");
       }
       p += got;
       left -= got;
@@ -218,10 +242,14 @@ struct NiftiImageDeleter {
 double time_unit_seconds(int units) {
   switch (units) {
     case NIFTI_UNITS_UNKNOWN:
-    case NIFTI_UNITS_SEC: return 1.0;
-    case NIFTI_UNITS_MSEC: return 1e-3;
-    case NIFTI_UNITS_USEC: return 1e-6;
-    default: return 0.0;  // Hz, ppm, rad/s: the 4th axis is not time
+    case NIFTI_UNITS_SEC:
+      return 1.0;
+    case NIFTI_UNITS_MSEC:
+      return 1e-3;
+    case NIFTI_UNITS_USEC:
+      return 1e-6;
+    default:
+      return 0.0;  // Hz, ppm, rad/s: the 4th axis is not time
   }
 }
 
@@ -245,7 +273,8 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
   {
     znzFile f = znzopen(path.c_str(), "rb", nifti_is_gzfile(path.c_str()));
     if (znz_isnull(f)) {
-      return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+      return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
+                   path + ": cannot open: " + std::strerror(errno));
     }
     unsigned char h[540] = {};
     const size_t n = znzread(h, 1, sizeof h, f);
@@ -264,8 +293,8 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
   auto volume_bytes = checked_volume_bytes(dims, dims[2], dtype_size(*dtype), path);
   if (!volume_bytes) return volume_bytes.status();
   if (timesteps > UINT32_MAX || *volume_bytes > (uint64_t(INT64_MAX) - uint64_t(raw.vox_offset)) / timesteps) {
-    return error(ErrorCode::kOutOfRange, path + ": dims " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" +
-                                             std::to_string(dims[2]) + "x" + std::to_string(timesteps) + " of " +
+    return error(ErrorCode::kOutOfRange, path + ": dims " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) +
+                                             "x" + std::to_string(dims[2]) + "x" + std::to_string(timesteps) + " of " +
                                              dtype_name(*dtype) + " overflow 64-bit file offsets");
   }
   const uint64_t data_bytes = *volume_bytes * timesteps;
@@ -289,15 +318,17 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
                                            " lies beyond the end of the file (" + std::to_string(size) + " bytes)");
     }
     if (size - reader->data_offset_ < data_bytes) {
-      return error(ErrorCode::kFormat, reader->image_path_ + ": file has " + std::to_string(size) + " bytes but the header needs " +
-                                           std::to_string(reader->data_offset_ + data_bytes) + " (" + std::to_string(dims[0]) + "x" +
-                                           std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + "x" + std::to_string(timesteps) +
-                                           " " + dtype_name(*dtype) + " from offset " + std::to_string(reader->data_offset_) +
-                                           "): truncated file");
+      return error(ErrorCode::kFormat,
+                   reader->image_path_ + ": file has " + std::to_string(size) + " bytes but the header needs " +
+                       std::to_string(reader->data_offset_ + data_bytes) + " (" + std::to_string(dims[0]) + "x" +
+                       std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + "x" + std::to_string(timesteps) + " " +
+                       dtype_name(*dtype) + " from offset " + std::to_string(reader->data_offset_) +
+                       "): truncated file");
     }
   }
   reader->fp_ = znzopen(reader->image_path_.c_str(), "rb", gz);
-  if (znz_isnull(reader->fp_)) return error(ErrorCode::kIo, reader->image_path_ + ": cannot open: " + std::strerror(errno));
+  if (znz_isnull(reader->fp_))
+    return error(ErrorCode::kIo, reader->image_path_ + ": cannot open: " + std::strerror(errno));
 
   VolumeInfo& info = reader->info_;
   info.dims = dims;
@@ -311,10 +342,17 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
     info.time_step = nim->pixdim[4] * time_unit_seconds(nim->time_units);
   }
   switch (nim->xyz_units) {
-    case NIFTI_UNITS_METER: info.units = "m"; break;
-    case NIFTI_UNITS_MM: info.units = "mm"; break;
-    case NIFTI_UNITS_MICRON: info.units = "um"; break;
-    default: break;
+    case NIFTI_UNITS_METER:
+      info.units = "m";
+      break;
+    case NIFTI_UNITS_MM:
+      info.units = "mm";
+      break;
+    case NIFTI_UNITS_MICRON:
+      info.units = "um";
+      break;
+    default:
+      break;
   }
   if (std::isfinite(nim->scl_slope) && nim->scl_slope != 0.0) {
     info.value_scale = nim->scl_slope;
@@ -329,11 +367,12 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
   } else {
     for (int a = 0; a < 3; ++a) info.origin[a] = -0.5 * info.spacing[a];
   }
-  info.description = std::string("NIfTI-") + std::to_string(raw.version) + (raw.single_file ? "" : " (.hdr/.img)") + " " +
-                     dtype_name(*dtype) + (reader->swap_ ? " big-endian" : "") + (gz ? ", gzip" : "") +
-                     (info.value_scale != 1.0 || info.value_offset != 0.0
-                          ? ", scl_slope " + std::to_string(info.value_scale) + " scl_inter " + std::to_string(info.value_offset)
-                          : "");
+  info.description =
+      std::string("NIfTI-") + std::to_string(raw.version) + (raw.single_file ? "" : " (.hdr/.img)") + " " +
+      dtype_name(*dtype) + (reader->swap_ ? " big-endian" : "") + (gz ? ", gzip" : "") +
+      (info.value_scale != 1.0 || info.value_offset != 0.0
+           ? ", scl_slope " + std::to_string(info.value_scale) + " scl_inter " + std::to_string(info.value_offset)
+           : "");
   return std::unique_ptr<VolumeReader>(std::move(reader));
 }
 

@@ -31,17 +31,27 @@ namespace {
 
 int nifti_datatype(DType t) {
   switch (t) {
-    case DType::kU8: return DT_UINT8;
-    case DType::kI8: return DT_INT8;
-    case DType::kU16: return DT_UINT16;
-    case DType::kI16: return DT_INT16;
-    case DType::kU32: return DT_UINT32;
-    case DType::kI32: return DT_INT32;
-    case DType::kU64: return DT_UINT64;
-    case DType::kI64: return DT_INT64;
+    case DType::kU8:
+      return DT_UINT8;
+    case DType::kI8:
+      return DT_INT8;
+    case DType::kU16:
+      return DT_UINT16;
+    case DType::kI16:
+      return DT_INT16;
+    case DType::kU32:
+      return DT_UINT32;
+    case DType::kI32:
+      return DT_INT32;
+    case DType::kU64:
+      return DT_UINT64;
+    case DType::kI64:
+      return DT_INT64;
     case DType::kF16:  // NIfTI has no half float: widened to f32
-    case DType::kF32: return DT_FLOAT32;
-    case DType::kF64: return DT_FLOAT64;
+    case DType::kF32:
+      return DT_FLOAT32;
+    case DType::kF64:
+      return DT_FLOAT64;
   }
   return DT_UNKNOWN;
 }
@@ -68,18 +78,27 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
   }
   for (int a = 0; a < 3; ++a) {
     if (q.dims[a] == 0 || q.dims[a] > uint64_t(INT32_MAX)) {
-      return error(ErrorCode::kOutOfRange, q.path + ": extent " + std::to_string(q.dims[a]) + " cannot be written to NIfTI");
+      return error(ErrorCode::kOutOfRange,
+                   q.path + ": extent " + std::to_string(q.dims[a]) + " cannot be written to NIfTI");
     }
   }
   auto float_exact = [](double v) { return double(float(v)) == v; };
-  bool floats_exact = float_exact(q.scl_slope) && float_exact(q.scl_inter) && float_exact(q.timesteps > 1 ? q.time_step : 0.0);
+  bool floats_exact =
+      float_exact(q.scl_slope) && float_exact(q.scl_inter) && float_exact(q.timesteps > 1 ? q.time_step : 0.0);
   for (int a = 0; a < 3; ++a)
     floats_exact = floats_exact && float_exact(q.spacing[a]) && float_exact(q.origin[a] + 0.5 * q.spacing[a]);
-  const bool nifti2 = q.dims[0] > 32767 || q.dims[1] > 32767 || q.dims[2] > 32767 || q.timesteps > 32767 || !floats_exact;
+  const bool nifti2 =
+      q.dims[0] > 32767 || q.dims[1] > 32767 || q.dims[2] > 32767 || q.timesteps > 32767 || !floats_exact;
   const DType file_type = q.dtype == DType::kF16 ? DType::kF32 : q.dtype;
 
-  int64_t dims[8] = {q.timesteps > 1 ? 4 : 3, int64_t(q.dims[0]), int64_t(q.dims[1]), int64_t(q.dims[2]),
-                     int64_t(q.timesteps), 1, 1, 1};
+  int64_t dims[8] = {q.timesteps > 1 ? 4 : 3,
+                     int64_t(q.dims[0]),
+                     int64_t(q.dims[1]),
+                     int64_t(q.dims[2]),
+                     int64_t(q.timesteps),
+                     1,
+                     1,
+                     1};
   std::unique_ptr<nifti_image, NiftiImageDeleter> nim(nifti_make_new_nim(dims, nifti_datatype(q.dtype), 0));
   if (!nim) return error(ErrorCode::kInternal, q.path + ": the NIfTI library could not make a header");
   double* d[4] = {&nim->dx, &nim->dy, &nim->dz, &nim->dt};
@@ -109,14 +128,16 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
   std::vector<unsigned char> header;
   if (nifti2) {
     nifti_2_header h{};
-    if (nifti_convert_nim2n2hdr(nim.get(), &h) != 0) return error(ErrorCode::kInternal, q.path + ": NIfTI-2 header conversion failed");
+    if (nifti_convert_nim2n2hdr(nim.get(), &h) != 0)
+      return error(ErrorCode::kInternal, q.path + ": NIfTI-2 header conversion failed");
     std::memcpy(h.magic, "n+2\0\r\n\032\n", 8);
     h.vox_offset = 544;
     header.resize(sizeof h);
     std::memcpy(header.data(), &h, sizeof h);
   } else {
     nifti_1_header h{};
-    if (nifti_convert_nim2n1hdr(nim.get(), &h) != 0) return error(ErrorCode::kInternal, q.path + ": NIfTI-1 header conversion failed");
+    if (nifti_convert_nim2n1hdr(nim.get(), &h) != 0)
+      return error(ErrorCode::kInternal, q.path + ": NIfTI-1 header conversion failed");
     std::memcpy(h.magic, "n+1", 4);
     h.vox_offset = 352;
     header.resize(sizeof h);
@@ -126,7 +147,8 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
 
   TemporaryFile tmp(temporary_name_for(q.path, gz ? ".nii.gz" : ".nii"));
   znzFile f = znzopen(tmp.path().c_str(), "wb", gz ? 1 : 0);
-  if (znz_isnull(f)) return error(ErrorCode::kIo, q.path + ": cannot create " + tmp.path() + ": " + std::strerror(errno));
+  if (znz_isnull(f))
+    return error(ErrorCode::kIo, q.path + ": cannot create " + tmp.path() + ": " + std::strerror(errno));
   auto fail = [&](const std::string& what) {
     const int err = errno;
     znzclose(f);
@@ -146,7 +168,8 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
     const unsigned char* out = buf.data();
     size_t bytes = buf.size();
     if (!widened.empty()) {
-      for (uint64_t i = 0; i < n; ++i) store_from_double(file_type, widened.data(), size_t(i), load_as_double(q.dtype, buf.data(), size_t(i)));
+      for (uint64_t i = 0; i < n; ++i)
+        store_from_double(file_type, widened.data(), size_t(i), load_as_double(q.dtype, buf.data(), size_t(i)));
       out = widened.data();
       bytes = widened.size();
     }
@@ -157,7 +180,8 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
     }
   }
   errno = 0;
-  if (znzclose(f) != 0) return error(ErrorCode::kIo, q.path + ": write failed on close: " + std::strerror(errno) + "; nothing published");
+  if (znzclose(f) != 0)
+    return error(ErrorCode::kIo, q.path + ": write failed on close: " + std::strerror(errno) + "; nothing published");
   return tmp.publish(q.path);
 }
 

@@ -26,13 +26,13 @@ struct ObjReader {
   MeshInput& mesh;
   size_t first_part = 0;
   uint32_t base_vertex = 0;
-  std::vector<float> v, vn;                 // as defined in the file
+  std::vector<float> v, vn;                              // as defined in the file
   std::unordered_map<uint64_t, uint32_t> corner_vertex;  // (v, vn) -> output vertex, when normals exist
-  bool with_normals = false;                // vn lines came before the first face: use them
+  bool with_normals = false;                             // vn lines came before the first face: use them
   bool seen_face = false;
   std::string group;
   std::vector<uint32_t> poly;
-  std::vector<float> poly_pos;              // positions of the polygon's corners (for triangulation)
+  std::vector<float> poly_pos;  // positions of the polygon's corners (for triangulation)
   std::vector<uint32_t> local, tri;
   uint64_t line_no = 0, faces = 0;  // faces of this file (mesh may hold earlier inputs' already)
 
@@ -48,8 +48,8 @@ Status resolve(const ObjReader& r, std::string_view t, size_t count, const char*
   if (!text::parse_number(t, k)) return r.fail(std::string("bad ") + what + " index '" + std::string(t) + "'");
   long long idx = k > 0 ? k - 1 : (long long)count + k;
   if (k == 0 || idx < 0 || idx >= (long long)count) {
-    const char* noun = std::string(what) == "vertex" ? (count == 1 ? "vertex" : "vertices")
-                                                     : (count == 1 ? "normal" : "normals");
+    const char* noun =
+        std::string(what) == "vertex" ? (count == 1 ? "vertex" : "vertices") : (count == 1 ? "normal" : "normals");
     return r.fail(std::string(what) + " index " + std::string(t) + " out of range (" + std::to_string(count) + " " +
                   noun + " defined so far)");
   }
@@ -70,8 +70,8 @@ Status read_coords(ObjReader& r, std::string_view kw, std::string_view s) {
     }
     if (!std::isfinite(xyz[a])) {
       return r.fail(std::string(kw == "v" ? "vertex " : "normal ") +
-                    std::to_string((kw == "v" ? r.v.size() : r.vn.size()) / 3 + 1) +
-                    " has a non-finite coordinate (" + std::string(t) + ")");
+                    std::to_string((kw == "v" ? r.v.size() : r.vn.size()) / 3 + 1) + " has a non-finite coordinate (" +
+                    std::string(t) + ")");
     }
   }
   auto& dst = kw == "v" ? r.v : r.vn;
@@ -89,8 +89,10 @@ uint32_t output_vertex(ObjReader& r, uint32_t vi, uint32_t ni) {
   auto [it, inserted] = r.corner_vertex.try_emplace(key, uint32_t(mesh.positions.size() / 3));
   if (inserted) {
     mesh.positions.insert(mesh.positions.end(), &r.v[size_t(vi) * 3], &r.v[size_t(vi) * 3] + 3);
-    if (ni != kNoNormal) mesh.normals.insert(mesh.normals.end(), &r.vn[size_t(ni) * 3], &r.vn[size_t(ni) * 3] + 3);
-    else mesh.normals.insert(mesh.normals.end(), 3, std::nanf(""));
+    if (ni != kNoNormal)
+      mesh.normals.insert(mesh.normals.end(), &r.vn[size_t(ni) * 3], &r.vn[size_t(ni) * 3] + 3);
+    else
+      mesh.normals.insert(mesh.normals.end(), 3, std::nanf(""));
   }
   return it->second;
 }
@@ -122,8 +124,10 @@ void add_polygon(ObjReader& r) {
   MeshInput& mesh = r.mesh;
   const std::vector<uint32_t>& poly = r.poly;
   if (mesh.parts.size() == r.first_part || mesh.parts.back().name != r.group) {
-    if (mesh.parts.size() > r.first_part && mesh.parts.back().triangle_count == 0) mesh.parts.back().name = r.group;
-    else mesh.parts.push_back({r.group, mesh.triangles.size() / 3, 0});
+    if (mesh.parts.size() > r.first_part && mesh.parts.back().triangle_count == 0)
+      mesh.parts.back().name = r.group;
+    else
+      mesh.parts.push_back({r.group, mesh.triangles.size() / 3, 0});
   }
   const size_t before = mesh.triangles.size();
   if (poly.size() == 3) {

@@ -35,11 +35,20 @@ T type_of(std::string_view s) {
 
 size_t size_of(T t) {
   switch (t) {
-    case T::kI8: case T::kU8: return 1;
-    case T::kI16: case T::kU16: return 2;
-    case T::kI32: case T::kU32: case T::kF32: return 4;
-    case T::kF64: return 8;
-    default: return 0;
+    case T::kI8:
+    case T::kU8:
+      return 1;
+    case T::kI16:
+    case T::kU16:
+      return 2;
+    case T::kI32:
+    case T::kU32:
+    case T::kF32:
+      return 4;
+    case T::kF64:
+      return 8;
+    default:
+      return 0;
   }
 }
 
@@ -60,18 +69,47 @@ struct Element {
 double load(T t, const unsigned char* p, bool swap) {
   unsigned char b[8];
   const size_t n = size_of(t);
-  if (swap) for (size_t i = 0; i < n; ++i) b[i] = p[n - 1 - i];
-  else std::memcpy(b, p, n);
+  if (swap)
+    for (size_t i = 0; i < n; ++i) b[i] = p[n - 1 - i];
+  else
+    std::memcpy(b, p, n);
   switch (t) {
-    case T::kI8: return double(int8_t(b[0]));
-    case T::kU8: return double(b[0]);
-    case T::kI16: { int16_t v; std::memcpy(&v, b, 2); return v; }
-    case T::kU16: { uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case T::kI32: { int32_t v; std::memcpy(&v, b, 4); return v; }
-    case T::kU32: { uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case T::kF32: { float v; std::memcpy(&v, b, 4); return v; }
-    case T::kF64: { double v; std::memcpy(&v, b, 8); return v; }
-    default: return 0;
+    case T::kI8:
+      return double(int8_t(b[0]));
+    case T::kU8:
+      return double(b[0]);
+    case T::kI16: {
+      int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case T::kU16: {
+      uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case T::kI32: {
+      int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case T::kU32: {
+      uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case T::kF32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case T::kF64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
+    default:
+      return 0;
   }
 }
 
@@ -92,13 +130,13 @@ struct PlyReader {
   MeshInput& mesh;
   uint64_t line_no = 0;
   Format format = Format::kAscii;
-  bool swap = false;       // binary byte order differs from the machine's
-  uint32_t base = 0;       // the file's first vertex in mesh (earlier inputs come first)
-  uint64_t nverts = 0;     // the vertex element's count: the range face indices must fall in
+  bool swap = false;    // binary byte order differs from the machine's
+  uint32_t base = 0;    // the file's first vertex in mesh (earlier inputs come first)
+  uint64_t nverts = 0;  // the vertex element's count: the range face indices must fall in
   bool have_vertices = false, have_faces = false, file_normals = false;
   uint64_t faces_here = 0;
-  std::vector<double> vals;     // the current item's scalar properties, by property index
-  std::vector<uint32_t> poly;   // the current face's corners, as mesh vertex indices
+  std::vector<double> vals;    // the current item's scalar properties, by property index
+  std::vector<uint32_t> poly;  // the current face's corners, as mesh vertex indices
 
   Status fail(const std::string& why) const { return error(ErrorCode::kFormat, path + ": " + why); }
   Status fail_line(const std::string& why) const { return fail("line " + std::to_string(line_no) + ": " + why); }
@@ -140,10 +178,14 @@ Status read_header(PlyReader& r, std::vector<Element>& elements) {
     if (kw.empty() || kw == "comment" || kw == "obj_info") continue;
     if (kw == "format") {
       const std::string_view f = text::token(s);
-      if (f == "ascii") r.format = Format::kAscii;
-      else if (f == "binary_little_endian") r.format = Format::kLittle;
-      else if (f == "binary_big_endian") r.format = Format::kBig;
-      else return r.fail_line("unknown format '" + std::string(f) + "'");
+      if (f == "ascii")
+        r.format = Format::kAscii;
+      else if (f == "binary_little_endian")
+        r.format = Format::kLittle;
+      else if (f == "binary_big_endian")
+        r.format = Format::kBig;
+      else
+        return r.fail_line("unknown format '" + std::string(f) + "'");
       have_format = true;
     } else if (kw == "element") {
       Element e;
@@ -171,12 +213,18 @@ Layout layout_of(const Element& e) {
   for (size_t k = 0; k < e.props.size(); ++k) {
     const auto& p = e.props[k];
     if (l.is_vertex && !p.list) {
-      if (p.name == "x") l.ix = int(k);
-      else if (p.name == "y") l.iy = int(k);
-      else if (p.name == "z") l.iz = int(k);
-      else if (p.name == "nx") l.inx = int(k);
-      else if (p.name == "ny") l.iny = int(k);
-      else if (p.name == "nz") l.inz = int(k);
+      if (p.name == "x")
+        l.ix = int(k);
+      else if (p.name == "y")
+        l.iy = int(k);
+      else if (p.name == "z")
+        l.iz = int(k);
+      else if (p.name == "nx")
+        l.inx = int(k);
+      else if (p.name == "ny")
+        l.iny = int(k);
+      else if (p.name == "nz")
+        l.inz = int(k);
     }
     if (l.is_face && p.list && (p.name == "vertex_indices" || p.name == "vertex_index") && l.ilist < 0) {
       l.ilist = int(k);
@@ -213,7 +261,7 @@ Status begin_faces(PlyReader& r, const Element& e, const Layout& l, const std::s
   // would briefly hold 1.5x the index array); capped so a header cannot claim the memory:
   // a face takes at least 4 bytes of the file (compressed files: of what gzip stores), and
   // never more than 2^28 faces up front.
-  struct stat fs{};
+  struct stat fs {};
   const uint64_t by_file = stat(r.path.c_str(), &fs) == 0 ? uint64_t(fs.st_size) / 4 : 0;
   const uint64_t guess =
       std::min<uint64_t>({e.count, uint64_t(1) << 28, std::max<uint64_t>(by_file, uint64_t(1) << 20)});
@@ -298,9 +346,9 @@ Status read_binary_item(PlyReader& r, const Element& e, int ilist, uint64_t i) {
       const size_t vs = size_of(p.type);
       const unsigned char* d = in.peek(vs);
       if (!d) {
-        return in.status().is_ok() ? r.fail("truncated in " + e.name + " " + std::to_string(i) + " of " +
-                                            std::to_string(e.count))
-                                   : in.status();
+        return in.status().is_ok()
+                   ? r.fail("truncated in " + e.name + " " + std::to_string(i) + " of " + std::to_string(e.count))
+                   : in.status();
       }
       r.vals[k] = load(p.type, d, r.swap);
       in.advance(vs);
@@ -330,9 +378,8 @@ Status add_vertex(PlyReader& r, const Layout& l, uint64_t i) {
 // Triangulates face i (its corners in r.poly) into the file's part.
 Status add_face(PlyReader& r, uint64_t i) {
   if (r.poly.size() < 3) {
-    return r.fail((r.format == Format::kAscii ? "line " + std::to_string(r.line_no) + ": " : std::string()) +
-                  "face " + std::to_string(i) + " has " + std::to_string(r.poly.size()) +
-                  " vertices (needs at least 3)");
+    return r.fail((r.format == Format::kAscii ? "line " + std::to_string(r.line_no) + ": " : std::string()) + "face " +
+                  std::to_string(i) + " has " + std::to_string(r.poly.size()) + " vertices (needs at least 3)");
   }
   ++r.faces_here;
   MeshInput& mesh = r.mesh;
@@ -352,10 +399,14 @@ Status read_element(PlyReader& r, const Element& e, const std::string& stem) {
   for (uint64_t i = 0; i < e.count; ++i) {
     r.vals.assign(e.props.size(), 0.0);
     r.poly.clear();
-    if (r.format == Format::kAscii) SOKUDO_TRY(read_ascii_item(r, e, l.ilist, i));
-    else SOKUDO_TRY(read_binary_item(r, e, l.ilist, i));
-    if (l.is_vertex) SOKUDO_TRY(add_vertex(r, l, i));
-    else if (l.is_face) SOKUDO_TRY(add_face(r, i));
+    if (r.format == Format::kAscii)
+      SOKUDO_TRY(read_ascii_item(r, e, l.ilist, i));
+    else
+      SOKUDO_TRY(read_binary_item(r, e, l.ilist, i));
+    if (l.is_vertex)
+      SOKUDO_TRY(add_vertex(r, l, i));
+    else if (l.is_face)
+      SOKUDO_TRY(add_face(r, i));
   }
   return Status::ok();
 }

@@ -41,9 +41,19 @@ void triangulate_polygon(std::span<const uint32_t> corners, const float* pos, st
   int ax = 0, ay = 1;
   bool flip = false;
   const double anx = std::fabs(nx), any = std::fabs(ny), anz = std::fabs(nz);
-  if (anx >= any && anx >= anz) { ax = 1; ay = 2; flip = nx < 0; }
-  else if (any >= anz) { ax = 2; ay = 0; flip = ny < 0; }
-  else { ax = 0; ay = 1; flip = nz < 0; }
+  if (anx >= any && anx >= anz) {
+    ax = 1;
+    ay = 2;
+    flip = nx < 0;
+  } else if (any >= anz) {
+    ax = 2;
+    ay = 0;
+    flip = ny < 0;
+  } else {
+    ax = 0;
+    ay = 1;
+    flip = nz < 0;
+  }
   std::vector<P2> p(n);
   for (size_t i = 0; i < n; ++i) {
     const float* v = pos + size_t(corners[i]) * 3;
@@ -83,9 +93,12 @@ void triangulate_polygon(std::span<const uint32_t> corners, const float* pos, st
   int pass = 0;  // 0: strict ears; 1: also zero-area corners; 2: anything (fan fallback)
   while (remaining > 3) {
     bool clip = false;
-    if (pass == 0) clip = is_ear(i);
-    else if (pass == 1) clip = cross(p[prev[i]], p[i], p[next[i]]) == 0 || is_ear(i);
-    else clip = true;
+    if (pass == 0)
+      clip = is_ear(i);
+    else if (pass == 1)
+      clip = cross(p[prev[i]], p[i], p[next[i]]) == 0 || is_ear(i);
+    else
+      clip = true;
     if (clip) {
       out.insert(out.end(), {corners[prev[i]], corners[i], corners[next[i]]});
       next[prev[i]] = next[i];

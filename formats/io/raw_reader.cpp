@@ -32,8 +32,11 @@ class RawReader final : public VolumeReader {
       const size_t want = size_t(std::min<uint64_t>(left, 1u << 30));
       const ssize_t n = ::pread(fd_, p, want, off_t(pos));
       if (n < 0 && errno == EINTR) continue;
-      if (n < 0) return error(ErrorCode::kIo, path_ + ": read failed at offset " + std::to_string(pos) + ": " + std::strerror(errno));
-      if (n == 0) return error(ErrorCode::kFormat, path_ + ": file ends at offset " + std::to_string(pos) + " (truncated?)");
+      if (n < 0)
+        return error(ErrorCode::kIo,
+                     path_ + ": read failed at offset " + std::to_string(pos) + ": " + std::strerror(errno));
+      if (n == 0)
+        return error(ErrorCode::kFormat, path_ + ": file ends at offset " + std::to_string(pos) + " (truncated?)");
       p += n;
       pos += uint64_t(n);
       left -= uint64_t(n);
@@ -55,7 +58,7 @@ class RawReader final : public VolumeReader {
 }  // namespace
 
 bool is_directory(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
 }
 
@@ -89,15 +92,17 @@ Result<std::unique_ptr<VolumeReader>> open_raw_volume(const PathList& paths, con
   const uint64_t need = o.raw_offset + *bytes * d[3];
   r->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (r->fd_ < 0) {
-    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
+                 path + ": cannot open: " + std::strerror(errno));
   }
-  struct stat st{};
+  struct stat st {};
   if (fstat(r->fd_, &st) != 0) return error(ErrorCode::kIo, path + ": stat failed");
   if (uint64_t(st.st_size) < need) {
-    return error(ErrorCode::kFormat, path + ": file has " + std::to_string(st.st_size) + " bytes but --dims, --dtype and --offset need " +
-                                         std::to_string(need));
+    return error(ErrorCode::kFormat, path + ": file has " + std::to_string(st.st_size) +
+                                         " bytes but --dims, --dtype and --offset need " + std::to_string(need));
   }
-  r->info_.description = "raw " + std::string(dtype_name(*o.raw_dtype)) + (o.raw_big_endian ? " big-endian" : " little-endian") +
+  r->info_.description = "raw " + std::string(dtype_name(*o.raw_dtype)) +
+                         (o.raw_big_endian ? " big-endian" : " little-endian") +
                          (o.raw_offset ? ", offset " + std::to_string(o.raw_offset) : "");
   return std::unique_ptr<VolumeReader>(std::move(r));
 }

@@ -25,7 +25,7 @@ bool is_binary_size(uint64_t file_size, const unsigned char* head, size_t n) {
 }
 
 uint64_t plain_file_size(const std::string& path) {
-  struct stat s{};
+  struct stat s {};
   return stat(path.c_str(), &s) == 0 ? uint64_t(s.st_size) : 0;
 }
 
@@ -44,12 +44,12 @@ struct StlReader {
   const std::string& path;
   const std::string& stem;
   MeshInput& mesh;
-  uint64_t fsize = 0;   // of the file as stored (0 when stat fails)
+  uint64_t fsize = 0;  // of the file as stored (0 when stat fails)
   uint64_t facets = 0;
   uint64_t line_no = 0;
   bool in_solid = false, in_loop = false;
-  int corners = 0;      // vertices read in the current loop
-  float loop[9];        // their coordinates
+  int corners = 0;  // vertices read in the current loop
+  float loop[9];    // their coordinates
   uint64_t solids = 0;
 
   Status fail(const std::string& why) const { return error(ErrorCode::kFormat, path + ": " + why); }

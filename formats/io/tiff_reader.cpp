@@ -93,22 +93,30 @@ Result<SliceFormat> read_format(TIFF* tif, const std::string& where) {
   if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &f.width) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &f.height)) {
     return error(ErrorCode::kFormat, where + ": no ImageWidth/ImageLength tags");
   }
-  if (f.width == 0 || f.height == 0) return error(ErrorCode::kFormat, where + ": the image is empty (width or height 0)");
+  if (f.width == 0 || f.height == 0)
+    return error(ErrorCode::kFormat, where + ": the image is empty (width or height 0)");
   TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bits);
   TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
   TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &sfmt);
   if (spp != 1) {
-    return error(ErrorCode::kUnsupported, where + ": has " + std::to_string(spp) +
-                                              " samples per pixel (RGB or with alpha); only single-channel greyscale slices are volumes");
+    return error(ErrorCode::kUnsupported,
+                 where + ": has " + std::to_string(spp) +
+                     " samples per pixel (RGB or with alpha); only single-channel greyscale slices are volumes");
   }
   const bool integer = sfmt == SAMPLEFORMAT_UINT || sfmt == SAMPLEFORMAT_INT || sfmt == SAMPLEFORMAT_VOID;
   const bool sign = sfmt == SAMPLEFORMAT_INT;
-  if (integer && bits == 8) f.dtype = sign ? DType::kI8 : DType::kU8;
-  else if (integer && bits == 16) f.dtype = sign ? DType::kI16 : DType::kU16;
-  else if (integer && bits == 32) f.dtype = sign ? DType::kI32 : DType::kU32;
-  else if (integer && bits == 64) f.dtype = sign ? DType::kI64 : DType::kU64;
-  else if (sfmt == SAMPLEFORMAT_IEEEFP && bits == 32) f.dtype = DType::kF32;
-  else if (sfmt == SAMPLEFORMAT_IEEEFP && bits == 64) f.dtype = DType::kF64;
+  if (integer && bits == 8)
+    f.dtype = sign ? DType::kI8 : DType::kU8;
+  else if (integer && bits == 16)
+    f.dtype = sign ? DType::kI16 : DType::kU16;
+  else if (integer && bits == 32)
+    f.dtype = sign ? DType::kI32 : DType::kU32;
+  else if (integer && bits == 64)
+    f.dtype = sign ? DType::kI64 : DType::kU64;
+  else if (sfmt == SAMPLEFORMAT_IEEEFP && bits == 32)
+    f.dtype = DType::kF32;
+  else if (sfmt == SAMPLEFORMAT_IEEEFP && bits == 64)
+    f.dtype = DType::kF64;
   else {
     const char* kind = sfmt == SAMPLEFORMAT_IEEEFP ? "float" : integer ? "integer" : "complex or unknown-format";
     return error(ErrorCode::kUnsupported, where + ": " + std::to_string(bits) + "-bit " + kind +
@@ -150,7 +158,7 @@ bool tiff_name(const std::string& name) {
 }
 
 bool exists(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return stat(path.c_str(), &st) == 0;
 }
 
@@ -177,8 +185,10 @@ Result<std::vector<std::string>> expand_inputs(const PathList& paths) {
       }
     }
     globfree(&g);
-    if (rc == GLOB_NOMATCH || (rc == 0 && files.empty())) return error(ErrorCode::kNotFound, p + ": no files match the pattern");
-    if (rc != 0) return error(ErrorCode::kIo, p + ": cannot expand the pattern (glob error " + std::to_string(rc) + ")");
+    if (rc == GLOB_NOMATCH || (rc == 0 && files.empty()))
+      return error(ErrorCode::kNotFound, p + ": no files match the pattern");
+    if (rc != 0)
+      return error(ErrorCode::kIo, p + ": cannot expand the pattern (glob error " + std::to_string(rc) + ")");
   } else {
     return paths;
   }
@@ -215,9 +225,7 @@ class TiffReader final : public VolumeReader {
   }
 
   // "FILE" for a stack, "FILE page N" for a multi-page file.
-  std::string where(uint64_t z) const {
-    return multipage_ ? files_[0] + " page " + std::to_string(z) : files_[z];
-  }
+  std::string where(uint64_t z) const { return multipage_ ? files_[0] + " page " + std::to_string(z) : files_[z]; }
 
   Status read_slice(uint64_t z, unsigned char* dst) {
     TIFF* tif = nullptr;
@@ -265,8 +273,8 @@ class TiffReader final : public VolumeReader {
         for (uint32_t tx = 0; tx < w; tx += tw) {
           const uint32_t tile = TIFFComputeTile(tif, tx, ty, 0, 0);
           if (TIFFReadEncodedTile(tif, tile, tile_buf.data(), tmsize_t(tile_bytes)) < 0) {
-            return error(ErrorCode::kFormat, where(z) + ": tile at x " + std::to_string(tx) + ", y " + std::to_string(ty) +
-                                                 " cannot be decoded: " + msgs.text());
+            return error(ErrorCode::kFormat, where(z) + ": tile at x " + std::to_string(tx) + ", y " +
+                                                 std::to_string(ty) + " cannot be decoded: " + msgs.text());
           }
           const uint64_t cols = std::min<uint64_t>(tw, w - tx), rows = std::min<uint64_t>(th, h - ty);
           for (uint64_t r = 0; r < rows; ++r) {
@@ -279,14 +287,17 @@ class TiffReader final : public VolumeReader {
       TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
       if (rps == 0 || rps > h) rps = uint32_t(h);
       if (TIFFScanlineSize64(tif) != w * es) {
-        return error(ErrorCode::kFormat, where(z) + ": unexpected scanline size " + std::to_string(TIFFScanlineSize64(tif)));
+        return error(ErrorCode::kFormat,
+                     where(z) + ": unexpected scanline size " + std::to_string(TIFFScanlineSize64(tif)));
       }
       const uint32_t strips = TIFFNumberOfStrips(tif);
       for (uint64_t row = 0, s = 0; row < h; row += rps, ++s) {
         const uint64_t bytes = std::min<uint64_t>(rps, h - row) * w * es;
-        if (s >= strips || TIFFReadEncodedStrip(tif, uint32_t(s), dst + row * w * es, tmsize_t(bytes)) != tmsize_t(bytes)) {
-          return error(ErrorCode::kFormat, where(z) + ": strip " + std::to_string(s) + " (rows from " + std::to_string(row) +
-                                               ") cannot be decoded: " + (s >= strips ? "the file has too few strips" : msgs.text()));
+        if (s >= strips ||
+            TIFFReadEncodedStrip(tif, uint32_t(s), dst + row * w * es, tmsize_t(bytes)) != tmsize_t(bytes)) {
+          return error(ErrorCode::kFormat,
+                       where(z) + ": strip " + std::to_string(s) + " (rows from " + std::to_string(row) +
+                           ") cannot be decoded: " + (s >= strips ? "the file has too few strips" : msgs.text()));
         }
       }
     }
@@ -295,16 +306,18 @@ class TiffReader final : public VolumeReader {
 
   Status mismatch(uint64_t z, const SliceFormat& f) const {
     std::string what;
-    if (f.width != format_.width || f.height != format_.height) what = "size " + std::to_string(f.width) + "x" + std::to_string(f.height);
+    if (f.width != format_.width || f.height != format_.height)
+      what = "size " + std::to_string(f.width) + "x" + std::to_string(f.height);
     if (f.dtype != format_.dtype) what += std::string(what.empty() ? "" : " and ") + "type " + dtype_name(f.dtype);
-    return error(ErrorCode::kFormat, where(z) + ": slice " + std::to_string(z) + " has " + what + " but the first slice (" + where(0) +
-                                         ") is " + format_.str() + "; all slices must match");
+    return error(ErrorCode::kFormat, where(z) + ": slice " + std::to_string(z) + " has " + what +
+                                         " but the first slice (" + where(0) + ") is " + format_.str() +
+                                         "; all slices must match");
   }
 
   std::vector<std::string> files_;
-  bool multipage_ = false;   // one file, one slice per page (a single-page file is depth 1)
-  TiffMessages msgs_;         // the multi-page file's messages (the handle points at it)
-  TiffPtr multi_;             // the multi-page file, open while reading
+  bool multipage_ = false;       // one file, one slice per page (a single-page file is depth 1)
+  TiffMessages msgs_;            // the multi-page file's messages (the handle points at it)
+  TiffPtr multi_;                // the multi-page file, open while reading
   std::vector<uint64_t> pages_;  // directory offsets of the pages
   SliceFormat format_;
   VolumeInfo info_;
@@ -337,7 +350,8 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
   const auto& fl = r->files_;
   for (size_t z = 0; z < fl.size(); ++z) {
     if (!exists(fl[z])) {
-      return error(ErrorCode::kNotFound, fl[z] + ": slice " + std::to_string(z) + " of the stack is missing (" + std::strerror(errno) + ")");
+      return error(ErrorCode::kNotFound,
+                   fl[z] + ": slice " + std::to_string(z) + " of the stack is missing (" + std::strerror(errno) + ")");
     }
   }
 
@@ -363,7 +377,8 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
       if (!(*pf == r->format_)) return r->mismatch(z, *pf);
     }
     if (!first_msgs.errors.empty()) {
-      return error(ErrorCode::kFormat, fl[0] + ": page " + std::to_string(r->pages_.size()) + " cannot be read: " + first_msgs.errors);
+      return error(ErrorCode::kFormat,
+                   fl[0] + ": page " + std::to_string(r->pages_.size()) + " cannot be read: " + first_msgs.errors);
     }
     // The handle reports into first_msgs; reopen it reporting into the reader's own.
     first.reset();
@@ -374,7 +389,9 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
     for (size_t z = 1; z < fl.size(); ++z) {
       TiffMessages m;
       TiffPtr t = open_tiff(fl[z], &m);
-      if (!t) return error(ErrorCode::kFormat, fl[z] + ": slice " + std::to_string(z) + " is not a readable TIFF: " + m.text());
+      if (!t)
+        return error(ErrorCode::kFormat,
+                     fl[z] + ": slice " + std::to_string(z) + " is not a readable TIFF: " + m.text());
       auto sf = read_format(t.get(), fl[z]);
       if (!sf) return sf.status();
       if (!(*sf == r->format_)) return r->mismatch(z, *sf);
@@ -387,7 +404,8 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
   if (!bytes) return bytes.status();
   r->info_.description = std::string("TIFF ") +
                          (!r->multipage_ ? "stack of " + std::to_string(depth) + " files"
-                                         : depth > 1 ? "multi-page file, " + std::to_string(depth) + " pages" : "single image") +
+                          : depth > 1    ? "multi-page file, " + std::to_string(depth) + " pages"
+                                         : "single image") +
                          ", " + r->format_.str() + ", " + compression + (tiled ? ", tiled" : "");
   return std::unique_ptr<VolumeReader>(std::move(r));
 }

@@ -127,7 +127,7 @@ uint64_t popcount(const std::vector<uint64_t>& words) {
 
 // What a float or double grid being walked needs to know.
 struct GridWalk {
-  std::string label;       // "grid 0 'density'"
+  std::string label;  // "grid 0 'density'"
   uint32_t compression = 0;
   uint64_t value_size = 4;  // in memory and for background, tile and inactive values
   uint64_t data_size = 4;   // per stored voxel value: 2 when saved as half floats
@@ -157,12 +157,13 @@ class Walker {
       return fail("the file ends inside the " + what + " at byte " + std::to_string(pos_) + " (" +
                   std::to_string(file_size_) + " bytes)");
     }
-    return fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_) + " runs past the end of " +
-                region_ + " (byte " + std::to_string(end_) + ")");
+    return fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_) +
+                " runs past the end of " + region_ + " (byte " + std::to_string(end_) + ")");
   }
   Status read(void* dst, uint64_t n, const std::string& what) {
     if (n > left()) return past_end(what, n);
-    if (std::fread(dst, 1, size_t(n), f_) != n) return fail("cannot read the " + what + " at byte " + std::to_string(pos_));
+    if (std::fread(dst, 1, size_t(n), f_) != n)
+      return fail("cannot read the " + what + " at byte " + std::to_string(pos_));
     pos_ += n;
     return Status::ok();
   }
@@ -272,7 +273,8 @@ class Walker {
       SOKUDO_TRY(read(&bytes, 4, "delayed-load block size"));
       if (element == 8 && bytes == 0xffffffffu) break;
       const uint64_t want = bytes ? bytes : count * element;
-      if (want > end - std::min(pos_, end)) return bad("a block of " + std::to_string(want) + " bytes runs past its end");
+      if (want > end - std::min(pos_, end))
+        return bad("a block of " + std::to_string(want) + " bytes runs past its end");
       if (bytes) {
         unsigned char header[BLOSC_MIN_HEADER_LENGTH] = {};
         size_t nbytes = 0;
@@ -312,7 +314,8 @@ class Walker {
       SOKUDO_TRY(skip(48 + 8 + 8, grid + " frustum map"));
       return transform(grid, depth + 1);
     } else {
-      return fail(grid + " has an unknown transform map type '" + type.substr(0, 64) + "' at byte " + std::to_string(at) +
+      return fail(grid + " has an unknown transform map type '" + type.substr(0, 64) + "' at byte " +
+                  std::to_string(at) +
                   " (known: AffineMap, UnitaryMap, ScaleMap, UniformScaleMap, TranslationMap, ScaleTranslateMap, "
                   "UniformScaleTranslateMap, NonlinearFrustumMap)");
     }
@@ -328,7 +331,8 @@ class Walker {
     SOKUDO_TRY(read(&meta, 1, what + " compression byte"));
     const bool mask_compressed = g.compression & kCompressActiveMask;
     if (meta < 0 || meta > kNoMaskAndAllVals || (!mask_compressed && meta != kNoMaskAndAllVals)) {
-      return fail(g.label + ": " + what + " at byte " + std::to_string(at) + " has compression byte " + std::to_string(meta) +
+      return fail(g.label + ": " + what + " at byte " + std::to_string(at) + " has compression byte " +
+                  std::to_string(meta) +
                   (mask_compressed ? " (0..6 are defined)" : " (6 without active-mask compression)"));
     }
     uint64_t extra = 0;
@@ -353,9 +357,9 @@ class Walker {
     const uint64_t payload = uint64_t(stated), payload_at = pos_;
     const bool blosc = g.compression & kCompressBlosc;  // libopenvdb tries blosc before zip
     if (payload > raw + BLOSC_MAX_OVERHEAD) {
-      return fail(g.label + ": " + what + " at byte " + std::to_string(pos_ - 8) + " states " + std::to_string(payload) +
-                  " compressed bytes for " + std::to_string(raw) + " bytes of values (the writer stores at most " +
-                  std::to_string(raw + BLOSC_MAX_OVERHEAD) + ")");
+      return fail(g.label + ": " + what + " at byte " + std::to_string(pos_ - 8) + " states " +
+                  std::to_string(payload) + " compressed bytes for " + std::to_string(raw) +
+                  " bytes of values (the writer stores at most " + std::to_string(raw + BLOSC_MAX_OVERHEAD) + ")");
     }
     if (!decompress && !blosc) return skip(payload, what + " (compressed)");
     std::vector<unsigned char> in(decompress ? payload : std::min<uint64_t>(payload, BLOSC_MIN_HEADER_LENGTH));
@@ -432,8 +436,9 @@ class Walker {
     const uint64_t tile_bytes = 12 + g.value_size + 1, child_bytes = 12 + min_node_bytes(2);
     const uint64_t need = counts[0] * tile_bytes + counts[1] * child_bytes;
     if (need > left()) {
-      return fail(g.label + ": the root at byte " + std::to_string(at) + " claims " + std::to_string(counts[0]) + " tiles and " +
-                  std::to_string(counts[1]) + " child nodes; they need at least " + std::to_string(need) + " bytes (" +
+      return fail(g.label + ": the root at byte " + std::to_string(at) + " claims " + std::to_string(counts[0]) +
+                  " tiles and " + std::to_string(counts[1]) + " child nodes; they need at least " +
+                  std::to_string(need) + " bytes (" +
                   memory_text(counts[0] * kRootEntryMemory + counts[1] * node_memory(2, g.value_size)) +
                   " of nodes) but the topology has " + std::to_string(left()) + " bytes left");
     }
@@ -447,13 +452,14 @@ class Walker {
         const char* kind = list ? "child" : "tile";
         for (int32_t v : c) {
           if (v < -kMaxIndex || v > kMaxIndex - int32_t(kRootChildSide)) {
-            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
-                        std::to_string(c[2]) + " at byte " + std::to_string(origin_at) + " lies beyond +-2^29 voxels");
+            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) +
+                        "," + std::to_string(c[2]) + " at byte " + std::to_string(origin_at) +
+                        " lies beyond +-2^29 voxels");
           }
           if (uint32_t(v) % kRootChildSide != 0) {
-            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," +
-                        std::to_string(c[2]) + " at byte " + std::to_string(origin_at) + " is not a multiple of " +
-                        std::to_string(kRootChildSide));
+            return fail(g.label + ": root " + kind + " origin " + std::to_string(c[0]) + "," + std::to_string(c[1]) +
+                        "," + std::to_string(c[2]) + " at byte " + std::to_string(origin_at) +
+                        " is not a multiple of " + std::to_string(kRootChildSide));
           }
         }
         if (i > 0 && !std::lexicographical_compare(prev, prev + 3, c, c + 3)) {
@@ -528,7 +534,8 @@ Status check_vdb_file(const std::string& path, uint64_t file_size) {
   SOKUDO_TRY(w.read(library, 8, "header"));
   SOKUDO_TRY(w.read(&has_offsets, 1, "header"));
   if (!has_offsets) {
-    return error(ErrorCode::kUnsupported, path + ": OpenVDB file without grid offsets (written as a stream) is not "
+    return error(ErrorCode::kUnsupported, path +
+                                              ": OpenVDB file without grid offsets (written as a stream) is not "
                                               "read");
   }
   SOKUDO_TRY(w.read(uuid, 36, "header"));

@@ -155,11 +155,12 @@ Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const Re
   }
   info.background = background;
   const openvdb::GridClass cls = base->getGridClass();
-  info.description = "OpenVDB grid '" + name + "' (" + base->valueType() + ", " + openvdb::GridBase::gridClassToString(cls) +
-                     "), active bbox " + std::to_string(r->bbox_.min().x()) + "," + std::to_string(r->bbox_.min().y()) + "," +
+  info.description = "OpenVDB grid '" + name + "' (" + base->valueType() + ", " +
+                     openvdb::GridBase::gridClassToString(cls) + "), active bbox " +
+                     std::to_string(r->bbox_.min().x()) + "," + std::to_string(r->bbox_.min().y()) + "," +
                      std::to_string(r->bbox_.min().z()) + " .. " + std::to_string(r->bbox_.max().x()) + "," +
-                     std::to_string(r->bbox_.max().y()) + "," + std::to_string(r->bbox_.max().z()) +
-                     ", background " + std::to_string(background);
+                     std::to_string(r->bbox_.max().y()) + "," + std::to_string(r->bbox_.max().z()) + ", background " +
+                     std::to_string(background);
   if (float_names.size() > 1 && options.grid.empty()) {
     info.description += " (first of the float grids: ";
     for (size_t i = 0; i < float_names.size(); ++i) info.description += (i ? ", " : "") + float_names[i];
@@ -179,9 +180,10 @@ bool probe_vdb(const unsigned char* head, size_t n) {
 Result<std::unique_ptr<VolumeReader>> open_vdb_volume(const PathList& paths, const ReaderOptions& options) {
   if (paths.size() != 1) return error(ErrorCode::kInvalidArgument, "OpenVDB input takes exactly one file");
   init_openvdb();
-  struct stat st{};
+  struct stat st {};
   if (stat(paths[0].c_str(), &st) != 0) {
-    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo, paths[0] + ": cannot open: " + std::strerror(errno));
+    return error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
+                 paths[0] + ": cannot open: " + std::strerror(errno));
   }
   SOKUDO_TRY(check_vdb_file(paths[0], uint64_t(st.st_size)));
   try {

@@ -80,11 +80,13 @@ Status write_vdb_volume(const VolumeWriteRequest& q) {
   std::call_once(once, [] { openvdb::initialize(); });
   for (int a = 0; a < 3; ++a) {
     if (q.dims[a] == 0 || q.dims[a] > uint64_t(INT_MAX)) {
-      return error(ErrorCode::kOutOfRange, q.path + ": extent " + std::to_string(q.dims[a]) + " does not fit OpenVDB coordinates");
+      return error(ErrorCode::kOutOfRange,
+                   q.path + ": extent " + std::to_string(q.dims[a]) + " does not fit OpenVDB coordinates");
     }
   }
   if (q.timesteps != 1) {
-    return error(ErrorCode::kInvalidArgument, q.path + ": an OpenVDB output holds one time step (choose one with --time)");
+    return error(ErrorCode::kInvalidArgument,
+                 q.path + ": an OpenVDB output holds one time step (choose one with --time)");
   }
   return q.dtype == DType::kF64 ? write_grid<openvdb::DoubleGrid>(q) : write_grid<openvdb::FloatGrid>(q);
 }

@@ -24,11 +24,11 @@ namespace sokudo {
 struct VolumeInfo {
   std::array<uint64_t, 3> dims{0, 0, 0};  // x (fastest), y, z
   uint32_t timesteps = 1;
-  DType dtype = DType::kU8;               // element type delivered by read_slab, host byte order
-  std::array<double, 3> spacing{1, 1, 1}; // physical size of a voxel along x, y, z
-  std::array<double, 3> origin{0, 0, 0};  // physical position of voxel (0,0,0)'s corner
-  double time_step = 0;                   // seconds between time steps, 0 if unknown
-  std::string units = "";                 // spatial units ("mm", "um"), empty if unknown
+  DType dtype = DType::kU8;                // element type delivered by read_slab, host byte order
+  std::array<double, 3> spacing{1, 1, 1};  // physical size of a voxel along x, y, z
+  std::array<double, 3> origin{0, 0, 0};   // physical position of voxel (0,0,0)'s corner
+  double time_step = 0;                    // seconds between time steps, 0 if unknown
+  std::string units = "";                  // spatial units ("mm", "um"), empty if unknown
   // physical value = file value * value_scale + value_offset (NIfTI scl_slope/scl_inter).
   double value_scale = 1.0;
   double value_offset = 0.0;
@@ -47,7 +47,7 @@ struct ReaderOptions {
   // HDF5
   std::string dataset;  // empty: /exchange/data if present, else the only 3D/4D dataset
   // OpenVDB
-  std::string grid;     // empty: the only float grid, else the first
+  std::string grid;  // empty: the only float grid, else the first
   // Name of the reader to force instead of probing ("raw", "hdf5", "nifti", "tiff", "vdb").
   std::string format;
 };
@@ -70,13 +70,12 @@ class VolumeReader {
   virtual uint64_t bytes_read() const { return 0; }
 };
 
-using VolumeReaderFactory =
-    std::function<Result<std::unique_ptr<VolumeReader>>(const std::vector<std::string>& paths,
-                                                        const ReaderOptions& options)>;
+using VolumeReaderFactory = std::function<Result<std::unique_ptr<VolumeReader>>(const std::vector<std::string>& paths,
+                                                                                const ReaderOptions& options)>;
 
 struct VolumeReaderEntry {
-  const char* name;                      // "hdf5"
-  std::vector<std::string> extensions;   // lower case, with dot: ".h5", ".nii.gz"
+  const char* name;                     // "hdf5"
+  std::vector<std::string> extensions;  // lower case, with dot: ".h5", ".nii.gz"
   // True when the first bytes of the file identify this format (may be null: extension only).
   bool (*probe)(const unsigned char* head, size_t n);
   VolumeReaderFactory open;
@@ -88,11 +87,10 @@ const std::vector<VolumeReaderEntry>& volume_readers();
 // Opens one volume from one or more paths (several paths: a TIFF stack in the given order; a
 // directory or glob expands to its TIFF files sorted by name). Picks the reader by
 // options.format, then magic bytes, then extension; raw needs options.raw_dims and raw_dtype.
-Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths,
-                                                  const ReaderOptions& options);
+Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths, const ReaderOptions& options);
 
 // Element count helper with overflow check: dims[0]*dims[1]*nz*elem, or an error naming `what`.
-Result<uint64_t> checked_volume_bytes(const std::array<uint64_t, 3>& dims, uint64_t nz,
-                                      size_t elem_size, const std::string& what);
+Result<uint64_t> checked_volume_bytes(const std::array<uint64_t, 3>& dims, uint64_t nz, size_t elem_size,
+                                      const std::string& what);
 
 }  // namespace sokudo

@@ -29,8 +29,7 @@ std::string lower(std::string s) {
 
 }  // namespace
 
-Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths,
-                                                  const ReaderOptions& options) {
+Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths, const ReaderOptions& options) {
   if (paths.empty()) return error(ErrorCode::kInvalidArgument, "no input given");
   const auto& table = volume_readers();
   if (!options.format.empty()) {
@@ -44,7 +43,7 @@ Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>
   std::vector<std::string> expanded;
   // A directory (TIFF stack) or a glob goes to the TIFF reader, which expands it.
   // A name with glob characters that exists as a file is that file.
-  struct stat st{};
+  struct stat st {};
   const bool pattern = first.find_first_of("*?[") != std::string::npos && stat(first.c_str(), &st) != 0;
   if (paths.size() > 1 || pattern || is_directory(first)) {
     return open_tiff_volume(paths, options);
@@ -72,8 +71,9 @@ Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>
     }
   }
   return error(ErrorCode::kUnsupported,
-               first + ": unknown input format (not HDF5, NIfTI, TIFF or OpenVDB by its first bytes or "
-                       "extension); for raw voxels give --dims and --dtype");
+               first +
+                   ": unknown input format (not HDF5, NIfTI, TIFF or OpenVDB by its first bytes or "
+                   "extension); for raw voxels give --dims and --dtype");
 }
 
 Result<uint64_t> checked_volume_bytes(const std::array<uint64_t, 3>& dims, uint64_t nz, size_t elem_size,
@@ -81,9 +81,9 @@ Result<uint64_t> checked_volume_bytes(const std::array<uint64_t, 3>& dims, uint6
   uint64_t v = elem_size;
   for (uint64_t f : {dims[0], dims[1], nz}) {
     if (f != 0 && v > UINT64_MAX / f) {
-      return error(ErrorCode::kOutOfRange, what + ": dims " + std::to_string(dims[0]) + "x" +
-                                               std::to_string(dims[1]) + "x" + std::to_string(nz) + " x " +
-                                               std::to_string(elem_size) + " bytes overflow 64 bits");
+      return error(ErrorCode::kOutOfRange, what + ": dims " + std::to_string(dims[0]) + "x" + std::to_string(dims[1]) +
+                                               "x" + std::to_string(nz) + " x " + std::to_string(elem_size) +
+                                               " bytes overflow 64 bits");
     }
     v *= f;
   }

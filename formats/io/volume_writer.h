@@ -20,7 +20,7 @@ struct VolumeWriteRequest {
   std::string path;
   std::array<uint64_t, 3> dims{};
   uint32_t timesteps = 1;
-  DType dtype = DType::kU8;          // element type of the fetched data
+  DType dtype = DType::kU8;  // element type of the fetched data
   // physical = value * scl_slope + scl_inter (written as NIfTI scl_slope/scl_inter; raw and
   // vdb writers receive physical values already, with slope 1 and inter 0).
   double scl_slope = 1, scl_inter = 0;

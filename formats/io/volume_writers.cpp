@@ -8,7 +8,6 @@
 
 namespace sokudo {
 
-
 Status write_raw_volume(const VolumeWriteRequest& q) {
   TemporaryFile tmp(temporary_name_for(q.path));
   FILE* f = std::fopen(tmp.path().c_str(), "wb");

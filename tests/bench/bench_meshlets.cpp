@@ -53,7 +53,8 @@ MeshInput make_torus(uint64_t triangles) {
   m.triangles.reserve(size_t(nu) * nv * 6);
   for (uint32_t i = 0; i < nu; ++i)
     for (uint32_t j = 0; j < nv; ++j) {
-      const uint32_t a = i * nv + j, b = ((i + 1) % nu) * nv + j, c = ((i + 1) % nu) * nv + (j + 1) % nv, d = i * nv + (j + 1) % nv;
+      const uint32_t a = i * nv + j, b = ((i + 1) % nu) * nv + j, c = ((i + 1) % nu) * nv + (j + 1) % nv,
+                     d = i * nv + (j + 1) % nv;
       m.triangles.insert(m.triangles.end(), {a, b, c, a, c, d});
     }
   m.parts.push_back({"torus", 0, m.triangles.size() / 3});
@@ -64,16 +65,25 @@ MeshInput make_torus(uint64_t triangles) {
 int write_torus(uint64_t triangles, const char* path) {
   MeshInput m = make_torus(triangles);
   FILE* f = std::fopen(path, "wb");
-  if (!f) { std::perror(path); return 1; }
-  std::fprintf(f, "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
-               "element face %zu\nproperty list uchar int vertex_indices\nend_header\n", m.positions.size() / 3, m.triangles.size() / 3);
+  if (!f) {
+    std::perror(path);
+    return 1;
+  }
+  std::fprintf(
+      f,
+      "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face %zu\nproperty list uchar int vertex_indices\nend_header\n",
+      m.positions.size() / 3, m.triangles.size() / 3);
   std::fwrite(m.positions.data(), 4, m.positions.size(), f);
   std::vector<unsigned char> buf;
   for (size_t t = 0; t < m.triangles.size() / 3; ++t) {
     buf.push_back(3);
     const auto* p = reinterpret_cast<const unsigned char*>(&m.triangles[t * 3]);
     buf.insert(buf.end(), p, p + 12);
-    if (buf.size() > (1 << 20)) { std::fwrite(buf.data(), 1, buf.size(), f); buf.clear(); }
+    if (buf.size() > (1 << 20)) {
+      std::fwrite(buf.data(), 1, buf.size(), f);
+      buf.clear();
+    }
   }
   std::fwrite(buf.data(), 1, buf.size(), f);
   std::fclose(f);
@@ -94,8 +104,8 @@ struct Cone {
   float axis[3], cutoff;
 };
 
-void finish_stats(Stats& s, const std::vector<Cone>& cones, const std::vector<float>& radii, uint64_t tris, uint64_t verts,
-                  const std::vector<std::array<float, 3>>& dirs) {
+void finish_stats(Stats& s, const std::vector<Cone>& cones, const std::vector<float>& radii, uint64_t tris,
+                  uint64_t verts, const std::vector<std::array<float, 3>>& dirs) {
   s.meshlets = radii.size();
   s.avg_tris = double(tris) / double(s.meshlets);
   s.avg_verts = double(verts) / double(s.meshlets);
@@ -108,7 +118,8 @@ void finish_stats(Stats& s, const std::vector<Cone>& cones, const std::vector<fl
   s.culled = double(culled) / double(cones.size() * dirs.size());
 }
 
-Stats run_meshopt(const MeshInput& m, const MeshletOptions& o, int reps, const std::vector<std::array<float, 3>>& dirs) {
+Stats run_meshopt(const MeshInput& m, const MeshletOptions& o, int reps,
+                  const std::vector<std::array<float, 3>>& dirs) {
   Stats s;
   const size_t nv = m.positions.size() / 3;
   std::vector<Cone> cones;
@@ -120,13 +131,14 @@ Stats run_meshopt(const MeshInput& m, const MeshletOptions& o, int reps, const s
     std::vector<meshopt_Meshlet> ml(bound);
     std::vector<unsigned int> mv(bound * o.max_vertices);
     std::vector<unsigned char> mt(bound * o.max_triangles * 3);
-    const size_t count = meshopt_buildMeshlets(ml.data(), mv.data(), mt.data(), m.triangles.data(), m.triangles.size(),
-                                               m.positions.data(), nv, 12, o.max_vertices, o.max_triangles, o.cone_weight);
+    const size_t count =
+        meshopt_buildMeshlets(ml.data(), mv.data(), mt.data(), m.triangles.data(), m.triangles.size(),
+                              m.positions.data(), nv, 12, o.max_vertices, o.max_triangles, o.cone_weight);
     cones.resize(count);
     radii.resize(count);
     for (size_t i = 0; i < count; ++i) {
-      const auto b = meshopt_computeMeshletBounds(&mv[ml[i].vertex_offset], &mt[ml[i].triangle_offset], ml[i].triangle_count,
-                                                  m.positions.data(), nv, 12);
+      const auto b = meshopt_computeMeshletBounds(&mv[ml[i].vertex_offset], &mt[ml[i].triangle_offset],
+                                                  ml[i].triangle_count, m.positions.data(), nv, 12);
       radii[i] = b.radius;
       std::memcpy(cones[i].axis, b.cone_axis, 12);
       cones[i].cutoff = b.cone_cutoff;
@@ -145,8 +157,8 @@ Stats run_meshopt(const MeshInput& m, const MeshletOptions& o, int reps, const s
 // meshopt parallelised the obvious way a user would: the triangles split into `parts` spatial
 // chunks (sorted by centroid along the longest axis of the bounding box, cut into equal runs),
 // meshopt_buildMeshlets on each chunk on the worker pool, then the bounds. Timed like run_meshopt.
-Stats run_meshopt_chunks(const MeshInput& m, const MeshletOptions& o, int reps, const std::vector<std::array<float, 3>>& dirs,
-                         size_t parts) {
+Stats run_meshopt_chunks(const MeshInput& m, const MeshletOptions& o, int reps,
+                         const std::vector<std::array<float, 3>>& dirs, size_t parts) {
   Stats s;
   const size_t nv = m.positions.size() / 3, nt = m.triangles.size() / 3;
   std::vector<Cone> cones;
@@ -156,7 +168,8 @@ Stats run_meshopt_chunks(const MeshInput& m, const MeshletOptions& o, int reps, 
     const auto t0 = std::chrono::steady_clock::now();
     float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
     for (size_t v = 0; v < nv; ++v)
-      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], m.positions[v * 3 + a]), hi[a] = std::max(hi[a], m.positions[v * 3 + a]);
+      for (int a = 0; a < 3; ++a)
+        lo[a] = std::min(lo[a], m.positions[v * 3 + a]), hi[a] = std::max(hi[a], m.positions[v * 3 + a]);
     int axis = 0;
     for (int a = 1; a < 3; ++a) axis = hi[a] - lo[a] > hi[axis] - lo[axis] ? a : axis;
     std::vector<std::pair<float, uint32_t>> key(nt);
@@ -227,8 +240,8 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
         local.resize(size_t(ml.vertex_count) * 3);
         for (uint32_t v = 0; v < ml.vertex_count; ++v)
           std::memcpy(&local[v * 3], &m.positions[size_t(chunks[c].vertices[ml.vertex_offset + v]) * 3], 12);
-        const auto b = compute_meshlet_bounds(local.data(), ml.vertex_count, &chunks[c].triangles[size_t(ml.triangle_offset) * 3],
-                                              ml.triangle_count);
+        const auto b = compute_meshlet_bounds(local.data(), ml.vertex_count,
+                                              &chunks[c].triangles[size_t(ml.triangle_offset) * 3], ml.triangle_count);
         radii[first[c] + i] = b.radius;
         std::memcpy(cones[first[c] + i].axis, b.cone_axis, 12);
         cones[first[c] + i].cutoff = b.cone_cutoff;
@@ -241,10 +254,12 @@ Stats run_sokudo(const MeshInput& m, const MeshletOptions& o, int reps, const st
       uint64_t culled = 0;
       for (const auto& c : chunks)
         for (const auto& ml : c.meshlets) {
-          const auto mb = meshopt_computeMeshletBounds(&c.vertices[ml.vertex_offset], &c.triangles[size_t(ml.triangle_offset) * 3],
-                                                       ml.triangle_count, m.positions.data(), nv, 12);
+          const auto mb =
+              meshopt_computeMeshletBounds(&c.vertices[ml.vertex_offset], &c.triangles[size_t(ml.triangle_offset) * 3],
+                                           ml.triangle_count, m.positions.data(), nv, 12);
           sum += mb.radius;
-          for (const auto& d : dirs) culled += d[0] * mb.cone_axis[0] + d[1] * mb.cone_axis[1] + d[2] * mb.cone_axis[2] >= mb.cone_cutoff;
+          for (const auto& d : dirs)
+            culled += d[0] * mb.cone_axis[0] + d[1] * mb.cone_axis[1] + d[2] * mb.cone_axis[2] >= mb.cone_cutoff;
           ++count;
         }
       s.meshopt_sphere_radius = count ? sum / double(count) : 0;
@@ -275,15 +290,24 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--write-torus" && i + 2 < argc) return write_torus(std::stoull(argv[i + 1]), argv[i + 2]);
-    if (a == "--reps" && i + 1 < argc) reps = std::stoi(argv[++i]);
-    else if (a == "--threads" && i + 1 < argc) threads = std::max(1, std::stoi(argv[++i]));
-    else if (a == "--torus" && i + 1 < argc) tori.push_back(std::stoull(argv[++i]));
-    else if (a == "--max-vertices" && i + 1 < argc) o.max_vertices = uint32_t(std::stoul(argv[++i]));
-    else if (a == "--max-triangles" && i + 1 < argc) o.max_triangles = uint32_t(std::stoul(argv[++i]));
-    else if (a == "--only-sokudo") only_sokudo = true;
-    else if (a == "--markdown") markdown = true;
-    else if (a == "--chunk" && i + 1 < argc) o.chunk_triangles = uint32_t(std::stoul(argv[++i]));
-    else files.push_back(a);
+    if (a == "--reps" && i + 1 < argc)
+      reps = std::stoi(argv[++i]);
+    else if (a == "--threads" && i + 1 < argc)
+      threads = std::max(1, std::stoi(argv[++i]));
+    else if (a == "--torus" && i + 1 < argc)
+      tori.push_back(std::stoull(argv[++i]));
+    else if (a == "--max-vertices" && i + 1 < argc)
+      o.max_vertices = uint32_t(std::stoul(argv[++i]));
+    else if (a == "--max-triangles" && i + 1 < argc)
+      o.max_triangles = uint32_t(std::stoul(argv[++i]));
+    else if (a == "--only-sokudo")
+      only_sokudo = true;
+    else if (a == "--markdown")
+      markdown = true;
+    else if (a == "--chunk" && i + 1 < argc)
+      o.chunk_triangles = uint32_t(std::stoul(argv[++i]));
+    else
+      files.push_back(a);
   }
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
   std::mt19937 rng(12345);
@@ -297,17 +321,20 @@ int main(int argc, char** argv) {
     } while (l < 1e-3f);
     for (float& x : d) x /= l;
   }
-  std::printf("limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %d worker thread%s (%u hardware)%s\n",
-              o.max_vertices, o.max_triangles, o.cone_weight, reps, threads, threads == 1 ? "" : "s",
-              std::thread::hardware_concurrency(), markdown ? "\n" : "");
+  std::printf(
+      "limits %u vertices / %u triangles, cone_weight %.2f, best of %d runs, %d worker thread%s (%u hardware)%s\n",
+      o.max_vertices, o.max_triangles, o.cone_weight, reps, threads, threads == 1 ? "" : "s",
+      std::thread::hardware_concurrency(), markdown ? "\n" : "");
   const char* row = markdown ? "| %s | %llu | %s | %.1f | %.2f | %zu | %.1f | %.1f | %.6g | %.1f%% |\n"
                              : "%-26s %10llu %-8s %9.1f %8.2f %9zu %7.1f %7.1f %12.6g %6.1f%%\n";
   if (markdown) {
-    std::printf("| mesh | triangles | builder | time ms | Mtri/s | meshlets | tri/meshlet | vtx/meshlet | mean radius | cone-culled |\n");
+    std::printf(
+        "| mesh | triangles | builder | time ms | Mtri/s | meshlets | tri/meshlet | vtx/meshlet | mean radius | "
+        "cone-culled |\n");
     std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|\n");
   } else {
-    std::printf("%-26s %10s %-8s %9s %8s %9s %7s %7s %12s %7s\n", "mesh", "triangles", "builder", "time ms", "Mtri/s", "meshlets",
-                "tri/ml", "vtx/ml", "mean radius", "culled");
+    std::printf("%-26s %10s %-8s %9s %8s %9s %7s %7s %12s %7s\n", "mesh", "triangles", "builder", "time ms", "Mtri/s",
+                "meshlets", "tri/ml", "vtx/ml", "mean radius", "culled");
   }
   struct Item {
     std::string name;
@@ -318,10 +345,16 @@ int main(int argc, char** argv) {
     MeshInput m;
     std::string base = f.substr(f.find_last_of('/') + 1);
     Status st = read_mesh_file(f, base, m);
-    if (!st.is_ok()) { std::fprintf(stderr, "%s\n", st.to_string().c_str()); return 2; }
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "%s\n", st.to_string().c_str());
+      return 2;
+    }
     MeshConvertSummary sum;
     st = prepare_mesh(m, 0, sum);
-    if (!st.is_ok()) { std::fprintf(stderr, "%s\n", st.to_string().c_str()); return 2; }
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "%s\n", st.to_string().c_str());
+      return 2;
+    }
     items.push_back({base, std::move(m)});
   }
   for (uint64_t t : tori) {
@@ -335,10 +368,11 @@ int main(int argc, char** argv) {
     const Stats b = run_sokudo(it.mesh, o, reps, dirs);
     const Stats c = threads > 1 && !only_sokudo ? run_meshopt_chunks(it.mesh, o, reps, dirs, size_t(threads)) : Stats{};
     const std::string chunked = "meshopt x" + std::to_string(threads) + " chunks";
-    for (const auto& [label, s] : {std::pair<const char*, const Stats&>{"meshopt", a}, {chunked.c_str(), c}, {"sokudo", b}}) {
+    for (const auto& [label, s] :
+         {std::pair<const char*, const Stats&>{"meshopt", a}, {chunked.c_str(), c}, {"sokudo", b}}) {
       if (&s == &c && threads == 1) continue;
-      std::printf(row, it.name.substr(0, 26).c_str(), (unsigned long long)nt,
-                  label, s.seconds * 1e3, double(nt) / s.seconds / 1e6, s.meshlets, s.avg_tris, s.avg_verts, s.mean_radius, s.culled * 100);
+      std::printf(row, it.name.substr(0, 26).c_str(), (unsigned long long)nt, label, s.seconds * 1e3,
+                  double(nt) / s.seconds / 1e6, s.meshlets, s.avg_tris, s.avg_verts, s.mean_radius, s.culled * 100);
     }
     const double speed = a.seconds / b.seconds, radius = b.mean_radius / a.mean_radius, tris = b.avg_tris / a.avg_tris;
     std::printf(markdown ? "| %s | %s | %s | %.2fx throughput | %s | %s | %.3fx | %s | %.3fx | %.2fx |\n"
@@ -352,7 +386,8 @@ int main(int argc, char** argv) {
     }
     if (!only_sokudo) {
       std::printf(markdown ? "| | | sokudo meshlets, meshopt bounds | | | | | | %.6g (%.3fx) | %.1f%% |\n"
-                           : "                                      sokudo meshlets, meshopt bounds: mean radius %.6g (%.3fx), cone-culled %.1f%%\n",
+                           : "                                      sokudo meshlets, meshopt bounds: mean radius %.6g "
+                             "(%.3fx), cone-culled %.1f%%\n",
                   b.meshopt_sphere_radius, b.meshopt_sphere_radius / a.mean_radius, b.meshopt_cone_culled * 100);
     }
     if (nt >= 100000) {
@@ -362,8 +397,10 @@ int main(int argc, char** argv) {
     }
   }
   if (worst_speed < 1e29) {
-    std::printf("%smeshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x), mean radius <= %.3fx (target <= 1.0x), "
-                "triangles per meshlet >= %.3fx (target >= 0.98x)\n", markdown ? "\n" : "", worst_speed, worst_radius, worst_tris);
+    std::printf(
+        "%smeshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x), mean radius <= %.3fx (target <= 1.0x), "
+        "triangles per meshlet >= %.3fx (target >= 0.98x)\n",
+        markdown ? "\n" : "", worst_speed, worst_radius, worst_tris);
   }
   return 0;
 }

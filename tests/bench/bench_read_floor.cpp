@@ -21,8 +21,10 @@ int main(int argc, char** argv) {
   ReaderOptions o;
   for (int i = 2; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--dataset") o.dataset = v;
-    else if (k == "--dtype") o.raw_dtype = dtype_from_name(v);
+    if (k == "--dataset")
+      o.dataset = v;
+    else if (k == "--dtype")
+      o.raw_dtype = dtype_from_name(v);
     else if (k == "--dims") {
       std::array<uint64_t, 4> d{0, 0, 0, 1};
       std::sscanf(v.c_str(), "%lu,%lu,%lu", &d[0], &d[1], &d[2]);

@@ -47,10 +47,11 @@ int main(int argc, char** argv) {
   const auto t2 = std::chrono::steady_clock::now();
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  std::printf("{\"seconds\": %.4f, \"load_seconds\": %.4f, \"convert_write_seconds\": %.4f, \"peak_rss_bytes\": %llu, "
-              "\"active_voxels\": %llu, \"compression\": \"%s\"}\n",
-              std::chrono::duration<double>(t2 - t0).count(), std::chrono::duration<double>(t1 - t0).count(),
-              std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)u.ru_maxrss * 1024,
-              (unsigned long long)grid->activeVoxelCount(), openvdb::io::compressionToString(out.compression()).c_str());
+  std::printf(
+      "{\"seconds\": %.4f, \"load_seconds\": %.4f, \"convert_write_seconds\": %.4f, \"peak_rss_bytes\": %llu, "
+      "\"active_voxels\": %llu, \"compression\": \"%s\"}\n",
+      std::chrono::duration<double>(t2 - t0).count(), std::chrono::duration<double>(t1 - t0).count(),
+      std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)u.ru_maxrss * 1024,
+      (unsigned long long)grid->activeVoxelCount(), openvdb::io::compressionToString(out.compression()).c_str());
   return 0;
 }

@@ -36,8 +36,8 @@ std::string make_volume_archive(const TempDir& d, const std::string& extra_codec
       for (int x = 0; x < X; ++x) v[(size_t(z) * Y + y) * X + x] = z < 16 ? 0 : uint8_t((x * 3 + y * 5 + z * 7) & 255);
   test::write_file(d.file("in.raw"), v.data(), v.size());
   const std::string out = d.file("v.sok");
-  auto r = test::run_sokudo({"volume", d.file("in.raw"), "--dims", "100,70,40", "--dtype", "u8", "--codec", extra_codec,
-                             "-q", "-o", out});
+  auto r = test::run_sokudo(
+      {"volume", d.file("in.raw"), "--dims", "100,70,40", "--dtype", "u8", "--codec", extra_codec, "-q", "-o", out});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   return out;
 }
@@ -123,7 +123,8 @@ std::string make_mesh_archive(const TempDir& d) {
   }
   test::write_file(d.file("m.obj"), obj.data(), obj.size());
   const std::string out = d.file("m.sok");
-  auto r = test::run_sokudo({"mesh", d.file("m.obj"), "-o", out, "-q", "--max-vertices", "32", "--max-triangles", "32"});
+  auto r =
+      test::run_sokudo({"mesh", d.file("m.obj"), "-o", out, "-q", "--max-vertices", "32", "--max-triangles", "32"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   return out;
 }
@@ -155,7 +156,8 @@ TEST(DamagedArchive, MeshTableBitFlipsAreRefusedNamingTheSection) {
       auto r = Archive::open(path);
       ASSERT_FALSE(r.is_ok()) << uint32_t(type) << " at " << off;
       EXPECT_EQ(r.status().code(), ErrorCode::kChecksum);
-      EXPECT_NE(r.status().message().find("section " + std::to_string(secs[0])), std::string::npos) << r.status().message();
+      EXPECT_NE(r.status().message().find("section " + std::to_string(secs[0])), std::string::npos)
+          << r.status().message();
       EXPECT_NE(r.status().message().find("checksum mismatch"), std::string::npos) << r.status().message();
       auto info = test::run_sokudo({"info", path});
       EXPECT_EQ(info.exit_code, 3) << info.err;
@@ -182,7 +184,8 @@ TEST(DamagedArchive, InconsistentMeshTablesAreRefusedByTheValidator) {
     const char* expect;
   };
   const Case cases[] = {
-      {"page offset past the end", pages, offsetof(sok::MeshPageRecord, offset), uint64_t(1) << 40, 8, "page 0: payload"},
+      {"page offset past the end", pages, offsetof(sok::MeshPageRecord, offset), uint64_t(1) << 40, 8,
+       "page 0: payload"},
       {"page offset misaligned", pages, offsetof(sok::MeshPageRecord, offset), 4097, 8, "misaligned"},
       {"page vertex count huge", pages, offsetof(sok::MeshPageRecord, vertex_count), 0x20000000, 4, "page 0"},
       {"page unknown codec", pages, offsetof(sok::MeshPageRecord, codec), 9, 1, "unknown codec"},
@@ -201,7 +204,8 @@ TEST(DamagedArchive, InconsistentMeshTablesAreRefusedByTheValidator) {
     EXPECT_NE(st.message().find(c.expect), std::string::npos) << st.message();
     EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
     auto info = test::run_sokudo({"info", path});
-    EXPECT_EQ(info.exit_code, 2) << info.err;  // info cannot open it: exactly 2, never a crash or a sanitizer finding (86)
+    EXPECT_EQ(info.exit_code, 2)
+        << info.err;  // info cannot open it: exactly 2, never a crash or a sanitizer finding (86)
   }
 }
 
@@ -512,8 +516,8 @@ TEST(DamagedArchive, ZstdFramesThatLieAboutTheirSizeAreRefused) {
   EXPECT_EQ(out, brick);
 
   // Frame header with an 8-byte content size field claiming 2^32 bytes (RFC 8878 3.1.1.1).
-  const unsigned char huge[] = {0x28, 0xb5, 0x2f, 0xfd, 0xe0 /* FCS 8 bytes, single segment */, 0, 0, 0, 0,
-                                1,    0,    0,    0,    0x01, 0, 0};
+  const unsigned char huge[] = {0x28, 0xb5, 0x2f, 0xfd, 0xe0 /* FCS 8 bytes, single segment */, 0, 0, 0, 0, 1, 0, 0,
+                                0,    0x01, 0,    0};
   Status s = decode_payload(sok::Codec::kZstd, huge, sizeof huge, out.data(), out.size(), "brick 3");
   EXPECT_EQ(s.code(), ErrorCode::kFormat);
   EXPECT_NE(s.message().find("declares 4294967296 bytes"), std::string::npos) << s.message();
@@ -530,7 +534,8 @@ TEST(DamagedArchive, ZstdFramesThatLieAboutTheirSizeAreRefused) {
   EXPECT_EQ(decode_payload(sok::Codec::kZstd, nosize.data(), nosize.size(), out.data(), out.size(), "b").code(),
             ErrorCode::kFormat);
   for (size_t cut = 1; cut < frame.size(); cut += 1 + cut / 3) {
-    EXPECT_EQ(decode_payload(sok::Codec::kZstd, frame.data(), cut, out.data(), out.size(), "b").code(), ErrorCode::kFormat)
+    EXPECT_EQ(decode_payload(sok::Codec::kZstd, frame.data(), cut, out.data(), out.size(), "b").code(),
+              ErrorCode::kFormat)
         << "cut at " << cut;
   }
   auto trailing = frame;
@@ -538,7 +543,8 @@ TEST(DamagedArchive, ZstdFramesThatLieAboutTheirSizeAreRefused) {
   EXPECT_EQ(decode_payload(sok::Codec::kZstd, trailing.data(), trailing.size(), out.data(), out.size(), "b").code(),
             ErrorCode::kFormat);
   const unsigned char garbage[] = {1, 2, 3, 4, 5, 6, 7, 8};
-  EXPECT_EQ(decode_payload(sok::Codec::kZstd, garbage, sizeof garbage, out.data(), out.size(), "b").code(), ErrorCode::kFormat);
+  EXPECT_EQ(decode_payload(sok::Codec::kZstd, garbage, sizeof garbage, out.data(), out.size(), "b").code(),
+            ErrorCode::kFormat);
   EXPECT_EQ(decode_payload(sok::Codec::kZstd, garbage, 0, out.data(), out.size(), "b").code(), ErrorCode::kFormat);
   // A raw payload of the wrong size, and an unknown codec.
   EXPECT_EQ(decode_payload(sok::Codec::kNone, brick.data(), brick.size() - 1, out.data(), out.size(), "b").code(),

@@ -18,8 +18,10 @@ namespace {
 
 // Opens `path` with SOKUDO_HDF5_READ set to `mode` ("" = the default choice).
 std::unique_ptr<VolumeReader> open_with(const std::string& path, const char* mode) {
-  if (*mode) setenv("SOKUDO_HDF5_READ", mode, 1);
-  else unsetenv("SOKUDO_HDF5_READ");
+  if (*mode)
+    setenv("SOKUDO_HDF5_READ", mode, 1);
+  else
+    unsetenv("SOKUDO_HDF5_READ");
   auto r = open_volume({path}, ReaderOptions{});
   unsetenv("SOKUDO_HDF5_READ");
   EXPECT_TRUE(r) << r.status().to_string();
@@ -62,7 +64,8 @@ TEST_P(Hdf5Direct, SlabsEqualH5DreadAndTheH5pyArray) {
   auto direct = open_with(d.file("in.h5"), "");
   auto h5 = open_with(d.file("in.h5"), "h5dread");
   ASSERT_TRUE(direct && h5);
-  EXPECT_NE(direct->info().description.find("chunks decoded in parallel"), std::string::npos) << direct->info().description;
+  EXPECT_NE(direct->info().description.find("chunks decoded in parallel"), std::string::npos)
+      << direct->info().description;
   EXPECT_NE(h5->info().description.find("read with H5Dread (SOKUDO_HDF5_READ=h5dread)"), std::string::npos);
   const uint64_t depth = direct->preferred_slab_depth();
   for (auto [dep, first] : std::vector<std::pair<uint64_t, uint64_t>>{{depth, 0}, {7, 3}, {1, 0}}) {
@@ -77,32 +80,38 @@ INSTANTIATE_TEST_SUITE_P(
     Filters, Hdf5Direct,
     ::testing::Values(
         Case{"gzip_u16", {"--shape", "70,33,65", "--dtype", "u2", "--chunks", "16,32,32", "--gzip", "1"}},
-        Case{"gzip_shuffle_i16", {"--shape", "40,50,130", "--dtype", "i2", "--chunks", "32,16,64", "--gzip", "6", "--shuffle"}},
+        Case{"gzip_shuffle_i16",
+             {"--shape", "40,50,130", "--dtype", "i2", "--chunks", "32,16,64", "--gzip", "6", "--shuffle"}},
         Case{"fletcher32_gzip_shuffle_f32",
              {"--shape", "33,20,21", "--dtype", "f4", "--chunks", "8,8,8", "--gzip", "1", "--shuffle", "--fletcher32"}},
-        Case{"fletcher32_only_odd_bytes_u8", {"--shape", "9,7,5", "--dtype", "u1", "--chunks", "3,3,3", "--fletcher32"}},
+        Case{"fletcher32_only_odd_bytes_u8",
+             {"--shape", "9,7,5", "--dtype", "u1", "--chunks", "3,3,3", "--fletcher32"}},
         Case{"uncompressed_chunks_f64", {"--shape", "10,11,12", "--dtype", "f8", "--chunks", "4,5,6"}},
-        Case{"big_endian_i32_gzip_shuffle", {"--shape", "12,13,14", "--dtype", ">i4", "--chunks", "5,5,5", "--gzip", "1", "--shuffle"}},
-        Case{"four_d_big_endian_u16", {"--shape", "3,9,10,11", "--dtype", ">u2", "--chunks", "2,4,10,6", "--gzip", "1"}},
-        Case{"unallocated_chunks_fill_value", {"--shape", "40,40,40", "--dtype", "i2", "--chunks", "16,16,16", "--gzip", "1",
-                                               "--sparse", "--fill", "-7"}},
-        Case{"unallocated_chunks_big_endian_fill", {"--shape", "20,20,20", "--dtype", ">f4", "--chunks", "8,8,8", "--sparse",
-                                                    "--fill", "2.5"}},
-        Case{"user_block", {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--gzip", "1", "--userblock", "512"}}),
+        Case{"big_endian_i32_gzip_shuffle",
+             {"--shape", "12,13,14", "--dtype", ">i4", "--chunks", "5,5,5", "--gzip", "1", "--shuffle"}},
+        Case{"four_d_big_endian_u16",
+             {"--shape", "3,9,10,11", "--dtype", ">u2", "--chunks", "2,4,10,6", "--gzip", "1"}},
+        Case{"unallocated_chunks_fill_value",
+             {"--shape", "40,40,40", "--dtype", "i2", "--chunks", "16,16,16", "--gzip", "1", "--sparse", "--fill",
+              "-7"}},
+        Case{"unallocated_chunks_big_endian_fill",
+             {"--shape", "20,20,20", "--dtype", ">f4", "--chunks", "8,8,8", "--sparse", "--fill", "2.5"}},
+        Case{"user_block",
+             {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--gzip", "1", "--userblock", "512"}}),
     [](const auto& p) { return std::string(p.param.name); });
 
 TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "96,100,130", "--dtype", "u2", "--chunks", "32,32,32", "--gzip", "1",
-                                         "--shuffle"}));
+  ASSERT_TRUE(test::write_hdf5(
+      d.file("in.h5"), {"--shape", "96,100,130", "--dtype", "u2", "--chunks", "32,32,32", "--gzip", "1", "--shuffle"}));
   std::vector<std::vector<unsigned char>> archives;
   for (const char* mode : {"", "h5dread"})
     for (const char* threads : {"1", "2"}) {
       const std::string out = d.file(std::string("a") + mode + threads + ".sok");
-      auto r = test::run_command((*mode ? std::string("SOKUDO_HDF5_READ=") + mode + " " : std::string()) +
-                                 test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(d.file("in.h5")) +
-                                 " --store u8 --window 0:40000 --empty-below 100 --threads " + threads + " -q -o " +
-                                 test::shell_quote(out));
+      auto r = test::run_command(
+          (*mode ? std::string("SOKUDO_HDF5_READ=") + mode + " " : std::string()) +
+          test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(d.file("in.h5")) +
+          " --store u8 --window 0:40000 --empty-below 100 --threads " + threads + " -q -o " + test::shell_quote(out));
       ASSERT_EQ(r.exit_code, 0) << r.err;
       archives.push_back(test::read_file(out));
     }
@@ -111,8 +120,8 @@ TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
 
 TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip", "--ref",
-                                         d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip",
+                                                 "--ref", d.file("ref.raw")}));
   auto v = open_with(d.file("in.h5"), "");
   ASSERT_TRUE(v);
   EXPECT_NE(v->info().description.find("read with H5Dread (filter "), std::string::npos) << v->info().description;
@@ -124,8 +133,8 @@ TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
 TEST(Hdf5Direct, DamagedChunksAreRefusedNamingTheChunk) {
   for (const bool fletcher : {false, true}) {
     TempDir d;
-    std::vector<std::string> args = {"--shape", "32,32,32", "--dtype", "u2", "--chunks", "16,16,16", "--gzip", "1",
-                                     "--print-chunk", "5"};
+    std::vector<std::string> args = {"--shape", "32,32,32", "--dtype",       "u2", "--chunks", "16,16,16",
+                                     "--gzip",  "1",        "--print-chunk", "5"};
     if (fletcher) args.push_back("--fletcher32");
     args.insert(args.begin(), d.file("in.h5"));
     auto w = test::run_python("write_hdf5_volume.py", args);

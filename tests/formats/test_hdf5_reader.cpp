@@ -24,7 +24,8 @@ namespace {
   r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("out.raw")});
   if (r.exit_code != 0) return ::testing::AssertionFailure() << "extract exit " << r.exit_code << ": " << r.err;
   const auto out = test::read_file(d.file("out.raw"));
-  if (out.size() != ref.size()) return ::testing::AssertionFailure() << "extracted " << out.size() << " bytes, expected " << ref.size();
+  if (out.size() != ref.size())
+    return ::testing::AssertionFailure() << "extracted " << out.size() << " bytes, expected " << ref.size();
   if (out != ref) {
     size_t i = 0;
     while (out[i] == ref[i]) ++i;
@@ -48,9 +49,12 @@ void expect_input_error(const TempDir& d, const std::string& in, const std::vect
 std::string param_name(std::string s) {
   std::string out;
   for (char c : s) {
-    if (c == '>') out += "be_";
-    else if (std::isalnum(static_cast<unsigned char>(c))) out += c;
-    else out += '_';
+    if (c == '>')
+      out += "be_";
+    else if (std::isalnum(static_cast<unsigned char>(c)))
+      out += c;
+    else
+      out += '_';
   }
   return out;
 }
@@ -72,12 +76,10 @@ TEST_P(Hdf5Dtypes, NativeStoreExtractsTheH5pyArray) {
 }
 
 INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dtypes,
-                         ::testing::Combine(::testing::Values("u1", "u2", "i2", "u4", "i4", "f4", "f8", "u8", "i1", "i8",
-                                                              ">u2", ">i4", ">f8", "bool"),
+                         ::testing::Combine(::testing::Values("u1", "u2", "i2", "u4", "i4", "f4", "f8", "u8", "i1",
+                                                              "i8", ">u2", ">i4", ">f8", "bool"),
                                             ::testing::Values("contiguous", "gzip")),
-                         [](const auto& p) {
-                           return param_name(std::get<0>(p.param)) + "_" + std::get<1>(p.param);
-                         });
+                         [](const auto& p) { return param_name(std::get<0>(p.param)) + "_" + std::get<1>(p.param); });
 
 class Hdf5Dims : public ::testing::TestWithParam<std::tuple<std::array<uint64_t, 3>, std::string>> {};
 
@@ -88,8 +90,9 @@ TEST_P(Hdf5Dims, OddDimsRoundTrip) {
   std::vector<std::string> args = {"--shape", shape, "--dtype", "u2", "--ref", d.file("ref.raw")};
   if (layout != "contiguous") {
     // h5py refuses chunks larger than a fixed-size dataset.
-    const std::string chunks = std::to_string(std::min<uint64_t>(16, dims[2])) + "," + std::to_string(std::min<uint64_t>(32, dims[1])) +
-                               "," + std::to_string(std::min<uint64_t>(32, dims[0]));
+    const std::string chunks = std::to_string(std::min<uint64_t>(16, dims[2])) + "," +
+                               std::to_string(std::min<uint64_t>(32, dims[1])) + "," +
+                               std::to_string(std::min<uint64_t>(32, dims[0]));
     args.insert(args.end(), {"--chunks", chunks, "--gzip", "1"});
     if (layout == "shuffle_gzip") args.push_back("--shuffle");
   }
@@ -98,7 +101,8 @@ TEST_P(Hdf5Dims, OddDimsRoundTrip) {
 }
 
 INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dims,
-                         ::testing::Combine(::testing::Values(std::array<uint64_t, 3>{257, 129, 33}, std::array<uint64_t, 3>{1, 1, 1},
+                         ::testing::Combine(::testing::Values(std::array<uint64_t, 3>{257, 129, 33},
+                                                              std::array<uint64_t, 3>{1, 1, 1},
                                                               std::array<uint64_t, 3>{65, 33, 33}),
                                             ::testing::Values("contiguous", "gzip", "shuffle_gzip")),
                          [](const auto& p) {
@@ -111,14 +115,15 @@ INSTANTIATE_TEST_SUITE_P(DXchange, Hdf5Dims,
 
 TEST(Hdf5Reader, SzipCompressedDatasetRoundTrips) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "33,129,257", "--dtype", "u2", "--chunks", "16,32,64", "--szip", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "33,129,257", "--dtype", "u2", "--chunks", "16,32,64",
+                                                 "--szip", "--ref", d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
 TEST(Hdf5Reader, FourDimensionalDatasetRoundTripsEveryTimeStep) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "3,20,30,40", "--dtype", "i2", "--chunks", "1,8,16,16", "--gzip", "4", "--ref",
-                                         d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "3,20,30,40", "--dtype", "i2", "--chunks", "1,8,16,16",
+                                                 "--gzip", "4", "--ref", d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
   auto r = test::run_sokudo({"info", d.file("a.sok")});
   EXPECT_NE(r.out.find("timesteps: 3"), std::string::npos) << r.out;
@@ -126,8 +131,9 @@ TEST(Hdf5Reader, FourDimensionalDatasetRoundTripsEveryTimeStep) {
 
 TEST(Hdf5Reader, DatasetOptionChoosesAmongSeveral) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--dataset", "/scan/recon", "--shape", "20,30,40", "--dtype", "f4", "--ref", d.file("ref.raw"),
-                                         "--extra", "/scan/other:20,30,40:u2", "--extra", "/scan/dark:30,40:u2"}));
+  ASSERT_TRUE(test::write_hdf5(
+      d.file("in.h5"), {"--dataset", "/scan/recon", "--shape", "20,30,40", "--dtype", "f4", "--ref", d.file("ref.raw"),
+                        "--extra", "/scan/other:20,30,40:u2", "--extra", "/scan/dark:30,40:u2"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw")), {"--dataset", "/scan/recon"}));
   // Without --dataset the choice is ambiguous: the message lists both candidates.
   expect_input_error(d, d.file("in.h5"), {d.file("in.h5"), "/scan/recon", "/scan/other", "--dataset"});
@@ -135,15 +141,16 @@ TEST(Hdf5Reader, DatasetOptionChoosesAmongSeveral) {
 
 TEST(Hdf5Reader, DefaultPicksTheOnlyVolumeDataset) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--dataset", "/entry/instrument/volume", "--shape", "10,20,30", "--dtype", "u2", "--ref",
-                                         d.file("ref.raw"), "--extra", "/entry/dark:20,30:u2", "--extra", "/entry/theta:100:f4"}));
+  ASSERT_TRUE(test::write_hdf5(
+      d.file("in.h5"), {"--dataset", "/entry/instrument/volume", "--shape", "10,20,30", "--dtype", "u2", "--ref",
+                        d.file("ref.raw"), "--extra", "/entry/dark:20,30:u2", "--extra", "/entry/theta:100:f4"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
 TEST(Hdf5Reader, ExchangeDataWinsOverOtherVolumes) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "10,20,30", "--dtype", "u1", "--ref", d.file("ref.raw"), "--extra",
-                                         "/exchange/data_white:10,20,30:u2"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "10,20,30", "--dtype", "u1", "--ref", d.file("ref.raw"),
+                                                 "--extra", "/exchange/data_white:10,20,30:u2"}));
   EXPECT_TRUE(round_trips(d, d.file("in.h5"), test::read_file(d.file("ref.raw"))));
 }
 
@@ -172,7 +179,8 @@ TEST(Hdf5Reader, RejectsZeroAndOverflowingDims) {
   ASSERT_TRUE(test::write_hdf5(d.file("zero.h5"), {"--shape", "0,10,10", "--dtype", "u2", "--unwritten"}));
   expect_input_error(d, d.file("zero.h5"), {d.file("zero.h5"), "/exchange/data", "0"});
   // 2^21 cubed doubles: 2^66 bytes. Chunked, so HDF5 allocates nothing.
-  ASSERT_TRUE(test::write_hdf5(d.file("huge.h5"), {"--shape", "2097152,2097152,2097152", "--dtype", "f8", "--chunks", "1,256,256", "--unwritten"}));
+  ASSERT_TRUE(test::write_hdf5(d.file("huge.h5"), {"--shape", "2097152,2097152,2097152", "--dtype", "f8", "--chunks",
+                                                   "1,256,256", "--unwritten"}));
   expect_input_error(d, d.file("huge.h5"), {d.file("huge.h5"), "overflow"});
 }
 
@@ -204,8 +212,8 @@ INSTANTIATE_TEST_SUITE_P(TestData, Minc2Files, ::testing::Values("small.mnc", "m
 
 TEST(Hdf5Reader, ReadsArbitrarySlabsOfAChunkedDataset) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "70,33,65", "--dtype", "u2", "--chunks", "16,32,32", "--gzip", "1", "--ref",
-                                         d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "70,33,65", "--dtype", "u2", "--chunks", "16,32,32",
+                                                 "--gzip", "1", "--ref", d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   auto r = open_volume({d.file("in.h5")}, ReaderOptions{});
   ASSERT_TRUE(r) << r.status().to_string();
@@ -220,7 +228,8 @@ TEST(Hdf5Reader, ReadsArbitrarySlabsOfAChunkedDataset) {
   v.set_slab_depth(32);
   const uint64_t slice = 65 * 33 * 2;
   uint64_t delivered = 0;
-  for (auto [z0, nz] : std::vector<std::pair<uint64_t, uint64_t>>{{0, 32}, {32, 32}, {64, 6}, {3, 17}, {17, 33}, {69, 1}, {0, 70}}) {
+  for (auto [z0, nz] :
+       std::vector<std::pair<uint64_t, uint64_t>>{{0, 32}, {32, 32}, {64, 6}, {3, 17}, {17, 33}, {69, 1}, {0, 70}}) {
     std::vector<unsigned char> buf(nz * slice, 0xcd);
     ASSERT_TRUE(v.read_slab(0, z0, nz, buf.data())) << z0;
     EXPECT_TRUE(std::equal(buf.begin(), buf.end(), ref.begin() + long(z0 * slice))) << "z " << z0 << " +" << nz;
@@ -231,7 +240,8 @@ TEST(Hdf5Reader, ReadsArbitrarySlabsOfAChunkedDataset) {
 
 TEST(Hdf5Reader, ReadsSlabsOfEachTimeStep) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "2,9,10,11", "--dtype", ">f4", "--chunks", "1,4,10,11", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "2,9,10,11", "--dtype", ">f4", "--chunks", "1,4,10,11",
+                                                 "--ref", d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   auto r = open_volume({d.file("in.h5")}, ReaderOptions{});
   ASSERT_TRUE(r) << r.status().to_string();

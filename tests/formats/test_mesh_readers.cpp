@@ -49,7 +49,8 @@ void areas(const MeshInput& m, double vec[3], double& total) {
 const char* kPlyHeader =
     "ply\nformat %s 1.0\ncomment test\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
     "property uchar red\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 2\n"
-    "property uchar flags\nproperty list uchar uint vertex_indices\nelement edge 1\nproperty int a\nproperty int b\nend_header\n";
+    "property uchar flags\nproperty list uchar uint vertex_indices\nelement edge 1\nproperty int a\nproperty int "
+    "b\nend_header\n";
 const float kPlyVerts[5][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0.5f, 0.5f, 1}};
 
 std::string ply_binary(bool big) {
@@ -58,8 +59,10 @@ std::string ply_binary(bool big) {
   std::string s = head;
   auto put = [&](const void* p, size_t n) {
     const auto* b = static_cast<const char*>(p);
-    if (big) for (size_t i = n; i-- > 0;) s.push_back(b[i]);
-    else s.append(b, n);
+    if (big)
+      for (size_t i = n; i-- > 0;) s.push_back(b[i]);
+    else
+      s.append(b, n);
   };
   for (const auto& v : kPlyVerts) {
     for (float c : v) put(&c, 4);
@@ -83,7 +86,8 @@ std::string ply_ascii() {
   char head[600];
   std::snprintf(head, sizeof head, kPlyHeader, "ascii");
   std::string s = head;
-  for (const auto& v : kPlyVerts) s += std::to_string(v[0]) + " " + std::to_string(v[1]) + " " + std::to_string(v[2]) + " 200 0 0 1\n";
+  for (const auto& v : kPlyVerts)
+    s += std::to_string(v[0]) + " " + std::to_string(v[1]) + " " + std::to_string(v[2]) + " 200 0 0 1\n";
   return s + "7 4 0 1 2 3\n7 3 0 1 4\n0 1\n";
 }
 
@@ -160,7 +164,8 @@ TEST(ObjReader, RealEdgeCases) {
   // The malformed file fails with its line and cause.
   Status s = read_status(dir + "/assimp_invalid_malformed.obj");
   EXPECT_EQ(s.code(), ErrorCode::kFormat);
-  EXPECT_NE(s.message().find("assimp_invalid_malformed.obj:23: vertex index 12 out of range"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("assimp_invalid_malformed.obj:23: vertex index 12 out of range"), std::string::npos)
+      << s.message();
 }
 
 TEST(PlyReader, AsciiBinaryLittleAndBigEndianAgree) {
@@ -237,7 +242,9 @@ TEST(StlReader, BinaryAndAsciiAgreeAndMarkWeldRanges) {
   std::string asc = "solid one\n";
   for (const auto& t : tris) {
     asc += "facet normal 0 0 1\n outer loop\n";
-    for (int k = 0; k < 3; ++k) asc += "  vertex " + std::to_string(t[k * 3]) + " " + std::to_string(t[k * 3 + 1]) + " " + std::to_string(t[k * 3 + 2]) + "\n";
+    for (int k = 0; k < 3; ++k)
+      asc += "  vertex " + std::to_string(t[k * 3]) + " " + std::to_string(t[k * 3 + 1]) + " " +
+             std::to_string(t[k * 3 + 2]) + "\n";
     asc += " endloop\nendfacet\n";
   }
   asc += "endsolid one\n";
@@ -250,7 +257,8 @@ TEST(StlReader, BinaryAndAsciiAgreeAndMarkWeldRanges) {
   EXPECT_EQ(a.parts[0].name, "one");
   write_text(d.file("t.stl"), bin.substr(0, bin.size() - 10));
   EXPECT_FALSE(read_status(d.file("t.stl")).is_ok());
-  write_text(d.file("x.stl"), "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\nendsolid\n");
+  write_text(d.file("x.stl"),
+             "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\nendsolid\n");
   Status s = read_status(d.file("x.stl"));
   EXPECT_NE(s.message().find("line 6"), std::string::npos) << s.message();
 }

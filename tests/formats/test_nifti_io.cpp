@@ -67,42 +67,58 @@ TEST_P(NiftiRoundTrip, NibabelSeesTheSameValues) {
   const NiftiCase& c = GetParam();
   TempDir d;
   const std::string in = d.file(c.gz ? "in.nii.gz" : "in.nii");
-  std::vector<std::string> args = {"write", in, "--dtype", c.dtype, "--shape", c.shape, "--version", std::to_string(c.version)};
+  std::vector<std::string> args = {"write",   in,      "--dtype",   c.dtype,
+                                   "--shape", c.shape, "--version", std::to_string(c.version)};
   if (c.scaled) args.push_back("--scaled");
   auto r = test::run_python("nifti_reference.py", args);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   round_trip_and_check(d, in, c.gz);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Nibabel, NiftiRoundTrip,
-    ::testing::Values(
-        // every dtype, NIfTI-1 .nii, odd dims
-        NiftiCase{"n1_u8", 1, "u1", "257,129,33", false, false}, NiftiCase{"n1_i8", 1, "i1", "257,129,33", false, false},
-        NiftiCase{"n1_u16", 1, "u2", "257,129,33", false, false}, NiftiCase{"n1_i16", 1, "i2", "257,129,33", false, false},
-        NiftiCase{"n1_u32", 1, "u4", "257,129,33", false, false}, NiftiCase{"n1_i32", 1, "i4", "257,129,33", false, false},
-        NiftiCase{"n1_u64", 1, "u8", "257,129,33", false, false}, NiftiCase{"n1_i64", 1, "i8", "257,129,33", false, false},
-        NiftiCase{"n1_f32", 1, "f4", "257,129,33", false, false}, NiftiCase{"n1_f64", 1, "f8", "257,129,33", false, false},
-        // NIfTI-2, gzip, other shapes
-        NiftiCase{"n2_i16", 2, "i2", "257,129,33", false, false}, NiftiCase{"n2_f32_gz", 2, "f4", "257,129,33", true, false},
-        NiftiCase{"n2_u64_gz", 2, "u8", "65,33,33", true, false}, NiftiCase{"n1_u8_gz", 1, "u1", "257,129,33", true, false},
-        NiftiCase{"n1_i32_gz", 1, "i4", "65,33,33", true, false}, NiftiCase{"n2_f64", 2, "f8", "65,33,33", false, false},
-        NiftiCase{"n1_u8_1x1x1", 1, "u1", "1,1,1", false, false}, NiftiCase{"n2_f32_1x1x1_gz", 2, "f4", "1,1,1", true, false},
-        NiftiCase{"n1_i8_65x33x33", 1, "i1", "65,33,33", false, false}, NiftiCase{"n2_u16_65x33x33", 2, "u2", "65,33,33", false, false},
-        // big-endian files
-        NiftiCase{"n1_be_i16", 1, ">i2", "257,129,33", false, false}, NiftiCase{"n2_be_f4_gz", 2, ">f4", "65,33,33", true, false},
-        NiftiCase{"n1_be_u4", 1, ">u4", "65,33,33", false, false}, NiftiCase{"n1_be_f8_4d", 1, ">f8", "33,17,9,3", false, false},
-        // 4D
-        NiftiCase{"n1_i16_4d_gz", 1, "i2", "65,33,33,3", true, false}, NiftiCase{"n2_f32_4d", 2, "f4", "33,17,9,4", false, false},
-        // scl_slope / scl_inter chosen by nibabel
-        NiftiCase{"n1_i16_scaled", 1, "i2", "257,129,33", false, true}, NiftiCase{"n2_u8_scaled_gz", 2, "u1", "65,33,33", true, true},
-        NiftiCase{"n1_i16_scaled_4d", 1, "i2", "33,17,9,3", false, true}, NiftiCase{"n1_be_i16_scaled", 1, ">i2", "65,33,33", false, true}),
-    [](const auto& p) { return std::string(p.param.name); });
+INSTANTIATE_TEST_SUITE_P(Nibabel, NiftiRoundTrip,
+                         ::testing::Values(
+                             // every dtype, NIfTI-1 .nii, odd dims
+                             NiftiCase{"n1_u8", 1, "u1", "257,129,33", false, false},
+                             NiftiCase{"n1_i8", 1, "i1", "257,129,33", false, false},
+                             NiftiCase{"n1_u16", 1, "u2", "257,129,33", false, false},
+                             NiftiCase{"n1_i16", 1, "i2", "257,129,33", false, false},
+                             NiftiCase{"n1_u32", 1, "u4", "257,129,33", false, false},
+                             NiftiCase{"n1_i32", 1, "i4", "257,129,33", false, false},
+                             NiftiCase{"n1_u64", 1, "u8", "257,129,33", false, false},
+                             NiftiCase{"n1_i64", 1, "i8", "257,129,33", false, false},
+                             NiftiCase{"n1_f32", 1, "f4", "257,129,33", false, false},
+                             NiftiCase{"n1_f64", 1, "f8", "257,129,33", false, false},
+                             // NIfTI-2, gzip, other shapes
+                             NiftiCase{"n2_i16", 2, "i2", "257,129,33", false, false},
+                             NiftiCase{"n2_f32_gz", 2, "f4", "257,129,33", true, false},
+                             NiftiCase{"n2_u64_gz", 2, "u8", "65,33,33", true, false},
+                             NiftiCase{"n1_u8_gz", 1, "u1", "257,129,33", true, false},
+                             NiftiCase{"n1_i32_gz", 1, "i4", "65,33,33", true, false},
+                             NiftiCase{"n2_f64", 2, "f8", "65,33,33", false, false},
+                             NiftiCase{"n1_u8_1x1x1", 1, "u1", "1,1,1", false, false},
+                             NiftiCase{"n2_f32_1x1x1_gz", 2, "f4", "1,1,1", true, false},
+                             NiftiCase{"n1_i8_65x33x33", 1, "i1", "65,33,33", false, false},
+                             NiftiCase{"n2_u16_65x33x33", 2, "u2", "65,33,33", false, false},
+                             // big-endian files
+                             NiftiCase{"n1_be_i16", 1, ">i2", "257,129,33", false, false},
+                             NiftiCase{"n2_be_f4_gz", 2, ">f4", "65,33,33", true, false},
+                             NiftiCase{"n1_be_u4", 1, ">u4", "65,33,33", false, false},
+                             NiftiCase{"n1_be_f8_4d", 1, ">f8", "33,17,9,3", false, false},
+                             // 4D
+                             NiftiCase{"n1_i16_4d_gz", 1, "i2", "65,33,33,3", true, false},
+                             NiftiCase{"n2_f32_4d", 2, "f4", "33,17,9,4", false, false},
+                             // scl_slope / scl_inter chosen by nibabel
+                             NiftiCase{"n1_i16_scaled", 1, "i2", "257,129,33", false, true},
+                             NiftiCase{"n2_u8_scaled_gz", 2, "u1", "65,33,33", true, true},
+                             NiftiCase{"n1_i16_scaled_4d", 1, "i2", "33,17,9,3", false, true},
+                             NiftiCase{"n1_be_i16_scaled", 1, ">i2", "65,33,33", false, true}),
+                         [](const auto& p) { return std::string(p.param.name); });
 
 TEST(NiftiPair, HeaderImagePairsRoundTrip) {
   for (const char* version : {"1", "2"}) {
     TempDir d;
-    auto r = test::run_python("nifti_reference.py", {"write", d.file("in.hdr"), "--dtype", ">i2", "--shape", "65,33,9,2", "--version", version});
+    auto r = test::run_python("nifti_reference.py", {"write", d.file("in.hdr"), "--dtype", ">i2", "--shape",
+                                                     "65,33,9,2", "--version", version});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ASSERT_TRUE(test::file_exists(d.file("in.img")));
     round_trip_and_check(d, d.file("in.hdr"), false);
@@ -120,8 +136,10 @@ TEST_P(NiftiRealFile, RoundTripsExactlyAgainstNibabel) {
 }
 
 INSTANTIATE_TEST_SUITE_P(TestData, NiftiRealFile,
-                         ::testing::Values(DataFile{"volumes/ch2better.nii.gz"}, DataFile{"volumes/nibabel_anatomical_bigendian.nii"},
-                                           DataFile{"volumes/itk_KmeansTest_T1.nii.gz"}, DataFile{"volumes4d/example4d.nii.gz"},
+                         ::testing::Values(DataFile{"volumes/ch2better.nii.gz"},
+                                           DataFile{"volumes/nibabel_anatomical_bigendian.nii"},
+                                           DataFile{"volumes/itk_KmeansTest_T1.nii.gz"},
+                                           DataFile{"volumes4d/example4d.nii.gz"},
                                            DataFile{"volumes4d/nibabel_functional_sclslope.nii"}),
                          [](const auto& p) {
                            std::string s = p.param.path;
@@ -149,20 +167,25 @@ TEST(NiftiInfo, ReportsGeometryUnitsAndScaling) {
 TEST(NiftiWriter, WritesSpacingOriginAndUnitsNibabelReads) {
   TempDir d;
   // 1.5 x 0.75 x 2 mm, voxel (0,0,0) centre at (-10, 20, 5.5) in an axis-aligned affine.
-  ASSERT_EQ(test::run_python("nifti_reference.py", {"write", d.file("in.nii"), "--dtype", "i2", "--shape", "9,8,7"}).exit_code, 0);
+  ASSERT_EQ(test::run_python("nifti_reference.py", {"write", d.file("in.nii"), "--dtype", "i2", "--shape", "9,8,7"})
+                .exit_code,
+            0);
   ASSERT_EQ(test::run_sokudo({"volume", d.file("in.nii"), "-o", d.file("a.sok"), "-q"}).exit_code, 0);
   ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("out.nii.gz")}).exit_code, 0);
-  auto r = test::run_command(test::shell_quote(test::env_or("SOKUDO_PYTHON", "/usr/bin/python3")) +
-                             " -c 'import nibabel as n,sys; i=n.load(sys.argv[1]); print(list(i.affine[:3,3]), list(i.header.get_zooms()), "
-                             "i.header.get_xyzt_units()[0])' " +
-                             test::shell_quote(d.file("out.nii.gz")));
+  auto r = test::run_command(
+      test::shell_quote(test::env_or("SOKUDO_PYTHON", "/usr/bin/python3")) +
+      " -c 'import nibabel as n,sys; i=n.load(sys.argv[1]); print(list(i.affine[:3,3]), list(i.header.get_zooms()), "
+      "i.header.get_xyzt_units()[0])' " +
+      test::shell_quote(d.file("out.nii.gz")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "[-10.0, 20.0, 5.5] [1.5, 0.75, 2.0] mm\n");
 }
 
 TEST(NiftiWriter, FailedExtractPublishesNothing) {
   TempDir d;
-  ASSERT_EQ(test::run_python("nifti_reference.py", {"write", d.file("in.nii"), "--dtype", "u1", "--shape", "9,8,7"}).exit_code, 0);
+  ASSERT_EQ(test::run_python("nifti_reference.py", {"write", d.file("in.nii"), "--dtype", "u1", "--shape", "9,8,7"})
+                .exit_code,
+            0);
   ASSERT_EQ(test::run_sokudo({"volume", d.file("in.nii"), "-o", d.file("a.sok"), "-q"}).exit_code, 0);
   auto r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("missing_dir/out.nii")});
   EXPECT_EQ(r.exit_code, 4) << r.err;  // the output could not be written
@@ -216,8 +239,8 @@ void expect_rejected(const std::vector<unsigned char>& bytes, const std::string&
   const std::string in = d.file(name);
   if (gzip) {
     test::write_file(d.file("plain"), bytes.data(), bytes.size());
-    ASSERT_EQ(test::run_command("gzip -c " + test::shell_quote(d.file("plain")) + " > " + test::shell_quote(in) + " && rm " +
-                                test::shell_quote(d.file("plain")))
+    ASSERT_EQ(test::run_command("gzip -c " + test::shell_quote(d.file("plain")) + " > " + test::shell_quote(in) +
+                                " && rm " + test::shell_quote(d.file("plain")))
                   .exit_code,
               0);
   } else {

@@ -21,7 +21,8 @@ namespace {
   return ::testing::AssertionSuccess();
 }
 
-::testing::AssertionResult round_trips(const TempDir& d, const std::vector<std::string>& inputs, const std::vector<unsigned char>& ref) {
+::testing::AssertionResult round_trips(const TempDir& d, const std::vector<std::string>& inputs,
+                                       const std::vector<unsigned char>& ref) {
   std::vector<std::string> args = {"volume"};
   args.insert(args.end(), inputs.begin(), inputs.end());
   args.insert(args.end(), {"-o", d.file("a.sok"), "--store", "native", "-q"});
@@ -30,12 +31,14 @@ namespace {
   r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("out.raw")});
   if (r.exit_code != 0) return ::testing::AssertionFailure() << "extract exit " << r.exit_code << ": " << r.err;
   const auto out = test::read_file(d.file("out.raw"));
-  if (out.size() != ref.size()) return ::testing::AssertionFailure() << "extracted " << out.size() << " bytes, expected " << ref.size();
+  if (out.size() != ref.size())
+    return ::testing::AssertionFailure() << "extracted " << out.size() << " bytes, expected " << ref.size();
   if (out != ref) return ::testing::AssertionFailure() << "extracted bytes differ from the reference";
   return ::testing::AssertionSuccess();
 }
 
-void expect_input_error(const TempDir& d, const std::vector<std::string>& inputs, const std::vector<std::string>& says) {
+void expect_input_error(const TempDir& d, const std::vector<std::string>& inputs,
+                        const std::vector<std::string>& says) {
   std::vector<std::string> args = {"volume"};
   args.insert(args.end(), inputs.begin(), inputs.end());
   args.insert(args.end(), {"-o", d.file("bad.sok"), "-q"});
@@ -56,7 +59,8 @@ TEST(TiffReader, DirectoryStackReadsInNaturalOrder) {
 
 TEST(TiffReader, GlobPatternSelectsTheSlices) {
   TempDir d;
-  ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "11,33,70", "--dtype", "u1", "--compression", "packbits", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "11,33,70", "--dtype", "u1", "--compression", "packbits", "--ref",
+                                           d.file("ref.raw")}));
   // Another series in the same folder, of another size, that the pattern leaves out.
   ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "2,5,5", "--dtype", "u1", "--names", "dark_{}.tif"}));
   EXPECT_TRUE(round_trips(d, {d.file("stack") + "/slice_*.tif"}, test::read_file(d.file("ref.raw"))));
@@ -66,24 +70,29 @@ TEST(TiffReader, GlobPatternSelectsTheSlices) {
 
 TEST(TiffReader, ExplicitListIsStackedInTheGivenOrder) {
   TempDir d;
-  ASSERT_TRUE(write_tiff(d.file("s"), {"--shape", "4,20,30", "--dtype", "u2", "--compression", "tiff_deflate", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("s"), {"--shape", "4,20,30", "--dtype", "u2", "--compression", "tiff_deflate", "--ref",
+                                       d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   const size_t slice = 20 * 30 * 2;
   std::vector<unsigned char> expected;
-  for (int z : {3, 1, 0, 2}) expected.insert(expected.end(), ref.begin() + long(z * slice), ref.begin() + long((z + 1) * slice));
-  EXPECT_TRUE(round_trips(d, {d.file("s/slice_3.tif"), d.file("s/slice_1.tif"), d.file("s/slice_0.tif"), d.file("s/slice_2.tif")}, expected));
+  for (int z : {3, 1, 0, 2})
+    expected.insert(expected.end(), ref.begin() + long(z * slice), ref.begin() + long((z + 1) * slice));
+  EXPECT_TRUE(round_trips(
+      d, {d.file("s/slice_3.tif"), d.file("s/slice_1.tif"), d.file("s/slice_0.tif"), d.file("s/slice_2.tif")},
+      expected));
 }
 
 TEST(TiffReader, MultiPageFileIsOneSlicePerPage) {
   TempDir d;
-  ASSERT_TRUE(write_tiff(d.file("multi.tif"), {"--mode", "multipage", "--shape", "9,45,67", "--dtype", "u1", "--compression", "tiff_deflate",
-                                               "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("multi.tif"), {"--mode", "multipage", "--shape", "9,45,67", "--dtype", "u1",
+                                               "--compression", "tiff_deflate", "--ref", d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, {d.file("multi.tif")}, test::read_file(d.file("ref.raw"))));
 }
 
 TEST(TiffReader, Float32StackRoundTrips) {
   TempDir d;
-  ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "5,31,29", "--dtype", "f4", "--compression", "tiff_lzw", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "5,31,29", "--dtype", "f4", "--compression", "tiff_lzw", "--ref",
+                                           d.file("ref.raw")}));
   EXPECT_TRUE(round_trips(d, {d.file("stack")}, test::read_file(d.file("ref.raw"))));
 }
 
@@ -91,14 +100,16 @@ TEST(TiffReader, Int32AndBigEndianUint16RoundTrip) {
   TempDir d;
   ASSERT_TRUE(write_tiff(d.file("i32"), {"--shape", "3,17,19", "--dtype", "i4", "--ref", d.file("i32.raw")}));
   EXPECT_TRUE(round_trips(d, {d.file("i32")}, test::read_file(d.file("i32.raw"))));
-  ASSERT_TRUE(write_tiff(d.file("be.tif"), {"--mode", "multipage", "--shape", "3,17,19", "--dtype", ">u2", "--ref", d.file("be.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("be.tif"),
+                         {"--mode", "multipage", "--shape", "3,17,19", "--dtype", ">u2", "--ref", d.file("be.raw")}));
   EXPECT_TRUE(round_trips(d, {d.file("be.tif")}, test::read_file(d.file("be.raw"))));
 }
 
 TEST(TiffReader, TiledSlicesRoundTrip) {
   TempDir d;
   // 50x40 is not a whole number of 16x16 tiles: the edge tiles are partial.
-  ASSERT_TRUE(write_tiff(d.file("stack"), {"--shape", "3,40,50", "--dtype", "u2", "--tile-with-imagemagick", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(
+      d.file("stack"), {"--shape", "3,40,50", "--dtype", "u2", "--tile-with-imagemagick", "--ref", d.file("ref.raw")}));
   auto r = open_volume({d.file("stack")}, ReaderOptions{});
   ASSERT_TRUE(r) << r.status().to_string();
   EXPECT_NE((*r)->info().description.find("tiled"), std::string::npos) << (*r)->info().description;
@@ -117,7 +128,8 @@ TEST(TiffReader, SinglePageFileIsDepthOne) {
 TEST(TiffReader, RejectsAMissingSliceInAnExplicitList) {
   TempDir d;
   ASSERT_TRUE(write_tiff(d.file("s"), {"--shape", "3,10,10", "--dtype", "u1"}));
-  expect_input_error(d, {d.file("s/slice_0.tif"), d.file("s/slice_7.tif"), d.file("s/slice_2.tif")}, {d.file("s/slice_7.tif"), "missing"});
+  expect_input_error(d, {d.file("s/slice_0.tif"), d.file("s/slice_7.tif"), d.file("s/slice_2.tif")},
+                     {d.file("s/slice_7.tif"), "missing"});
 }
 
 TEST(TiffReader, RejectsASliceOfAnotherSize) {
@@ -144,7 +156,8 @@ TEST(TiffReader, RejectsAnEmptyDirectoryAndAPatternWithoutMatches) {
 TEST(TiffReader, ReadsArbitrarySlabsOfAStackAndAMultiPageFile) {
   TempDir d;
   ASSERT_TRUE(write_tiff(d.file("s"), {"--shape", "13,9,11", "--dtype", "u2", "--ref", d.file("ref.raw")}));
-  ASSERT_TRUE(write_tiff(d.file("m.tif"), {"--mode", "multipage", "--shape", "13,9,11", "--dtype", "u2", "--ref", d.file("ref.raw")}));
+  ASSERT_TRUE(write_tiff(d.file("m.tif"),
+                         {"--mode", "multipage", "--shape", "13,9,11", "--dtype", "u2", "--ref", d.file("ref.raw")}));
   const auto ref = test::read_file(d.file("ref.raw"));
   for (const std::string& in : {d.file("s"), d.file("m.tif")}) {
     auto r = open_volume({in}, ReaderOptions{});
@@ -158,7 +171,8 @@ TEST(TiffReader, ReadsArbitrarySlabsOfAStackAndAMultiPageFile) {
     for (auto [z0, nz] : std::vector<std::pair<uint64_t, uint64_t>>{{0, 13}, {5, 3}, {12, 1}, {0, 2}, {2, 9}}) {
       std::vector<unsigned char> buf(nz * slice);
       ASSERT_TRUE(v.read_slab(0, z0, nz, buf.data())) << in << " z " << z0;
-      EXPECT_TRUE(std::equal(buf.begin(), buf.end(), ref.begin() + long(z0 * slice))) << in << " z " << z0 << " +" << nz;
+      EXPECT_TRUE(std::equal(buf.begin(), buf.end(), ref.begin() + long(z0 * slice)))
+          << in << " z " << z0 << " +" << nz;
       delivered += nz * slice;
     }
     EXPECT_EQ(v.bytes_read(), delivered);

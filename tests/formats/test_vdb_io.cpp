@@ -138,15 +138,20 @@ TEST_P(VdbRealFile, ExtractToVdbKeepsActiveValuesAndOpensInVdbPrint) {
   EXPECT_NE(r.out.find("density"), std::string::npos) << r.out;
 }
 
-INSTANTIATE_TEST_SUITE_P(TestData, VdbRealFile, ::testing::Values(DataFile{"vdb/bunny_ls_d256_zip.vdb"}, DataFile{"vdb/dragon_fog_d256.vdb"}),
-                         [](const auto& p) { return std::string(p.param.path).find("bunny") != std::string::npos ? "bunny_level_set" : "dragon_fog"; });
+INSTANTIATE_TEST_SUITE_P(TestData, VdbRealFile,
+                         ::testing::Values(DataFile{"vdb/bunny_ls_d256_zip.vdb"}, DataFile{"vdb/dragon_fog_d256.vdb"}),
+                         [](const auto& p) {
+                           return std::string(p.param.path).find("bunny") != std::string::npos ? "bunny_level_set"
+                                                                                               : "dragon_fog";
+                         });
 
 TEST(VdbGrids, DefaultIsTheFirstFloatGridAndGridPicksByName) {
   TempDir d;
   auto vel = openvdb::Vec3SGrid::create();
   vel->setName("vel");
   vel->tree().setValue(openvdb::Coord(1, 2, 3), openvdb::Vec3s(1, 0, 0));
-  write_grids(d.file("m.vdb"), {vel, box_grid("first", 0, 1, {0, 0, 0}, {9, 4, 3}), box_grid("second", 0, 2, {-5, 3, 7}, {20, 13, 40})});
+  write_grids(d.file("m.vdb"),
+              {vel, box_grid("first", 0, 1, {0, 0, 0}, {9, 4, 3}), box_grid("second", 0, 2, {-5, 3, 7}, {20, 13, 40})});
   auto r = test::run_sokudo({"volume", d.file("m.vdb"), "-o", d.file("a.sok"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("a.raw")}).exit_code, 0);
@@ -162,10 +167,12 @@ TEST(VdbGrids, DefaultIsTheFirstFloatGridAndGridPicksByName) {
 
 TEST(VdbGrids, MissingGridIsAnErrorListingTheGrids) {
   TempDir d;
-  write_grids(d.file("m.vdb"), {box_grid("first", 0, 1, {0, 0, 0}, {3, 3, 3}), box_grid("second", 0, 2, {0, 0, 0}, {3, 3, 3})});
+  write_grids(d.file("m.vdb"),
+              {box_grid("first", 0, 1, {0, 0, 0}, {3, 3, 3}), box_grid("second", 0, 2, {0, 0, 0}, {3, 3, 3})});
   auto r = test::run_sokudo({"volume", d.file("m.vdb"), "--grid", "nope", "-o", d.file("a.sok"), "-q"});
   EXPECT_EQ(r.exit_code, 2);
-  for (const char* s : {"m.vdb", "'nope'", "'first'", "'second'"}) EXPECT_NE(r.err.find(s), std::string::npos) << s << " in " << r.err;
+  for (const char* s : {"m.vdb", "'nope'", "'first'", "'second'"})
+    EXPECT_NE(r.err.find(s), std::string::npos) << s << " in " << r.err;
   EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"m.vdb"});
 }
 
@@ -200,13 +207,18 @@ TEST(VdbGrids, InstancedGridsConvertLikeTheirParentAndHostileParentsAreRefused) 
   const auto bytes = test::read_file(d.file("i.vdb"));
   // The instance's descriptor: name "b", its type name, then its parent name "a" (u32 length 1).
   const std::string type = "Tree_float_5_4_3";
-  std::string needle = std::string("\x01\0\0\0b", 5) + std::string("\x10\0\0\0", 4) + type + std::string("\x01\0\0\0a", 5);
+  std::string needle =
+      std::string("\x01\0\0\0b", 5) + std::string("\x10\0\0\0", 4) + type + std::string("\x01\0\0\0a", 5);
   const size_t at = std::string(bytes.begin(), bytes.end()).find(needle);
   ASSERT_NE(at, std::string::npos) << "no descriptor of an instance of 'a'";
   for (const char* grid : {"a", "b"}) {
-    auto r = test::run_sokudo({"volume", d.file("i.vdb"), "--grid", grid, "-o", d.file(std::string(grid) + ".sok"), "-q"});
+    auto r =
+        test::run_sokudo({"volume", d.file("i.vdb"), "--grid", grid, "-o", d.file(std::string(grid) + ".sok"), "-q"});
     ASSERT_EQ(r.exit_code, 0) << grid << ": " << r.err;
-    ASSERT_EQ(test::run_sokudo({"extract", d.file(std::string(grid) + ".sok"), "-o", d.file(std::string(grid) + ".raw")}).exit_code, 0);
+    ASSERT_EQ(
+        test::run_sokudo({"extract", d.file(std::string(grid) + ".sok"), "-o", d.file(std::string(grid) + ".raw")})
+            .exit_code,
+        0);
   }
   EXPECT_EQ(read_values<float>(d.file("b.raw")), read_values<float>(d.file("a.raw")));
   EXPECT_EQ(read_values<float>(d.file("a.raw")), dense_by_accessor(*a, a->evalActiveVoxelBoundingBox()));
@@ -276,7 +288,8 @@ TEST(VdbGrids, NotAVdbFileIsAnInputError) {
 // length it failed to read); the valid file itself still converts.
 TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThem) {
   TempDir d;
-  write_grids(d.file("ok.vdb"), {box_grid("first", 0, 1, {0, 0, 0}, {5, 4, 3}), box_grid("second", 0, 2, {0, 0, 0}, {3, 3, 3})});
+  write_grids(d.file("ok.vdb"),
+              {box_grid("first", 0, 1, {0, 0, 0}, {5, 4, 3}), box_grid("second", 0, 2, {0, 0, 0}, {3, 3, 3})});
   ASSERT_EQ(test::run_sokudo({"volume", d.file("ok.vdb"), "-o", d.file("ok.sok"), "-q"}).exit_code, 0);
   const auto good = test::read_file(d.file("ok.vdb"));
   // The first grid's name length sits after the header (8 + 4 + 8 + 1 + 36 bytes), the file's
@@ -287,7 +300,8 @@ TEST(VdbGrids, HostileLengthsOffsetsAndTruncationAreRefusedBeforeOpenVdbReadsThe
   ASSERT_EQ(good[8], 224);  // the version
   ASSERT_EQ(good[20], 1);   // has grid offsets
   const size_t name_len_at = 57 + 4 + 4;
-  const auto refused = [&](const std::vector<unsigned char>& bytes, const std::string& needle, const std::string& what) {
+  const auto refused = [&](const std::vector<unsigned char>& bytes, const std::string& needle,
+                           const std::string& what) {
     test::write_file(d.file("bad.vdb"), bytes.data(), bytes.size());
     auto r = test::run_sokudo({"volume", d.file("bad.vdb"), "-o", d.file("bad.sok"), "-q"});
     EXPECT_EQ(r.exit_code, 2) << what << ": " << r.err;
@@ -424,7 +438,8 @@ TEST(VdbGrids, TreeNodesTheFileCannotBackAreRefusedBeforeOpenVdbAllocatesThem) {
     std::memcpy(&b[at], &v, 4);
     return b;
   };
-  refused(with_u32(raw, t.root_counts + 4, 0x8d000000u), "claims 0 tiles and 2365587456 child nodes", "root child count");
+  refused(with_u32(raw, t.root_counts + 4, 0x8d000000u), "claims 0 tiles and 2365587456 child nodes",
+          "root child count");
   // Two children: the count fits the bytes, the second child's origin does not.
   refused(with_u32(raw, t.root_counts + 4, 2), "root child origin of 12 bytes", "one root child more");
   refused(with_u32(raw, t.root_counts, 1u << 30), "claims 1073741824 tiles", "root tile count");
@@ -507,13 +522,13 @@ TEST(VdbGrids, RootTilesOutOfOrderOffTheGridOrWithABadFlagAreRefused) {
 TEST(VdbGrids, ValidFilesOfEveryFlavourPassTheChecksAndConvertExactly) {
   TempDir d;
   std::vector<std::string> files;
-  auto box = box_grid("box", 0, 1, {-20, -3, -5}, {30, 9, 12});  // eight root children
+  auto box = box_grid("box", 0, 1, {-20, -3, -5}, {30, 9, 12});   // eight root children
   box->tree().addTile(1, openvdb::Coord(64, 64, 64), 3.f, true);  // an active 8^3 tile
   using namespace openvdb::io;
   const std::pair<const char*, uint32_t> flavours[] = {
-      {"none", COMPRESS_NONE},        {"zip", COMPRESS_ZIP},
+      {"none", COMPRESS_NONE},          {"zip", COMPRESS_ZIP},
       {"active", COMPRESS_ACTIVE_MASK}, {"zip_active", COMPRESS_ZIP | COMPRESS_ACTIVE_MASK},
-      {"blosc", COMPRESS_BLOSC},      {"blosc_active", COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK}};
+      {"blosc", COMPRESS_BLOSC},        {"blosc_active", COMPRESS_BLOSC | COMPRESS_ACTIVE_MASK}};
   for (bool as_half : {false, true}) {
     box->setSaveFloatAsHalf(as_half);
     for (const auto& [name, compression] : flavours) {

@@ -34,7 +34,8 @@ void repair_checksums(std::vector<unsigned char>& f, bool fix_size) {
   if (fix_size) h.file_size = f.size();
   const uint64_t obj_bytes = uint64_t(h.object_count) * sizeof(sok::ObjectRecord);
   const uint64_t sec_bytes = uint64_t(h.section_count) * sizeof(sok::SectionRecord);
-  if (h.object_count < (1u << 16) && h.section_count < (1u << 16) && in_file(h.toc_offset, obj_bytes + sec_bytes, f.size())) {
+  if (h.object_count < (1u << 16) && h.section_count < (1u << 16) &&
+      in_file(h.toc_offset, obj_bytes + sec_bytes, f.size())) {
     unsigned char* secs = f.data() + h.toc_offset + obj_bytes;
     for (uint32_t i = 0; i < h.section_count; ++i) {
       sok::SectionRecord s;

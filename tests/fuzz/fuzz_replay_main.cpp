@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
     getrusage(RUSAGE_SELF, &u);
     const long peak_mb = u.ru_maxrss / 1024;
     if (peak_mb > limit_mb) {
-      std::fprintf(stderr, "%s: peak RSS reached %ld MB, over the %ld MB limit (out of memory, as libFuzzer reports it)\n",
+      std::fprintf(stderr,
+                   "%s: peak RSS reached %ld MB, over the %ld MB limit (out of memory, as libFuzzer reports it)\n",
                    f.c_str(), peak_mb, limit_mb);
       return 1;
     }

@@ -16,7 +16,8 @@ namespace {
 struct Scratch {
   std::string dir;
   Scratch() {
-    const char* base = access("/dev/shm", W_OK) == 0 ? "/dev/shm" : (std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp");
+    const char* base =
+        access("/dev/shm", W_OK) == 0 ? "/dev/shm" : (std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp");
     std::string tmpl = std::string(base) + "/sokudo-fuzz-XXXXXX";
     if (!mkdtemp(tmpl.data())) {
       std::perror("mkdtemp");

@@ -32,7 +32,8 @@ std::vector<std::string> write_inputs(const uint8_t* data, size_t size) {
       std::memcpy(&len, data + 1 + 4 * i, 4);
       n = std::min<size_t>(n, len);
     }
-    paths.push_back(fuzz::write_scratch_n(int(i), data + pos, n, std::string(".") + std::to_string(i) + SOKUDO_FUZZ_SUFFIX));
+    paths.push_back(
+        fuzz::write_scratch_n(int(i), data + pos, n, std::string(".") + std::to_string(i) + SOKUDO_FUZZ_SUFFIX));
     pos += n;
   }
   return paths;

@@ -31,7 +31,8 @@ inline bool apply_player_test_env() {
   // player/lsan.supp can name its leaks; ASan must then accept not being first in the list.
   if (const char* preload = std::getenv("SOKUDO_PLAYER_PRELOAD"); preload && *preload) {
     const char* asan = std::getenv("ASAN_OPTIONS");
-    setenv("ASAN_OPTIONS", ((asan && *asan ? std::string(asan) + ":" : std::string()) + "verify_asan_link_order=0").c_str(), 1);
+    setenv("ASAN_OPTIONS",
+           ((asan && *asan ? std::string(asan) + ":" : std::string()) + "verify_asan_link_order=0").c_str(), 1);
   }
 #endif
   return true;
@@ -58,8 +59,8 @@ inline std::string driver_env(Driver d) {
     if (!file_exists(icd) || !file_exists(lib + "/libvulkan_lvp.so"))
       ADD_FAILURE() << "Mesa 25 lavapipe missing (" << icd << "): run scripts/setup";
     // VK_DRIVER_FILES too: newer loaders prefer it to VK_ICD_FILENAMES when both are set.
-    env = "VK_ICD_FILENAMES=" + shell_quote(icd) + " VK_DRIVER_FILES=" + shell_quote(icd) + " LD_LIBRARY_PATH=" +
-          shell_quote(lib) + " ";
+    env = "VK_ICD_FILENAMES=" + shell_quote(icd) + " VK_DRIVER_FILES=" + shell_quote(icd) +
+          " LD_LIBRARY_PATH=" + shell_quote(lib) + " ";
     if (!preload.empty()) preload = lib + "/libvulkan_lvp.so";
   }
   if (!preload.empty()) {

@@ -31,8 +31,7 @@ std::vector<uint16_t> make_volume() {
   std::mt19937 rng(7);
   for (uint64_t z = 0; z < Z; ++z)
     for (uint64_t y = 0; y < Y; ++y)
-      for (uint64_t x = 0; x < X; ++x)
-        v[x + X * (y + Y * z)] = uint16_t(100 + 7 * x + 13 * y + 29 * z + rng() % 50);
+      for (uint64_t x = 0; x < X; ++x) v[x + X * (y + Y * z)] = uint16_t(100 + 7 * x + 13 * y + 29 * z + rng() % 50);
   return v;
 }
 
@@ -78,8 +77,8 @@ uint64_t check_slot(BrickStreamer& s, const VolumeView& view, uint32_t level, co
         for (int a = 0; a < 3; ++a) c[a] = uint64_t(std::clamp<int64_t>(p[a], 0, int64_t(d[a]) - 1));
         const uint16_t want = unorm(ref[c[0] + d[0] * (c[1] + d[1] * c[2])], lo, hi);
         if (sb.voxels[i] != want && bad++ == 0)
-          ADD_FAILURE() << "level " << level << " brick " << b[0] << "," << b[1] << "," << b[2] << " texel " << h
-                        << "," << j << "," << k << ": " << sb.voxels[i] << " != " << want;
+          ADD_FAILURE() << "level " << level << " brick " << b[0] << "," << b[1] << "," << b[2] << " texel " << h << ","
+                        << j << "," << k << ": " << sb.voxels[i] << " != " << want;
       }
   return bad;
 }

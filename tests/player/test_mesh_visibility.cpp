@@ -38,8 +38,10 @@ TEST(MeshView, RaysOfEachPixelProjectToItsCentre) {
         for (uint32_t px : {0u, 80u, 159u}) {
           const glm::dvec2 c(px + 0.5, py + 0.5);
           glm::dvec3 o, d;
-          if (ortho) o = r.corner + c.x * r.du + c.y * r.dv, d = r.forward;
-          else o = r.eye, d = glm::normalize(r.corner + c.x * r.du + c.y * r.dv);
+          if (ortho)
+            o = r.corner + c.x * r.du + c.y * r.dv, d = r.forward;
+          else
+            o = r.eye, d = glm::normalize(r.corner + c.x * r.du + c.y * r.dv);
           double prev = -1;
           // Points inside the scene sphere, front to back.
           const double tc = glm::dot(centre - o, d);
@@ -146,6 +148,7 @@ TEST(MeshView, PageSelectionKeepsEveryPageInView) {
   for (size_t i = 1; i < sel.size(); ++i) {
     const auto& a = pages[sel[i - 1]].sphere;
     const auto& b = pages[sel[i]].sphere;
-    EXPECT_LE(glm::length(glm::dvec3(a[0], a[1], a[2]) - v.eye), glm::length(glm::dvec3(b[0], b[1], b[2]) - v.eye) + 1e-9);
+    EXPECT_LE(glm::length(glm::dvec3(a[0], a[1], a[2]) - v.eye),
+              glm::length(glm::dvec3(b[0], b[1], b[2]) - v.eye) + 1e-9);
   }
 }

@@ -14,9 +14,9 @@
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 
+using sokudo::test::play;
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
-using sokudo::test::play;
 namespace test = sokudo::test;
 namespace sok = sokudo::sok;
 
@@ -59,8 +59,8 @@ TEST(PlayerFaults, ArchiveReplacedWhileOpenKeepsRendering) {
   const std::string other = test::generated_archive(d, "random", 96, 64, 32);
   RunResult r;
   std::thread player([&] {
-    r = play({"--headless", path, "--size", "32x32", "--frames", "40", "--orbit", "40", "--budget", "4", "--mode", "mip",
-              "--out", d.file("m.png")});
+    r = play({"--headless", path, "--size", "32x32", "--frames", "40", "--orbit", "40", "--budget", "4", "--mode",
+              "mip", "--out", d.file("m.png")});
   });
   // Publish another archive over the path while the player runs (rename onto it, as every
   // writer does): the player keeps its mapping of the old file.
@@ -80,7 +80,8 @@ TEST(PlayerFaults, OutOfDeviceMemoryIsReportedClearlyAndExitsFive) {
   // The first allocation (at start-up) and a later one (after the first resources exist).
   for (const char* fault : {"oom:1", "oom:3"}) {
     SCOPED_TRACE(fault);
-    auto r = play({"--headless", path, "--size", "32x32", "--frames", "4", "--mode", "mip", "--out", d.file("m.png")}, fault);
+    auto r = play({"--headless", path, "--size", "32x32", "--frames", "4", "--mode", "mip", "--out", d.file("m.png")},
+                  fault);
     EXPECT_EQ(r.exit_code, 5) << r.err;
     EXPECT_NE(r.err.find("vkAllocateMemory"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("VK_ERROR_OUT_OF_DEVICE_MEMORY"), std::string::npos) << r.err;

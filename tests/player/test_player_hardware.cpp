@@ -17,9 +17,9 @@
 #include "tests/support/test_support.h"
 
 using sokudo::test::Driver;
+using sokudo::test::read_json;
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
-using sokudo::test::read_json;
 namespace test = sokudo::test;
 
 namespace {
@@ -118,8 +118,9 @@ TEST(HardwareSparse, MatchesAtlasInEveryModeOnGeneratedAndRealVolumes) {
 TEST(HardwareSparse, UnderABudgetSmallerThanTheVolumeRebindsCoarsensAndMatchesAtlas) {
   TempDir d;
   const std::string sok = test::generated_archive(d, "smooth", 256, 128, 128);  // 64 level-0 bricks, 8 MiB as R16
-  const std::vector<std::string> common = {sok, "--size", "96x96", "--zoom", "5", "--mode", "dvr", "--frames", "10",
-                                           "--orbit", "36", "--settle", "--evict-after", "2"};
+  const std::vector<std::string> common = {sok,      "--size",   "96x96",         "--zoom", "5",
+                                           "--mode", "dvr",      "--frames",      "10",     "--orbit",
+                                           "36",     "--settle", "--evict-after", "2"};
   for (const std::string budget : {"5", "7"}) {
     auto args = common;
     args.insert(args.end(), {"--budget", budget});
@@ -217,8 +218,8 @@ TEST(HardwareMesh, StereoTakesTheComputePathWithoutMeshShaderMultiview) {
   if (!f.stats.is_null()) {
     EXPECT_EQ(f.stats["mesh_renderer"], "meshlet-compute");
   }
-  auto r = test::play_on(Driver::kMesa25, {"--headless", sok, "--stereo", "--renderer", "meshlet-mesh-shader",
-                                           "--size", "64x32"});
+  auto r = test::play_on(Driver::kMesa25,
+                         {"--headless", sok, "--stereo", "--renderer", "meshlet-mesh-shader", "--size", "64x32"});
   EXPECT_EQ(r.exit_code, 3) << r.err;
   EXPECT_NE(r.err.find("no multiviewMeshShader"), std::string::npos) << r.err;
 }

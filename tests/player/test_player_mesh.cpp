@@ -16,10 +16,10 @@
 #include "tests/support/archive_surgery.h"
 #include "tests/support/test_support.h"
 
-using sokudo::test::RunResult;
-using sokudo::test::TempDir;
 using sokudo::test::play;
 using sokudo::test::read_json;
+using sokudo::test::RunResult;
+using sokudo::test::TempDir;
 
 namespace {
 
@@ -41,8 +41,9 @@ std::string sphere_in_volume(const TempDir& d, const std::string& name, int z0, 
   return sok;
 }
 
-const std::vector<std::string> kTopDownMip = {"--headless", "--view", "+z", "--ortho", "--mode", "mip", "--step",
-                                              "1", "--no-jitter", "--size", "64x64", "--window", "0:255"};
+const std::vector<std::string> kTopDownMip = {"--headless", "--view",   "+z",   "--ortho",     "--mode",
+                                              "mip",        "--step",   "1",    "--no-jitter", "--size",
+                                              "64x64",      "--window", "0:255"};
 
 std::string convert_real(const TempDir& d, const std::string& relative, const std::string& name) {
   const std::string src = sokudo::test::test_data("meshes/" + relative);
@@ -150,7 +151,8 @@ TEST(MeshStereo, EachHalfMatchesTheMonoViewFromThatEye) {
   cases.push_back({sphere_in_volume(d, "front", 0, 16, 100), "6"});  // mixed: both eyes ray-march
   for (const auto& [sok, ipd] : cases) {
     const double half = std::stod(ipd) / 2;
-    const std::vector<std::string> common = {"--headless", sok, "--size", "80x64", "--mode", "mip", "--window", "0:255"};
+    const std::vector<std::string> common = {"--headless", sok,   "--size",   "80x64",
+                                             "--mode",     "mip", "--window", "0:255"};
     auto args = common;
     args.insert(args.end(), {"--stereo", "--ipd", ipd, "--out", d.file("s.png"), "--stats", d.file("s.json")});
     auto r = play(args);

@@ -27,9 +27,9 @@
 #include "tools/volume_engine.h"
 
 using namespace sokudo;
+using sokudo::test::play;
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
-using sokudo::test::play;
 
 namespace {
 
@@ -47,8 +47,9 @@ std::string constant_archive(const TempDir& d, int x, int y, int z, uint8_t valu
   std::vector<uint8_t> v(size_t(x) * y * z, value);
   v[0] = corner;
   test::write_file(d.file("c.raw"), v.data(), v.size());
-  auto r = test::run_sokudo({"volume", d.file("c.raw"), "--dims", std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z),
-                             "--dtype", "u8", "-o", d.file("c.sok"), "-q"});
+  auto r = test::run_sokudo({"volume", d.file("c.raw"), "--dims",
+                             std::to_string(x) + "," + std::to_string(y) + "," + std::to_string(z), "--dtype", "u8",
+                             "-o", d.file("c.sok"), "-q"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   return d.file("c.sok");
 }
@@ -72,15 +73,17 @@ TEST(PlayerNumerics, HomogeneousMediumMatchesAnalyticTransmittanceAtEveryStep) {
       for (bool jitter : {false, true}) {
         // 32x32 pixels: one voxel per pixel, level 0; 16x16: two voxels per pixel, level 1.
         for (const char* size : {"32x32", "16x16"}) {
-          std::vector<std::string> args = {"--headless", sok, "--view", "+z", "--ortho", "--mode", "dvr", "--lut",
-                                           d.file("lut.txt"), "--step", fmt(step), "--size", size, "--out", d.file("m.png")};
+          std::vector<std::string> args = {"--headless", sok,     "--view",          "+z",     "--ortho", "--mode",
+                                           "dvr",        "--lut", d.file("lut.txt"), "--step", fmt(step), "--size",
+                                           size,         "--out", d.file("m.png")};
           if (!jitter) args.push_back("--no-jitter");
           auto r = play(args);
           ASSERT_EQ(r.exit_code, 0) << r.err;
           // Pixel (0,0) sees the corner voxel's column, which has the same colour (constant LUT).
-          r = reference({"transmittance", d.file("m.png"), "64", fmt(alpha), fmt(colour[0]), fmt(colour[1]), fmt(colour[2]), "1"});
-          EXPECT_EQ(r.exit_code, 0) << "alpha " << alpha << " step " << step << (jitter ? " jittered " : " ") << size << ": "
-                                    << r.out << r.err;
+          r = reference({"transmittance", d.file("m.png"), "64", fmt(alpha), fmt(colour[0]), fmt(colour[1]),
+                         fmt(colour[2]), "1"});
+          EXPECT_EQ(r.exit_code, 0) << "alpha " << alpha << " step " << step << (jitter ? " jittered " : " ") << size
+                                    << ": " << r.out << r.err;
           std::printf("alpha %.4g step %.4g%s %s: %s", alpha, step, jitter ? " jittered" : "", size, r.out.c_str());
         }
       }
@@ -157,8 +160,8 @@ void write_sparse_archive(const std::string& path, const std::array<uint64_t, 3>
                   // [v * 2^l, (v + 1) * 2^l) of this level-l voxel.
                   uint8_t v = 0;
                   for (const Box& c : boxes) {
-                    const bool hit = vx * f < c.hi[0] && (vx + 1) * f > c.lo[0] && vy * f < c.hi[1] && (vy + 1) * f > c.lo[1] &&
-                                     vz * f < c.hi[2] && (vz + 1) * f > c.lo[2];
+                    const bool hit = vx * f < c.hi[0] && (vx + 1) * f > c.lo[0] && vy * f < c.hi[1] &&
+                                     (vy + 1) * f > c.lo[1] && vz * f < c.hi[2] && (vz + 1) * f > c.lo[2];
                     if (hit) v = std::max(v, c.value);
                   }
                   brick[(z * 32 + y) * 64 + x] = v;
@@ -227,19 +230,23 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
   for (int scale : {1, 4}) {
     const int px = 64 * scale;
     // zoom: the image spans dims / zoom voxels: 64 voxels here.
-    auto r = play({"--headless", d.file("huge.sok"), "--view", "+z", "--ortho", "--mode", "mip", "--step", "1",
-                   "--no-jitter", "--window", "0:250", "--zoom", fmt(60000.0 / 64), "--size",
-                   std::to_string(px) + "x" + std::to_string(px), "--out", d.file("m.png"), "--stats", d.file("s.json")});
+    auto r = play({"--headless", d.file("huge.sok"), "--view",   "+z",
+                   "--ortho",    "--mode",           "mip",      "--step",
+                   "1",          "--no-jitter",      "--window", "0:250",
+                   "--zoom",     fmt(60000.0 / 64),  "--size",   std::to_string(px) + "x" + std::to_string(px),
+                   "--out",      d.file("m.png"),    "--stats",  d.file("s.json")});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     if (test::suite_driver() == test::Driver::kMesa25) {
       // 60000 x 60000 x 32 R16 texels are far beyond lavapipe's 2 GiB of sparse address space.
       const auto j = test::read_json(d.file("s.json"));
       EXPECT_EQ(j["renderer"], "atlas");
       EXPECT_NE(j.value("renderer_fallback", "").find("MiB of sparse address space, the device has 2048 MiB"),
-                std::string::npos) << j.dump();
+                std::string::npos)
+          << j.dump();
       EXPECT_NE(r.err.find("sparse residency cannot hold this volume"), std::string::npos) << r.err;
     }
-    r = reference({"sparse-mip", d.file("m.png"), "29968", "29968", "64", "64", std::to_string(scale), boxes_arg(boxes)});
+    r = reference(
+        {"sparse-mip", d.file("m.png"), "29968", "29968", "64", "64", std::to_string(scale), boxes_arg(boxes)});
     EXPECT_EQ(r.exit_code, 0) << "scale " << scale << ": " << r.out << r.err;
     std::printf("scale %d: %s", scale, r.out.c_str());
   }
@@ -248,11 +255,11 @@ TEST(PlayerNumerics, FarFromTheOriginInAHugeVolumeMipIsExactAndCrackFree) {
 // The same 60000 x 60000 x 32 volume seen obliquely (iso view, orthographic and perspective,
 // jittered and not, steps 1 and 1/2): a plate 3 voxels thick and 200 x 120 voxels wide, 30000
 // voxels from the origin, across 3 brick borders in x (64-voxel bricks) and 4 in y (32). Rays
-// cross it at a slant, so every sample position, brick entry and exit and skip lies off the voxel lattice; a sample step
-// of at most one voxel always puts a sample where the plate's trilinear value is exact (the
-// 2 voxels between the centres of its outer layers), so every pixel whose ray crosses the plate
-// away from its rim must be exactly the plate's value: a crack between bricks, a skipped brick
-// that was not empty or a sample position off by more than half a voxel shows as a darker pixel.
+// cross it at a slant, so every sample position, brick entry and exit and skip lies off the voxel lattice; a sample
+// step of at most one voxel always puts a sample where the plate's trilinear value is exact (the 2 voxels between the
+// centres of its outer layers), so every pixel whose ray crosses the plate away from its rim must be exactly the
+// plate's value: a crack between bricks, a skipped brick that was not empty or a sample position off by more than half
+// a voxel shows as a darker pixel.
 TEST(PlayerNumerics, FarFromTheOriginObliqueRaysCrossBrickBordersWithoutCracks) {
   TempDir d;
   const std::array<uint64_t, 3> dims{60000, 60000, 32};
@@ -261,9 +268,10 @@ TEST(PlayerNumerics, FarFromTheOriginObliqueRaysCrossBrickBordersWithoutCracks) 
   for (const char* projection : {"--ortho", ""})
     for (const char* step : {"1", "0.5"})
       for (const char* jitter : {"--no-jitter", ""}) {
-        std::vector<std::string> args = {"--headless", d.file("plate.sok"), "--view", "iso", "--mode", "mip",
-                                         "--step", step, "--window", "0:200", "--zoom", fmt(60000.0 / 160), "--size",
-                                         "160x160", "--out", d.file("p.png"), "--stats", d.file("p.json")};
+        std::vector<std::string> args = {
+            "--headless", d.file("plate.sok"), "--view",  "iso",           "--mode",           "mip",    "--step",
+            step,         "--window",          "0:200",   "--zoom",        fmt(60000.0 / 160), "--size", "160x160",
+            "--out",      d.file("p.png"),     "--stats", d.file("p.json")};
         if (*projection) args.push_back(projection);
         if (*jitter) args.push_back(jitter);
         auto r = play(args);
@@ -283,8 +291,8 @@ TEST(PlayerNumerics, SpacingFromMicroToMegaKeepsMetadataAndPixels) {
   TempDir d;
   for (const char* spacing : {"1e-06,1e-06,1e-06", "1000000,1000000,1000000", "1e-06,1,1000000", "1,1,1"}) {
     const std::string nii = d.file("in.nii");
-    auto r = test::run_python("nifti_reference.py", {"write", nii, "--dtype", "u1", "--shape", "70,40,33", "--version", "2",
-                                                     "--spacing", spacing, "--origin", "1e9,-1e9,0.5"});
+    auto r = test::run_python("nifti_reference.py", {"write", nii, "--dtype", "u1", "--shape", "70,40,33", "--version",
+                                                     "2", "--spacing", spacing, "--origin", "1e9,-1e9,0.5"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = test::run_sokudo({"volume", nii, "-o", d.file("s.sok"), "-q"});
     ASSERT_EQ(r.exit_code, 0) << spacing << r.err;
@@ -326,7 +334,8 @@ TEST(PlayerNumerics, SixtyThousandVoxelRaysSampleVoxelCentresAndSkipNothing) {
               "--window", "0:255", "--size", "64x32", "--out", d.file("m.png")});
     ASSERT_EQ(r.exit_code, 0) << view << r.err;
     // +y looks along +y with x to the left (right = -x); -y with x to the right.
-    r = reference({"mip-y", d.file("l.raw"), "64", "60000", "32", d.file("m.png"), std::string(view) == "+y" ? "1" : "0"});
+    r = reference(
+        {"mip-y", d.file("l.raw"), "64", "60000", "32", d.file("m.png"), std::string(view) == "+y" ? "1" : "0"});
     EXPECT_EQ(r.exit_code, 0) << view << ": " << r.out << r.err;
     std::printf("%s: %s", view, r.out.c_str());
   }

@@ -11,24 +11,23 @@
 #include "tests/player/player_test_env.h"
 #include "tests/support/test_support.h"
 
+using sokudo::test::generated_archive;
+using sokudo::test::play;
+using sokudo::test::read_json;
 using sokudo::test::RunResult;
 using sokudo::test::TempDir;
-using sokudo::test::play;
-using sokudo::test::generated_archive;
-using sokudo::test::read_json;
 
 namespace {
 
 RunResult images(const std::vector<std::string>& args) { return sokudo::test::run_python("player_images.py", args); }
-
 
 void expect_same(const std::string& a, const std::string& b, int tol) {
   auto r = images({"diff", a, b, std::to_string(tol)});
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
 
-const std::vector<std::string> kMipTopDown = {"--headless", "--view", "+z", "--ortho", "--mode", "mip",
-                                              "--step", "1", "--no-jitter"};
+const std::vector<std::string> kMipTopDown = {"--headless", "--view", "+z", "--ortho",    "--mode",
+                                              "mip",        "--step", "1",  "--no-jitter"};
 
 }  // namespace
 
@@ -90,7 +89,8 @@ TEST(PlayerMip, PlaysTheRequestedTimeStepOf4DArchive) {
       {"volume", d.file("4d.raw"), "--dims", "70,40,33,2", "--dtype", "u8", "-o", d.file("4d.sok"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto args = kMipTopDown;
-  args.insert(args.end(), {d.file("4d.sok"), "--time", "1", "--size", "70x40", "--window", "0:255", "--out", d.file("m.png")});
+  args.insert(args.end(),
+              {d.file("4d.sok"), "--time", "1", "--size", "70x40", "--window", "0:255", "--out", d.file("m.png")});
   r = play(args);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = images({"mip", d.file("t1.raw"), "70", "40", "33", d.file("m.png"), "0", "255", "1", "1"});
@@ -122,13 +122,14 @@ TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
   EXPECT_EQ(nonblank.exit_code, 0) << nonblank.out;
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, PlayerSkip,
-                         ::testing::Values(std::vector<std::string>{"--mode", "dvr", "--tf", "bone", "--window", "0:255"},
-                                           std::vector<std::string>{"--mode", "mip", "--window", "60:255"},
-                                           std::vector<std::string>{"--mode", "iso", "--iso", "120", "--window", "0:255"},
-                                           std::vector<std::string>{"--mode", "dvr", "--tf", "hot", "--view", "+x",
-                                                                    "--ortho", "--no-jitter", "--window", "0:255"}),
-                         [](const auto& p) { return p.param[1] + std::to_string(p.index); });
+INSTANTIATE_TEST_SUITE_P(
+    Modes, PlayerSkip,
+    ::testing::Values(std::vector<std::string>{"--mode", "dvr", "--tf", "bone", "--window", "0:255"},
+                      std::vector<std::string>{"--mode", "mip", "--window", "60:255"},
+                      std::vector<std::string>{"--mode", "iso", "--iso", "120", "--window", "0:255"},
+                      std::vector<std::string>{"--mode", "dvr", "--tf", "hot", "--view", "+x", "--ortho", "--no-jitter",
+                                               "--window", "0:255"}),
+    [](const auto& p) { return p.param[1] + std::to_string(p.index); });
 
 TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   TempDir d;
@@ -136,10 +137,11 @@ TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   // A close full turn under a small budget evicts bricks on the far side and re-streams them on
   // the way back. --settle completes every view before the camera moves, so what streams follows
   // the camera, not the speed of the machine.
-  std::vector<std::string> path = {"--headless", sok, "--size", "64x64", "--zoom", "2.5", "--frames", "25",
-                                   "--orbit", "15", "--mode", "dvr", "--tf", "cool-warm", "--settle"};
+  std::vector<std::string> path = {"--headless", sok,  "--size", "64x64", "--zoom", "2.5",       "--frames", "25",
+                                   "--orbit",    "15", "--mode", "dvr",   "--tf",   "cool-warm", "--settle"};
   auto small = path, big = path;
-  small.insert(small.end(), {"--budget", "11", "--evict-after", "2", "--out", d.file("small.png"), "--stats", d.file("small.json")});
+  small.insert(small.end(),
+               {"--budget", "11", "--evict-after", "2", "--out", d.file("small.png"), "--stats", d.file("small.json")});
   big.insert(big.end(), {"--budget", "256", "--out", d.file("big.png"), "--stats", d.file("big.json")});
   auto r = play(small);
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -185,9 +187,9 @@ TEST(PlayerStats, JsonHasEveryField) {
   auto r = play({"--headless", sok, "--size", "32x32", "--frames", "3", "--stats", d.file("s.json")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = read_json(d.file("s.json"));
-  for (const char* k : {"renderer", "residency", "frames", "frame_ms_p50", "frame_ms_p95", "first_complete_frame_ms",
-                        "bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bytes_streamed", "gpu_bytes_peak",
-                        "budget_bytes"})
+  for (const char* k :
+       {"renderer", "residency", "frames", "frame_ms_p50", "frame_ms_p95", "first_complete_frame_ms", "bricks_visible",
+        "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bytes_streamed", "gpu_bytes_peak", "budget_bytes"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_GE(j["frames"].get<int>(), 3);
   EXPECT_GT(j["bytes_streamed"].get<uint64_t>(), 0u);
@@ -265,12 +267,12 @@ TEST(PlayerSpacing, AnisotropicVoxelsKeepTheirProportions) {
     auto r = sokudo::test::run_sokudo({"volume", d.file(n + ".nii"), "-o", d.file(n + ".sok"), "-q"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  for (const std::vector<std::string>& view : {std::vector<std::string>{"--view", "iso"},
-                                              std::vector<std::string>{"--view", "+x", "--ortho"},
-                                              std::vector<std::string>{"--view", "-y"}}) {
+  for (const std::vector<std::string>& view :
+       {std::vector<std::string>{"--view", "iso"}, std::vector<std::string>{"--view", "+x", "--ortho"},
+        std::vector<std::string>{"--view", "-y"}}) {
     for (const std::string n : {"iso", "ani"}) {
-      std::vector<std::string> args = {"--headless", d.file(n + ".sok"), "--size", "96x96", "--mode", "mip",
-                                       "--window", "0:255", "--out", d.file(n + ".png")};
+      std::vector<std::string> args = {"--headless", d.file(n + ".sok"), "--size", "96x96", "--mode",
+                                       "mip",        "--window",         "0:255",  "--out", d.file(n + ".png")};
       args.insert(args.end(), view.begin(), view.end());
       auto r = play(args);
       ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -294,5 +296,6 @@ TEST(PlayerLod, AVolumeThatFitsUsesTheViewsOwnLevelAndLodBiasCoarsens) {
   const auto b1 = read_json(d.file("b1.json"));
   EXPECT_EQ(b1["lod_bias"].get<double>(), 1.0);
   EXPECT_LT(b1["bricks_visible"].get<uint64_t>(), b0["bricks_visible"].get<uint64_t>());
-  EXPECT_NE(images({"diff", d.file("b0.png"), d.file("b1.png"), "0"}).exit_code, 0) << "a coarser level looks different";
+  EXPECT_NE(images({"diff", d.file("b0.png"), d.file("b1.png"), "0"}).exit_code, 0)
+      << "a coarser level looks different";
 }

@@ -19,8 +19,8 @@ sokudo::test::RunResult window_run(const TempDir& d, const std::string& archive,
   const std::string script =
       "set -e; n=$((200 + $$ % 500)); Xvfb :$n -screen 0 320x240x24 -nolisten tcp >/dev/null 2>&1 & x=$!; "
       "trap 'kill $x' EXIT; export DISPLAY=:$n; for i in $(seq 50); do xdpyinfo >/dev/null 2>&1 && break; "
-      "[ -e /tmp/.X11-unix/X$n ] && break; sleep 0.1; done; sleep 0.3; cd " + sokudo::test::shell_quote(d.path()) +
-      "; " + play + " " + archive + " --size 200x200 " + args +
+      "[ -e /tmp/.X11-unix/X$n ] && break; sleep 0.1; done; sleep 0.3; cd " +
+      sokudo::test::shell_quote(d.path()) + "; " + play + " " + archive + " --size 200x200 " + args +
       " --quit-after 12 --screenshot-cmd 'import -window root -depth 8 PNG24:shot.png' > play.log 2>&1; cat play.log";
   return sokudo::test::run_command("bash -c " + sokudo::test::shell_quote(script));
 }
@@ -34,7 +34,8 @@ TEST(PlayerWindow, RendersIntoAWindowUnderXvfb) {
   TempDir d;
   auto r = sokudo::test::run_python("player_images.py", {"volume", "smooth", "128", "64", "64", d.file("v.raw")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  r = sokudo::test::run_sokudo({"volume", d.file("v.raw"), "--dims", "128,64,64", "--dtype", "u8", "-o", d.file("v.sok"), "-q"});
+  r = sokudo::test::run_sokudo(
+      {"volume", d.file("v.raw"), "--dims", "128,64,64", "--dtype", "u8", "-o", d.file("v.sok"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = window_run(d, "v.sok", "--mode mip");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;

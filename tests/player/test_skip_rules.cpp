@@ -45,7 +45,8 @@ Volume make(const TempDir& d) {
       }
   const std::string raw = d.file("v.raw");
   v.sok = d.file("v.sok");
-  std::ofstream(raw, std::ios::binary).write(reinterpret_cast<const char*>(vox.data()), std::streamsize(vox.size() * 2));
+  std::ofstream(raw, std::ios::binary)
+      .write(reinterpret_cast<const char*>(vox.data()), std::streamsize(vox.size() * 2));
   ReaderOptions ro;
   ro.raw_dims = std::array<uint64_t, 4>{X, Y, Z, 1};
   ro.raw_dtype = DType::kU16;
@@ -112,13 +113,15 @@ class SkipRules : public ::testing::Test {
 TEST_F(SkipRules, IsoSkipsExactlyTheBricksWhoseReachIsAllOnOneSideOfTheSurface) {
   SkipRule r;
   r.mode = SOKUDO_MODE_ISO, r.lo = 0, r.hi = 1000, r.iso = 550;
-  expect_flags(vol_, skip_flags(*table_, r), [](bool lo, bool hi) { return !(lo && hi); }, "iso 550");
+  expect_flags(
+      vol_, skip_flags(*table_, r), [](bool lo, bool hi) { return !(lo && hi); }, "iso 550");
 }
 
 TEST_F(SkipRules, MipSkipsExactlyTheBricksThatCannotRiseAboveTheWindow) {
   SkipRule r;
   r.mode = SOKUDO_MODE_MIP, r.lo = 500, r.hi = 1000;
-  expect_flags(vol_, skip_flags(*table_, r), [](bool, bool hi) { return !hi; }, "mip window 500:1000");
+  expect_flags(
+      vol_, skip_flags(*table_, r), [](bool, bool hi) { return !hi; }, "mip window 500:1000");
 }
 
 TEST_F(SkipRules, DvrSkipsExactlyTheBricksTheTransferFunctionMakesTransparent) {
@@ -128,7 +131,8 @@ TEST_F(SkipRules, DvrSkipsExactlyTheBricksTheTransferFunctionMakesTransparent) {
   for (size_t i = 0; i < 256; ++i) tf.rgba[i] = {1, 1, 1, i < 128 ? 0.f : 1.f};
   SkipRule r;
   r.mode = SOKUDO_MODE_DVR, r.lo = 0, r.hi = 1000, r.tf = &tf;
-  expect_flags(vol_, skip_flags(*table_, r), [](bool, bool hi) { return !hi; }, "dvr half-transparent");
+  expect_flags(
+      vol_, skip_flags(*table_, r), [](bool, bool hi) { return !hi; }, "dvr half-transparent");
   // An opaque transfer function leaves nothing to skip; so does turning skipping off.
   for (auto& e : tf.rgba) e[3] = 0.01f;
   for (uint8_t f : skip_flags(*table_, r)) EXPECT_EQ(f, 0);

@@ -23,7 +23,7 @@
 #include <sys/types.h>
 #include <unistd.h>
 
-static uint64_t g_written;  /* bytes sent to matching files so far (all threads) */
+static uint64_t g_written; /* bytes sent to matching files so far (all threads) */
 
 static int errno_named(const char* s, int fallback) {
   if (!s || !*s) return fallback;

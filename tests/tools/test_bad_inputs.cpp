@@ -33,8 +33,8 @@ bool sanitized() { return false; }
 // Checks the rule for a run that must fail: exactly the documented exit code (2: the input could
 // not be read; 1: the command line), `needle` (and the input's name when given) in stderr, no
 // output and no temporary in `dir`. A sanitizer finding exits 86 and fails here.
-void expect_refused(const test::RunResult& r, const std::string& dir, const std::string& name, const std::string& needle,
-                    const std::string& what, int code = 2) {
+void expect_refused(const test::RunResult& r, const std::string& dir, const std::string& name,
+                    const std::string& needle, const std::string& what, int code = 2) {
   EXPECT_EQ(r.exit_code, code) << what << "\n" << r.err;
   if (!name.empty()) {
     EXPECT_NE(r.err.find(name), std::string::npos) << what << ": stderr does not name " << name << "\n" << r.err;
@@ -64,7 +64,8 @@ const std::map<std::string, std::string>& hostile() {
     std::istringstream lines(r.out);
     std::string line;
     while (std::getline(lines, line)) m[line.substr(0, line.find('\t'))] = dir.file(line.substr(0, line.find('\t')));
-    for (int z = 0; z < 3; ++z) m["tiff_ok_00" + std::to_string(z) + ".tif"] = dir.file("tiff_ok_00" + std::to_string(z) + ".tif");
+    for (int z = 0; z < 3; ++z)
+      m["tiff_ok_00" + std::to_string(z) + ".tif"] = dir.file("tiff_ok_00" + std::to_string(z) + ".tif");
     return m;
   }();
   return files;
@@ -97,12 +98,14 @@ TEST(BadInputs, RawDimsNegativeOrMalformedAreUsageErrors) {
 TEST(BadInputs, RawDimsBeyond64BitsAreUsageErrorsNotCrashes) {
   TempDir d;
   test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
-  for (const char* dims : {"99999999999999999999,1,1", "1,1,1,18446744073709551616", "1,340282366920938463463374607431768211456,1"}) {
+  for (const char* dims :
+       {"99999999999999999999,1,1", "1,1,1,18446744073709551616", "1,340282366920938463463374607431768211456,1"}) {
     auto r = volume({d.file("in.raw"), "--dims", dims, "--dtype", "u8"}, d.file("a.sok"));
     EXPECT_EQ(r.exit_code, 1) << dims << ": " << r.err;
     EXPECT_NE(r.err.find("--dims"), std::string::npos) << dims << ": " << r.err;
   }
-  auto r = test::run_sokudo({"extract", d.file("in.raw"), "--region", "0,0,0,99999999999999999999,1,1", "-o", d.file("x.raw")});
+  auto r = test::run_sokudo(
+      {"extract", d.file("in.raw"), "--region", "0,0,0,99999999999999999999,1,1", "-o", d.file("x.raw")});
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_NE(r.err.find("--region"), std::string::npos) << r.err;
 }
@@ -112,7 +115,11 @@ TEST(BadInputs, RawDimsTimesElementSizeOverflowing64BitsAreRefused) {
   test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
   // Sizes past 64 bits are out of range for the file (2); 2^32 time steps exceed what --dims
   // may say (1).
-  struct Case { const char* dims; const char* dtype; int code; };
+  struct Case {
+    const char* dims;
+    const char* dtype;
+    int code;
+  };
   const Case cases[] = {{"4294967296,4294967296,2", "u8", 2},
                         {"18446744073709551615,1,1", "u16", 2},
                         {"4294967296,4294967296,1", "f64", 2},
@@ -130,16 +137,17 @@ TEST(BadInputs, RawAbsurdDimsAreRefusedWithoutAllocating) {
   // 10^15 voxels: a reader that sized anything by the dims before checking the file would die
   // under this address-space limit (not applied under ASan, which reserves terabytes of shadow).
   const std::string limit = sanitized() ? "" : "ulimit -v 4000000; ";
-  auto r = test::run_command(limit + test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(d.file("in.raw")) +
-                             " --dims 100000,100000,100000 --dtype u16 -q -o " + test::shell_quote(d.file("a.sok")));
+  auto r = test::run_command(limit + test::shell_quote(test::sokudo_bin()) + " volume " +
+                             test::shell_quote(d.file("in.raw")) + " --dims 100000,100000,100000 --dtype u16 -q -o " +
+                             test::shell_quote(d.file("a.sok")));
   expect_refused(r, d.path(), "in.raw", "bytes", "absurd dims");
 }
 
 TEST(BadInputs, RawOffsetPastTheEndIsRefused) {
   TempDir d;
   test::write_file(d.file("in.raw"), "0123456789abcdef", 16);
-  expect_refused(volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", "u8", "--offset", "9"}, d.file("a.sok")), d.path(),
-                 "in.raw", "need", "offset");
+  expect_refused(volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", "u8", "--offset", "9"}, d.file("a.sok")),
+                 d.path(), "in.raw", "need", "offset");
   expect_refused(volume({d.file("in.raw"), "--dims", "2,2,2", "--dtype", "u8", "--offset", "18446744073709551615"},
                         d.file("a.sok")),
                  d.path(), "in.raw", "", "offset overflowing");
@@ -167,10 +175,10 @@ TEST(BadInputs, UnknownFormatNamesTheFile) {
 
 TEST(BadInputs, HostileNiftiHeadersAreRefused) {
   TempDir d;
-  for (const char* name : {"nifti_dims_zero.nii", "nifti_dims_negative.nii", "nifti_dims_absurd.nii", "nifti_dim0_bad.nii",
-                           "nifti_sizeof_hdr_bad.nii", "nifti_datatype_complex.nii", "nifti_datatype_unknown.nii",
-                           "nifti_vox_offset_past_end.nii", "nifti_magic_bad.nii", "nifti_data_truncated.nii",
-                           "nifti2_dims_overflow.nii", "nifti2_dims_negative.nii"}) {
+  for (const char* name : {"nifti_dims_zero.nii", "nifti_dims_negative.nii", "nifti_dims_absurd.nii",
+                           "nifti_dim0_bad.nii", "nifti_sizeof_hdr_bad.nii", "nifti_datatype_complex.nii",
+                           "nifti_datatype_unknown.nii", "nifti_vox_offset_past_end.nii", "nifti_magic_bad.nii",
+                           "nifti_data_truncated.nii", "nifti2_dims_overflow.nii", "nifti2_dims_negative.nii"}) {
     const std::string& p = hostile().at(name);
     expect_refused(volume({p, "--format", "nifti"}, d.file("a.sok")), d.path(), name, "", name);
   }
@@ -178,8 +186,8 @@ TEST(BadInputs, HostileNiftiHeadersAreRefused) {
 
 TEST(BadInputs, HostileHdf5FilesAreRefused) {
   TempDir d;
-  for (const char* name : {"hdf5_2d_only.h5", "hdf5_zero_extent.h5", "hdf5_compound.h5", "hdf5_strings.h5", "hdf5_5d.h5",
-                           "hdf5_garbage.h5"}) {
+  for (const char* name : {"hdf5_2d_only.h5", "hdf5_zero_extent.h5", "hdf5_compound.h5", "hdf5_strings.h5",
+                           "hdf5_5d.h5", "hdf5_garbage.h5"}) {
     expect_refused(volume({hostile().at(name)}, d.file("a.sok")), d.path(), name, "", name);
   }
 }
@@ -250,8 +258,8 @@ TEST(BadInputs, TiffStackWithAMismatchedSliceIsRefused) {
   TempDir d;
   const auto& h = hostile();
   for (const char* odd : {"tiff_other_size.tif", "tiff_other_type.tif"}) {
-    expect_refused(volume({h.at("tiff_ok_000.tif"), h.at(odd), h.at("tiff_ok_002.tif")}, d.file("a.sok")), d.path(), odd, "",
-                   odd);
+    expect_refused(volume({h.at("tiff_ok_000.tif"), h.at(odd), h.at("tiff_ok_002.tif")}, d.file("a.sok")), d.path(),
+                   odd, "", odd);
   }
 }
 
@@ -323,13 +331,17 @@ TEST(BadInputs, MeshInputsThatLieOrHoldNonFiniteValuesAreRefused) {
   };
   const Case cases[] = {
       // A binary STL whose face count says more / fewer facets than the file holds.
-      {"more_facets.stl", binary_stl(3, {a, b}), "face count 3 needs a file of 84 + 50 x 3 = 234 bytes, the file has 184"},
-      {"fewer_facets.stl", binary_stl(1, {a, b}), "face count 1 needs a file of 84 + 50 x 1 = 134 bytes, the file has 184"},
+      {"more_facets.stl", binary_stl(3, {a, b}),
+       "face count 3 needs a file of 84 + 50 x 3 = 234 bytes, the file has 184"},
+      {"fewer_facets.stl", binary_stl(1, {a, b}),
+       "face count 1 needs a file of 84 + 50 x 1 = 134 bytes, the file has 184"},
       {"absurd_facets.stl", binary_stl(0xffffffffu, {a}), "= 214748364834 bytes, the file has 134"},
       {"nan.stl", binary_stl(2, {a, with_nan}), "facet 1 (byte 134) vertex 1 has a non-finite coordinate"},
       {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "index.obj:4: vertex index 4 out of range (3 vertices"},
-      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "zero.obj:4: vertex index 0 out of range (3 vertices defined so far)"},
-      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n", "negative.obj:4: vertex index -4 out of range (3 vertices defined so far)"},
+      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
+       "zero.obj:4: vertex index 0 out of range (3 vertices defined so far)"},
+      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n",
+       "negative.obj:4: vertex index -4 out of range (3 vertices defined so far)"},
       {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "nan.obj:2: vertex 2 has a non-finite coordinate (nan)"},
       {"inf.ply",
        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"

@@ -46,7 +46,8 @@ TEST(BatchConvert, PartsOfAJobArrayCoverEveryInputOnce) {
   }
   EXPECT_EQ(test::list_dir(d.file("out")).size(), 5u);
   // Each archive equals a plain conversion of its input.
-  auto r = test::run_sokudo({"volume", d.file("s3.raw"), "--dims", "64,32,40", "--dtype", "u8", "-q", "-o", d.file("ref.sok")});
+  auto r = test::run_sokudo(
+      {"volume", d.file("s3.raw"), "--dims", "64,32,40", "--dtype", "u8", "-q", "-o", d.file("ref.sok")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(test::read_file(d.file("ref.sok")) == test::read_file(d.file("out/s3.sok")));
 }

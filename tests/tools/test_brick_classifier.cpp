@@ -20,12 +20,18 @@ namespace {
 
 template <typename T>
 constexpr DType dtype_for() {
-  if constexpr (std::is_same_v<T, uint8_t>) return DType::kU8;
-  else if constexpr (std::is_same_v<T, int8_t>) return DType::kI8;
-  else if constexpr (std::is_same_v<T, uint16_t>) return DType::kU16;
-  else if constexpr (std::is_same_v<T, int16_t>) return DType::kI16;
-  else if constexpr (std::is_same_v<T, uint32_t>) return DType::kU32;
-  else return DType::kI32;
+  if constexpr (std::is_same_v<T, uint8_t>)
+    return DType::kU8;
+  else if constexpr (std::is_same_v<T, int8_t>)
+    return DType::kI8;
+  else if constexpr (std::is_same_v<T, uint16_t>)
+    return DType::kU16;
+  else if constexpr (std::is_same_v<T, int16_t>)
+    return DType::kI16;
+  else if constexpr (std::is_same_v<T, uint32_t>)
+    return DType::kU32;
+  else
+    return DType::kI32;
 }
 
 template <typename T>
@@ -79,13 +85,14 @@ void classify_many(DType dt, T lo, T hi, uint32_t seed) {
     std::vector<double> p;
     for (size_t k = 0; k < 512; ++k) p.push_back(double(v[k * 128]) * scale + offset);
     std::sort(p.begin(), p.end());
-    const EmptyBand bands[] = {{true, p[100], p[400]}, {true, -INFINITY, p[256]}, {true, p[300], INFINITY},
-                               {true, p[0] - 1, p[511] + 1}, {true, 1e300, 1e301}, {false, 0, 0}};
+    const EmptyBand bands[] = {{true, p[100], p[400]},       {true, -INFINITY, p[256]}, {true, p[300], INFINITY},
+                               {true, p[0] - 1, p[511] + 1}, {true, 1e300, 1e301},      {false, 0, 0}};
     for (const EmptyBand& band : bands)
       for (const uint16_t* ext : {full, clipped})
         check_brick(v, ext, scale, offset, band, dt,
                     std::string(dtype_name(dt)) + " brick " + std::to_string(i) + " scale " + std::to_string(scale) +
-                        " band " + std::to_string(band.lo) + ".." + std::to_string(band.hi) + " ext " + std::to_string(ext[0]));
+                        " band " + std::to_string(band.lo) + ".." + std::to_string(band.hi) + " ext " +
+                        std::to_string(ext[0]));
   }
 }
 
@@ -110,7 +117,8 @@ void lod_mean_matches(uint32_t seed) {
   using Wide = std::conditional_t<std::is_signed_v<T>, int64_t, uint64_t>;
   std::uniform_int_distribution<Wide> d{Wide(std::numeric_limits<T>::lowest()), Wide(std::numeric_limits<T>::max())};
   for (auto& x : in) x = T(d(rng));
-  for (size_t i = 0; i < 40; ++i) in[i] = T(i % 3 == 0 ? std::numeric_limits<T>::lowest() : (i % 3 == 1 ? 1 : 2));  // ties
+  for (size_t i = 0; i < 40; ++i)
+    in[i] = T(i % 3 == 0 ? std::numeric_limits<T>::lowest() : (i % 3 == 1 ? 1 : 2));  // ties
   const uint64_t ox = 5, oy = 4, oz = 2;
   std::vector<T> out(ox * oy * oz);
   reduce_slices(dtype_for<T>(), sok::LodFilter::kMean, in.data(), nx, ny, nz, out.data());
@@ -121,7 +129,8 @@ void lod_mean_matches(uint32_t seed) {
         int n = 0;
         for (uint64_t c = 2 * z; c < std::min<uint64_t>(2 * z + 2, nz); ++c)
           for (uint64_t b = 2 * y; b < std::min<uint64_t>(2 * y + 2, ny); ++b)
-            for (uint64_t a = 2 * x; a < std::min<uint64_t>(2 * x + 2, nx); ++a, ++n) sum += double(in[(c * ny + b) * nx + a]);
+            for (uint64_t a = 2 * x; a < std::min<uint64_t>(2 * x + 2, nx); ++a, ++n)
+              sum += double(in[(c * ny + b) * nx + a]);
         EXPECT_EQ(double(out[(z * oy + y) * ox + x]), std::nearbyint(sum / n)) << x << "," << y << "," << z;
       }
 }

@@ -132,7 +132,8 @@ void check_archive(const std::string& path, const std::array<uint64_t, 3>& dims,
     for (const auto& [bx, by, bz] : touched) {
       const uint64_t idx = bx + g[0] * (by + g[1] * bz);
       const sok::BrickEntry& e = dir[idx];
-      ASSERT_EQ(e.state, uint8_t(sok::BrickState::kStored)) << "level " << l << " brick " << bx << "," << by << "," << bz;
+      ASSERT_EQ(e.state, uint8_t(sok::BrickState::kStored))
+          << "level " << l << " brick " << bx << "," << by << "," << bz;
       EXPECT_EQ(e.offset % sok::kPayloadAlignment, 0u);
       EXPECT_TRUE(offsets.insert(e.offset).second) << "two bricks share offset " << e.offset;
       last_end = std::max(last_end, e.offset + e.stored_size);
@@ -207,9 +208,9 @@ TEST(Numerics, CoralSizedProceduralVolumeHasExactTablesAndValues) {
   const std::array<uint64_t, 3> dims{1062, 2664, 2664};
   ASSERT_GT(dims[0] * dims[1] * dims[2], uint64_t(1) << 32);
   const std::vector<Box> boxes = {
-      {{0, 0, 0}, {70, 40, 40}},                     // the origin, across brick borders
-      {{511, 1279, 1311}, {513, 1281, 1313}},        // 2x2x2 on the corner of 8 bricks
-      {{1000, 2600, 2620}, {1062, 2664, 2664}},      // the far corner: partial edge bricks
+      {{0, 0, 0}, {70, 40, 40}},                 // the origin, across brick borders
+      {{511, 1279, 1311}, {513, 1281, 1313}},    // 2x2x2 on the corner of 8 bricks
+      {{1000, 2600, 2620}, {1062, 2664, 2664}},  // the far corner: partial edge bricks
   };
   TempDir d;
   ProceduralReader r(dims, boxes);
@@ -256,7 +257,8 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
     std::vector<uint8_t> brick(sok::kBrickVoxels);
     for (uint64_t z = 0; z < 32; ++z)
       for (uint64_t y = 0; y < 32; ++y)
-        for (uint64_t x = 0; x < 64; ++x) brick[(z * 32 + y) * 64 + x] = z < 8 ? fn(bx * 64 + x, by * 32 + y, z) : fn(bx * 64 + x, by * 32 + y, 7);
+        for (uint64_t x = 0; x < 64; ++x)
+          brick[(z * 32 + y) * 64 + x] = z < 8 ? fn(bx * 64 + x, by * 32 + y, z) : fn(bx * 64 + x, by * 32 + y, 7);
     std::vector<unsigned char> payload;
     sok::BrickEntry& be = dirs[0][idx];
     be.codec = uint8_t(enc.encode(brick.data(), brick.size(), payload));
@@ -307,7 +309,7 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
   }
   // The sum over levels by the closed form for this shape: z stays one brick, x and y halve.
   uint64_t closed = 0;
-  for (uint64_t gx = 1024, gy = 2048; ; gx = std::max<uint64_t>(1, gx / 2), gy = std::max<uint64_t>(1, gy / 2)) {
+  for (uint64_t gx = 1024, gy = 2048;; gx = std::max<uint64_t>(1, gx / 2), gy = std::max<uint64_t>(1, gy / 2)) {
     closed += gx * gy;
     if (gx == 1 && gy == 1) break;
   }
@@ -341,8 +343,10 @@ TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {
   const std::string raw = d.file("wide.raw");
   ASSERT_EQ(test::run_command("truncate -s 34359738368 " + test::shell_quote(raw)).exit_code, 0);
   // Native, and a quantized store with an automatic window (a histogram pre-pass reads first).
-  for (const std::vector<std::string>& extra : {std::vector<std::string>{}, std::vector<std::string>{"--store", "u8"}}) {
-    std::vector<std::string> args = {"volume", raw, "--dims", "65536,65536,8", "--dtype", "u8", "-q", "-o", d.file("wide.sok")};
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{}, std::vector<std::string>{"--store", "u8"}}) {
+    std::vector<std::string> args = {"volume", raw,  "--dims", "65536,65536,8",   "--dtype",
+                                     "u8",     "-q", "-o",     d.file("wide.sok")};
     args.insert(args.end(), extra.begin(), extra.end());
     auto r = test::run_sokudo(args);
     EXPECT_EQ(r.exit_code, 2) << r.err;

@@ -16,7 +16,9 @@ std::vector<LayerId> cascade_order(uint64_t dz, uint32_t levels) {
   const uint64_t dims[3] = {2, 2, dz};
   std::vector<LayerId> out;
   LodCascade c(DType::kU8, sok::LodFilter::kMean, dims, levels,
-               [&](uint32_t level, uint64_t z0, uint32_t, const void*) { out.push_back({level, z0 / sok::kBrickZ}); });
+               [&](uint32_t level, uint64_t z0, uint32_t, const void*) {
+                 out.push_back({level, z0 / sok::kBrickZ});
+               });
   std::vector<unsigned char> layer(2 * 2 * sok::kBrickZ, 1);
   for (uint64_t z = 0; z < dz; z += sok::kBrickZ) {
     out.push_back({0, z / sok::kBrickZ});

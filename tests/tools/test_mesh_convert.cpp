@@ -24,9 +24,14 @@ using sokudo::test::TempDir;
 
 namespace {
 
-const char* kReal[] = {"glmark2_bunny.obj", "gearwheel.bin.stl", "prusa_M3x10_screw.stl", "dragon_vrip_res2.ply.gz",
-                       "edgecases/assimp_OBJ_box_without_lineending.obj", "edgecases/assimp_OBJ_concave_polygon.obj",
-                       "edgecases/assimp_PLY_cube_binary.ply", "edgecases/assimp_STL_Spider_ascii.stl",
+const char* kReal[] = {"glmark2_bunny.obj",
+                       "gearwheel.bin.stl",
+                       "prusa_M3x10_screw.stl",
+                       "dragon_vrip_res2.ply.gz",
+                       "edgecases/assimp_OBJ_box_without_lineending.obj",
+                       "edgecases/assimp_OBJ_concave_polygon.obj",
+                       "edgecases/assimp_PLY_cube_binary.ply",
+                       "edgecases/assimp_STL_Spider_ascii.stl",
                        "edgecases/assimp_STL_triangle_with_two_solids.stl"};
 
 void write_text(const std::string& path, const std::string& s) { test::write_file(path, s.data(), s.size()); }
@@ -40,19 +45,20 @@ nlohmann::json mesh_info(const std::string& archive, size_t object = 0) {
 // A bumpy torus grid as binary PLY: 2 * nu * nv triangles.
 void write_torus_ply(const std::string& path, uint32_t nu, uint32_t nv) {
   std::string s = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(nu * nv) +
-                  "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(2 * nu * nv) +
-                  "\nproperty list uchar int vertex_indices\nend_header\n";
+                  "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                  std::to_string(2 * nu * nv) + "\nproperty list uchar int vertex_indices\nend_header\n";
   for (uint32_t i = 0; i < nu; ++i)
     for (uint32_t j = 0; j < nv; ++j) {
-      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv, r = 0.3 * (1 + 0.1 * std::sin(5 * u) * std::sin(3 * v));
-      const float p[3] = {float((1 + r * std::cos(v)) * std::cos(u)) * 50, float((1 + r * std::cos(v)) * std::sin(u)) * 50,
-                          float(r * std::sin(v)) * 50};
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv,
+                   r = 0.3 * (1 + 0.1 * std::sin(5 * u) * std::sin(3 * v));
+      const float p[3] = {float((1 + r * std::cos(v)) * std::cos(u)) * 50,
+                          float((1 + r * std::cos(v)) * std::sin(u)) * 50, float(r * std::sin(v)) * 50};
       s.append(reinterpret_cast<const char*>(p), 12);
     }
   for (uint32_t i = 0; i < nu; ++i)
     for (uint32_t j = 0; j < nv; ++j) {
-      const int32_t a = int32_t(i * nv + j), b = int32_t(((i + 1) % nu) * nv + j), c = int32_t(((i + 1) % nu) * nv + (j + 1) % nv),
-                    d = int32_t(i * nv + (j + 1) % nv);
+      const int32_t a = int32_t(i * nv + j), b = int32_t(((i + 1) % nu) * nv + j),
+                    c = int32_t(((i + 1) % nu) * nv + (j + 1) % nv), d = int32_t(i * nv + (j + 1) % nv);
       const int32_t tris[2][3] = {{a, b, c}, {a, c, d}};
       for (const auto& t : tris) {
         s.push_back(3);
@@ -73,7 +79,8 @@ void check_bounds_counting(const std::string& archive, uint64_t& cones, uint64_t
   std::mt19937 rng(7);
   std::normal_distribution<double> g;
   const auto& P = v->params();
-  const double scale = std::max({P.bounds_max[0] - P.bounds_min[0], P.bounds_max[1] - P.bounds_min[1], P.bounds_max[2] - P.bounds_min[2]});
+  const double scale = std::max(
+      {P.bounds_max[0] - P.bounds_min[0], P.bounds_max[1] - P.bounds_min[1], P.bounds_max[2] - P.bounds_min[2]});
   DecodedPage page;
   for (uint32_t pg = 0; pg < v->pages().size(); ++pg) {
     ASSERT_TRUE(v->decode_page(pg, page).is_ok());
@@ -96,7 +103,8 @@ void check_bounds_counting(const std::string& archive, uint64_t& cones, uint64_t
       }
       {  // page sphere contains the meshlet sphere
         double d2 = 0;
-        for (int k = 0; k < 3; ++k) d2 += (double(ml.center[k]) - rec.sphere[k]) * (double(ml.center[k]) - rec.sphere[k]);
+        for (int k = 0; k < 3; ++k)
+          d2 += (double(ml.center[k]) - rec.sphere[k]) * (double(ml.center[k]) - rec.sphere[k]);
         ASSERT_LE(std::sqrt(d2) + ml.radius, double(rec.sphere[3]) * (1 + 1e-6));
       }
       if (!(ml.cone_cutoff < 1.f)) continue;
@@ -106,7 +114,8 @@ void check_bounds_counting(const std::string& archive, uint64_t& cones, uint64_t
       std::vector<std::array<double, 6>> tris;  // unit normal, p0
       for (uint32_t i = 0; i < ml.triangle_count; ++i) {
         const auto &p0 = pos[t[i * 3]], &p1 = pos[t[i * 3 + 1]], &p2 = pos[t[i * 3 + 2]];
-        const double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]}, e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
+        const double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]},
+                     e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
         double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
         const double l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         if (!(l > 0)) continue;
@@ -120,7 +129,8 @@ void check_bounds_counting(const std::string& archive, uint64_t& cones, uint64_t
         const double dist = double(ml.radius) * (1.5 + 20 * std::uniform_real_distribution<double>(0, 1)(rng));
         double dir[3] = {g(rng), g(rng), g(rng)};
         const double dl = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        const double cam[3] = {ml.center[0] + dir[0] / dl * dist, ml.center[1] + dir[1] / dl * dist, ml.center[2] + dir[2] / dl * dist};
+        const double cam[3] = {ml.center[0] + dir[0] / dl * dist, ml.center[1] + dir[1] / dl * dist,
+                               ml.center[2] + dir[2] / dl * dist};
         double vdir[3] = {ml.cone_apex[0] - cam[0], ml.cone_apex[1] - cam[1], ml.cone_apex[2] - cam[2]};
         const double vl = std::sqrt(vdir[0] * vdir[0] + vdir[1] * vdir[1] + vdir[2] * vdir[2]);
         if (!(vl > 0)) continue;
@@ -171,8 +181,8 @@ TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
   }
   const auto j = mesh_info(d.file("a.sok"));
   EXPECT_EQ(j["kind"], "mesh");
-  for (const char* k : {"parts", "vertices", "triangles", "meshlets", "pages", "avg_vertices_per_meshlet", "avg_triangles_per_meshlet",
-                        "mean_sphere_radius", "position_error_bound", "bounds"}) {
+  for (const char* k : {"parts", "vertices", "triangles", "meshlets", "pages", "avg_vertices_per_meshlet",
+                        "avg_triangles_per_meshlet", "mean_sphere_radius", "position_error_bound", "bounds"}) {
     EXPECT_TRUE(j.contains(k)) << k;
   }
   EXPECT_EQ(j["position_error_bound"].get<double>(), 0.0);
@@ -180,7 +190,8 @@ TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
 
 INSTANTIATE_TEST_SUITE_P(TestData, RealMesh, ::testing::ValuesIn(kReal), [](const auto& p) {
   std::string n = p.param;
-  for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  for (auto& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
   return n;
 });
 
@@ -236,7 +247,8 @@ double brute_force_min_radius(const std::vector<std::array<double, 3>>& p) {
           u[k] = L(p[j][k]) - p[i][k];
           v[k] = L(p[m][k]) - p[i][k];
         }
-        L A[3][3] = {{u[0], u[1], u[2]}, {v[0], v[1], v[2]},
+        L A[3][3] = {{u[0], u[1], u[2]},
+                     {v[0], v[1], v[2]},
                      {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]}};
         L b[3] = {(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) / 2, (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / 2, 0};
         L x[3];
@@ -272,9 +284,16 @@ TEST(MeshletBounds, SphereIsTheSmallestEnclosingOne) {
       std::vector<float> pts;
       for (uint32_t i = 0; i < n; ++i) {
         float x = u(rng), y = u(rng), z = u(rng);
-        if (shape == 1) z = 0.25f;                          // coplanar (a flat CAD face)
-        if (shape == 2) { x = float(i % 3); y = float(i / 3); z = 5; }  // grid patch: cocircular corners
-        if (shape == 3) { y = 2 * x + 1; z = -x; }          // collinear
+        if (shape == 1) z = 0.25f;  // coplanar (a flat CAD face)
+        if (shape == 2) {
+          x = float(i % 3);
+          y = float(i / 3);
+          z = 5;
+        }  // grid patch: cocircular corners
+        if (shape == 3) {
+          y = 2 * x + 1;
+          z = -x;
+        }  // collinear
         pts.insert(pts.end(), {x * 10 + 100, y * 10, z * 10});
       }
       std::vector<std::array<double, 3>> ref(n);
@@ -282,8 +301,9 @@ TEST(MeshletBounds, SphereIsTheSmallestEnclosingOne) {
       const double want = brute_force_min_radius(ref);
       const MeshletBounds b = compute_meshlet_bounds(pts.data(), n, tri, 1);
       for (const auto& q : ref) {
-        const double d = std::sqrt((q[0] - b.center[0]) * (q[0] - b.center[0]) + (q[1] - b.center[1]) * (q[1] - b.center[1]) +
-                                   (q[2] - b.center[2]) * (q[2] - b.center[2]));
+        const double d =
+            std::sqrt((q[0] - b.center[0]) * (q[0] - b.center[0]) + (q[1] - b.center[1]) * (q[1] - b.center[1]) +
+                      (q[2] - b.center[2]) * (q[2] - b.center[2]));
         ASSERT_LE(d, double(b.radius)) << "shape " << shape << " trial " << trial << ": a point lies outside";
       }
       // Float centre and the rounding up of the radius: a few ulps of the coordinates (~100).
@@ -319,7 +339,8 @@ TEST(MeshConvert, QuantizedPositionsStayWithinTheRecordedBound) {
   double worst = 0;
   for (size_t i = 0; i < f.triangles.size(); ++i)
     for (int k = 0; k < 3; ++k) {
-      worst = std::max(worst, std::fabs(double(f.positions[size_t(f.triangles[i]) * 3 + k]) - q.positions[size_t(q.triangles[i]) * 3 + k]));
+      worst = std::max(worst, std::fabs(double(f.positions[size_t(f.triangles[i]) * 3 + k]) -
+                                        q.positions[size_t(q.triangles[i]) * 3 + k]));
     }
   EXPECT_LE(worst, bound);
   EXPECT_GT(worst, 0);
@@ -329,7 +350,8 @@ TEST(MeshConvert, LimitsAreRespectedAtTheExtremes) {
   const std::string bunny = test::test_data("meshes/glmark2_bunny.obj");
   if (bunny.empty()) FAIL() << "tests/data/meshes missing";
   TempDir d;
-  for (const auto& [v, t] : {std::pair<const char*, const char*>{"256", "256"}, {"3", "1"}, {"255", "125"}, {"32", "64"}}) {
+  for (const auto& [v, t] :
+       {std::pair<const char*, const char*>{"256", "256"}, {"3", "1"}, {"255", "125"}, {"32", "64"}}) {
     auto r = test::run_sokudo({"mesh", bunny, "-o", d.file("a.sok"), "-q", "--max-vertices", v, "--max-triangles", t});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ASSERT_EQ(test::run_sokudo({"verify", "-q", d.file("a.sok")}).exit_code, 0) << v << "/" << t;
@@ -351,7 +373,10 @@ TEST(MeshConvert, SeveralInputsArePartsAndAppendKeepsVolumes) {
   std::vector<unsigned char> vox(40 * 30 * 20);
   for (size_t i = 0; i < vox.size(); ++i) vox[i] = static_cast<unsigned char>(i * 7);
   test::write_file(d.file("v.raw"), vox.data(), vox.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("v.raw"), "--dims", "40,30,20", "--dtype", "u8", "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(
+      test::run_sokudo({"volume", d.file("v.raw"), "--dims", "40,30,20", "--dtype", "u8", "-o", d.file("a.sok"), "-q"})
+          .exit_code,
+      0);
   auto r = test::run_sokudo({"mesh", gear, two, "-o", d.file("a.sok"), "--append", "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   ASSERT_EQ(test::run_sokudo({"verify", d.file("a.sok")}).exit_code, 0);
@@ -380,9 +405,10 @@ TEST(MeshConvert, SummaryCountsFacesPerInputWithSeveralInputs) {
   // One quad (1 face, 2 triangles), then a fan of 3 triangles, then an ASCII STL with 2 facets.
   write_text(d.file("a.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n");
   write_text(d.file("b.obj"), "v 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\nv 0.5 2 1\nf 1 2 3\nf 1 3 4\nf 4 3 5\n");
-  write_text(d.file("c.stl"),
-             "solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 2\nvertex 1 0 2\nvertex 0 1 2\nendloop\nendfacet\n"
-             "facet normal 0 0 1\nouter loop\nvertex 1 0 2\nvertex 1 1 2\nvertex 0 1 2\nendloop\nendfacet\nendsolid c\n");
+  write_text(
+      d.file("c.stl"),
+      "solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 2\nvertex 1 0 2\nvertex 0 1 2\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex 1 0 2\nvertex 1 1 2\nvertex 0 1 2\nendloop\nendfacet\nendsolid c\n");
   auto r = test::run_sokudo({"mesh", d.file("a.obj"), d.file("b.obj"), d.file("c.stl"), "-o", d.file("m.sok")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("input       OBJ, 4 vertices, 1 faces\n"), std::string::npos) << r.out;
@@ -401,10 +427,11 @@ TEST(MeshConvert, SummaryCountsFacesPerInputWithSeveralInputs) {
 TEST(MeshConvert, WeldsWithinToleranceAndCountsDegenerates) {
   TempDir d;
   // Two triangles sharing an edge whose corners differ by 1e-5, plus a sliver with a repeated corner.
-  write_text(d.file("w.stl"),
-             "solid w\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
-             "facet normal 0 0 1\nouter loop\nvertex 1.00001 0 0\nvertex 1 1 0\nvertex 0 1.00001 0\nendloop\nendfacet\n"
-             "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 0 0\nvertex 1 1 0\nendloop\nendfacet\nendsolid w\n");
+  write_text(
+      d.file("w.stl"),
+      "solid w\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex 1.00001 0 0\nvertex 1 1 0\nvertex 0 1.00001 0\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 0 0\nvertex 1 1 0\nendloop\nendfacet\nendsolid w\n");
   auto r = test::run_sokudo({"mesh", d.file("w.stl"), "-o", d.file("a.sok"), "--weld-tolerance", "1e-4"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = mesh_info(d.file("a.sok"));
@@ -423,11 +450,14 @@ TEST(MeshConvert, BadInputFailsWithAClearMessage) {
   {
     auto r = test::run_sokudo({"mesh", bad, "-o", d.file("a.sok")});
     EXPECT_EQ(r.exit_code, 2);
-    EXPECT_NE(r.err.find("assimp_invalid_malformed.obj:23: vertex index 12 out of range (8 vertices defined so far)"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("assimp_invalid_malformed.obj:23: vertex index 12 out of range (8 vertices defined so far)"),
+              std::string::npos)
+        << r.err;
     EXPECT_FALSE(test::file_exists(d.file("a.sok")));
   }
-  write_text(d.file("n.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                              "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
+  write_text(d.file("n.ply"),
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
   auto r = test::run_sokudo({"mesh", d.file("n.ply"), "-o", d.file("a.sok")});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("vertex 1 has a non-finite coordinate"), std::string::npos) << r.err;

@@ -35,7 +35,8 @@ Mesh far_cad_mesh() {
   const int n = 60;
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
-      m.v.push_back({float(O[0] + i * 50.0), float(O[1] + j * 50.0), float(O[2] + 40 * std::sin(i * 0.3) * std::cos(j * 0.2))});
+      m.v.push_back(
+          {float(O[0] + i * 50.0), float(O[1] + j * 50.0), float(O[2] + 40 * std::sin(i * 0.3) * std::cos(j * 0.2))});
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1), d = c + 1;
@@ -52,15 +53,15 @@ Mesh far_cad_mesh() {
     m.v.push_back({float(O[0] + 1500 + std::round(r * std::cos(ang) * 4) / 4),
                    float(O[1] + 1500 + std::round(r * std::sin(ang) * 4) / 4), float(O[2] + 100 + (k % 2))});
   }
-  for (int k = 0; k < rim; ++k)
-    m.f.push_back({centre, centre + 1 + uint32_t(k), centre + 1 + uint32_t((k + 1) % rim)});
+  for (int k = 0; k < rim; ++k) m.f.push_back({centre, centre + 1 + uint32_t(k), centre + 1 + uint32_t((k + 1) % rim)});
   // A coarse 20 x 20 grid 200000 units wide (a hall in millimetres): its pages' q16 steps
   // (~3 units) exceed the float step, so quantization error shows.
   const uint32_t base = uint32_t(m.v.size());
   for (int j = 0; j <= 20; ++j)
     for (int i = 0; i <= 20; ++i)
       m.v.push_back({float(O[0] - 50000 + i * 10000.0 + (i * 7919 + j * 104729) % 997),
-                     float(O[1] - 50000 + j * 10000.0 + (i * 104729 + j * 7919) % 991), float(O[2] - 5000 + (i * j) % 13)});
+                     float(O[1] - 50000 + j * 10000.0 + (i * 104729 + j * 7919) % 991),
+                     float(O[2] - 5000 + (i * j) % 13)});
   for (int j = 0; j < 20; ++j)
     for (int i = 0; i < 20; ++i) {
       const uint32_t a = base + uint32_t(j * 21 + i), b = a + 1, c = a + 21, d = c + 1;

@@ -17,7 +17,7 @@ namespace {
 
 std::string mpirun() { return test::env_or("SOKUDO_MPIRUN", SOKUDO_MPIRUN); }
 
-#define SKIP_WITHOUT_MPI()                                                                  \
+#define SKIP_WITHOUT_MPI() \
   if (mpirun().empty()) FAIL() << "no MPI in this build or no mpirun (libopenmpi-dev, openmpi-bin: run scripts/setup)"
 
 // Open MPI 4.1 (Debian 12) leaks in MPI_Init / MPI_Finalize, mostly inside MCA plugins it has
@@ -31,8 +31,8 @@ std::string rank_sanitizer_env() {
 
 test::RunResult run_mpi(int ranks, const std::vector<std::string>& args, const std::string& env = "") {
   std::string cmd = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 " +
-                    rank_sanitizer_env() + env + " " +
-                    test::shell_quote(mpirun()) + " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
+                    rank_sanitizer_env() + env + " " + test::shell_quote(mpirun()) +
+                    " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
                     test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH));
   for (const auto& a : args) cmd += " " + test::shell_quote(a);
   return test::run_command(cmd);
@@ -42,7 +42,8 @@ std::vector<unsigned char> make_volume(DType t, uint64_t n, uint32_t seed, doubl
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> dist(mean, sd);
   std::vector<unsigned char> v(n * dtype_size(t));
-  for (uint64_t i = 0; i < n; ++i) store_from_double(t, v.data(), i, std::max(dtype_is_float(t) ? -1e30 : 0.0, dist(rng)));
+  for (uint64_t i = 0; i < n; ++i)
+    store_from_double(t, v.data(), i, std::max(dtype_is_float(t) ? -1e30 : 0.0, dist(rng)));
   // A constant slab (constant or empty bricks) and a zero slab.
   for (uint64_t i = 0; i < n / 4; ++i) std::memcpy(&v[i * dtype_size(t)], &v[0], dtype_size(t));
   for (uint64_t i = n / 2; i < n / 2 + n / 8; ++i) store_from_double(t, v.data(), i, 0);
@@ -81,7 +82,11 @@ void expect_identical_for_any_rank_count(const Case& c) {
   const uint64_t n = c.dims[0] * c.dims[1] * c.dims[2] * c.dims[3];
   const auto data = make_volume(c.dtype, n, 11, 1000, 300);
   test::write_file(d.file("in.raw"), data.data(), data.size());
-  std::vector<std::string> args = {"volume", d.file("in.raw"), "--dtype", dtype_name(c.dtype), "--dims",
+  std::vector<std::string> args = {"volume",
+                                   d.file("in.raw"),
+                                   "--dtype",
+                                   dtype_name(c.dtype),
+                                   "--dims",
                                    std::to_string(c.dims[0]) + "," + std::to_string(c.dims[1]) + "," +
                                        std::to_string(c.dims[2]) + "," + std::to_string(c.dims[3]),
                                    "-q"};
@@ -101,7 +106,8 @@ TEST(MpiConvert, OddDimsSeveralLevelsAreIdenticalForOneTwoThreeRanks) {
 TEST(MpiConvert, DeepVolumeWithEmptyBandIsIdenticalForOneTwoThreeRanks) {
   SKIP_WITHOUT_MPI();
   // 32 layers, 6 levels along z: halves of coarse layers travel over every border.
-  expect_identical_for_any_rank_count({"i16 deep", DType::kI16, {65, 33, 1000, 1}, {"--empty-band", "0:10", "--lod-filter", "max"}});
+  expect_identical_for_any_rank_count(
+      {"i16 deep", DType::kI16, {65, 33, 1000, 1}, {"--empty-band", "0:10", "--lod-filter", "max"}});
 }
 
 TEST(MpiConvert, FourDFloatWithAutomaticWindowAndEmptyIsIdenticalForOneTwoThreeRanks) {
@@ -116,13 +122,14 @@ TEST(MpiConvert, FourDFloatWithAutomaticWindowAndEmptyIsIdenticalForOneTwoThreeR
 TEST(MpiConvert, DirectHdf5ChunksAreIdenticalForOneTwoThreeRanksAndToH5Dread) {
   SKIP_WITHOUT_MPI();
   TempDir d;
-  auto w = test::run_python("write_hdf5_volume.py", {d.file("in.h5"), "--shape", "130,70,90", "--dtype", "u2", "--chunks",
-                                                     "32,32,32", "--gzip", "1", "--shuffle"});
+  auto w = test::run_python("write_hdf5_volume.py", {d.file("in.h5"), "--shape", "130,70,90", "--dtype", "u2",
+                                                     "--chunks", "32,32,32", "--gzip", "1", "--shuffle"});
   ASSERT_EQ(w.exit_code, 0) << w.err;
   const std::vector<std::string> args = {"volume", d.file("in.h5"), "--store", "u8", "--window", "0:60000", "-q"};
   const auto expected = expect_ranks_match_serial(d, args, "direct HDF5 chunks");
-  auto r = test::run_command("SOKUDO_HDF5_READ=h5dread " + test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH)) + " volume " +
-                        test::shell_quote(d.file("in.h5")) + " --store u8 --window 0:60000 -q -o " + test::shell_quote(d.file("h5.sok")));
+  auto r = test::run_command(
+      "SOKUDO_HDF5_READ=h5dread " + test::shell_quote(test::env_or("SOKUDO_BIN", SOKUDO_BIN_PATH)) + " volume " +
+      test::shell_quote(d.file("in.h5")) + " --store u8 --window 0:60000 -q -o " + test::shell_quote(d.file("h5.sok")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(test::read_file(d.file("h5.sok")) == expected) << "the H5Dread path differs";
 }
@@ -139,7 +146,10 @@ TEST(MpiConvert, EveryInputByteIsReadOnce) {
   std::istringstream in(r.out.substr(at + std::strlen("input bytes read by each:")));
   uint64_t total = 0, b = 0;
   int ranks = 0;
-  while (ranks < 3 && in >> b) { total += b; ++ranks; }
+  while (ranks < 3 && in >> b) {
+    total += b;
+    ++ranks;
+  }
   EXPECT_EQ(ranks, 3);
   EXPECT_EQ(total, data.size()) << r.out;
 }
@@ -150,8 +160,9 @@ TEST(MpiConvert, AFailingRankFailsTheJobAndPublishesNothing) {
   const auto data = make_volume(DType::kU16, 257 * 131 * 300, 3, 1000, 300);
   test::write_file(d.file("in.raw"), data.data(), data.size());
   for (const char* rank : {"1", "0", "2"}) {
-    auto r = run_mpi(3, {"volume", d.file("in.raw"), "--dims", "257,131,300", "--dtype", "u16", "-o", d.file("a.sok"), "-q"},
-                     std::string("SOKUDO_TEST_FAIL_RANK=") + rank);
+    auto r =
+        run_mpi(3, {"volume", d.file("in.raw"), "--dims", "257,131,300", "--dtype", "u16", "-o", d.file("a.sok"), "-q"},
+                std::string("SOKUDO_TEST_FAIL_RANK=") + rank);
     EXPECT_EQ(r.exit_code, 4) << "rank " << rank << ": " << r.err;  // an injected write failure
     EXPECT_NE(r.err.find("SOKUDO_TEST_FAIL_RANK"), std::string::npos) << r.err;
     EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"in.raw"}) << "rank " << rank;
@@ -176,13 +187,17 @@ TEST(MpiConvert, BatchOverRanksMatchesSerialArchivesAndResumeSkipsThem) {
   }
   // Same-dims batch: copies of scan0 under three names.
   test::run_command("mkdir -p " + test::shell_quote(d.file("in")) + " " + test::shell_quote(d.file("out")));
-  for (const char* n : {"a", "b", "c"}) test::run_command("cp " + test::shell_quote(inputs[0]) + " " + test::shell_quote(d.file(std::string("in/") + n + ".raw")));
-  std::vector<std::string> args = {"volume", d.file("in/a.raw"), d.file("in/b.raw"), d.file("in/c.raw"), "--dims", "70,40,30",
-                                   "--dtype", "u8", "--output-dir", d.file("out")};
+  for (const char* n : {"a", "b", "c"})
+    test::run_command("cp " + test::shell_quote(inputs[0]) + " " +
+                      test::shell_quote(d.file(std::string("in/") + n + ".raw")));
+  std::vector<std::string> args = {"volume",       d.file("in/a.raw"), d.file("in/b.raw"), d.file("in/c.raw"),
+                                   "--dims",       "70,40,30",         "--dtype",          "u8",
+                                   "--output-dir", d.file("out")};
   auto r = run_mpi(2, args);
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const auto ref = test::read_file(d.file("ref0.sok"));
-  for (const char* n : {"a", "b", "c"}) EXPECT_TRUE(test::read_file(d.file(std::string("out/") + n + ".sok")) == ref) << n;
+  for (const char* n : {"a", "b", "c"})
+    EXPECT_TRUE(test::read_file(d.file(std::string("out/") + n + ".sok")) == ref) << n;
   args.push_back("--resume");
   r = run_mpi(2, args);
   ASSERT_EQ(r.exit_code, 0) << r.err;

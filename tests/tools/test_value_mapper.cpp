@@ -70,12 +70,16 @@ void expect_same(const ValueMapping& m, const std::vector<unsigned char>& src, s
 }
 
 TEST(ValueMapper, EveryDtypeAndStoreModeMatchesTheGeneralPath) {
-  const DType types[] = {DType::kU8, DType::kI8, DType::kU16, DType::kI16, DType::kU32, DType::kI32,
-                         DType::kU64, DType::kI64, DType::kF32, DType::kF64};
+  const DType types[] = {DType::kU8,  DType::kI8,  DType::kU16, DType::kI16, DType::kU32,
+                         DType::kI32, DType::kU64, DType::kI64, DType::kF32, DType::kF64};
   const StoreMode modes[] = {StoreMode::kNative, StoreMode::kU8, StoreMode::kU16, StoreMode::kF16, StoreMode::kF32};
-  struct Scaling { double scale, offset; };
+  struct Scaling {
+    double scale, offset;
+  };
   const Scaling scalings[] = {{1, 0}, {0.0754, 3100.76}, {-2.5, 10}};
-  struct Window { double lo, hi; };
+  struct Window {
+    double lo, hi;
+  };
   const Window windows[] = {{0, 12000}, {-40, 90}, {-1e6, 1e6}, {100, 100.5}};
   uint32_t seed = 1;
   for (DType t : types)
@@ -86,9 +90,9 @@ TEST(ValueMapper, EveryDtypeAndStoreModeMatchesTheGeneralPath) {
           if (!quantized && &w != &windows[0]) continue;  // the window only matters when quantizing
           const ValueMapping m = ValueMapping::make(t, sc.scale, sc.offset, mode, w.lo, w.hi);
           const auto src = sample(t, 70001, seed++);
-          expect_same(m, src, 70001, std::string(dtype_name(t)) + " mode " + std::to_string(int(mode)) + " scale " +
-                                         std::to_string(sc.scale) + " window " + std::to_string(w.lo) + ":" +
-                                         std::to_string(w.hi));
+          expect_same(m, src, 70001,
+                      std::string(dtype_name(t)) + " mode " + std::to_string(int(mode)) + " scale " +
+                          std::to_string(sc.scale) + " window " + std::to_string(w.lo) + ":" + std::to_string(w.hi));
         }
 }
 

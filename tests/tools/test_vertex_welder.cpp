@@ -13,7 +13,8 @@ namespace sokudo {
 namespace {
 
 // The contract, O(n^2): remap (absolute indices) and the merged count.
-uint64_t brute_force(const std::vector<float>& p, uint64_t begin, uint64_t end, double tol, std::vector<uint32_t>& remap) {
+uint64_t brute_force(const std::vector<float>& p, uint64_t begin, uint64_t end, double tol,
+                     std::vector<uint32_t>& remap) {
   remap.assign(end - begin, 0);
   std::vector<uint64_t> reps;
   uint64_t merged = 0;
@@ -30,8 +31,10 @@ uint64_t brute_force(const std::vector<float>& p, uint64_t begin, uint64_t end, 
         break;
       }
     }
-    if (onto < 0) reps.push_back(v), remap[v - begin] = uint32_t(v);
-    else remap[v - begin] = uint32_t(onto), ++merged;
+    if (onto < 0)
+      reps.push_back(v), remap[v - begin] = uint32_t(v);
+    else
+      remap[v - begin] = uint32_t(onto), ++merged;
   }
   return merged;
 }

@@ -22,8 +22,10 @@ std::vector<unsigned char> random_volume(DType t, uint64_t n, uint32_t seed) {
   std::vector<unsigned char> v(n * dtype_size(t));
   for (uint64_t i = 0; i < n; ++i) {
     double x;
-    if (dtype_is_float(t)) x = std::normal_distribution<double>(0, 1000)(rng);
-    else x = std::uniform_real_distribution<double>(dtype_lowest(t), dtype_highest(t))(rng);
+    if (dtype_is_float(t))
+      x = std::normal_distribution<double>(0, 1000)(rng);
+    else
+      x = std::uniform_real_distribution<double>(dtype_lowest(t), dtype_highest(t))(rng);
     store_from_double(t, v.data(), i, x);
   }
   // A constant region so some bricks classify as constant.
@@ -100,7 +102,10 @@ TEST(VolumeConvert, InfoJsonHasTheDocumentedFields) {
   TempDir d;
   const auto data = random_volume(DType::kU8, 100 * 50 * 40, 5);
   test::write_file(d.file("in.raw"), data.data(), data.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "100,50,40", "--dtype", "u8", "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo(
+                {"volume", d.file("in.raw"), "--dims", "100,50,40", "--dtype", "u8", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   auto r = test::run_sokudo({"info", d.file("a.sok"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
@@ -114,7 +119,8 @@ TEST(VolumeConvert, InfoJsonHasTheDocumentedFields) {
   EXPECT_EQ(o["source_dtype"], "u8");
   EXPECT_EQ(o["stored_dtype"], "u8");
   EXPECT_EQ(o["bricks"]["total"], 2 * 2 * 2);
-  for (const char* k : {"name", "spacing", "scale", "offset", "error_bound", "bytes_stored"}) EXPECT_TRUE(o.contains(k)) << k;
+  for (const char* k : {"name", "spacing", "scale", "offset", "error_bound", "bytes_stored"})
+    EXPECT_TRUE(o.contains(k)) << k;
   const auto& b = o["bricks"];
   EXPECT_EQ(b["empty"].get<int>() + b["constant"].get<int>() + b["stored"].get<int>(), b["total"].get<int>());
 }
@@ -141,15 +147,17 @@ TEST(VolumeConvert, FourDimensionalRawKeepsEveryTimeStep) {
   const uint64_t X = 70, Y = 33, Z = 40, T = 3, n = X * Y * Z;
   const auto data = random_volume(DType::kI16, n * T, 21);
   test::write_file(d.file("in.raw"), data.data(), data.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "70,33,40,3", "--dtype", "i16", "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo(
+                {"volume", d.file("in.raw"), "--dims", "70,33,40,3", "--dtype", "i16", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   auto j = nlohmann::json::parse(test::run_sokudo({"info", d.file("a.sok"), "--json"}).out)["objects"][0];
   EXPECT_EQ(j["timesteps"], 3);
   EXPECT_EQ(j["bricks"]["total"], 2 * 2 * 2 * 3);  // level 0 summed over time steps
   ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("all.raw")}).exit_code, 0);
   EXPECT_EQ(test::read_file(d.file("all.raw")), data);
   ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "--time", "2", "-o", d.file("t2.raw")}).exit_code, 0);
-  EXPECT_EQ(test::read_file(d.file("t2.raw")),
-            std::vector<unsigned char>(data.begin() + 2 * n * 2, data.end()));
+  EXPECT_EQ(test::read_file(d.file("t2.raw")), std::vector<unsigned char>(data.begin() + 2 * n * 2, data.end()));
   EXPECT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "--time", "3", "-o", d.file("bad.raw")}).exit_code, 1);
 }
 
@@ -158,17 +166,24 @@ TEST(VolumeConvert, RegionExtractMatchesTheCrop) {
   const uint64_t X = 150, Y = 90, Z = 70;
   const auto data = random_volume(DType::kU16, X * Y * Z, 22);
   test::write_file(d.file("in.raw"), data.data(), data.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "150,90,70", "--dtype", "u16", "-o", d.file("a.sok"), "-q"}).exit_code, 0);
-  ASSERT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "--region", "60,10,30,131,77,69", "-o", d.file("c.raw")}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo(
+                {"volume", d.file("in.raw"), "--dims", "150,90,70", "--dtype", "u16", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
+  ASSERT_EQ(
+      test::run_sokudo({"extract", d.file("a.sok"), "--region", "60,10,30,131,77,69", "-o", d.file("c.raw")}).exit_code,
+      0);
   const auto crop = test::read_file(d.file("c.raw"));
   ASSERT_EQ(crop.size(), size_t(71 * 67 * 39 * 2));
   size_t k = 0;
   bool same = true;
   for (uint64_t z = 30; z < 69; ++z)
     for (uint64_t y = 10; y < 77; ++y)
-      for (uint64_t x = 60; x < 131; ++x, k += 2) same = same && std::memcmp(&crop[k], &data[((z * Y + y) * X + x) * 2], 2) == 0;
+      for (uint64_t x = 60; x < 131; ++x, k += 2)
+        same = same && std::memcmp(&crop[k], &data[((z * Y + y) * X + x) * 2], 2) == 0;
   EXPECT_TRUE(same);
-  EXPECT_EQ(test::run_sokudo({"extract", d.file("a.sok"), "--region", "0,0,0,151,1,1", "-o", d.file("x.raw")}).exit_code, 1);
+  EXPECT_EQ(
+      test::run_sokudo({"extract", d.file("a.sok"), "--region", "0,0,0,151,1,1", "-o", d.file("x.raw")}).exit_code, 1);
 }
 
 TEST(VolumeConvert, SeveralInputsBecomeSeveralObjects) {
@@ -176,8 +191,10 @@ TEST(VolumeConvert, SeveralInputsBecomeSeveralObjects) {
   const auto a = random_volume(DType::kU8, 40 * 40 * 40, 1), b = random_volume(DType::kU8, 40 * 40 * 40, 2);
   test::write_file(d.file("first.raw"), a.data(), a.size());
   test::write_file(d.file("second.raw"), b.data(), b.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("first.raw"), d.file("second.raw"), "--dims", "40,40,40", "--dtype", "u8",
-                              "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("first.raw"), d.file("second.raw"), "--dims", "40,40,40", "--dtype",
+                              "u8", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   auto r = test::run_sokudo({"extract", d.file("a.sok"), "-o", d.file("x.raw")});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("--object"), std::string::npos) << r.err;
@@ -189,7 +206,10 @@ TEST(VolumeConvert, VerifyListsACorruptedBrickAndExitsThree) {
   TempDir d;
   const auto data = random_volume(DType::kU16, 128 * 64 * 64, 23);
   test::write_file(d.file("in.raw"), data.data(), data.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "128,64,64", "--dtype", "u16", "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo(
+                {"volume", d.file("in.raw"), "--dims", "128,64,64", "--dtype", "u16", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   uint64_t offset = 0;
   {
     auto a = Archive::open(d.file("a.sok"));

@@ -27,7 +27,8 @@ void write_ct_like(const std::string& path, uint64_t X, uint64_t Y, uint64_t Z) 
   std::vector<uint16_t> block(X * Y * 37);
   for (uint64_t i = 0; i < block.size(); ++i) {
     const int64_t x = int64_t(i % X), y = int64_t((i / X) % Y);
-    const bool inside = (x - int64_t(X) / 2) * (x - int64_t(X) / 2) + (y - int64_t(Y) / 2) * (y - int64_t(Y) / 2) < int64_t(X * Y / 8);
+    const bool inside =
+        (x - int64_t(X) / 2) * (x - int64_t(X) / 2) + (y - int64_t(Y) / 2) * (y - int64_t(Y) / 2) < int64_t(X * Y / 8);
     block[i] = uint16_t((inside ? 2000 : 100) + (rng() & 63));
   }
   for (uint64_t z = 0; z < Z; ++z) {
@@ -95,7 +96,9 @@ TEST(Publish, FailedConversionKeepsThePreviousArchive) {
   TempDir d;
   write_ct_like(d.file("in.raw"), 64, 64, 64);
   const std::string out = d.file("a.sok");
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "64,64,64", "--dtype", "u16", "-q", "-o", out}).exit_code, 0);
+  ASSERT_EQ(
+      test::run_sokudo({"volume", d.file("in.raw"), "--dims", "64,64,64", "--dtype", "u16", "-q", "-o", out}).exit_code,
+      0);
   const auto before = test::read_file(out);
   auto r = test::run_command("ulimit -f 16; " + test::shell_quote(test::sokudo_bin()) + " volume " +
                              test::shell_quote(d.file("in.raw")) + " --dims 64,64,64 --dtype u16 --codec none -q -o " +
@@ -111,7 +114,10 @@ TEST(Publish, FailedConversionKeepsThePreviousArchive) {
 static std::string asan_without_quarantine() {
 #if defined(__SANITIZE_ADDRESS__)
   const std::string asan = test::env_or("ASAN_OPTIONS", "");
-  return "ASAN_OPTIONS=" + test::shell_quote((asan.empty() ? "" : asan + ":") + "quarantine_size_mb=0:thread_local_quarantine_size_kb=0") + " ";
+  return "ASAN_OPTIONS=" +
+         test::shell_quote((asan.empty() ? "" : asan + ":") +
+                           "quarantine_size_mb=0:thread_local_quarantine_size_kb=0") +
+         " ";
 #else
   return "";
 #endif
@@ -127,9 +133,10 @@ TEST(Memory, PeakDoesNotGrowWithTheVolumeDepth) {
   for (int i = 0; i < 2; ++i) {
     const std::string js = d.file(std::string(names[i]) + ".json");
     std::string cmd = test::shell_quote(test::sokudo_bin());
-    for (const std::string& a : {std::string("volume"), d.file(std::string(names[i]) + ".raw"), std::string("--dims"),
-                                 std::string(depth[i]), std::string("--dtype"), std::string("u16"), std::string("-q"),
-                                 std::string("-o"), d.file(std::string(names[i]) + ".sok"), std::string("--summary-json"), js})
+    for (const std::string& a :
+         {std::string("volume"), d.file(std::string(names[i]) + ".raw"), std::string("--dims"), std::string(depth[i]),
+          std::string("--dtype"), std::string("u16"), std::string("-q"), std::string("-o"),
+          d.file(std::string(names[i]) + ".sok"), std::string("--summary-json"), js})
       cmd += " " + test::shell_quote(a);
     auto r = test::run_command(asan_without_quarantine() + cmd);
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -138,5 +145,6 @@ TEST(Memory, PeakDoesNotGrowWithTheVolumeDepth) {
   }
   // 8x the depth (1 GiB of input) within the shallow run's peak plus 16 MiB.
   EXPECT_LE(peak[1], peak[0] + (16u << 20)) << "short " << peak[0] << " deep " << peak[1];
-  std::printf("peak RSS: 512x512x256 %llu bytes, 512x512x2048 %llu bytes\n", (unsigned long long)peak[0], (unsigned long long)peak[1]);
+  std::printf("peak RSS: 512x512x256 %llu bytes, 512x512x2048 %llu bytes\n", (unsigned long long)peak[0],
+              (unsigned long long)peak[1]);
 }

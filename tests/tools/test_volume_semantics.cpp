@@ -17,7 +17,9 @@ using sokudo::test::TempDir;
 
 namespace {
 
-struct Box { uint64_t x0, y0, z0, x1, y1, z1; };  // half-open voxel box
+struct Box {
+  uint64_t x0, y0, z0, x1, y1, z1;
+};  // half-open voxel box
 
 // Noise uniform in [90, 110] everywhere, structures at >= 600 inside the boxes.
 std::vector<uint16_t> phantom(uint64_t X, uint64_t Y, uint64_t Z, const std::vector<Box>& boxes, uint32_t seed) {
@@ -50,10 +52,10 @@ nlohmann::json info(const std::string& archive) {
 }
 
 const std::vector<Box> kBoxes = {
-    {10, 10, 5, 60, 40, 30},      // a block spanning brick borders in y
-    {130, 70, 40, 131, 71, 41},   // a single bright voxel: its brick must survive
-    {64, 0, 64, 128, 32, 96},     // exactly one brick
-    {150, 100, 70, 199, 149, 99}, // reaching the odd volume edge
+    {10, 10, 5, 60, 40, 30},       // a block spanning brick borders in y
+    {130, 70, 40, 131, 71, 41},    // a single bright voxel: its brick must survive
+    {64, 0, 64, 128, 32, 96},      // exactly one brick
+    {150, 100, 70, 199, 149, 99},  // reaching the odd volume edge
 };
 
 }  // namespace
@@ -86,15 +88,16 @@ TEST(Classification, EmptyBandCullsOnlyBricksInsideIt) {
                         "-o", d.file("b.sok"), "-q"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto o = info(d.file("b.sok"));
-  EXPECT_EQ(o["bricks"]["total"].get<uint64_t>() - o["bricks"]["empty"].get<uint64_t>(), true_nonempty_bricks(X, Y, Z, kBoxes));
+  EXPECT_EQ(o["bricks"]["total"].get<uint64_t>() - o["bricks"]["empty"].get<uint64_t>(),
+            true_nonempty_bricks(X, Y, Z, kBoxes));
 }
 
 TEST(Classification, EmptyAutoLandsBetweenNoiseAndSignal) {
   TempDir d;
   const auto v = phantom(199, 149, 99, kBoxes, 3);
   test::write_file(d.file("p.raw"), v.data(), v.size() * 2);
-  auto r = test::run_sokudo({"volume", d.file("p.raw"), "--dims", "199,149,99", "--dtype", "u16", "--empty", "auto",
-                             "-o", d.file("a.sok")});
+  auto r = test::run_sokudo(
+      {"volume", d.file("p.raw"), "--dims", "199,149,99", "--dtype", "u16", "--empty", "auto", "-o", d.file("a.sok")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto pos = r.err.find("<= ");
   ASSERT_NE(pos, std::string::npos) << r.err;
@@ -110,8 +113,10 @@ TEST(Classification, EmptyBricksReadBackAsTheFillAndOthersExactly) {
   TempDir d;
   const auto v = phantom(199, 149, 99, kBoxes, 4);
   test::write_file(d.file("p.raw"), v.data(), v.size() * 2);
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("p.raw"), "--dims", "199,149,99", "--dtype", "u16", "--empty-below", "110",
-                              "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("p.raw"), "--dims", "199,149,99", "--dtype", "u16", "--empty-below",
+                              "110", "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   const auto o = info(d.file("a.sok"));
   const double fill = o["empty_fill"];
   EXPECT_NEAR(fill, 100.0, 0.6);  // the mean of uniform noise in [90, 110]
@@ -120,8 +125,10 @@ TEST(Classification, EmptyBricksReadBackAsTheFillAndOthersExactly) {
   ASSERT_EQ(out.size(), v.size() * 2);
   const auto* w = reinterpret_cast<const uint16_t*>(out.data());
   for (size_t i = 0; i < v.size(); ++i) {
-    if (v[i] >= 600) ASSERT_EQ(w[i], v[i]) << i;  // structure voxels are never lost
-    else ASSERT_TRUE(w[i] == v[i] || w[i] == uint16_t(fill)) << i;
+    if (v[i] >= 600)
+      ASSERT_EQ(w[i], v[i]) << i;  // structure voxels are never lost
+    else
+      ASSERT_TRUE(w[i] == v[i] || w[i] == uint16_t(fill)) << i;
   }
 }
 
@@ -160,7 +167,8 @@ INSTANTIATE_TEST_SUITE_P(U8AndU16, Quantization,
                          ::testing::Combine(::testing::Values("u8", "u16"), ::testing::Values("-3:3", "-6:6", "auto")),
                          [](const auto& i) {
                            std::string w = std::get<1>(i.param);
-                           for (auto& c : w) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           for (auto& c : w)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
                            return std::get<0>(i.param) + "_" + w;
                          });
 
@@ -172,12 +180,17 @@ TEST(Quantization, InsideTheWindowErrorIsAtMostHalfAStep) {
   for (auto& x : v) x = u(rng);
   test::write_file(d.file("f.raw"), v.data(), v.size() * 4);
   for (const char* store : {"u8", "u16", "f16"}) {
-    std::vector<std::string> args = {"volume", d.file("f.raw"), "--dims", "100,60,50", "--dtype", "f32", "--store", store,
-                                     "-o", d.file("a.sok"), "-q"};
-    if (std::string(store) != "f16") { args.push_back("--window"); args.push_back("-1:1"); }
+    std::vector<std::string> args = {"volume",  d.file("f.raw"), "--dims", "100,60,50",     "--dtype", "f32",
+                                     "--store", store,           "-o",     d.file("a.sok"), "-q"};
+    if (std::string(store) != "f16") {
+      args.push_back("--window");
+      args.push_back("-1:1");
+    }
     ASSERT_EQ(test::run_sokudo(args).exit_code, 0);
     const double bound = info(d.file("a.sok"))["error_bound"];
-    const double half = std::string(store) == "u8" ? 1.0 / 255 : std::string(store) == "u16" ? 1.0 / 65535 : std::ldexp(1.0, -12);
+    const double half = std::string(store) == "u8"    ? 1.0 / 255
+                        : std::string(store) == "u16" ? 1.0 / 65535
+                                                      : std::ldexp(1.0, -12);
     EXPECT_LE(bound, half * (1 + 1e-6)) << store;
     EXPECT_GT(bound, 0) << store;
   }
@@ -195,8 +208,10 @@ TEST_P(Lod, EachLevelIsTheFilterOfItsChildren) {
   std::uniform_real_distribution<double> u(0, 250);
   for (uint64_t i = 0; i < X * Y * Z; ++i) store_from_double(t, v.data(), i, u(rng) + (i % 1000 == 0 ? 3 : 0));
   test::write_file(d.file("in.raw"), v.data(), v.size());
-  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "301,77,67", "--dtype", dtype, "--lod-filter", filter,
-                              "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("in.raw"), "--dims", "301,77,67", "--dtype", dtype, "--lod-filter",
+                              filter, "-o", d.file("a.sok"), "-q"})
+                .exit_code,
+            0);
   const auto o = info(d.file("a.sok"));
   const int levels = o["levels"];
   ASSERT_EQ(levels, 4);

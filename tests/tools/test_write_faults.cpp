@@ -52,9 +52,9 @@ std::string preload() {
 // `sokudo volume in -o out` with the fault shim preloaded and `env` (VAR=value ...) set.
 test::RunResult convert_with_faults(const std::string& env, const std::string& in, const std::string& out,
                                     const std::string& extra = "") {
-  return test::run_command(preload() + env + " " +
-                           test::shell_quote(test::sokudo_bin()) + " volume " + test::shell_quote(in) + " --dims " +
-                           kDims + " --dtype u16 -q " + extra + " -o " + test::shell_quote(out));
+  return test::run_command(preload() + env + " " + test::shell_quote(test::sokudo_bin()) + " volume " +
+                           test::shell_quote(in) + " --dims " + kDims + " --dtype u16 -q " + extra + " -o " +
+                           test::shell_quote(out));
 }
 
 test::RunResult convert(const std::string& in, const std::string& out) {
@@ -98,8 +98,8 @@ TEST(WriteFaults, DiskFullKeepsThePreviousArchive) {
 TEST(WriteFaults, FileTooLargeAndIoErrorsNameTheCause) {
   TempDir d;
   write_input(d.file("in.raw"), 1);
-  const std::pair<const char*, const char*> cases[] = {{"EFBIG", "File too large"}, {"EIO", "Input/output error"},
-                                                       {"EDQUOT", "quota exceeded"}};
+  const std::pair<const char*, const char*> cases[] = {
+      {"EFBIG", "File too large"}, {"EIO", "Input/output error"}, {"EDQUOT", "quota exceeded"}};
   for (const auto& [name, text] : cases) {
     auto r = convert_with_faults(std::string("SOKUDO_FAULT_AFTER=50000 SOKUDO_FAULT_ERRNO=") + name, d.file("in.raw"),
                                  d.file("a.sok"));
@@ -152,9 +152,9 @@ TEST(WriteFaults, ExtractFsyncFailureNeverPublishes) {
   TempDir d;
   write_input(d.file("in.raw"), 1);
   ASSERT_EQ(convert(d.file("in.raw"), d.file("a.sok")).exit_code, 0);
-  auto r = test::run_command(preload() + "SOKUDO_FAULT_FSYNC=EIO " +
-                             test::shell_quote(test::sokudo_bin()) + " extract " + test::shell_quote(d.file("a.sok")) +
-                             " -o " + test::shell_quote(d.file("out.raw")));
+  auto r =
+      test::run_command(preload() + "SOKUDO_FAULT_FSYNC=EIO " + test::shell_quote(test::sokudo_bin()) + " extract " +
+                        test::shell_quote(d.file("a.sok")) + " -o " + test::shell_quote(d.file("out.raw")));
   EXPECT_EQ(r.exit_code, 4) << r.err;
   EXPECT_NE(r.err.find("out.raw"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("fsync"), std::string::npos) << r.err;
@@ -172,7 +172,8 @@ TEST(WriteFaults, SigkillAtManyPointsLeavesNothingOrTheLastCompleteArchive) {
   // How long one conversion takes here, to spread the kill points over it (and a bit past it).
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(convert(d.file("a.raw"), d.file("timing.sok")).exit_code, 0);
-  const auto span_us = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
+  const auto span_us =
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
   const std::string out = d.file("out.sok");
   std::mt19937 rng(12345);
   int killed = 0;
