@@ -127,6 +127,72 @@ void print_profile(const VolumeConvertSummary& s) {
   std::printf("    bounded by: %s\n", stage_name(bounding_stage(s.stage_seconds, threads)));
 }
 
+// Opens every group's input; the first failure is printed (by `report`) and gives the exit code.
+int open_readers(const VolumeCommand& cmd, const std::vector<std::vector<std::string>>& groups, bool report,
+                 std::vector<std::unique_ptr<VolumeReader>>& readers) {
+  for (const auto& g : groups) {
+    auto r = open_volume(g, cmd.reader);
+    if (!r) {
+      if (report) print_error(r.status());
+      return exit_code_for(r.status(), false);
+    }
+    readers.push_back(std::move(*r));
+  }
+  return kExitOk;
+}
+
+// Process 0: the archive being appended to (--append) and the writer of the new one, with the
+// previous objects copied in.
+int open_output(const VolumeCommand& cmd, const std::string& output, std::unique_ptr<Archive>& previous,
+                std::unique_ptr<ArchiveWriter>& writer) {
+  if (cmd.append) {
+    auto a = Archive::open(output);
+    if (!a) {
+      print_error(a.status());
+      return exit_code_for(a.status(), false);
+    }
+    previous = std::move(*a);
+  }
+  auto w = ArchiveWriter::create(output);
+  if (!w) {
+    print_error(w.status());
+    return exit_code_for(w.status(), true);
+  }
+  writer = std::move(*w);
+  if (previous) {
+    Status s = copy_archive_objects(*previous, *writer);
+    if (!s.is_ok()) {
+      print_error(s);
+      return exit_code_for(s, true);
+    }
+  }
+  return kExitOk;
+}
+
+// Process 0's string to every process (collective: every process calls it).
+void share_string(ProcessGroup& group, std::string& s) {
+  uint64_t n = s.size();
+  group.broadcast(&n, sizeof n, 0);
+  s.resize(size_t(n));
+  group.broadcast(s.data(), size_t(n), 0);
+}
+
+// --summary-json: the run's figures and every object's summary.
+int write_summary_json(const std::string& path, const std::string& output, const ArchiveWriter& writer, double secs,
+                       uint64_t input_bytes, const ProcessGroup* group, const nlohmann::ordered_json& objects) {
+  nlohmann::ordered_json j;
+  j["archive"] = output;
+  j["archive_bytes"] = writer.bytes_written();
+  j["seconds"] = secs;
+  j["input_bytes"] = input_bytes;
+  j["peak_rss_bytes"] = peak_rss_bytes();
+  j["processes"] = group ? group->size() : 1;
+  j["objects"] = objects;
+  std::ofstream f(path);
+  f << j.dump(2) << "\n";
+  return f ? kExitOk : kExitOutput;
+}
+
 // Converts `groups` (one object each) into the archive `output`. With a process group every
 // process takes part in every object (tools/distributed_converter.h); process 0 owns the archive.
 int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
@@ -141,54 +207,16 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
 
   // Open every input before creating anything, so a bad input fails fast.
   std::vector<std::unique_ptr<VolumeReader>> readers;
-  int code = kExitOk;
-  for (const auto& g : groups) {
-    auto r = open_volume(g, cmd.reader);
-    if (!r) {
-      if (root || !group) print_error(r.status());
-      code = exit_code_for(r.status(), false);
-      break;
-    }
-    readers.push_back(std::move(*r));
-  }
+  int code = open_readers(cmd, groups, root || !group, readers);
   if ((code = agree(code)) != kExitOk) return finish(code);
 
   std::unique_ptr<Archive> previous;
   std::unique_ptr<ArchiveWriter> writer;
   std::string temp_path;
-  if (root) {
-    if (cmd.append) {
-      auto a = Archive::open(output);
-      if (!a) {
-        print_error(a.status());
-        code = exit_code_for(a.status(), false);
-      } else
-        previous = std::move(*a);
-    }
-    if (code == kExitOk) {
-      auto w = ArchiveWriter::create(output);
-      if (!w) {
-        print_error(w.status());
-        code = exit_code_for(w.status(), true);
-      } else
-        writer = std::move(*w);
-    }
-    if (code == kExitOk && previous) {
-      Status s = copy_archive_objects(*previous, *writer);
-      if (!s.is_ok()) {
-        print_error(s);
-        code = exit_code_for(s, true);
-      }
-    }
-    if (writer) temp_path = writer->temp_path();
-  }
+  if (root) code = open_output(cmd, output, previous, writer);
+  if (writer) temp_path = writer->temp_path();
   if ((code = agree(code)) != kExitOk) return finish(code);
-  if (group) {
-    uint64_t n = temp_path.size();
-    group->broadcast(&n, sizeof n, 0);
-    temp_path.resize(size_t(n));
-    group->broadcast(temp_path.data(), size_t(n), 0);
-  }
+  if (group) share_string(*group, temp_path);
 
   const auto t0 = std::chrono::steady_clock::now();
   uint64_t input_bytes = 0;
@@ -248,19 +276,8 @@ int convert_groups(const VolumeCommand& cmd, const VolumeConvertOptions& o,
                 human_bytes(secs > 0 ? double(input_bytes) / secs : 0).c_str(),
                 human_bytes(double(peak_rss_bytes())).c_str());
   }
-  if (root && !cmd.summary_json.empty() && output == cmd.output) {
-    nlohmann::ordered_json j;
-    j["archive"] = output;
-    j["archive_bytes"] = writer->bytes_written();
-    j["seconds"] = secs;
-    j["input_bytes"] = input_bytes;
-    j["peak_rss_bytes"] = peak_rss_bytes();
-    j["processes"] = group ? group->size() : 1;
-    j["objects"] = objects;
-    std::ofstream f(cmd.summary_json);
-    f << j.dump(2) << "\n";
-    if (!f) code = kExitOutput;
-  }
+  if (root && !cmd.summary_json.empty() && output == cmd.output)
+    code = write_summary_json(cmd.summary_json, output, *writer, secs, input_bytes, group, objects);
   if (code != kExitOk) print_error(error(ErrorCode::kIo, cmd.summary_json + ": cannot write the summary"));
   return finish(code);  // every process gets here
 }

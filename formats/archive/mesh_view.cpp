@@ -35,6 +35,103 @@ std::string MeshView::part_name(uint32_t part) const {
   return std::string(p.name, strnlen(p.name, sizeof p.name));
 }
 
+namespace {
+
+Status mesh_fail(const MeshView& v, const std::string& why) {
+  return error(ErrorCode::kFormat,
+               v.archive().where("mesh '" + v.archive().object_name(v.object_index()) + "': " + why));
+}
+
+// Parts tile pages and meshlets in order, and their triangles add up to the mesh's.
+Status check_parts(const MeshView& v) {
+  const auto& p = v.params();
+  uint64_t next_page = 0, next_meshlet = 0, triangles = 0;
+  for (uint32_t i = 0; i < p.part_count; ++i) {
+    const auto& pr = v.parts()[i];
+    if (pr.first_page != next_page || pr.first_meshlet != next_meshlet ||
+        uint64_t(pr.first_page) + pr.page_count > p.page_count ||
+        uint64_t(pr.first_meshlet) + pr.meshlet_count > p.meshlet_count) {
+      return mesh_fail(v, "part " + std::to_string(i) + ": page or meshlet range out of order or out of range");
+    }
+    next_page += pr.page_count;
+    next_meshlet += pr.meshlet_count;
+    triangles += pr.triangle_count;
+  }
+  if (next_page != p.page_count || next_meshlet != p.meshlet_count)
+    return mesh_fail(v, "parts do not cover every page and meshlet");
+  if (triangles != p.triangle_count) return mesh_fail(v, "part triangle counts do not add up to the mesh's");
+  return Status::ok();
+}
+
+// Page g's record: codec, part, meshlet range (continuing at next_meshlet), layout, payload.
+Status check_page(const MeshView& v, uint32_t g, uint64_t& next_meshlet) {
+  const auto& p = v.params();
+  const auto& pg = v.pages()[g];
+  const std::string at = "page " + std::to_string(g);
+  if (pg.codec > 1) return mesh_fail(v, at + ": unknown codec");
+  if (pg.part >= p.part_count || g < v.parts()[pg.part].first_page ||
+      g >= v.parts()[pg.part].first_page + v.parts()[pg.part].page_count) {
+    return mesh_fail(v, at + ": part index does not match the part table");
+  }
+  if (pg.first_meshlet != next_meshlet || pg.meshlet_count == 0 ||
+      uint64_t(pg.first_meshlet) + pg.meshlet_count > p.meshlet_count) {
+    return mesh_fail(v, at + ": meshlet range out of order or out of range");
+  }
+  next_meshlet += pg.meshlet_count;
+  // page_layout's offsets are 32-bit: a page whose arrays would not fit is refused before
+  // its layout is compared (a wrapped layout could otherwise match and undersize the page).
+  if (uint64_t(pg.vertex_count) * 24 + uint64_t(pg.triangle_count) * 3 + 48 > UINT32_MAX) {
+    return mesh_fail(v, at + ": " + std::to_string(pg.vertex_count) + " vertices / " +
+                            std::to_string(pg.triangle_count) + " triangles do not fit one page");
+  }
+  const PageLayout lay = page_layout(sok::PositionFormat(p.position_format), sok::NormalFormat(p.normal_format),
+                                     pg.vertex_count, pg.triangle_count);
+  if (pg.normals_offset != lay.normals_offset || pg.indices_offset != lay.indices_offset ||
+      pg.decoded_size != lay.size) {
+    return mesh_fail(v, at + ": layout offsets do not match its vertex and triangle counts");
+  }
+  if (pg.offset % sok::kPayloadAlignment != 0 || pg.offset < sok::kPayloadAlignment ||
+      !range_ok(pg.offset, pg.stored_size, v.archive().header().toc_offset)) {
+    return mesh_fail(v, at + ": payload at offset " + std::to_string(pg.offset) + " size " +
+                            std::to_string(pg.stored_size) + " lies outside the payload area or is misaligned");
+  }
+  if (pg.codec == uint8_t(sok::Codec::kNone) && pg.stored_size != pg.decoded_size) {
+    return mesh_fail(v, at + ": raw payload size differs from its decoded size");
+  }
+  return Status::ok();
+}
+
+// Page g's meshlets: indices, limits, and vertex / triangle ranges tiling the page.
+Status check_page_meshlets(const MeshView& v, uint32_t g, uint64_t& vert_total, uint64_t& tri_total) {
+  const auto& p = v.params();
+  const auto& pg = v.pages()[g];
+  uint32_t vo = 0, to = 0;
+  for (uint32_t m = pg.first_meshlet; m < pg.first_meshlet + pg.meshlet_count; ++m) {
+    const auto& ml = v.meshlets()[m];
+    const std::string mw = "meshlet " + std::to_string(m);
+    if (ml.page != g || ml.part != pg.part) return mesh_fail(v, mw + ": page or part index does not match its page");
+    if (ml.vertex_count < 1 || ml.vertex_count > p.max_vertices || ml.triangle_count < 1 ||
+        ml.triangle_count > p.max_triangles) {
+      return mesh_fail(v, mw + ": " + std::to_string(ml.vertex_count) + " vertices / " +
+                              std::to_string(ml.triangle_count) + " triangles exceed the limits " +
+                              std::to_string(p.max_vertices) + " / " + std::to_string(p.max_triangles));
+    }
+    if (ml.vertex_offset != vo || ml.triangle_offset != to)
+      return mesh_fail(v, mw + ": vertex or triangle range out of order");
+    vo += ml.vertex_count;
+    to += ml.triangle_count;
+    if (!(ml.radius >= 0) || !std::isfinite(ml.radius))
+      return mesh_fail(v, mw + ": bounding sphere radius is not finite");
+  }
+  if (vo != pg.vertex_count || to != pg.triangle_count)
+    return mesh_fail(v, "page " + std::to_string(g) + ": meshlet counts do not add up to the page's");
+  tri_total += to;
+  vert_total += vo;
+  return Status::ok();
+}
+
+}  // namespace
+
 Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
   MeshView v;
   v.archive_ = &archive;
@@ -75,81 +172,12 @@ Result<MeshView> MeshView::open(const Archive& archive, size_t object) {
   v.pages_ = archive.section_as<sok::MeshPageRecord>(*gs);
   v.meshlets_ = archive.section_as<sok::MeshletRecord>(*ms);
 
-  // Parts tile pages and meshlets in order.
-  uint64_t next_page = 0, next_meshlet = 0, triangles = 0;
-  for (uint32_t i = 0; i < p.part_count; ++i) {
-    const auto& pr = v.parts_[i];
-    if (pr.first_page != next_page || pr.first_meshlet != next_meshlet ||
-        uint64_t(pr.first_page) + pr.page_count > p.page_count ||
-        uint64_t(pr.first_meshlet) + pr.meshlet_count > p.meshlet_count) {
-      return fail("part " + std::to_string(i) + ": page or meshlet range out of order or out of range");
-    }
-    next_page += pr.page_count;
-    next_meshlet += pr.meshlet_count;
-    triangles += pr.triangle_count;
-  }
-  if (next_page != p.page_count || next_meshlet != p.meshlet_count)
-    return fail("parts do not cover every page and meshlet");
-  if (triangles != p.triangle_count) return fail("part triangle counts do not add up to the mesh's");
-
+  SOKUDO_TRY(check_parts(v));
   // Pages tile meshlets; every payload inside the file.
-  next_meshlet = 0;
-  uint64_t tri_total = 0, vert_total = 0;
-  const uint64_t payload_limit = archive.header().toc_offset;
+  uint64_t next_meshlet = 0, tri_total = 0, vert_total = 0;
   for (uint32_t g = 0; g < p.page_count; ++g) {
-    const auto& pg = v.pages_[g];
-    const std::string at = "page " + std::to_string(g);
-    if (pg.codec > 1) return fail(at + ": unknown codec");
-    if (pg.part >= p.part_count || g < v.parts_[pg.part].first_page ||
-        g >= v.parts_[pg.part].first_page + v.parts_[pg.part].page_count) {
-      return fail(at + ": part index does not match the part table");
-    }
-    if (pg.first_meshlet != next_meshlet || pg.meshlet_count == 0 ||
-        uint64_t(pg.first_meshlet) + pg.meshlet_count > p.meshlet_count) {
-      return fail(at + ": meshlet range out of order or out of range");
-    }
-    next_meshlet += pg.meshlet_count;
-    // page_layout's offsets are 32-bit: a page whose arrays would not fit is refused before
-    // its layout is compared (a wrapped layout could otherwise match and undersize the page).
-    if (uint64_t(pg.vertex_count) * 24 + uint64_t(pg.triangle_count) * 3 + 48 > UINT32_MAX) {
-      return fail(at + ": " + std::to_string(pg.vertex_count) + " vertices / " + std::to_string(pg.triangle_count) +
-                  " triangles do not fit one page");
-    }
-    const PageLayout lay = page_layout(sok::PositionFormat(p.position_format), sok::NormalFormat(p.normal_format),
-                                       pg.vertex_count, pg.triangle_count);
-    if (pg.normals_offset != lay.normals_offset || pg.indices_offset != lay.indices_offset ||
-        pg.decoded_size != lay.size) {
-      return fail(at + ": layout offsets do not match its vertex and triangle counts");
-    }
-    if (pg.offset % sok::kPayloadAlignment != 0 || pg.offset < sok::kPayloadAlignment ||
-        !range_ok(pg.offset, pg.stored_size, payload_limit)) {
-      return fail(at + ": payload at offset " + std::to_string(pg.offset) + " size " + std::to_string(pg.stored_size) +
-                  " lies outside the payload area or is misaligned");
-    }
-    if (pg.codec == uint8_t(sok::Codec::kNone) && pg.stored_size != pg.decoded_size) {
-      return fail(at + ": raw payload size differs from its decoded size");
-    }
-    uint32_t vo = 0, to = 0;
-    for (uint32_t m = pg.first_meshlet; m < pg.first_meshlet + pg.meshlet_count; ++m) {
-      const auto& ml = v.meshlets_[m];
-      const std::string mw = "meshlet " + std::to_string(m);
-      if (ml.page != g || ml.part != pg.part) return fail(mw + ": page or part index does not match its page");
-      if (ml.vertex_count < 1 || ml.vertex_count > p.max_vertices || ml.triangle_count < 1 ||
-          ml.triangle_count > p.max_triangles) {
-        return fail(mw + ": " + std::to_string(ml.vertex_count) + " vertices / " + std::to_string(ml.triangle_count) +
-                    " triangles exceed the limits " + std::to_string(p.max_vertices) + " / " +
-                    std::to_string(p.max_triangles));
-      }
-      if (ml.vertex_offset != vo || ml.triangle_offset != to)
-        return fail(mw + ": vertex or triangle range out of order");
-      vo += ml.vertex_count;
-      to += ml.triangle_count;
-      if (!(ml.radius >= 0) || !std::isfinite(ml.radius)) return fail(mw + ": bounding sphere radius is not finite");
-    }
-    if (vo != pg.vertex_count || to != pg.triangle_count)
-      return fail(at + ": meshlet counts do not add up to the page's");
-    tri_total += to;
-    vert_total += vo;
+    SOKUDO_TRY(check_page(v, g, next_meshlet));
+    SOKUDO_TRY(check_page_meshlets(v, g, vert_total, tri_total));
   }
   if (tri_total != p.triangle_count || vert_total != p.meshlet_vertex_count) {
     return fail("page counts do not add up to the mesh's triangle and vertex counts");
