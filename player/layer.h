@@ -90,6 +90,10 @@ class Layer {
   virtual void stream(const FrameView& f) = 0;
   // Commands once per frame before any eye: uploads, passes that draw every eye at once.
   virtual void record(VkCommandBuffer cmd, const FrameView& f) = 0;
+  // Only the uploads of what stream() took (PlayerSession::prefetch: streaming without drawing).
+  virtual void record_uploads(VkCommandBuffer) {}
+  // Items made resident so far (progress of a prefetch).
+  virtual uint64_t uploaded() const = 0;
   // Commands of one eye (eyes after the first follow a submit: see PlayerSession::frame).
   virtual void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) = 0;
   // After the frame's commands completed: feedback read back, what was missing counted.

@@ -25,6 +25,7 @@ class MeshLayer final : public Layer {
   void stream(const FrameView& f) override;
   void record(VkCommandBuffer cmd, const FrameView& f) override;
   void record_eye(VkCommandBuffer, const FrameView&, uint32_t) override {}
+  uint64_t uploaded() const override { return pages_uploaded_; }  // pages go into the pool in stream()
   LayerFrame finish(const FrameView& f) override;
   LayerPicture picture() const override;
   void stats(nlohmann::json& j) const override;

@@ -259,13 +259,42 @@ void PlayerSession::record_copy_to_readback(VkCommandBuffer cmd, const LayerPict
                        nullptr);
 }
 
+FrameView PlayerSession::frame_view(uint64_t frame) const {
+  FrameView f;
+  f.frame = frame;
+  f.width = settings_.width, f.height = settings_.height;
+  for (const Camera& c : eye_cameras()) f.rays.push_back(ray_setup_in_voxels(c, f.width, f.height, scene_.map.scale));
+  return f;
+}
+
+uint64_t PlayerSession::uploaded() const {
+  uint64_t n = 0;
+  for (const auto& l : layers_) n += l->uploaded();
+  return n;
+}
+
+void PlayerSession::prefetch(int max_ms) {
+  const auto t0 = Clock::now();
+  const FrameView f = frame_view(frame_ + 1);  // the view (and LRU clock) of the next frame
+  int idle = 0;                                // passes in a row that placed nothing although the workers had time
+  for (;;) {
+    const uint64_t before = uploaded();
+    for (auto& l : layers_) l->stream(f);
+    vk::begin(device_, commands_);
+    for (auto& l : layers_) l->record_uploads(commands_.cmd);
+    vk::submit_and_wait(device_, commands_);
+    if (streaming() == 0 || ms_since(t0) > max_ms) return;
+    // Nothing placed three times although the workers had time: the budget cannot take more.
+    idle = uploaded() == before ? idle + 1 : 0;
+    if (idle >= 3) return;
+    wait_for_bricks(50);
+  }
+}
+
 PlayerSession::FrameResult PlayerSession::frame(bool readback, const std::function<void(VkCommandBuffer)>& extra,
                                                 VkSemaphore wait, VkSemaphore signal) {
   const auto t0 = Clock::now();
-  FrameView f;
-  f.frame = ++frame_;
-  f.width = settings_.width, f.height = settings_.height;
-  for (const Camera& c : eye_cameras()) f.rays.push_back(ray_setup_in_voxels(c, f.width, f.height, scene_.map.scale));
+  const FrameView f = frame_view(++frame_);
 
   for (auto& l : layers_) l->stream(f);
   vk::begin(device_, commands_);

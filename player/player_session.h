@@ -54,6 +54,11 @@ class PlayerSession {
                     VkSemaphore wait = VK_NULL_HANDLE, VkSemaphore signal = VK_NULL_HANDLE);
   // Waits up to ms for a finished brick or page (headless idle only).
   void wait_for_bricks(int ms);
+  // Streams and uploads what the next frame's view needs, without drawing, until nothing it asked
+  // for is in flight, nothing more can be placed (the budget is full), or max_ms passed: the next
+  // frame() then draws the view in one render instead of a frame per staging batch. Headless only
+  // (the window shows the coarse picture at once and refines it frame by frame).
+  void prefetch(int max_ms);
 
   // Interactive changes (take effect next frame); they address the volume layer, when there is one.
   Camera& camera() { return camera_; }
@@ -92,6 +97,8 @@ class PlayerSession {
   Status build_layers(int threads);
   // Eye cameras of this frame (one, or two for --stereo).
   std::vector<Camera> eye_cameras() const;
+  FrameView frame_view(uint64_t frame) const;
+  uint64_t uploaded() const;
   void record_copy_to_readback(VkCommandBuffer cmd, const LayerPicture& p, uint32_t eye);
 
   PlayerSettings settings_;

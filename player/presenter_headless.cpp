@@ -8,6 +8,10 @@
 
 namespace sokudo {
 
+namespace {
+constexpr int kPrefetchMs = 10000;  // per call; a view still incomplete is drawn, then prefetched again
+}  // namespace
+
 int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSession::Clock::time_point start) {
   auto ps = PlayerSession::create(s, vk::DeviceOptions{}, start);
   if (!ps) {
@@ -21,6 +25,9 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   for (; n < h.max_frames; ++n) {
     const bool last_view = view + 1 >= h.frames;
     const bool copy_out = last_view && !h.out.empty();
+    // A view that must end complete streams what it needs first and is then drawn once; views of
+    // a path without --settle are drawn as the bricks come (what streaming keeps up with).
+    if (last_view || h.settle) p.prefetch(kPrefetchMs);
     auto r = p.frame(copy_out);
     read_back |= copy_out;
     if (last_view && r.complete) {

@@ -372,7 +372,9 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   return u;
 }
 
-void VolumeLayer::record(VkCommandBuffer cmd, const FrameView&) { residency_->record_uploads(cmd, staging_.buffer); }
+void VolumeLayer::record(VkCommandBuffer cmd, const FrameView&) { record_uploads(cmd); }
+
+void VolumeLayer::record_uploads(VkCommandBuffer cmd) { residency_->record_uploads(cmd, staging_.buffer); }
 
 void VolumeLayer::record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) {
   renderer_impl_->record(cmd, mode_, f.rays[eye], u_, over_mesh_ ? int(eye) : -1);

@@ -29,6 +29,8 @@ class VolumeLayer final : public Layer {
 
   void stream(const FrameView& f) override;
   void record(VkCommandBuffer cmd, const FrameView& f) override;
+  void record_uploads(VkCommandBuffer cmd) override;
+  uint64_t uploaded() const override { return bricks_uploaded_; }
   void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) override;
   LayerFrame finish(const FrameView& f) override;
   LayerPicture picture() const override;

@@ -196,6 +196,25 @@ TEST(PlayerStats, JsonHasEveryField) {
   EXPECT_EQ(j["renderer"], j["residency"]);
 }
 
+// Headless, a view that must end complete is streamed before it is drawn (PlayerSession::prefetch):
+// the first complete frame is the first render, although the view needs several staging batches
+// (140 level-0 bricks, 32 per batch), and it is the picture several streaming frames reach.
+TEST(PlayerFirstFrame, AViewNeedingManyBatchesIsCompleteAtItsFirstRender) {
+  TempDir d;
+  const std::string sok = generated_archive(d, "smooth", 300, 200, 100);
+  auto one = play({"--headless", sok, "--size", "256x256", "--stats", d.file("one.json"), "--out", d.file("one.png")});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  auto j = read_json(d.file("one.json"));
+  EXPECT_EQ(j["frames"].get<int>(), 1);
+  EXPECT_GT(j["bricks_uploaded"].get<uint64_t>(), 64u) << "the view must need more than two staging batches";
+  // Two frames drawn while the bricks stream in, then the same view completed.
+  auto three = play({"--headless", sok, "--size", "256x256", "--frames", "3", "--stats", d.file("three.json"), "--out",
+                     d.file("three.png")});
+  ASSERT_EQ(three.exit_code, 0) << three.err;
+  EXPECT_EQ(read_json(d.file("three.json"))["frames"].get<int>(), 3);
+  EXPECT_EQ(sokudo::test::read_file(d.file("one.png")), sokudo::test::read_file(d.file("three.png")));
+}
+
 // Mesa 22.3's lavapipe has neither sparse binding nor mesh shaders, Mesa 25.0's has both: the
 // list says so, with the reason, for the driver the suite runs on.
 TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
