@@ -13,9 +13,10 @@ Status pwrite_all(int fd, const void* data, size_t size, uint64_t offset, const 
   while (size > 0) {
     const ssize_t n = ::pwrite(fd, p, size, off_t(offset));
     if (n < 0 && errno == EINTR) continue;
-    const std::string where = path + ": write failed at offset " + std::to_string(offset) + context;
-    if (n < 0) return error(ErrorCode::kIo, where + ": " + std::strerror(errno));
-    if (n == 0) return error(ErrorCode::kIo, where + ": write returned 0 bytes");
+    if (n <= 0) {
+      const char* why = n < 0 ? std::strerror(errno) : "write returned 0 bytes";
+      return error(ErrorCode::kIo, path + ": write failed at offset " + std::to_string(offset) + context + ": " + why);
+    }
     p += n;
     size -= size_t(n);
     offset += uint64_t(n);
