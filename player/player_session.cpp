@@ -210,21 +210,18 @@ void PlayerSession::set_time(uint32_t t) {
 uint32_t PlayerSession::time() const { return volume_ ? volume_->time() : settings_.time; }
 uint32_t PlayerSession::timesteps() const { return volume_ ? volume_->timesteps() : 1; }
 
-uint32_t PlayerSession::resident() const {
-  uint32_t n = 0;
-  for (const auto& l : layers_) n += l->resident();
+// The sum of a per-layer count over every layer.
+template <class T>
+T PlayerSession::sum(T (Layer::*count)() const) const {
+  T n = 0;
+  for (const auto& l : layers_) n += ((*l).*count)();
   return n;
 }
-size_t PlayerSession::streaming() const {
-  size_t n = 0;
-  for (const auto& l : layers_) n += l->streaming();
-  return n;
-}
-uint64_t PlayerSession::bytes_streamed() const {
-  uint64_t n = 0;
-  for (const auto& l : layers_) n += l->bytes_streamed();
-  return n;
-}
+
+uint32_t PlayerSession::resident() const { return sum(&Layer::resident); }
+size_t PlayerSession::streaming() const { return sum(&Layer::streaming); }
+uint64_t PlayerSession::bytes_streamed() const { return sum(&Layer::bytes_streamed); }
+uint64_t PlayerSession::uploaded() const { return sum(&Layer::uploaded); }
 
 void PlayerSession::wait_for_bricks(int ms) {
   for (auto it = layers_.rbegin(); it != layers_.rend(); ++it)  // the volume first, as its bricks dominate
@@ -265,12 +262,6 @@ FrameView PlayerSession::frame_view(uint64_t frame) const {
   f.width = settings_.width, f.height = settings_.height;
   for (const Camera& c : eye_cameras()) f.rays.push_back(ray_setup_in_voxels(c, f.width, f.height, scene_.map.scale));
   return f;
-}
-
-uint64_t PlayerSession::uploaded() const {
-  uint64_t n = 0;
-  for (const auto& l : layers_) n += l->uploaded();
-  return n;
 }
 
 void PlayerSession::prefetch(int max_ms) {

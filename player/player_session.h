@@ -99,6 +99,8 @@ class PlayerSession {
   std::vector<Camera> eye_cameras() const;
   FrameView frame_view(uint64_t frame) const;
   uint64_t uploaded() const;
+  template <class T>
+  T sum(T (Layer::*count)() const) const;
   void record_copy_to_readback(VkCommandBuffer cmd, const LayerPicture& p, uint32_t eye);
 
   PlayerSettings settings_;
