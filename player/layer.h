@@ -94,6 +94,9 @@ class Layer {
   virtual void record_uploads(VkCommandBuffer) {}
   // Items made resident so far (progress of a prefetch).
   virtual uint64_t uploaded() const = 0;
+  // Whether the last stream() found items the view needs that are not resident yet (requests for
+  // later time steps do not count).
+  virtual bool wants() const = 0;
   // Commands of one eye (eyes after the first follow a submit: see PlayerSession::frame).
   virtual void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) = 0;
   // After the frame's commands completed: feedback read back, what was missing counted.

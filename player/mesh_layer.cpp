@@ -72,6 +72,7 @@ void MeshLayer::stream(const FrameView& f) {
     ++pages_uploaded_;
     if (!ever_uploaded_.insert(pg.page).second) ++pages_reuploaded_;
   }
+  wants_ = !wanted.empty();
   streamer_->want(wanted);
 }
 

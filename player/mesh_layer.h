@@ -26,6 +26,7 @@ class MeshLayer final : public Layer {
   void record(VkCommandBuffer cmd, const FrameView& f) override;
   void record_eye(VkCommandBuffer, const FrameView&, uint32_t) override {}
   uint64_t uploaded() const override { return pages_uploaded_; }  // pages go into the pool in stream()
+  bool wants() const override { return wants_; }
   LayerFrame finish(const FrameView& f) override;
   LayerPicture picture() const override;
   void stats(nlohmann::json& j) const override;
@@ -50,6 +51,7 @@ class MeshLayer final : public Layer {
   std::unordered_set<uint32_t> ever_uploaded_;  // for pages_reuploaded
   std::vector<MeshViewSetup> views_;            // this frame's, one per eye
   std::vector<uint32_t> needed_;                // this frame's visible pages
+  bool wants_ = false;                          // the last stream() requested pages
   uint64_t meshlets_drawn_ = 0, triangles_drawn_ = 0, pages_visible_ = 0, pages_uploaded_ = 0, pages_reuploaded_ = 0;
 };
 

@@ -75,7 +75,9 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
 
 Status PlayerSession::open_sources() {
   const PlayerSettings& s = settings_;
-  for (const LayerKind& k : layer_kinds()) {
+  // Top layer first (the volume's errors before the mesh's), then put in draw order.
+  for (auto it = layer_kinds().rbegin(); it != layer_kinds().rend(); ++it) {
+    const LayerKind& k = *it;
     if (!s.only.empty() && s.only != k.noun) continue;
     auto o = pick_object(*archive_, k, s.*k.named);
     if (!o) return o.status();
@@ -85,6 +87,8 @@ Status PlayerSession::open_sources() {
     sources_.push_back(std::make_unique<LayerSource>(std::move(src.value())));
     kinds_.push_back(&k);
   }
+  std::reverse(sources_.begin(), sources_.end());
+  std::reverse(kinds_.begin(), kinds_.end());
   if (!sources_.empty()) return Status::ok();
   std::string what;
   for (auto k = layer_kinds().rbegin(); k != layer_kinds().rend(); ++k)  // top layer first: "volume or mesh"
@@ -132,7 +136,7 @@ Status PlayerSession::build_layers(int threads) {
   const SceneNeeds needs{scene_.views};
   const size_t n = sources_.size();
   std::vector<const RendererEntry*> chosen(n);
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = n; i-- > 0;) {  // top layer first, as the objects were opened
     auto c = choose_renderer(device_, s.renderer, kinds_[i]->kind, needs);
     if (!c) return c.status();
     chosen[i] = c.value();
@@ -175,7 +179,8 @@ Status PlayerSession::build_layers(int threads) {
 }
 
 PlayerSession::~PlayerSession() {
-  layers_.clear();  // each waits for the device before it frees its resources
+  // Back to front (a layer may hold views of the picture below it); each waits for the device.
+  while (!layers_.empty()) layers_.pop_back();
   if (device_.device) {
     vkDeviceWaitIdle(device_.device);
     vk::destroy_buffer(device_, tracker_, readback_);
@@ -274,7 +279,8 @@ void PlayerSession::prefetch(int max_ms) {
     vk::begin(device_, commands_);
     for (auto& l : layers_) l->record_uploads(commands_.cmd);
     vk::submit_and_wait(device_, commands_);
-    if (streaming() == 0 || ms_since(t0) > max_ms) return;
+    const bool wanting = std::any_of(layers_.begin(), layers_.end(), [](const auto& l) { return l->wants(); });
+    if (!wanting || ms_since(t0) > max_ms) return;
     // Nothing placed three times although the workers had time: the budget cannot take more.
     idle = uploaded() == before ? idle + 1 : 0;
     if (idle >= 3) return;

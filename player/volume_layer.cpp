@@ -313,6 +313,7 @@ void VolumeLayer::stream(const FrameView& f) {
   // Unseen bricks leave (LRU age), then the finished bricks come in.
   for (auto& [s, k] : cache_->evict_unseen(f.frame, settings_.evict_after)) evict(s, k);
   take_finished(f.frame);
+  wants_ = !wanted.empty();
   // Prefetch the next time step's bricks for this view once the current one is satisfied.
   if (wanted.empty() && view_.timesteps() > 1 && residency_->multi_time()) {
     const BrickTable& nt = table((time_ + 1) % view_.timesteps());

@@ -31,6 +31,7 @@ class VolumeLayer final : public Layer {
   void record(VkCommandBuffer cmd, const FrameView& f) override;
   void record_uploads(VkCommandBuffer cmd) override;
   uint64_t uploaded() const override { return bricks_uploaded_; }
+  bool wants() const override { return wants_; }
   void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) override;
   LayerFrame finish(const FrameView& f) override;
   LayerPicture picture() const override;
@@ -99,6 +100,7 @@ class VolumeLayer final : public Layer {
   std::vector<uint32_t> requested_;                           // from the last frame's feedback
   std::vector<uint32_t> needed_;                              // this frame's visible set
   bool slots_exhausted_ = false;                              // this frame a brick found no slot, at the coarsest level
+  bool wants_ = false;  // the last stream() requested bricks of the current time step
   TransferFunction tf_;
   int mode_ = 0;
   double lo_ = 0, hi_ = 1;
