@@ -29,6 +29,11 @@
 
 namespace sokudo {
 
+// Milliseconds since t (the session's and the layers' timings share one clock).
+inline double ms_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
 // The object a layer draws, opened from the archive (the views stay valid while the session lives).
 struct LayerSource {
   const Archive* archive = nullptr;

@@ -14,10 +14,6 @@
 namespace sokudo {
 
 namespace {
-double ms_since(PlayerSession::Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(PlayerSession::Clock::now() - t).count();
-}
-
 // The object of `kind` to draw: the named one, else the only one; none (nullopt) when the
 // archive holds no object of that kind and none was named.
 Result<std::optional<size_t>> pick_object(const Archive& a, const LayerKind& kind, const std::string& name) {

@@ -20,10 +20,6 @@ uint32_t page_entries(const VolumeView& v, uint32_t t) {
   for (uint32_t l = 0; l < std::min<uint32_t>(v.levels(), SOKUDO_MAX_LEVELS); ++l) n += v.level(t, l).brick_count;
   return uint32_t(n);
 }
-
-double ms_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
 }  // namespace
 
 LayerDemand volume_layer_demand(const LayerSource& src, const PlayerSettings& s) {
