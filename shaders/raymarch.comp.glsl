@@ -176,6 +176,8 @@ void main() {
   vec3 acc = vec3(0);
   float alpha = 0.0;
   float mx = -1e30;
+  vec3 hit_p = vec3(0);  // iso: where the ray crosses the surface (hit_L >= 0)
+  int hit_L = -1;
   bool hit_volume = slab(o, dd, lo, hi, tn, tf_);
   tf_ = min(tf_, t_surface);
   if (hit_volume && tf_ > tn) {
@@ -243,19 +245,11 @@ void main() {
         if (alpha >= 1.0 - 0.5 / 255.0) break;
       } else {
         if (have_prev && (prev < iso) != (w < iso)) {
+          // The crossing is shaded after the loop: six gradient samples inside the loop body
+          // would cost every lane of a SIMD group their time on every step.
           float f = clamp((iso - prev) / (w - prev), 0.0, 1.0);
-          vec3 ph = po + (prev_s + f * (s - prev_s)) * d;
-          float h = 1.0 / F.level_scale[L].w;
-          vec3 g = vec3(sample_volume(ph + vec3(h, 0, 0), L) - sample_volume(ph - vec3(h, 0, 0), L),
-                        sample_volume(ph + vec3(0, h, 0), L) - sample_volume(ph - vec3(0, h, 0), L),
-                        sample_volume(ph + vec3(0, 0, h), L) - sample_volume(ph - vec3(0, 0, h), L));
-          vec3 n = length(g) > 0.0 ? -normalize(g) : -d;
-          if (dot(n, -d) < 0.0) n = -n;
-          float diff = max(dot(n, -d), 0.0);
-          float spec = pow(diff, 32.0);
-          vec3 base = tf(iso).rgb;
-          acc = base * (0.25 + 0.75 * diff) + vec3(0.25 * spec);
-          alpha = 1.0;
+          hit_p = po + (prev_s + f * (s - prev_s)) * d;
+          hit_L = L;
           break;
         }
         prev = w;
@@ -264,6 +258,19 @@ void main() {
       }
       j += 1.0;
     }
+  }
+  if (MODE == SOKUDO_MODE_ISO && hit_L >= 0) {
+    float h = 1.0 / F.level_scale[hit_L].w;
+    vec3 g = vec3(sample_volume(hit_p + vec3(h, 0, 0), hit_L) - sample_volume(hit_p - vec3(h, 0, 0), hit_L),
+                  sample_volume(hit_p + vec3(0, h, 0), hit_L) - sample_volume(hit_p - vec3(0, h, 0), hit_L),
+                  sample_volume(hit_p + vec3(0, 0, h), hit_L) - sample_volume(hit_p - vec3(0, 0, h), hit_L));
+    vec3 n = length(g) > 0.0 ? -normalize(g) : -d;
+    if (dot(n, -d) < 0.0) n = -n;
+    float diff = max(dot(n, -d), 0.0);
+    float spec = pow(diff, 32.0);
+    vec3 base = tf(F.clip_hi.w).rgb;
+    acc = base * (0.25 + 0.75 * diff) + vec3(0.25 * spec);
+    alpha = 1.0;
   }
   vec4 result;
   if (MODE == SOKUDO_MODE_MIP) {
