@@ -25,9 +25,10 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
   for (; n < h.max_frames; ++n) {
     const bool last_view = view + 1 >= h.frames;
     const bool copy_out = last_view && !h.out.empty();
-    // A view that must end complete streams what it needs first and is then drawn once; views of
-    // a path without --settle are drawn as the bricks come (what streaming keeps up with).
-    if (last_view || h.settle) p.prefetch(kPrefetchMs);
+    // A view that must end complete streams what it needs first and is then drawn once, and so
+    // does the first view of a path (its first frame is complete); the other views of a path
+    // without --settle are drawn as the bricks come (what streaming keeps up with).
+    if (last_view || h.settle || (view == 0 && n == 0)) p.prefetch(kPrefetchMs);
     auto r = p.frame(copy_out);
     read_back |= copy_out;
     if (last_view && r.complete) {
