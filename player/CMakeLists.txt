@@ -7,6 +7,7 @@
 #   work_queue.h          worker threads turning wanted keys into items; the frame loop never waits
 #   brick_streamer.*      on a work queue: decode bricks from the mapped archive, build apron slots
 #   brick_visibility.*    per-brick dilated ranges, skip flags, frustum / LOD selection
+#   brick_cells.*         per-brick 8^3 cell ranges (with the filter's voxel around) for finer leaps
 #   brick_cache.*         slot <-> brick bookkeeping with LRU eviction
 #   residency.h           the residency interface
 #   residency_atlas.*     portable: page table + 3D atlas with apron
@@ -40,6 +41,7 @@ add_library(sokudo_player STATIC
   vk_resources.cpp
   vk_shaders.cpp
   vk_swapchain.cpp
+  brick_cells.cpp
   brick_streamer.cpp
   brick_visibility.cpp
   residency_atlas.cpp

@@ -6,6 +6,7 @@
 
 #include "formats/archive/dtype.h"
 #include "formats/archive/volume_view.h"
+#include "player/brick_cells.h"
 #include "shaders/config.h"
 
 namespace sokudo {
@@ -134,6 +135,7 @@ StreamedBrick BrickStreamer::assemble(const BrickKey& key) {
         const auto& src = nb[(wz[z] + 1) * 9 + (wy[y] + 1) * 3 + (wx[x] + 1)];
         *o++ = (*src)[size_t(lx[x] + B[0] * (ly[y] + B[1] * lz[z]))];
       }
+  sb.cells = brick_cell_ranges(sb.voxels.data());
   return sb;
 }
 

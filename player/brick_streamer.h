@@ -30,6 +30,7 @@ ValueRange value_range_of(const VolumeView& v);
 struct StreamedBrick {
   BrickKey key;
   std::vector<uint16_t> voxels;  // SOKUDO_SLOT_X * _Y * _Z, x fastest
+  std::vector<uint32_t> cells;   // brick_cell_ranges(voxels)
   bool failed = false;
   std::string error;
 };

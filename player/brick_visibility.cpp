@@ -61,6 +61,22 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
       if (!info_[n].uniform) info_[e].uniform2 = false;
   }
   for (const BrickInfo& b : info_) slot_bricks_[0] += !b.uniform, slot_bricks_[1] += !b.uniform2;
+  link_parents();
+}
+
+void BrickTable::link_parents() {
+  // Brick boundaries nest: level l's brick (x, y, z) lies inside level l + 1's (x/2, y/2, z/2).
+  parent_.assign(info_.size(), kNoParent);
+  for (size_t l = 0; l + 1 < levels_.size(); ++l) {
+    const auto &L = levels_[l], &P = levels_[l + 1];
+    for (uint32_t z = 0; z < L.grid[2]; ++z)
+      for (uint32_t y = 0; y < L.grid[1]; ++y)
+        for (uint32_t x = 0; x < L.grid[0]; ++x) {
+          const uint32_t px = std::min(x >> 1, P.grid[0] - 1), py = std::min(y >> 1, P.grid[1] - 1),
+                         pz = std::min(z >> 1, P.grid[2] - 1);
+          parent_[L.first + x + L.grid[0] * (y + L.grid[1] * z)] = P.first + px + P.grid[0] * (py + P.grid[1] * pz);
+        }
+  }
 }
 
 void BrickTable::neighbours(uint32_t entry, std::vector<uint32_t>& out) const {

@@ -46,12 +46,18 @@ class BrickTable {
   void neighbours(uint32_t entry, std::vector<uint32_t>& out) const;
   // Bricks that need a slot: not uniform (atlas), or not uniform2 (contiguous, sparse).
   uint64_t slot_bricks(bool contiguous) const { return slot_bricks_[contiguous ? 1 : 0]; }
+  // The entry of the brick one level coarser that holds this brick's region; kNoParent at the top.
+  static constexpr uint32_t kNoParent = 0xffffffffu;
+  uint32_t parent(uint32_t entry) const { return parent_[entry]; }
 
  private:
+  void link_parents();
+
   uint32_t t_;
   uint64_t slot_bricks_[2] = {0, 0};
   std::vector<LevelLayout> levels_;
   std::vector<BrickInfo> info_;
+  std::vector<uint32_t> parent_;
 };
 
 struct SkipRule {

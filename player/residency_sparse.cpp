@@ -296,7 +296,8 @@ std::vector<VkDescriptorImageInfo> SparseResidency::descriptors(VkSampler sample
 }
 
 void SparseResidency::atlas_geometry(uint32_t slots_xy[2], float inv[3]) const {
-  slots_xy[0] = slots_xy[1] = 1;
+  // No atlas; the slot grid only names slots in page entries (and the per-slot data indexed by them).
+  slots_xy[0] = slots_xy[1] = SOKUDO_SPARSE_SLOT_GRID;
   inv[0] = inv[1] = inv[2] = 1.0f;
 }
 

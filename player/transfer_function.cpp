@@ -7,6 +7,20 @@
 
 namespace sokudo {
 
+TransferFunction::ClearEnds TransferFunction::clear_ends() const {
+  const int n = int(rgba.size());
+  int first = 0, last = n - 1;
+  while (first < n && rgba[size_t(first)][3] <= 0.0f) ++first;
+  while (last >= 0 && rgba[size_t(last)][3] <= 0.0f) --last;
+  if (first == n) return {1e30, -1e30};  // transparent everywhere
+  // Between entries the filter blends both; a position a hundredth of an entry short of the first
+  // opaque one reads the transparent neighbours only, and clamping makes w <= 0 read entry 0.
+  ClearEnds c{-1e30, 1e30};
+  if (first > 0) c.below = std::max(0.0, (first - 1 - 0.01) / (n - 1));
+  if (last < n - 1) c.above = std::min(1.0, (last + 1 + 0.01) / (n - 1));
+  return c;
+}
+
 float TransferFunction::max_alpha(double w0, double w1) const {
   auto idx = [](double w) { return std::clamp(w, 0.0, 1.0) * 255.0; };
   int i0 = int(std::floor(idx(std::min(w0, w1)))), i1 = int(std::ceil(idx(std::max(w0, w1))));

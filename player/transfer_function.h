@@ -18,6 +18,12 @@ struct TransferFunction {
   // Largest alpha the shader can read for window positions in [w0, w1] (window units, clamped):
   // includes both neighbouring entries because the LUT is linearly filtered.
   float max_alpha(double w0, double w1) const;
+  // Window positions at or below `below` and at or above `above` read alpha exactly 0 through
+  // the filtered LUT (-1e30 / 1e30 where no end is transparent).
+  struct ClearEnds {
+    double below, above;
+  };
+  ClearEnds clear_ends() const;
 };
 
 const std::vector<std::string>& transfer_presets();  // "grey", "hot", "bone", "cool-warm", "steps"

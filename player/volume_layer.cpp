@@ -20,6 +20,13 @@ uint32_t page_entries(const VolumeView& v, uint32_t t) {
   for (uint32_t l = 0; l < std::min<uint32_t>(v.levels(), SOKUDO_MAX_LEVELS); ++l) n += v.level(t, l).brick_count;
   return uint32_t(n);
 }
+// The store less what the resident bricks' cell ranges take (VolumeRenderer::cell_bytes): a brick
+// holds at least its own voxels (16-bit) in either residency.
+uint64_t store_for_bricks(uint64_t store) {
+  const uint64_t brick = uint64_t(SOKUDO_BRICK_X) * SOKUDO_BRICK_Y * SOKUDO_BRICK_Z * 2,
+                 cells = VolumeRenderer::cell_bytes(1);
+  return store - store / (brick + cells) * cells - cells;
+}
 }  // namespace
 
 LayerDemand volume_layer_demand(const LayerSource& src, const PlayerSettings& s) {
@@ -31,7 +38,8 @@ Result<std::unique_ptr<Layer>> make_sparse_volume_layer(const LayerSetup& su, st
   auto tab = std::make_unique<BrickTable>(*su.source->volume, su.settings->time);
   std::vector<std::array<uint32_t, 3>> grids;
   for (const auto& L : tab->levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});
-  std::unique_ptr<Residency> r(SparseResidency::create(*su.device, *su.tracker, grids, su.store_bytes, cannot_hold));
+  std::unique_ptr<Residency> r(
+      SparseResidency::create(*su.device, *su.tracker, grids, store_for_bricks(su.store_bytes), cannot_hold));
   if (!r) return std::unique_ptr<Layer>();  // this volume or budget, not the device: the next entry may draw it
   return std::unique_ptr<Layer>(new VolumeLayer(su, std::move(tab), std::move(r), "sparse"));
 }
@@ -42,7 +50,8 @@ Result<std::unique_ptr<Layer>> make_atlas_volume_layer(const LayerSetup& su, std
   uint64_t max_bricks = 0;
   for (uint32_t e = 0; e < tab->entries(); ++e) max_bricks += !tab->info(e).uniform;
   max_bricks = std::max<uint64_t>(max_bricks * v.params().timesteps, 1);
-  std::unique_ptr<Residency> r(AtlasResidency::create(*su.device, *su.tracker, su.store_bytes, max_bricks));
+  std::unique_ptr<Residency> r(
+      AtlasResidency::create(*su.device, *su.tracker, store_for_bricks(su.store_bytes), max_bricks));
   if (!r) return error(ErrorCode::kInvalidArgument, "--budget too small for the brick atlas");
   return std::unique_ptr<Layer>(new VolumeLayer(su, std::move(tab), std::move(r), "atlas"));
 }
@@ -148,24 +157,39 @@ void VolumeLayer::refresh_skip() {
   skip_dirty_ = false;
 }
 
+uint32_t VolumeLayer::slot_code(uint32_t slot) const {
+  uint32_t grid[2];
+  float inv[3];
+  residency_->atlas_geometry(grid, inv);
+  return ((slot % grid[0]) | ((slot / grid[0]) % grid[1]) << 8 | (slot / (grid[0] * grid[1])) << 16)
+         << SOKUDO_PT_SLOT_SHIFT;
+}
+
 void VolumeLayer::write_page_table() {
   const BrickTable& tab = table(time_);
   uint32_t* pt = renderer_impl_->page_table();
-  for (uint32_t e = 0; e < tab.entries(); ++e) {
+  // Where each entry's region has data: its own slot or value, else its parent's, `up` levels
+  // above (entries of coarser levels come later in the table, so they are resolved first).
+  source_.resize(tab.entries());
+  const PageSource nothing{0, SOKUDO_PT_FALLBACK_CONSTANT | uint32_t(range_.to_unorm(view_.params().empty_fill))
+                                                                << SOKUDO_PT_VALUE_SHIFT};
+  for (uint32_t e = tab.entries(); e-- > 0;) {
     const auto& inf = tab.info(e);
     uint32_t v;
     if (slot_of_[e] >= 0) {
-      v = SOKUDO_PT_RESIDENT | (uint32_t(slot_of_[e]) << SOKUDO_PT_SLOT_SHIFT);
+      source_[e] = {0, slot_code(uint32_t(slot_of_[e]))};
+      v = SOKUDO_PT_RESIDENT | source_[e].bits;
     } else if (inf.uniform || failed_[e] == kUnreadable) {
       const double val = failed_[e] ? view_.params().empty_fill : inf.value;
-      v = SOKUDO_PT_CONSTANT | (uint32_t(range_.to_unorm(val)) << SOKUDO_PT_VALUE_SHIFT);
-    } else if (failed_[e] == kNoMemory) {
-      v = SOKUDO_PT_COARSER;
+      v = SOKUDO_PT_CONSTANT | uint32_t(range_.to_unorm(val)) << SOKUDO_PT_VALUE_SHIFT;
+      source_[e] = {0, SOKUDO_PT_FALLBACK_CONSTANT | v};
     } else {
-      v = SOKUDO_PT_MISSING;
+      const uint32_t p = tab.parent(e);
+      source_[e] = p == BrickTable::kNoParent ? nothing : PageSource{source_[p].up + 1, source_[p].bits};
+      v = (failed_[e] == kNoMemory ? SOKUDO_PT_COARSER : SOKUDO_PT_MISSING) | source_[e].up << SOKUDO_PT_UP_SHIFT |
+          (source_[e].bits & ~SOKUDO_PT_STATE_MASK);
     }
-    if (skip_[e]) v |= SOKUDO_PT_SKIP;
-    pt[e] = v;
+    pt[e] = v | (skip_[e] ? SOKUDO_PT_SKIP : 0u);
   }
 }
 
@@ -284,6 +308,7 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
   table(b.key.t).brick_coords(e, sb.brick);
   sb.staging_offset = staged * slot_bytes;
   std::memcpy(static_cast<uint8_t*>(staging_.mapped) + sb.staging_offset, b.voxels.data(), slot_bytes);
+  renderer_impl_->set_cells(a->slot, b.cells);
   if (!residency_->place(sb)) {  // no memory for it (logged by the backend): drawn from coarser levels
     drop_unplaced({b.key});
     return false;
@@ -360,6 +385,9 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   u.window_offset = (range_.lo - lo_) / (hi_ - lo_);
   u.empty_unorm = range_.to_unorm(prm.empty_fill) / 65535.0;
   u.lod_bias = lod_bias_;
+  u.cells = skip_enabled_;
+  const auto clear = tf_.clear_ends();
+  u.clear_below = clear.below, u.clear_above = clear.above;
   u.frame = uint32_t(f.frame);
   for (int l = 0; l < nl; ++l) {
     const auto& L = tab.levels()[size_t(l)];
@@ -381,11 +409,12 @@ LayerFrame VolumeLayer::finish(const FrameView&) {
   LayerFrame r;
   const BrickTable& tab = table(time_);
   const uint32_t* fb = renderer_impl_->feedback();
-  r.missing = fb[0];
+  // The rays flag the entries they wanted and found missing (no counter: an atomic per sample
+  // would cost every lane of a CPU device's SIMD group).
   requested_.clear();
-  if (r.missing)
-    for (uint32_t e = 0; e < tab.entries(); ++e)
-      if (fb[1 + e]) requested_.push_back(e);
+  for (uint32_t e = 0; e < tab.entries(); ++e)
+    if (fb[1 + e]) requested_.push_back(e);
+  r.missing = uint32_t(requested_.size());
   for (uint32_t e : needed_)
     if (slot_of_[e] < 0 && !failed_[e]) r.all_visible = false;
   r.budget_full = slots_exhausted_;

@@ -64,6 +64,7 @@ class VolumeLayer final : public Layer {
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
   void write_page_table();
+  uint32_t slot_code(uint32_t slot) const;  // a resident entry's slot bits (config.h)
   // The view's bricks (every eye, each once; with a contiguous residency the filter neighbours
   // too) at the LOD the residency can hold; sets lod_bias_ and the visible count.
   std::vector<uint32_t> select_with_lod(const FrameView& f);
@@ -94,6 +95,11 @@ class VolumeLayer final : public Layer {
   std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
   std::vector<uint8_t> skip_;
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
+  struct PageSource {
+    uint32_t up;    // levels above the entry
+    uint32_t bits;  // a slot code, or SOKUDO_PT_FALLBACK_CONSTANT and a value
+  };
+  std::vector<PageSource> source_;  // write_page_table's scratch: where each entry's data is
   std::vector<uint8_t> failed_;
   std::unordered_set<BrickKey, BrickKeyHash> ever_uploaded_;  // for bricks_reuploaded
   std::unordered_set<uint64_t> logged_failures_;              // (time << 32) | entry of bricks already reported

@@ -1,5 +1,6 @@
 #include "player/volume_renderer.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "player/vk_check.h"
@@ -17,6 +18,7 @@ struct alignas(16) FrameParamsStd140 {
   float eye[4], corner[4], du[4], dv[4], forward[4], dims[4], clip_lo[4], clip_hi[4], atlas_inv[4];
   uint32_t atlas_slots[4];
   float value_map[4];
+  float cells[4];
   uint32_t level_grid[SOKUDO_MAX_LEVELS][4];
   float level_scale[SOKUDO_MAX_LEVELS][4];
 };
@@ -38,7 +40,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
                                uint32_t entries, uint32_t w, uint32_t h, VkImageView mesh_color, VkImageView mesh_pos)
     : device_(d), tracker_(t), residency_(residency), width_(w), height_(h), entries_(entries) {
   volume_descriptors_ = sparse_shader ? SOKUDO_MAX_LEVELS : 1;
-  VkDescriptorSetLayoutBinding b[9] = {
+  VkDescriptorSetLayoutBinding b[10] = {
       {SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
@@ -49,8 +51,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
       {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_CELLS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
   };
-  desc_ = vk::create_descriptor_set(d, b, 9);
+  desc_ = vk::create_descriptor_set(d, b, 10);
   module_ = sparse_shader ? vk::create_shader_module(d, raymarch_sparse_spv, sizeof(raymarch_sparse_spv))
                           : vk::create_shader_module(d, raymarch_atlas_spv, sizeof(raymarch_atlas_spv));
   for (int m = 0; m < 3; ++m)
@@ -72,6 +75,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   pages_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   maxes_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(maxes_.mapped, 0xff, entries * 4ull);
+  cells_ = vk::create_host_buffer(d, t, cell_bytes(residency.capacity()), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  // Full range until a brick's own ranges arrive: never skipped.
+  std::fill_n(static_cast<uint32_t*>(cells_.mapped), cell_bytes(residency.capacity()) / 4, 0xffff0000u);
   feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(pages_.mapped, 0, entries * 4ull);
   clear_feedback();
@@ -87,7 +93,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
     mesh_pos = placeholder_pos_.view;
   }
 
-  VkDescriptorBufferInfo mxb{maxes_.buffer, 0, VK_WHOLE_SIZE};
+  VkDescriptorBufferInfo mxb{maxes_.buffer, 0, VK_WHOLE_SIZE}, cb{cells_.buffer, 0, VK_WHOLE_SIZE};
   VkDescriptorBufferInfo ub{uniforms_.buffer, 0, VK_WHOLE_SIZE}, pb{pages_.buffer, 0, VK_WHOLE_SIZE},
       fb{feedback_.buffer, 0, VK_WHOLE_SIZE};
   VkDescriptorImageInfo lutinfo{lut_sampler_, lut_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
@@ -105,7 +111,8 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
        {SOKUDO_BIND_VOLUME, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, nullptr, vol.data(), uint32_t(vol.size())},
        {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mcinfo},
        {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mpinfo},
-       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb}});
+       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb},
+       {SOKUDO_BIND_CELLS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &cb}});
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -118,11 +125,22 @@ VolumeRenderer::~VolumeRenderer() {
   vk::destroy_descriptor_set(device_, desc_);
   vkDestroySampler(dev, volume_sampler_, nullptr);
   vkDestroySampler(dev, lut_sampler_, nullptr);
-  for (auto* b : {&uniforms_, &pages_, &maxes_, &feedback_, &lut_staging_}) vk::destroy_buffer(device_, tracker_, *b);
+  for (auto* b : {&uniforms_, &pages_, &maxes_, &cells_, &feedback_, &lut_staging_})
+    vk::destroy_buffer(device_, tracker_, *b);
   vk::destroy_image(device_, tracker_, lut_);
   vk::destroy_image(device_, tracker_, output_);
   vk::destroy_image(device_, tracker_, placeholder_color_);
   vk::destroy_image(device_, tracker_, placeholder_pos_);
+}
+
+uint64_t VolumeRenderer::cell_bytes(uint32_t slots) { return uint64_t(slots) * SOKUDO_CELL_RECORD * 4; }
+
+void VolumeRenderer::set_cells(uint32_t slot, const std::vector<uint32_t>& ranges) {
+  uint32_t* rec = static_cast<uint32_t*>(cells_.mapped) + uint64_t(slot) * SOKUDO_CELL_RECORD;
+  if (ranges.size() == SOKUDO_CELL_RECORD)
+    std::memcpy(rec, ranges.data(), SOKUDO_CELL_RECORD * 4);
+  else
+    std::fill_n(rec, SOKUDO_CELL_RECORD, 0xffff0000u);  // full range: never leapt
 }
 
 void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }
@@ -173,6 +191,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   p.atlas_slots[3] = width_;
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
   p.value_map[3] = float(mesh_layer < 0 ? 0 : mesh_layer);
+  p.cells[0] = float(u.clear_below), p.cells[1] = float(u.clear_above), p.cells[2] = u.cells ? 1.0f : 0.0f;
   for (size_t l = 0; l < u.level_grid.size() && l < SOKUDO_MAX_LEVELS; ++l) {
     std::memcpy(p.level_grid[l], u.level_grid[l].data(), 16);
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);

@@ -24,6 +24,8 @@ struct FrameUniforms {
   double iso_window = 0.5;                     // iso value in window units
   double window_scale = 1, window_offset = 0;  // window units = unorm * scale + offset
   double empty_unorm = 0;
+  bool cells = true;                               // rays leap over cells that cannot contribute
+  double clear_below = -1e30, clear_above = 1e30;  // dvr: transparent at or below / above (window units)
   double lod_bias = 0;
   uint32_t frame = 0;
   std::vector<std::array<uint32_t, 4>> level_grid;  // grid xyz, first entry
@@ -40,13 +42,17 @@ class VolumeRenderer {
   ~VolumeRenderer();
 
   static uint64_t fixed_bytes(uint32_t page_entries, uint32_t width, uint32_t height);
+  // Device memory of the cell ranges of `slots` resident bricks (brick_cells.h).
+  static uint64_t cell_bytes(uint32_t slots);
 
   void set_transfer_function(const TransferFunction& tf);
   uint32_t* page_table() { return static_cast<uint32_t*>(pages_.mapped); }
   // Per page entry: the dilated max as 16-bit unorm of the value range (MIP skips bricks that
   // cannot raise a ray's maximum); 0xffff disables it.
   uint32_t* brick_max() { return static_cast<uint32_t*>(maxes_.mapped); }
-  // [0] = count of missing lookups in the last frame, then one flag per entry.
+  // The cell ranges of the brick now in `slot` (SOKUDO_CELL_RECORD, brick_cell_ranges).
+  void set_cells(uint32_t slot, const std::vector<uint32_t>& ranges);
+  // [0] reserved, then one flag per entry: a ray wanted it and found it missing.
   uint32_t* feedback() { return static_cast<uint32_t*>(feedback_.mapped); }
   void clear_feedback();
   // Records LUT upload (when changed), then the dispatch writing the output image (left in GENERAL).
@@ -65,7 +71,7 @@ class VolumeRenderer {
   VkShaderModule module_ = VK_NULL_HANDLE;
   VkPipeline pipelines_[3][2] = {};  // [mode][mesh]
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
-  vk::Buffer uniforms_, pages_, maxes_, feedback_, lut_staging_;
+  vk::Buffer uniforms_, pages_, maxes_, cells_, feedback_, lut_staging_;
   vk::Image lut_, output_, placeholder_color_, placeholder_pos_;
   bool lut_dirty_ = true, initialised_ = false;
   uint32_t volume_descriptors_ = 1;

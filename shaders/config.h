@@ -13,6 +13,17 @@
 #define SOKUDO_SLOT_Y (SOKUDO_BRICK_Y + 2 * SOKUDO_APRON)
 #define SOKUDO_SLOT_Z (SOKUDO_BRICK_Z + 2 * SOKUDO_APRON)
 
+// Cells: each brick's 8x8x8-voxel blocks, with the min and max over the cell and the one voxel
+// around it (what a trilinear sample inside it reads): rays leap over a cell whose values cannot
+// contribute. A slot's record: one uint per cell (min in bits 0-15, max in 16-31, 16-bit unorm),
+// x fastest, then the same over the whole brick (its voxels and the one around).
+#define SOKUDO_CELL 8
+#define SOKUDO_CELLS_X (SOKUDO_BRICK_X / SOKUDO_CELL)
+#define SOKUDO_CELLS_Y (SOKUDO_BRICK_Y / SOKUDO_CELL)
+#define SOKUDO_CELLS_Z (SOKUDO_BRICK_Z / SOKUDO_CELL)
+#define SOKUDO_CELLS_PER_BRICK (SOKUDO_CELLS_X * SOKUDO_CELLS_Y * SOKUDO_CELLS_Z)
+#define SOKUDO_CELL_RECORD (SOKUDO_CELLS_PER_BRICK + 1)
+
 #define SOKUDO_MAX_LEVELS 12
 #define SOKUDO_LOCAL_X 8
 #define SOKUDO_LOCAL_Y 8
@@ -23,7 +34,13 @@
 //             constant, coarser (not resident and not coming: no memory for it; rays use the
 //             coarser levels without reporting it)
 //   bit  2    skip: transparent under the current transfer function, including its neighbours
-//   resident: bits 8-31 slot index; constant: bits 16-31 value as 16-bit unorm of the value range
+//   resident: bits 8-15, 16-23, 24-31 the slot's coordinates in a grid of SOKUDO slots (atlas:
+//             the atlas's slots along x and y; sparse: 256 x 256), so no division finds it
+//   constant: bits 16-31 value as 16-bit unorm of the value range
+//   missing, coarser: where a sample finds the region instead, so every sample costs one lookup
+//             whatever is resident: bits 3-6 levels up to the nearest coarser resident brick and
+//             bits 8-31 its slot; or bit 7 and bits 16-31 a value (the nearest coarser brick is
+//             constant, or no level holds the region: the empty value)
 #define SOKUDO_PT_MISSING 0u
 #define SOKUDO_PT_RESIDENT 1u
 #define SOKUDO_PT_CONSTANT 2u
@@ -32,6 +49,10 @@
 #define SOKUDO_PT_SKIP 4u
 #define SOKUDO_PT_SLOT_SHIFT 8u
 #define SOKUDO_PT_VALUE_SHIFT 16u
+#define SOKUDO_PT_UP_SHIFT 3u
+#define SOKUDO_PT_UP_MASK 15u
+#define SOKUDO_PT_FALLBACK_CONSTANT 0x80u
+#define SOKUDO_SPARSE_SLOT_GRID 256u  // slots along x and y of the sparse path's slot grid
 
 #define SOKUDO_MODE_DVR 0
 #define SOKUDO_MODE_MIP 1
@@ -40,13 +61,14 @@
 // Descriptor bindings of the ray-march pipeline.
 #define SOKUDO_BIND_FRAME 0       // uniform FrameParams
 #define SOKUDO_BIND_PAGES 1       // storage: page table
-#define SOKUDO_BIND_FEEDBACK 2    // storage: [0] missing count, then one flag per page entry
+#define SOKUDO_BIND_FEEDBACK 2    // storage: [0] reserved, then one flag per page entry: wanted, missing
 #define SOKUDO_BIND_LUT 3         // sampler1D transfer function (RGBA)
 #define SOKUDO_BIND_OUTPUT 4      // storage image rgba8
 #define SOKUDO_BIND_VOLUME 5      // atlas: one sampler3D; sparse: SOKUDO_MAX_LEVELS sampler3D
 #define SOKUDO_BIND_MESH_COLOR 6  // mixed scenes: the mesh pass's shaded colour (rgba8 array layer per eye)
 #define SOKUDO_BIND_MESH_POS 7    // mixed scenes: its surface position in voxel space, w = 1 where hit
 #define SOKUDO_BIND_BRICK_MAX 8   // storage: per page entry, the dilated max as 16-bit unorm (mip skipping)
+#define SOKUDO_BIND_CELLS 9       // storage: per slot, SOKUDO_CELLS_PER_BRICK cell ranges
 
 // Meshlet rendering (meshlet_*.glsl). Bindings of the cull pass and the draw pipeline (one set).
 #define SOKUDO_MESH_BIND_VIEW 0      // uniform MeshView: matrices, eyes, frustum planes per view

@@ -36,6 +36,7 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 atlas_inv;     // 1 / atlas texels; w = empty value (unorm of value range)
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
   vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
+  vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
@@ -44,7 +45,8 @@ layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]
 // MIP also skips every brick whose largest sample (its max dilated by the neighbours) cannot beat
 // the ray's running maximum; 0xffff everywhere with --no-skip.
 layout(std430, binding = SOKUDO_BIND_BRICK_MAX) readonly buffer BrickMax { uint brick_max[]; };
-layout(std430, binding = SOKUDO_BIND_FEEDBACK) buffer Feedback { uint missing_count; uint requested[]; };
+layout(std430, binding = SOKUDO_BIND_CELLS) readonly buffer Cells { uint cell_range[]; };
+layout(std430, binding = SOKUDO_BIND_FEEDBACK) buffer Feedback { uint reserved; uint requested[]; };
 layout(binding = SOKUDO_BIND_LUT) uniform sampler1D lut;
 layout(binding = SOKUDO_BIND_OUTPUT, rgba8) uniform writeonly image2D out_image;
 layout(binding = SOKUDO_BIND_MESH_COLOR, rgba8) uniform readonly image2DArray mesh_color;
@@ -64,56 +66,58 @@ uint page_index(vec3 p0, int L, out uvec3 b) {
   return F.level_grid[L].w + b.x + g.x * (b.y + g.y * b.z);
 }
 
-float fetch_resident(vec3 p0, int L, uvec3 b, uint entry) {
-  vec3 pl = p0 * F.level_scale[L].w;
+// The value (unorm of the archive's value range) at p0 wanted at level L, given its brick b and
+// page entry e at that level: the brick's own voxels, or the nearest coarser resident brick's the
+// entry names, or a constant. One texture access and no branch (on a CPU device every branch of
+// the loop body runs for every lane of a SIMD group, so the loop holds exactly one fetch).
+float fetch(vec3 p0, int L, uvec3 b, uint e) {
+  uint state = e & SOKUDO_PT_STATE_MASK;
+  bool own = state == SOKUDO_PT_RESIDENT || state == SOKUDO_PT_CONSTANT;
+  uint up = own ? 0u : (e >> SOKUDO_PT_UP_SHIFT) & SOKUDO_PT_UP_MASK;
+  bool constant = state == SOKUDO_PT_CONSTANT || (!own && (e & SOKUDO_PT_FALLBACK_CONSTANT) != 0u);
+  int Lf = L + int(up);
+  vec3 pl = p0 * F.level_scale[Lf].w;
 #if SOKUDO_SPARSE
   // Level images are padded to whole bricks.
-  vec3 uv = pl / (vec3(F.level_grid[L].xyz) * kBrick);
+  vec3 uv = pl / (vec3(F.level_grid[Lf].xyz) * kBrick);
+  float v;
   // No descriptor indexing on the portable baseline: constant indices only.
-  switch (L) {
-    case 0: return texture(level_images[0], uv).r;
-    case 1: return texture(level_images[1], uv).r;
-    case 2: return texture(level_images[2], uv).r;
-    case 3: return texture(level_images[3], uv).r;
-    case 4: return texture(level_images[4], uv).r;
-    case 5: return texture(level_images[5], uv).r;
-    case 6: return texture(level_images[6], uv).r;
-    case 7: return texture(level_images[7], uv).r;
-    case 8: return texture(level_images[8], uv).r;
-    case 9: return texture(level_images[9], uv).r;
-    case 10: return texture(level_images[10], uv).r;
-    default: return texture(level_images[11], uv).r;
+  switch (Lf) {
+    case 0: v = texture(level_images[0], uv).r; break;
+    case 1: v = texture(level_images[1], uv).r; break;
+    case 2: v = texture(level_images[2], uv).r; break;
+    case 3: v = texture(level_images[3], uv).r; break;
+    case 4: v = texture(level_images[4], uv).r; break;
+    case 5: v = texture(level_images[5], uv).r; break;
+    case 6: v = texture(level_images[6], uv).r; break;
+    case 7: v = texture(level_images[7], uv).r; break;
+    case 8: v = texture(level_images[8], uv).r; break;
+    case 9: v = texture(level_images[9], uv).r; break;
+    case 10: v = texture(level_images[10], uv).r; break;
+    default: v = texture(level_images[11], uv).r; break;
   }
 #else
-  uint slot = entry >> SOKUDO_PT_SLOT_SHIFT;
-  uvec3 s = uvec3(slot % F.atlas_slots.x, (slot / F.atlas_slots.x) % F.atlas_slots.y,
-                  slot / (F.atlas_slots.x * F.atlas_slots.y));
-  vec3 local = clamp(pl - vec3(b) * kBrick, vec3(0), kBrick);
-  vec3 texel = vec3(s) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON) + local;
-  return texture(atlas, texel * F.atlas_inv.xyz).r;
+  // Brick boundaries nest, so the level-Lf brick holding b is b >> up.
+  uvec3 slot = (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
+  vec3 local = clamp(pl - vec3(b >> up) * kBrick, vec3(0), kBrick);
+  vec3 texel = vec3(slot) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON) + local;
+  float v = texture(atlas, texel * F.atlas_inv.xyz).r;
 #endif
+  return constant ? float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0 : v;
 }
 
-// Value (unorm of the archive's value range) at p0, wanted at level L. Reports a miss of level L.
+// Flags a wanted entry the ray found missing, for the streamer.
+void report(uint idx, uint e) {
+  if ((e & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_MISSING) requested[idx] = 1u;
+}
+
+// Value at p0 wanted at level L (the iso gradient's samples, off the loop).
 float sample_volume(vec3 p0, int L) {
-  int levels = int(F.dims.w);
-  for (int l = L; l < levels; ++l) {
-    uvec3 b;
-    uint idx = page_index(p0, l, b);
-    uint e = pages[idx];
-    uint state = e & SOKUDO_PT_STATE_MASK;
-    if (state == SOKUDO_PT_MISSING) {
-      if (l == L && requested[idx] == 0u) {
-        requested[idx] = 1u;
-        atomicAdd(missing_count, 1u);
-      }
-      continue;
-    }
-    if (state == SOKUDO_PT_COARSER) continue;
-    if (state == SOKUDO_PT_CONSTANT) return float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0;
-    return fetch_resident(p0, l, b, e);
-  }
-  return F.atlas_inv.w;
+  uvec3 b;
+  uint idx = page_index(p0, L, b);
+  uint e = pages[idx];
+  report(idx, e);
+  return fetch(p0, L, b, e);
 }
 
 int lod_at(float t) {
@@ -127,6 +131,54 @@ float window_of(float unorm) { return unorm * F.value_map.x + F.value_map.y; }
 vec4 tf(float w) {
   float n = float(SOKUDO_LUT_SIZE);
   return texture(lut, (clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / n);
+}
+
+// Ray parameter (relative to the entry) a hair before the footprint asks for level L + 1: the
+// level only grows along a ray (perspective footprint); orthographic views keep one level.
+float level_change_s(int L, float tn) {
+  if (F.eye.w > 0.5 || L >= int(F.dims.w) - 1) return 1e30;
+  return exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 0.99999 - tn;
+}
+
+// Whether values in [lo, hi] (window units) cannot change the ray: dvr transparent, mip below the
+// ray's maximum mx, iso on the side of the surface the ray's previous sample is on.
+bool clear_range(uint r, float mx, float prev, bool have_prev) {
+  float lo = window_of(float(r & 0xffffu) / 65535.0), hi = window_of(float(r >> 16) / 65535.0);
+  if (MODE == SOKUDO_MODE_DVR) return hi <= F.cells.x || lo >= F.cells.y;
+  if (MODE == SOKUDO_MODE_MIP) return hi < mx;
+  float iso = F.clip_hi.w;
+  return have_prev && (hi < iso ? prev < iso : (lo >= iso && prev >= iso));
+}
+
+// Ray parameter where the ray leaves the box [lo, lo + size) (level-0 voxels).
+float box_exit(vec3 lo, vec3 size, vec3 po, vec3 inv_d) {
+  vec3 ia = (lo - po) * inv_d, ib = (lo + size - po) * inv_d;
+  return min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
+}
+
+// Cells: how many lattice steps (of dts from s) a ray may leap at p0 in the resident brick b of
+// level L (page entry e) because the brick's own range (its voxels and the one around), or else
+// the cell's there, cannot change the ray; 0 to sample as usual. dvr and mip leap to the first
+// step past the brick or cell; iso to the last step inside it, which is then sampled, so the
+// crossing test after it sees the same sample as without leaping.
+float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end, vec3 po, vec3 inv_d, float mx,
+                float prev, bool have_prev) {
+  bool on = F.cells.z > 0.5 && (e & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_RESIDENT;
+  vec3 local = clamp(p0 * F.level_scale[L].w - vec3(b) * kBrick, vec3(0), kBrick);
+  uvec3 c = min(uvec3(local) / uint(SOKUDO_CELL), uvec3(SOKUDO_CELLS_X - 1, SOKUDO_CELLS_Y - 1, SOKUDO_CELLS_Z - 1));
+  uvec3 slot = (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
+  // Only a resident entry names a slot (the load runs for every lane: keep it in bounds).
+  uint base = on ? (slot.x + F.atlas_slots.x * (slot.y + F.atlas_slots.y * slot.z)) * uint(SOKUDO_CELL_RECORD) : 0u;
+  bool brick_clear = clear_range(cell_range[base + uint(SOKUDO_CELLS_PER_BRICK)], mx, prev, have_prev);
+  uint cell = c.x + uint(SOKUDO_CELLS_X) * (c.y + uint(SOKUDO_CELLS_Y) * c.z);
+  bool cell_clear = clear_range(cell_range[base + cell], mx, prev, have_prev);
+  float inv = 1.0 / F.level_scale[L].w;
+  vec3 blo = vec3(b) * kBrick;
+  float exit_s = brick_clear ? box_exit(blo * inv, kBrick * inv, po, inv_d)
+                             : box_exit((blo + vec3(c) * float(SOKUDO_CELL)) * inv, vec3(SOKUDO_CELL) * inv, po, inv_d);
+  // Steps strictly inside (a hundredth of a step short of the exit, against rounding).
+  float k = floor((min(exit_s, s_end) - s) / dts - 0.01) + (MODE == SOKUDO_MODE_ISO ? 0.0 : 1.0);
+  return on && (brick_clear || cell_clear) && k >= 1.0 ? k : 0.0;
 }
 
 // Hash for jittered starts: fixed per pixel, so a repeated view renders the same image.
@@ -183,6 +235,7 @@ void main() {
   if (hit_volume && tf_ > tn) {
     float dt = F.forward.w;
     vec3 po = o + tn * d;  // entry point
+    vec3 inv_d = 1.0 / dd;
     // Unjittered rays start at the first voxel centre, or half a step in when the step is
     // shorter (midpoint rule): with the half-open end test below, a span that is a multiple of
     // the step gets exactly span / step samples, jittered or not, so opacity-corrected
@@ -226,14 +279,19 @@ void main() {
         // level only grows along a ray (perspective footprint), so the jump stops a hair before
         // the distance where it would change. Rounding down never passes the first lattice
         // point beyond the exit; at least one step is taken (s lies in the skipped brick).
-        float s_end = min(exit_s, span);
-        if (F.eye.w <= 0.5 && L < int(F.dims.w) - 1)
-          s_end = min(s_end, exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 0.99999 - tn);
+        float s_end = min(min(exit_s, span), level_change_s(L, tn));
         j += max(1.0, floor((s_end - s) / dts));
         have_prev = false;
         continue;
       }
-      float w = window_of(sample_volume(p, L));
+      float s_stop = min(span, level_change_s(L, tn));
+      float leap = cell_leap(p, L, b, e, s, dts, s_stop, po, inv_d, mx, prev, have_prev);
+      if (leap > 0.0) {
+        j += leap;
+        continue;
+      }
+      report(idx, e);
+      float w = window_of(fetch(p, L, b, e));
       if (MODE == SOKUDO_MODE_MIP) {
         mx = max(mx, w);
       } else if (MODE == SOKUDO_MODE_DVR) {

@@ -1,0 +1,56 @@
+#include "player/brick_cells.h"
+
+#include <algorithm>
+
+#include "shaders/config.h"
+
+namespace sokudo {
+
+namespace {
+// Cell c spans interior voxels [8c, 8c + 8); with the voxel either side that is block indices
+// [8c, 8c + 10) (interior voxel i sits at block index i + 1).
+constexpr int kSpan = SOKUDO_CELL + 2;
+static_assert(SOKUDO_APRON == 1, "cell ranges read the one-voxel apron");
+}  // namespace
+
+std::vector<uint32_t> brick_cell_ranges(const uint16_t* block) {
+  constexpr int X = SOKUDO_SLOT_X, Y = SOKUDO_SLOT_Y, Z = SOKUDO_SLOT_Z;
+  constexpr int CX = SOKUDO_CELLS_X, CY = SOKUDO_CELLS_Y, CZ = SOKUDO_CELLS_Z;
+  // Separable: along x for every row, then y, then z.
+  std::vector<uint16_t> lo_x(size_t(CX) * Y * Z), hi_x(lo_x.size());
+  for (int r = 0; r < Y * Z; ++r)
+    for (int cx = 0; cx < CX; ++cx) {
+      const uint16_t* v = block + size_t(r) * X + cx * SOKUDO_CELL;
+      const auto [mn, mx] = std::minmax_element(v, v + kSpan);
+      lo_x[size_t(r) * CX + cx] = *mn, hi_x[size_t(r) * CX + cx] = *mx;
+    }
+  std::vector<uint16_t> lo_y(size_t(CX) * CY * Z), hi_y(lo_y.size());
+  for (int z = 0; z < Z; ++z)
+    for (int cy = 0; cy < CY; ++cy)
+      for (int cx = 0; cx < CX; ++cx) {
+        uint16_t mn = 0xffff, mx = 0;
+        for (int y = cy * SOKUDO_CELL; y < cy * SOKUDO_CELL + kSpan; ++y) {
+          const size_t i = size_t(z * Y + y) * CX + cx;
+          mn = std::min(mn, lo_x[i]), mx = std::max(mx, hi_x[i]);
+        }
+        lo_y[size_t(z * CY + cy) * CX + cx] = mn, hi_y[size_t(z * CY + cy) * CX + cx] = mx;
+      }
+  std::vector<uint32_t> out(SOKUDO_CELL_RECORD);
+  for (int cz = 0; cz < CZ; ++cz)
+    for (int cy = 0; cy < CY; ++cy)
+      for (int cx = 0; cx < CX; ++cx) {
+        uint16_t mn = 0xffff, mx = 0;
+        for (int z = cz * SOKUDO_CELL; z < cz * SOKUDO_CELL + kSpan; ++z) {
+          const size_t i = size_t(z * CY + cy) * CX + cx;
+          mn = std::min(mn, lo_y[i]), mx = std::max(mx, hi_y[i]);
+        }
+        out[size_t(cx + CX * (cy + CY * cz))] = uint32_t(mn) | uint32_t(mx) << 16;
+      }
+  uint16_t mn = 0xffff, mx = 0;
+  for (int i = 0; i < SOKUDO_CELLS_PER_BRICK; ++i)
+    mn = std::min(mn, uint16_t(out[size_t(i)] & 0xffff)), mx = std::max(mx, uint16_t(out[size_t(i)] >> 16));
+  out[SOKUDO_CELLS_PER_BRICK] = uint32_t(mn) | uint32_t(mx) << 16;
+  return out;
+}
+
+}  // namespace sokudo
