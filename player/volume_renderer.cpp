@@ -40,7 +40,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
                                uint32_t entries, uint32_t w, uint32_t h, VkImageView mesh_color, VkImageView mesh_pos)
     : device_(d), tracker_(t), residency_(residency), width_(w), height_(h), entries_(entries) {
   volume_descriptors_ = sparse_shader ? SOKUDO_MAX_LEVELS : 1;
-  VkDescriptorSetLayoutBinding b[10] = {
+  VkDescriptorSetLayoutBinding b[11] = {
       {SOKUDO_BIND_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_PAGES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_FEEDBACK, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
@@ -52,16 +52,12 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
       {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
       {SOKUDO_BIND_CELLS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
+      {SOKUDO_BIND_RAYS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr},
   };
-  desc_ = vk::create_descriptor_set(d, b, 10);
+  desc_ = vk::create_descriptor_set(d, b, 11);
   module_ = sparse_shader ? vk::create_shader_module(d, raymarch_sparse_spv, sizeof(raymarch_sparse_spv))
                           : vk::create_shader_module(d, raymarch_atlas_spv, sizeof(raymarch_atlas_spv));
-  for (int m = 0; m < 3; ++m)
-    for (int mesh = 0; mesh < 2; ++mesh) {
-      if (mesh && !mesh_color) continue;
-      const int32_t spec[2] = {m, mesh};
-      pipelines_[m][mesh] = vk::create_compute_pipeline(d, desc_.layout, module_, spec, 2);
-    }
+  has_mesh_ = mesh_color != VK_NULL_HANDLE;  // pipelines: created on first use (pipeline())
 
   VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
   si.magFilter = si.minFilter = VK_FILTER_LINEAR;
@@ -71,7 +67,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   VK_CHECK(vkCreateSampler(d.device, &si, nullptr, &volume_sampler_));
   VK_CHECK(vkCreateSampler(d.device, &si, nullptr, &lut_sampler_));
 
-  uniforms_ = vk::create_host_buffer(d, t, sizeof(FrameParamsStd140), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  // Also bound as a storage buffer (SOKUDO_BIND_RAYS) for the camera's vectors: see raymarch.comp.glsl.
+  uniforms_ = vk::create_host_buffer(d, t, sizeof(FrameParamsStd140),
+                                     VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   pages_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   maxes_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(maxes_.mapped, 0xff, entries * 4ull);
@@ -112,7 +110,8 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
        {SOKUDO_BIND_MESH_COLOR, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mcinfo},
        {SOKUDO_BIND_MESH_POS, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, nullptr, &mpinfo},
        {SOKUDO_BIND_BRICK_MAX, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &mxb},
-       {SOKUDO_BIND_CELLS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &cb}});
+       {SOKUDO_BIND_CELLS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &cb},
+       {SOKUDO_BIND_RAYS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, &ub}});
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -131,6 +130,17 @@ VolumeRenderer::~VolumeRenderer() {
   vk::destroy_image(device_, tracker_, output_);
   vk::destroy_image(device_, tracker_, placeholder_color_);
   vk::destroy_image(device_, tracker_, placeholder_pos_);
+}
+
+VkPipeline VolumeRenderer::pipeline(int mode, bool mesh) {
+  // Each mode is its own specialised pipeline, compiled when first drawn: a session pays only for
+  // the modes it shows (a CPU device compiles each for about as long as it draws a frame).
+  VkPipeline& p = pipelines_[mode][mesh ? 1 : 0];
+  if (!p) {
+    const int32_t spec[2] = {mode, mesh ? 1 : 0};
+    p = vk::create_compute_pipeline(device_, desc_.layout, module_, spec, 2);
+  }
+  return p;
 }
 
 uint64_t VolumeRenderer::cell_bytes(uint32_t slots) { return uint64_t(slots) * SOKUDO_CELL_RECORD * 4; }
@@ -197,8 +207,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
   }
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
-  const bool mesh = mesh_layer >= 0 && pipelines_[mode][1];
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipelines_[mode][mesh ? 1 : 0]);
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_));
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y,
                 1);

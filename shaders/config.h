@@ -68,7 +68,8 @@
 #define SOKUDO_BIND_MESH_COLOR 6  // mixed scenes: the mesh pass's shaded colour (rgba8 array layer per eye)
 #define SOKUDO_BIND_MESH_POS 7    // mixed scenes: its surface position in voxel space, w = 1 where hit
 #define SOKUDO_BIND_BRICK_MAX 8   // storage: per page entry, the dilated max as 16-bit unorm (mip skipping)
-#define SOKUDO_BIND_CELLS 9       // storage: per slot, SOKUDO_CELLS_PER_BRICK cell ranges
+#define SOKUDO_BIND_CELLS 9       // storage: per slot, SOKUDO_CELL_RECORD cell ranges
+#define SOKUDO_BIND_RAYS 10       // storage (read-only) view of the FrameParams buffer: the camera's vectors
 
 // Meshlet rendering (meshlet_*.glsl). Bindings of the cull pass and the draw pipeline (one set).
 #define SOKUDO_MESH_BIND_VIEW 0      // uniform MeshView: matrices, eyes, frustum planes per view

@@ -41,6 +41,11 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
 
+// The same buffer as a storage buffer, read once per ray for the camera's vectors: lavapipe inlines
+// uniform-buffer values that reach a branch and recompiles the shader whenever they change, which
+// for the camera is every frame of a moving view; the loop keeps reading the uniform buffer
+// (which the driver can hoist out of it).
+layout(std430, binding = SOKUDO_BIND_RAYS) readonly buffer Rays { vec4 eye, corner, du, dv, forward; } R;
 layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]; };
 // MIP also skips every brick whose largest sample (its max dilated by the neighbours) cannot beat
 // the ray's running maximum; 0xffff everywhere with --no-skip.
@@ -204,11 +209,11 @@ void main() {
   vec2 c = vec2(px) + 0.5;
   vec3 o, d;
   if (F.eye.w > 0.5) {
-    o = F.corner.xyz + c.x * F.du.xyz + c.y * F.dv.xyz;
-    d = F.forward.xyz;
+    o = R.corner.xyz + c.x * R.du.xyz + c.y * R.dv.xyz;
+    d = R.forward.xyz;
   } else {
-    o = F.eye.xyz;
-    d = normalize(F.corner.xyz + c.x * F.du.xyz + c.y * F.dv.xyz);
+    o = R.eye.xyz;
+    d = normalize(R.corner.xyz + c.x * R.du.xyz + c.y * R.dv.xyz);
   }
   // Avoid division by exact zero in the slab test while keeping axis-aligned rays exact.
   vec3 dd = vec3(abs(d.x) < 1e-12 ? 1e-12 : d.x, abs(d.y) < 1e-12 ? 1e-12 : d.y, abs(d.z) < 1e-12 ? 1e-12 : d.z);
