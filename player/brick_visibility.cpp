@@ -204,6 +204,47 @@ bool brick_in_view(const ViewBounds& v, int level, const uint32_t b[3], double c
 
 }  // namespace
 
+std::vector<uint8_t> skip_reach(const BrickTable& t, const std::vector<uint8_t>& skip) {
+  const auto& lv = t.levels();
+  std::vector<uint8_t> reach(t.entries(), 0), all(t.entries(), 0);
+  auto level_end = [&](size_t l) { return l + 1 < lv.size() ? lv[l + 1].first : t.entries(); };
+  for (size_t L = 0; L + 1 < lv.size(); ++L) {
+    std::vector<uint32_t> climbing, anc;  // skipped level-L entries still climbing, their ancestors
+    for (uint32_t e = lv[L].first; e < level_end(L); ++e)
+      if (skip[e]) climbing.push_back(e), anc.push_back(e);
+    for (uint32_t e = lv[L].first; e < level_end(L); ++e) all[e] = skip[e];
+    for (size_t k = 1; L + k < lv.size() && k <= 15 && !climbing.empty(); ++k) {
+      // all[p] for level L + k: every level-L brick under p is skipped.
+      for (uint32_t p = lv[L + k].first; p < level_end(L + k); ++p) all[p] = 1;
+      for (uint32_t c = lv[L + k - 1].first; c < level_end(L + k - 1); ++c) all[t.parent(c)] &= all[c];
+      size_t n = 0;
+      for (size_t i = 0; i < climbing.size(); ++i) {
+        anc[i] = t.parent(anc[i]);
+        if (!all[anc[i]]) continue;
+        reach[climbing[i]] = uint8_t(k);
+        climbing[n] = climbing[i], anc[n] = anc[i], ++n;
+      }
+      climbing.resize(n), anc.resize(n);
+    }
+  }
+  return reach;
+}
+
+std::vector<Box> content_boxes(const BrickTable& t, const std::vector<uint8_t>& skip) {
+  std::vector<Box> out(t.levels().size());
+  const glm::dvec3 brick(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+  for (uint32_t e = 0; e < t.entries(); ++e) {
+    if (skip[e]) continue;
+    uint32_t b[3];
+    t.brick_coords(e, b);
+    const uint32_t l = t.key(e).level;
+    const double scale = std::ldexp(1.0, int(l));
+    const glm::dvec3 blo = glm::dvec3(b[0], b[1], b[2]) * brick * scale;
+    out[l].lo = glm::min(out[l].lo, blo), out[l].hi = glm::max(out[l].hi, blo + brick * scale);
+  }
+  return out;
+}
+
 std::vector<uint32_t> select_visible(const BrickTable& table, const std::vector<uint8_t>& skip, const ViewQuery& q) {
   const auto& levels = table.levels();
   const int nl = int(levels.size());

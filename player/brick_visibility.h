@@ -70,6 +70,18 @@ struct SkipRule {
 // One flag per entry: 1 when no sample inside the brick can contribute.
 std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& rule);
 
+// Per entry with a skip flag: how many levels up the skipped region reaches, i.e. the largest k
+// (at most 15) such that every brick of the entry's level under its level-(L + k) ancestor is
+// skipped, so a ray may leap over that ancestor's whole box. 0 where the flag is not set.
+std::vector<uint8_t> skip_reach(const BrickTable& table, const std::vector<uint8_t>& skip);
+
+// Per level, the box (level-0 voxels) around its bricks that are not skipped; empty (lo > hi)
+// where all are. A ray sampling levels 0..L meets nothing outside the union of the first L + 1.
+struct Box {
+  glm::dvec3 lo{1e30}, hi{-1e30};
+};
+std::vector<Box> content_boxes(const BrickTable& table, const std::vector<uint8_t>& skip);
+
 struct ViewQuery {
   RaySetup rays;
   uint32_t width = 1, height = 1;

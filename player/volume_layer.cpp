@@ -150,6 +150,8 @@ void VolumeLayer::refresh_skip() {
   r.tf = &tf_;
   r.enabled = skip_enabled_;
   skip_ = skip_flags(table(time_), r);
+  reach_ = skip_reach(table(time_), skip_);
+  content_ = content_boxes(table(time_), skip_);
   // MIP's per-ray test: the largest value a sample inside the brick can take.
   const BrickTable& tab = table(time_);
   uint32_t* mx = renderer_impl_->brick_max();
@@ -189,7 +191,13 @@ void VolumeLayer::write_page_table() {
       v = (failed_[e] == kNoMemory ? SOKUDO_PT_COARSER : SOKUDO_PT_MISSING) | source_[e].up << SOKUDO_PT_UP_SHIFT |
           (source_[e].bits & ~SOKUDO_PT_STATE_MASK);
     }
-    pt[e] = v | (skip_[e] ? SOKUDO_PT_SKIP : 0u);
+    // A skipped entry that holds its own data (resident, constant: bits 3-7 free) says how far up
+    // the skipped region reaches; a missing one keeps its fallback there (the iso gradient may
+    // still read it) and is left brick by brick.
+    const bool own =
+        (v & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_RESIDENT || (v & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_CONSTANT;
+    if (skip_[e]) v |= SOKUDO_PT_SKIP | (own ? uint32_t(reach_[e]) << SOKUDO_PT_UP_SHIFT : 0u);
+    pt[e] = v;
   }
 }
 
@@ -388,6 +396,22 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   u.cells = skip_enabled_;
   const auto clear = tf_.clear_ends();
   u.clear_below = clear.below, u.clear_above = clear.above;
+  // The content box of the levels this view's rays can sample (up to the level at the farthest
+  // corner of the volume).
+  int lmax = 0;
+  for (const RaySetup& r : f.rays) {
+    ViewQuery q;
+    q.rays = r, q.lod_bias = lod_bias_;
+    double far = 0;
+    for (int c = 0; c < 8; ++c)
+      far = std::max(
+          far, glm::length(glm::dvec3(c & 1 ? u.dims[0] : 0, c & 2 ? u.dims[1] : 0, c & 4 ? u.dims[2] : 0) - r.eye));
+    lmax = std::max(lmax, lod_at(q, far, int(content_.size())));
+  }
+  Box box;
+  for (int l = 0; l <= lmax && l < int(content_.size()); ++l)
+    box.lo = glm::min(box.lo, content_[size_t(l)].lo), box.hi = glm::max(box.hi, content_[size_t(l)].hi);
+  u.content_lo = box.lo, u.content_hi = box.hi;
   u.frame = uint32_t(f.frame);
   for (int l = 0; l < nl; ++l) {
     const auto& L = tab.levels()[size_t(l)];

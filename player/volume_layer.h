@@ -94,6 +94,8 @@ class VolumeLayer final : public Layer {
   ValueRange range_;
   std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
   std::vector<uint8_t> skip_;
+  std::vector<uint8_t> reach_;    // skip_reach(skip_): levels up a skipped region reaches
+  std::vector<Box> content_;      // content_boxes(skip_)
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident
   struct PageSource {
     uint32_t up;    // levels above the entry

@@ -26,6 +26,8 @@ struct FrameUniforms {
   double empty_unorm = 0;
   bool cells = true;                               // rays leap over cells that cannot contribute
   double clear_below = -1e30, clear_above = 1e30;  // dvr: transparent at or below / above (window units)
+  // The box (level-0 voxels) of every brick not skipped: a ray outside it meets nothing.
+  glm::dvec3 content_lo{-1e30}, content_hi{1e30};
   double lod_bias = 0;
   uint32_t frame = 0;
   std::vector<std::array<uint32_t, 4>> level_grid;  // grid xyz, first entry

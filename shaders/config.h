@@ -33,7 +33,9 @@
 //   bits 0-1  state: missing (not resident: rays report it), resident (in a slot / bound pages),
 //             constant, coarser (not resident and not coming: no memory for it; rays use the
 //             coarser levels without reporting it)
-//   bit  2    skip: transparent under the current transfer function, including its neighbours
+//   bit  2    skip: transparent under the current transfer function, including its neighbours;
+//             a skipped resident or constant entry's bits 3-6 say how many levels up the skipped
+//             region reaches (every brick of its level under that ancestor is skipped)
 //   resident: bits 8-15, 16-23, 24-31 the slot's coordinates in a grid of SOKUDO slots (atlas:
 //             the atlas's slots along x and y; sparse: 256 x 256), so no division finds it
 //   constant: bits 16-31 value as 16-bit unorm of the value range

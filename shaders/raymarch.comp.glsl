@@ -37,6 +37,8 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
   vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
   vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
+  vec4 content_lo;    // the box of every brick not skipped (level-0 voxels): outside it a ray meets nothing
+  vec4 content_hi;
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
@@ -237,6 +239,11 @@ void main() {
   int hit_L = -1;
   bool hit_volume = slab(o, dd, lo, hi, tn, tf_);
   tf_ = min(tf_, t_surface);
+  // The content box: samples before it are leapt over like a skipped brick (the lattice stays that
+  // of the whole box, so the samples taken are those of an unskipped ray) and the ray ends after it.
+  float c_in, c_out;
+  hit_volume = hit_volume && slab(o, dd, max(lo, F.content_lo.xyz), min(hi, F.content_hi.xyz), c_in, c_out);
+  tf_ = min(tf_, c_out);
   if (hit_volume && tf_ > tn) {
     float dt = F.forward.w;
     vec3 po = o + tn * d;  // entry point
@@ -272,14 +279,19 @@ void main() {
       uvec3 b;
       uint idx = page_index(p, L, b);
       uint e = pages[idx];
-      bool skip = (e & SOKUDO_PT_SKIP) != 0u;
+      float s_in = c_in - tn;  // where the content box begins
+      bool skip = (e & SOKUDO_PT_SKIP) != 0u || s < s_in;
       // MIP: neither can a brick whose largest sample cannot beat the ray's maximum so far.
       if (MODE == SOKUDO_MODE_MIP && !skip) skip = window_of(float(brick_max[idx]) / 65535.0) < mx;
       if (skip) {
+        // Over the whole skipped region the entry names: its ancestor `reach` levels up.
+        uint st = e & SOKUDO_PT_STATE_MASK;
+        bool own = (e & SOKUDO_PT_SKIP) != 0u && (st == SOKUDO_PT_RESIDENT || st == SOKUDO_PT_CONSTANT);
+        uint reach = own ? (e >> SOKUDO_PT_UP_SHIFT) & SOKUDO_PT_UP_MASK : 0u;
         float inv = 1.0 / F.level_scale[L].w;
-        vec3 blo = vec3(b) * kBrick * inv, bhi = blo + kBrick * inv;
+        vec3 blo = vec3((b >> reach) << reach) * kBrick * inv, bhi = blo + kBrick * float(1u << reach) * inv;
         vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
-        float exit_s = min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
+        float exit_s = s < s_in ? s_in : min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
         // Stop where the level changes too: the coarser brick there may not be skippable. The
         // level only grows along a ray (perspective footprint), so the jump stops a hair before
         // the distance where it would change. Rounding down never passes the first lattice
