@@ -159,10 +159,7 @@ void VolumeLayer::refresh_skip() {
   skip_dirty_ = false;
 }
 
-uint32_t VolumeLayer::slot_code(uint32_t slot) const {
-  uint32_t grid[2];
-  float inv[3];
-  residency_->atlas_geometry(grid, inv);
+uint32_t VolumeLayer::slot_code(uint32_t slot, const uint32_t grid[2]) {
   return ((slot % grid[0]) | ((slot / grid[0]) % grid[1]) << 8 | (slot / (grid[0] * grid[1])) << 16)
          << SOKUDO_PT_SLOT_SHIFT;
 }
@@ -173,13 +170,16 @@ void VolumeLayer::write_page_table() {
   // Where each entry's region has data: its own slot or value, else its parent's, `up` levels
   // above (entries of coarser levels come later in the table, so they are resolved first).
   source_.resize(tab.entries());
+  uint32_t grid[2];  // the slot grid, for slot_code
+  float inv[3];
+  residency_->atlas_geometry(grid, inv);
   const PageSource nothing{0, SOKUDO_PT_FALLBACK_CONSTANT | uint32_t(range_.to_unorm(view_.params().empty_fill))
                                                                 << SOKUDO_PT_VALUE_SHIFT};
   for (uint32_t e = tab.entries(); e-- > 0;) {
     const auto& inf = tab.info(e);
     uint32_t v;
     if (slot_of_[e] >= 0) {
-      source_[e] = {0, slot_code(uint32_t(slot_of_[e]))};
+      source_[e] = {0, slot_code(uint32_t(slot_of_[e]), grid)};
       v = SOKUDO_PT_RESIDENT | source_[e].bits;
     } else if (inf.uniform || failed_[e] == kUnreadable) {
       const double val = failed_[e] ? view_.params().empty_fill : inf.value;
@@ -391,7 +391,6 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   // window units = (phys - lo) / (hi - lo), phys = range.lo + unorm * (range.hi - range.lo)
   u.window_scale = (range_.hi - range_.lo) / (hi_ - lo_);
   u.window_offset = (range_.lo - lo_) / (hi_ - lo_);
-  u.empty_unorm = range_.to_unorm(prm.empty_fill) / 65535.0;
   u.lod_bias = lod_bias_;
   u.cells = skip_enabled_;
   const auto clear = tf_.clear_ends();

@@ -64,7 +64,7 @@ class VolumeLayer final : public Layer {
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
   void write_page_table();
-  uint32_t slot_code(uint32_t slot) const;  // a resident entry's slot bits (config.h)
+  static uint32_t slot_code(uint32_t slot, const uint32_t grid[2]);  // a resident entry's slot bits (config.h)
   // The view's bricks (every eye, each once; with a contiguous residency the filter neighbours
   // too) at the LOD the residency can hold; sets lod_bias_ and the visible count.
   std::vector<uint32_t> select_with_lod(const FrameView& f);

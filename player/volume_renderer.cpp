@@ -199,7 +199,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   put(p.content_hi, glm::min(u.content_hi, glm::dvec3(1e30)), 0);
   float inv[3];
   residency_.atlas_geometry(p.atlas_slots, inv);
-  put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), u.empty_unorm);
+  put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), 0);
   p.atlas_slots[2] = u.frame;
   p.atlas_slots[3] = width_;
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);

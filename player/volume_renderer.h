@@ -21,9 +21,8 @@ struct FrameUniforms {
   uint32_t levels = 1;
   double step = 1;
   bool jitter = true;
-  double iso_window = 0.5;                     // iso value in window units
-  double window_scale = 1, window_offset = 0;  // window units = unorm * scale + offset
-  double empty_unorm = 0;
+  double iso_window = 0.5;                         // iso value in window units
+  double window_scale = 1, window_offset = 0;      // window units = unorm * scale + offset
   bool cells = true;                               // rays leap over cells that cannot contribute
   double clear_below = -1e30, clear_above = 1e30;  // dvr: transparent at or below / above (window units)
   // The box (level-0 voxels) of every brick not skipped: a ray outside it meets nothing.

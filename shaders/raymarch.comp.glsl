@@ -33,7 +33,7 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 dims;          // level-0 dims; w = level count
   vec4 clip_lo;       // w = jitter (1 on)
   vec4 clip_hi;       // w = iso value (window units)
-  vec4 atlas_inv;     // 1 / atlas texels; w = empty value (unorm of value range)
+  vec4 atlas_inv;     // 1 / atlas texels; w unused (the empty value is in the page entries)
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
   vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
   vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
@@ -73,6 +73,11 @@ uint page_index(vec3 p0, int L, out uvec3 b) {
   return F.level_grid[L].w + b.x + g.x * (b.y + g.y * b.z);
 }
 
+// A page entry's slot, as coordinates in the slot grid (config.h: resident and fallback entries).
+uvec3 slot_of(uint e) {
+  return (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
+}
+
 // The value (unorm of the archive's value range) at p0 wanted at level L, given its brick b and
 // page entry e at that level: the brick's own voxels, or the nearest coarser resident brick's the
 // entry names, or a constant. One texture access and no branch (on a CPU device every branch of
@@ -105,7 +110,7 @@ float fetch(vec3 p0, int L, uvec3 b, uint e) {
   }
 #else
   // Brick boundaries nest, so the level-Lf brick holding b is b >> up.
-  uvec3 slot = (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
+  uvec3 slot = slot_of(e);
   vec3 local = clamp(pl - vec3(b >> up) * kBrick, vec3(0), kBrick);
   vec3 texel = vec3(slot) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON) + local;
   float v = texture(atlas, texel * F.atlas_inv.xyz).r;
@@ -173,7 +178,7 @@ float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end
   bool on = F.cells.z > 0.5 && (e & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_RESIDENT;
   vec3 local = clamp(p0 * F.level_scale[L].w - vec3(b) * kBrick, vec3(0), kBrick);
   uvec3 c = min(uvec3(local) / uint(SOKUDO_CELL), uvec3(SOKUDO_CELLS_X - 1, SOKUDO_CELLS_Y - 1, SOKUDO_CELLS_Z - 1));
-  uvec3 slot = (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
+  uvec3 slot = slot_of(e);
   // Only a resident entry names a slot (the load runs for every lane: keep it in bounds).
   uint base = on ? (slot.x + F.atlas_slots.x * (slot.y + F.atlas_slots.y * slot.z)) * uint(SOKUDO_CELL_RECORD) : 0u;
   bool brick_clear = clear_range(cell_range[base + uint(SOKUDO_CELLS_PER_BRICK)], mx, prev, have_prev);
@@ -268,6 +273,7 @@ void main() {
     int L = lod_at(tn + start);
     float dts = dt * exp2(float(L));
     float j = 0.0;
+    float s_in = c_in - tn;  // where the content box begins
     for (int k = 0; k < max_steps; ++k) {
       float s = seg + j * dts;
       if (s >= span) break;
@@ -279,7 +285,6 @@ void main() {
       uvec3 b;
       uint idx = page_index(p, L, b);
       uint e = pages[idx];
-      float s_in = c_in - tn;  // where the content box begins
       bool skip = (e & SOKUDO_PT_SKIP) != 0u || s < s_in;
       // MIP: neither can a brick whose largest sample cannot beat the ray's maximum so far.
       if (MODE == SOKUDO_MODE_MIP && !skip) skip = window_of(float(brick_max[idx]) / 65535.0) < mx;
