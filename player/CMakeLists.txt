@@ -3,6 +3,7 @@
 #   vk_device.*           instance, physical device choice (with reasons), device, queue
 #   vk_resources.*        buffers, images, memory (all tracked for the budget), command helpers
 #   vk_shaders.*          shader modules and per-mode specialised compute pipelines
+#   vk_pipeline_cache.*   the VkPipelineCache kept on disk between launches, creation timed
 #   vk_swapchain.*        swapchain (SUBOPTIMAL / OUT_OF_DATE handled by the caller)
 #   work_queue.h          worker threads turning wanted keys into items; the frame loop never waits
 #   brick_streamer.*      on a work queue: decode bricks from the mapped archive, build apron slots
@@ -40,6 +41,7 @@ add_library(sokudo_player STATIC
   vk_device.cpp
   vk_resources.cpp
   vk_shaders.cpp
+  vk_pipeline_cache.cpp
   vk_swapchain.cpp
   brick_cells.cpp
   brick_streamer.cpp

@@ -97,6 +97,9 @@ class Layer {
   virtual void record(VkCommandBuffer cmd, const FrameView& f) = 0;
   // Only the uploads of what stream() took (PlayerSession::prefetch: streaming without drawing).
   virtual void record_uploads(VkCommandBuffer) {}
+  // Once, during the first prefetch: a minimal draw with the pipeline the first frame uses, so that
+  // a driver that compiles on first use (lavapipe) does it while the workers stream.
+  virtual void record_warm_up(VkCommandBuffer, const FrameView&) {}
   // Items made resident so far (progress of a prefetch).
   virtual uint64_t uploaded() const = 0;
   // Whether the last stream() found items the view needs that are not resident yet (requests for

@@ -11,6 +11,7 @@
 #include "meshlet_task.spv.h"
 #include "meshlet_vert.spv.h"
 #include "player/vk_check.h"
+#include "player/vk_pipeline_cache.h"
 #include "player/vk_shaders.h"
 #include "shaders/config.h"
 
@@ -312,7 +313,7 @@ void MeshRenderer::create_pipelines(const VkSpecializationInfo& si) {
                  "main",
                  &si};
     cci.layout = desc_.layout;
-    VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &cci, nullptr, &cull_pipeline_));
+    cull_pipeline_ = vk::create_compute_pipeline_cached(d, cci);
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT, stages[0].module = vert_module_;
     stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT, stages[1].module = frag_module_;
   }
@@ -364,7 +365,7 @@ void MeshRenderer::create_draw_pipeline(const VkPipelineShaderStageCreateInfo* s
   gp.pColorBlendState = &cb;
   gp.layout = desc_.layout;
   gp.renderPass = render_pass_;
-  VK_CHECK(vkCreateGraphicsPipelines(d.device, VK_NULL_HANDLE, 1, &gp, nullptr, &draw_pipeline_));
+  draw_pipeline_ = vk::create_graphics_pipeline_cached(d, gp);
 }
 
 MeshRenderer::~MeshRenderer() {

@@ -75,6 +75,9 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--quit-after", s.quit_after, "window: quit after N frames (scripted runs)");
   app.add_option("--screenshot-cmd", s.screenshot_cmd, "window: shell command run once before the last frame");
   app.add_flag("--validation", s.validation, "Enable the Vulkan validation layer when installed");
+  app.add_flag(
+      "--no-pipeline-cache", [&](int64_t) { s.pipeline_cache = false; },
+      "Neither read nor write the pipeline cache ($XDG_CACHE_HOME/sokudo, else ~/.cache/sokudo)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

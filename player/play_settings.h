@@ -35,6 +35,7 @@ struct PlayerSettings {
   int threads = 0;
   uint32_t evict_after = 60;
   bool validation = false;
+  bool pipeline_cache = true;  // the VkPipelineCache kept on disk (player/vk_pipeline_cache.h)
   // Window only (scripted runs and tests): quit after this many frames (0: never), and run this
   // shell command (e.g. a screenshot of the X screen) once before the last frame.
   uint32_t quit_after = 0;

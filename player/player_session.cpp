@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <thread>
 
 #include "formats/archive/exit_codes.h"
 #include "player/budget_plan.h"
 #include "player/renderer_registry.h"
 #include "player/volume_layer.h"
+#include "player/vk_pipeline_cache.h"
 
 namespace sokudo {
 
@@ -58,6 +60,8 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   dopt.sparse =
       std::any_of(p->sources_.begin(), p->sources_.end(), [](const auto& src) { return src->volume.has_value(); });
   dopt.validation = s.validation;
+  if (s.pipeline_cache)
+    dopt.pipeline_cache_dir = vk::pipeline_cache_dir(std::getenv("XDG_CACHE_HOME"), std::getenv("HOME"));
   auto dev = vk::create_device(dopt);
   if (!dev) return dev.status();
   p->device_ = dev.value();
@@ -274,6 +278,9 @@ void PlayerSession::prefetch(int max_ms) {
     for (auto& l : layers_) l->stream(f);
     vk::begin(device_, commands_);
     for (auto& l : layers_) l->record_uploads(commands_.cmd);
+    if (!warmed_up_)
+      for (auto& l : layers_) l->record_warm_up(commands_.cmd, f);
+    warmed_up_ = true;
     vk::submit_and_wait(device_, commands_);
     const bool wanting = std::any_of(layers_.begin(), layers_.end(), [](const auto& l) { return l->wants(); });
     if (!wanting || ms_since(t0) > max_ms) return;
@@ -343,6 +350,11 @@ std::string PlayerSession::stats_json() const {
   j["lod_bias"] = settings_.lod_bias;  // a volume layer reports the level it settled on
   j["device"] = device_.props.deviceName;
   j["driver"] = device_.driver;
+  // Pipeline creation so far and the on-disk cache it went through (player/vk_pipeline_cache.h).
+  j["pipeline_cache"] = device_.pipelines.state;
+  j["pipeline_cache_loaded_bytes"] = device_.pipelines.loaded_bytes;
+  j["pipelines_created"] = device_.pipelines.created;
+  j["pipeline_create_ms"] = device_.pipelines.create_ms;
   // Every key in every run: the kinds the scene lacks report zeros.
   for (const LayerKind& k : layer_kinds()) k.stats_absent(j);
   for (const auto& l : layers_) l->stats(j);

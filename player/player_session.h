@@ -121,6 +121,7 @@ class PlayerSession {
   uint64_t frame_ = 0;
   std::vector<double> frame_ms_;
   double first_complete_ms_ = -1;
+  bool warmed_up_ = false;  // the first prefetch recorded each layer's warm-up draw
 };
 
 }  // namespace sokudo

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "player/vk_check.h"
+#include "player/vk_pipeline_cache.h"
 
 namespace sokudo::vk {
 
@@ -250,10 +251,12 @@ Result<Device> create_device(const DeviceOptions& o) {
   }
   vkGetDeviceQueue(d.device, d.queue_family, 0, &d.queue);
   d.sparse_enabled = sparse;
+  open_pipeline_cache(d, o.pipeline_cache_dir);
   return d;
 }
 
 void destroy_device(Device& d) {
+  if (d.device) close_pipeline_cache(d);
   if (d.device) vkDestroyDevice(d.device, nullptr);
   if (d.instance) vkDestroyInstance(d.instance, nullptr);
   d = Device{};

@@ -16,6 +16,18 @@ struct DeviceOptions {
   bool swapchain = false;                        // enable VK_KHR_swapchain
   bool sparse = false;                           // enable sparse binding/residency where supported
   bool validation = false;                       // VK_LAYER_KHRONOS_validation when present
+  std::string pipeline_cache_dir;                // where the pipeline cache persists ("": memory only)
+};
+
+// The device's pipeline cache (player/vk_pipeline_cache.h) and what pipeline creation has cost.
+struct PipelineCacheState {
+  VkPipelineCache handle = VK_NULL_HANDLE;
+  std::string path;           // the file ("": not kept on disk)
+  std::string state = "off";  // off | memory | new | loaded | rejected: <why>
+  uint64_t loaded_bytes = 0;  // the payload the cache was seeded with
+  // Counted by whoever creates a pipeline through a const Device& (one thread).
+  mutable double create_ms = 0;
+  mutable uint32_t created = 0;
 };
 
 struct Device {
@@ -37,6 +49,7 @@ struct Device {
   bool draw_indirect_count = false;  // vkCmdDrawIndirectCount (core 1.2)
   bool mesh_shader = false;          // VK_EXT_mesh_shader with task + mesh shaders
   bool mesh_shader_multiview = false;
+  PipelineCacheState pipelines;
 };
 
 Result<Device> create_device(const DeviceOptions& options);

@@ -1,6 +1,7 @@
 #include "player/vk_shaders.h"
 
 #include "player/vk_check.h"
+#include "player/vk_pipeline_cache.h"
 
 namespace sokudo::vk {
 
@@ -30,9 +31,7 @@ VkPipeline create_compute_pipeline(const Device& d, VkPipelineLayout layout, VkS
   ci.stage.pName = "main";
   ci.stage.pSpecializationInfo = &spec;
   ci.layout = layout;
-  VkPipeline p;
-  VK_CHECK(vkCreateComputePipelines(d.device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
-  return p;
+  return create_compute_pipeline_cached(d, ci);
 }
 
 }  // namespace sokudo::vk

@@ -424,6 +424,11 @@ void VolumeLayer::record(VkCommandBuffer cmd, const FrameView&) { record_uploads
 
 void VolumeLayer::record_uploads(VkCommandBuffer cmd) { residency_->record_uploads(cmd, staging_.buffer); }
 
+void VolumeLayer::record_warm_up(VkCommandBuffer cmd, const FrameView& f) {
+  // Over a mesh the march reads the mesh layer's images, which only its first frame prepares.
+  if (!over_mesh_) renderer_impl_->record(cmd, mode_, f.rays[0], u_, -1, true);
+}
+
 void VolumeLayer::record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) {
   renderer_impl_->record(cmd, mode_, f.rays[eye], u_, over_mesh_ ? int(eye) : -1);
 }

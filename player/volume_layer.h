@@ -30,6 +30,7 @@ class VolumeLayer final : public Layer {
   void stream(const FrameView& f) override;
   void record(VkCommandBuffer cmd, const FrameView& f) override;
   void record_uploads(VkCommandBuffer cmd) override;
+  void record_warm_up(VkCommandBuffer cmd, const FrameView& f) override;
   uint64_t uploaded() const override { return bricks_uploaded_; }
   bool wants() const override { return wants_; }
   void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) override;

@@ -161,7 +161,8 @@ void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
   lut_dirty_ = true;
 }
 
-void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u, int mesh_layer) {
+void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u, int mesh_layer,
+                            bool one_group) {
   if (!initialised_) {
     vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_GENERAL, 0,
                       VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
@@ -212,8 +213,11 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_));
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
-  vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y,
-                1);
+  if (one_group)
+    vkCmdDispatch(cmd, 1, 1, 1);
+  else
+    vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y,
+                  1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;

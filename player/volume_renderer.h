@@ -58,7 +58,10 @@ class VolumeRenderer {
   void clear_feedback();
   // Records LUT upload (when changed), then the dispatch writing the output image (left in GENERAL).
   // mesh_layer >= 0: rays stop at the surfaces of that layer of the mesh targets.
-  void record(VkCommandBuffer cmd, int mode, const RaySetup& rays, const FrameUniforms& u, int mesh_layer = -1);
+  // one_group: a single workgroup (the warm-up that makes the driver compile the pipeline while
+  // bricks stream; the next frame clears the feedback it wrote and redraws every pixel).
+  void record(VkCommandBuffer cmd, int mode, const RaySetup& rays, const FrameUniforms& u, int mesh_layer = -1,
+              bool one_group = false);
   VkImage output_image() const { return output_.image; }
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }

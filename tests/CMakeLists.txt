@@ -97,7 +97,9 @@ add_subdirectory(bench)
 # CMake 3.25's gtest_discover_tests passes only the first entry of a list-valued ENVIRONMENT, so
 # the player tests also receive their environment as a compile definition (player_test_env.h).
 if(TARGET sokudo-play)
-  set(player_env ${SOKUDO_TEST_ENV} "SOKUDO_PLAY=$<TARGET_FILE:sokudo-play>" "XDG_RUNTIME_DIR=/tmp")
+  # XDG_CACHE_HOME: the player's pipeline cache and Mesa's shader cache stay in the build tree.
+  set(player_env ${SOKUDO_TEST_ENV} "SOKUDO_PLAY=$<TARGET_FILE:sokudo-play>" "XDG_RUNTIME_DIR=/tmp"
+      "XDG_CACHE_HOME=${CMAKE_BINARY_DIR}/test-cache")
   # Sanitizer builds: lavapipe's own leaks are suppressed by player/lsan.supp, which needs the
   # driver preloaded so its frames keep their names (see that file).
   if(SOKUDO_SANITIZE)
@@ -132,6 +134,7 @@ if(TARGET sokudo-play)
   sokudo_player_test(test_player_window SOURCES player/test_player_window.cpp)
   sokudo_player_test(test_player_mesh SOURCES player/test_player_mesh.cpp support/archive_surgery.cpp)
   sokudo_player_test(test_player_faults SOURCES player/test_player_faults.cpp support/archive_surgery.cpp)
+  sokudo_player_test(test_pipeline_cache SOURCES player/test_pipeline_cache.cpp LIBS sokudo_player)
   # Numerical stress tests of the ray marcher; they build their sparse archives with the engine.
   sokudo_player_test(test_player_numerics SOURCES player/test_player_numerics.cpp LIBS sokudo_tools)
   # The hardware paths against the portable ones, on Mesa 25 lavapipe whatever the suite's driver.
