@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <malloc.h>
 #include <thread>
 
 #include "formats/archive/exit_codes.h"
@@ -34,6 +35,16 @@ Result<std::optional<size_t>> pick_object(const Archive& a, const LayerKind& kin
 }  // namespace
 
 int play_exit_code(const Status& s) { return s.code() == ErrorCode::kUnsupported ? kExitNoDevice : kExitInput; }
+
+// A CPU device (lavapipe) bins every frame's triangles into blocks it allocates and frees again;
+// glibc hands the freed top of each heap back to the kernel (trim) and faults it in on the next
+// frame: 17% of a close-up mesh frame, half its time with the rest of the fault path. Freed
+// memory up to 256 MiB per heap is kept instead (peak RSS is unchanged: only memory already
+// touched is kept), and blocks below 32 MiB come from the heap rather than fresh mappings.
+static void keep_freed_heap() {
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+}
 
 Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSettings& s, vk::DeviceOptions dopt,
                                                              Clock::time_point start) {
@@ -65,6 +76,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   auto dev = vk::create_device(dopt);
   if (!dev) return dev.status();
   p->device_ = dev.value();
+  if (p->device_.props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU) keep_freed_heap();
   // Leave a core to the frame loop (and, on lavapipe, to the rasteriser threads).
   const int threads = s.threads > 0 ? s.threads : int(std::max(1u, std::thread::hardware_concurrency() - 1));
   if (Status st = p->build_layers(threads); !st) return st;
