@@ -53,4 +53,37 @@ std::vector<uint32_t> brick_cell_ranges(const uint16_t* block) {
   return out;
 }
 
+void cell_runs(uint32_t* record, const CellClearRule& r) {
+  constexpr int CX = SOKUDO_CELLS_X, CY = SOKUDO_CELLS_Y, CZ = SOKUDO_CELLS_Z, N = SOKUDO_CELLS_PER_BRICK;
+  constexpr double kMargin = 1e-4;  // window units: far above float rounding, far below a LUT entry
+  auto window = [&](uint32_t unorm) { return double(unorm) / 65535.0 * r.scale + r.offset; };
+  bool clear[N];
+  for (int i = 0; i < N; ++i) {
+    const double a = window(record[i] & 0xffffu), b = window(record[i] >> 16);
+    clear[i] = std::max(a, b) <= r.below - kMargin || std::min(a, b) >= r.above + kMargin;
+  }
+  uint32_t* runs = record + SOKUDO_CELL_RUNS;
+  std::fill_n(runs, N, 0u);
+  int8_t k[N];
+  for (int o = 0; o < 8; ++o) {
+    const int s[3] = {o & 1 ? -1 : 1, o & 2 ? -1 : 1, o & 4 ? -1 : 1};
+    // From the octant's far corner, so the 7 neighbours towards it are final when read; a
+    // neighbour outside the brick ends the run.
+    for (int kz = 0; kz < CZ; ++kz)
+      for (int ky = 0; ky < CY; ++ky)
+        for (int kx = 0; kx < CX; ++kx) {
+          const int x = s[0] > 0 ? CX - 1 - kx : kx, y = s[1] > 0 ? CY - 1 - ky : ky, z = s[2] > 0 ? CZ - 1 - kz : kz;
+          const int i = x + CX * (y + CY * z);
+          int m = 7;
+          for (int n = 1; n < 8 && clear[i]; ++n) {
+            const int X = x + (n & 1 ? s[0] : 0), Y = y + (n & 2 ? s[1] : 0), Z = z + (n & 4 ? s[2] : 0);
+            const bool in = X >= 0 && Y >= 0 && Z >= 0 && X < CX && Y < CY && Z < CZ;
+            m = std::min(m, in ? k[X + CX * (Y + CY * Z)] + 1 : 0);
+          }
+          k[i] = int8_t(clear[i] ? m : -1);
+          if (k[i] > 0) runs[i] |= uint32_t(k[i]) << (3 * o);
+        }
+  }
+}
+
 }  // namespace sokudo

@@ -8,6 +8,7 @@
 
 #include "formats/archive/volume_view.h"
 #include "player/residency_atlas.h"
+#include "player/brick_cells.h"
 #include "player/residency_sparse.h"
 #include "shaders/config.h"
 
@@ -152,11 +153,22 @@ void VolumeLayer::refresh_skip() {
   skip_ = skip_flags(table(time_), r);
   reach_ = skip_reach(table(time_), skip_);
   content_ = content_boxes(table(time_), skip_);
+  for (uint32_t slot = 0; slot < renderer_impl_->cell_slots(); ++slot) set_cell_runs(slot);
   // MIP's per-ray test: the largest value a sample inside the brick can take.
   const BrickTable& tab = table(time_);
   uint32_t* mx = renderer_impl_->brick_max();
   for (uint32_t e = 0; e < tab.entries(); ++e) mx[e] = skip_enabled_ ? range_.to_unorm(tab.info(e).dmax) : 0xffffu;
   skip_dirty_ = false;
+}
+
+// The dvr runs of a slot's cells under the current window and transfer function (the same
+// mapping as the uniforms'; player/brick_cells.h).
+void VolumeLayer::set_cell_runs(uint32_t slot) {
+  CellClearRule r;
+  r.scale = (range_.hi - range_.lo) / (hi_ - lo_), r.offset = (range_.lo - lo_) / (hi_ - lo_);
+  const auto clear = tf_.clear_ends();
+  r.below = clear.below, r.above = clear.above;
+  cell_runs(renderer_impl_->cell_record(slot), r);
 }
 
 uint32_t VolumeLayer::slot_code(uint32_t slot, const uint32_t grid[2]) {
@@ -317,6 +329,7 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
   sb.staging_offset = staged * slot_bytes;
   std::memcpy(static_cast<uint8_t*>(staging_.mapped) + sb.staging_offset, b.voxels.data(), slot_bytes);
   renderer_impl_->set_cells(a->slot, b.cells);
+  set_cell_runs(a->slot);
   if (!residency_->place(sb)) {  // no memory for it (logged by the backend): drawn from coarser levels
     drop_unplaced({b.key});
     return false;

@@ -64,6 +64,7 @@ class VolumeLayer final : public Layer {
   uint32_t entry_of(const BrickKey& k);
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
+  void set_cell_runs(uint32_t slot);
   void write_page_table();
   static uint32_t slot_code(uint32_t slot, const uint32_t grid[2]);  // a resident entry's slot bits (config.h)
   // The view's bricks (every eye, each once; with a contiguous residency the filter neighbours

@@ -75,6 +75,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   maxes_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(maxes_.mapped, 0xff, entries * 4ull);
   cells_ = vk::create_host_buffer(d, t, cell_bytes(residency.capacity()), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  cell_slots_ = residency.capacity();
   // Full range until a brick's own ranges arrive: never skipped.
   std::fill_n(static_cast<uint32_t*>(cells_.mapped), cell_bytes(residency.capacity()) / 4, 0xffff0000u);
   feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
@@ -151,7 +152,7 @@ void VolumeRenderer::set_cells(uint32_t slot, const std::vector<uint32_t>& range
   if (ranges.size() == SOKUDO_CELL_RECORD)
     std::memcpy(rec, ranges.data(), SOKUDO_CELL_RECORD * 4);
   else
-    std::fill_n(rec, SOKUDO_CELL_RECORD, 0xffff0000u);  // full range: never leapt
+    std::fill_n(rec, SOKUDO_CELL_RECORD, 0xffff0000u);  // full range: never leapt (no runs: cells not clear)
 }
 
 void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }

@@ -12,6 +12,7 @@
 #include "player/residency.h"
 #include "player/transfer_function.h"
 #include "player/vk_resources.h"
+#include "shaders/config.h"
 
 namespace sokudo {
 
@@ -53,6 +54,11 @@ class VolumeRenderer {
   uint32_t* brick_max() { return static_cast<uint32_t*>(maxes_.mapped); }
   // The cell ranges of the brick now in `slot` (SOKUDO_CELL_RECORD, brick_cell_ranges).
   void set_cells(uint32_t slot, const std::vector<uint32_t>& ranges);
+  // A slot's record in place (the layer sets its runs: cell_runs).
+  uint32_t* cell_record(uint32_t slot) {
+    return static_cast<uint32_t*>(cells_.mapped) + uint64_t(slot) * SOKUDO_CELL_RECORD;
+  }
+  uint32_t cell_slots() const { return cell_slots_; }
   // [0] reserved, then one flag per entry: a ray wanted it and found it missing.
   uint32_t* feedback() { return static_cast<uint32_t*>(feedback_.mapped); }
   void clear_feedback();
@@ -68,6 +74,7 @@ class VolumeRenderer {
 
  private:
   const vk::Device& device_;
+  uint32_t cell_slots_ = 0;
   vk::MemoryTracker& tracker_;
   Residency& residency_;
   uint32_t width_, height_, entries_;

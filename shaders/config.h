@@ -22,7 +22,10 @@
 #define SOKUDO_CELLS_Y (SOKUDO_BRICK_Y / SOKUDO_CELL)
 #define SOKUDO_CELLS_Z (SOKUDO_BRICK_Z / SOKUDO_CELL)
 #define SOKUDO_CELLS_PER_BRICK (SOKUDO_CELLS_X * SOKUDO_CELLS_Y * SOKUDO_CELLS_Z)
-#define SOKUDO_CELL_RECORD (SOKUDO_CELLS_PER_BRICK + 1)
+// Per slot: the cells' ranges, the brick's range, then per cell its dvr runs (player/brick_cells.h,
+// cell_runs: 3 bits per octant of ray direction).
+#define SOKUDO_CELL_RECORD (2 * SOKUDO_CELLS_PER_BRICK + 1)
+#define SOKUDO_CELL_RUNS (SOKUDO_CELLS_PER_BRICK + 1)
 
 #define SOKUDO_MAX_LEVELS 12
 #define SOKUDO_LOCAL_X 8

@@ -174,7 +174,7 @@ float box_exit(vec3 lo, vec3 size, vec3 po, vec3 inv_d) {
 // step past the brick or cell; iso to the last step inside it, which is then sampled, so the
 // crossing test after it sees the same sample as without leaping.
 float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end, vec3 po, vec3 inv_d, float mx,
-                float prev, bool have_prev) {
+                float prev, bool have_prev, vec3 fwd, uint oct3) {
   bool on = F.cells.z > 0.5 && (e & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_RESIDENT;
   vec3 local = clamp(p0 * F.level_scale[L].w - vec3(b) * kBrick, vec3(0), kBrick);
   uvec3 c = min(uvec3(local) / uint(SOKUDO_CELL), uvec3(SOKUDO_CELLS_X - 1, SOKUDO_CELLS_Y - 1, SOKUDO_CELLS_Z - 1));
@@ -186,8 +186,14 @@ float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end
   bool cell_clear = clear_range(cell_range[base + cell], mx, prev, have_prev);
   float inv = 1.0 / F.level_scale[L].w;
   vec3 blo = vec3(b) * kBrick;
-  float exit_s = brick_clear ? box_exit(blo * inv, kBrick * inv, po, inv_d)
-                             : box_exit((blo + vec3(c) * float(SOKUDO_CELL)) * inv, vec3(SOKUDO_CELL) * inv, po, inv_d);
+  // dvr: the clear cells' run towards the ray's octant (cell_runs, player/brick_cells.h), a box of
+  // (k + 1)^3 clear cells from this one; mip and iso: the cell alone (their clear test is per ray).
+  float k_run = MODE == SOKUDO_MODE_DVR ? float((cell_range[base + uint(SOKUDO_CELL_RUNS) + cell] >> oct3) & 7u) : 0.0;
+  vec3 clo = vec3(c) - k_run * (1.0 - fwd);
+  // One box exit, of the brick or of the cells (selected, not branched: a SIMD group would run both).
+  vec3 box_lo = brick_clear ? blo : blo + clo * float(SOKUDO_CELL);
+  vec3 box_size = brick_clear ? kBrick : vec3(float(SOKUDO_CELL) * (k_run + 1.0));
+  float exit_s = box_exit(box_lo * inv, box_size * inv, po, inv_d);
   // Steps strictly inside (a hundredth of a step short of the exit, against rounding).
   float k = floor((min(exit_s, s_end) - s) / dts - 0.01) + (MODE == SOKUDO_MODE_ISO ? 0.0 : 1.0);
   return on && (brick_clear || cell_clear) && k >= 1.0 ? k : 0.0;
@@ -274,6 +280,9 @@ void main() {
     float dts = dt * exp2(float(L));
     float j = 0.0;
     float s_in = c_in - tn;  // where the content box begins
+    // The ray's octant (cell_runs): fwd = 1 along the axes it moves up.
+    vec3 fwd = vec3(greaterThanEqual(dd, vec3(0)));
+    uint oct3 = ((dd.x < 0.0 ? 1u : 0u) | (dd.y < 0.0 ? 2u : 0u) | (dd.z < 0.0 ? 4u : 0u)) * 3u;
     for (int k = 0; k < max_steps; ++k) {
       float s = seg + j * dts;
       if (s >= span) break;
@@ -307,7 +316,7 @@ void main() {
         continue;
       }
       float s_stop = min(span, level_change_s(L, tn));
-      float leap = cell_leap(p, L, b, e, s, dts, s_stop, po, inv_d, mx, prev, have_prev);
+      float leap = cell_leap(p, L, b, e, s, dts, s_stop, po, inv_d, mx, prev, have_prev, fwd, oct3);
       if (leap > 0.0) {
         j += leap;
         continue;

@@ -1,4 +1,6 @@
-// brick_cell_ranges (player/brick_cells.cpp) against a brute force over the slot block, and
+// brick_cell_ranges (player/brick_cells.cpp) against a brute force over the slot block, cell_runs
+// against a brute force over the cells (a run may only cover clear cells, and should cover all it
+// can), and
 // TransferFunction::clear_ends against the filtered LUT read the way the shader reads it. A cell's
 // range must hold every value a trilinear sample inside the cell can read (the cell and one voxel
 // around it), or a ray would leap over a sample that contributes.
@@ -48,8 +50,10 @@ TEST(BrickCells, RangesAreTheMinAndMaxOverEachCellAndTheVoxelAroundIt) {
       }
   // The brick's own range closes the record: every voxel of the block but the apron's corners
   // beyond any cell's reach (there are none: the cells tile the interior and reach one voxel out).
-  EXPECT_EQ(cells.back() & 0xffffu, all_mn);
-  EXPECT_EQ(cells.back() >> 16, all_mx);
+  EXPECT_EQ(cells[SOKUDO_CELLS_PER_BRICK] & 0xffffu, all_mn);
+  EXPECT_EQ(cells[SOKUDO_CELLS_PER_BRICK] >> 16, all_mx);
+  // Then the runs, empty until cell_runs() sets them for a transfer function.
+  for (size_t i = SOKUDO_CELL_RUNS; i < cells.size(); ++i) EXPECT_EQ(cells[i], 0u) << i;
 }
 
 TEST(BrickCells, AVoxelJustOutsideACellWidensItsRangeButNotItsNeighboursBeyondReach) {
@@ -75,6 +79,59 @@ float filtered_alpha(const TransferFunction& tf, double w) {
   const double f = u - i;
   const float a0 = tf.rgba[size_t(std::min(i, 255))][3], a1 = tf.rgba[size_t(std::min(i + 1, 255))][3];
   return float(a0 * (1 - f) + a1 * f);
+}
+
+TEST(BrickCells, RunsCoverOnlyClearCellsAndAsManyAsTheBoxCanHold) {
+  constexpr int CX = SOKUDO_CELLS_X, CY = SOKUDO_CELLS_Y, CZ = SOKUDO_CELLS_Z, N = SOKUDO_CELLS_PER_BRICK;
+  CellClearRule rule;  // window = unorm / 65535: clear at or below 0.25, at or above 0.75
+  rule.below = 0.25, rule.above = 0.75;
+  auto at = [](int x, int y, int z) { return x + CX * (y + CY * z); };
+  for (uint32_t seed : {1u, 2u, 3u, 4u}) {
+    std::mt19937 rng(seed);
+    std::vector<uint32_t> rec(SOKUDO_CELL_RECORD, 0);
+    bool clear[N];
+    for (int i = 0; i < N; ++i) {
+      // Mostly clear (low or high ends), some spanning the middle; one exactly at the end value
+      // counts as clear only past the margin, so it is not clear here.
+      const int kind = int(rng() % (seed == 4 ? 2 : 5));
+      const uint32_t lo = kind == 0   ? 100
+                          : kind == 1 ? 60000
+                                      : 20000,
+                     hi = kind == 0   ? 9000
+                          : kind == 1 ? 65535
+                                      : 40000;
+      rec[size_t(i)] = lo | hi << 16;
+      clear[i] = kind < 2;
+    }
+    rec[5] = 0 | uint32_t(16383) << 16;  // max 0.249989: below the end by less than the margin: not clear
+    clear[5] = false;
+    cell_runs(rec.data(), rule);
+    for (int z = 0; z < CZ; ++z)
+      for (int y = 0; y < CY; ++y)
+        for (int x = 0; x < CX; ++x)
+          for (int o = 0; o < 8; ++o) {
+            const int s[3] = {o & 1 ? -1 : 1, o & 2 ? -1 : 1, o & 4 ? -1 : 1};
+            // Brute force: the largest cube from (x, y, z) towards the octant, inside the brick,
+            // all of whose cells are clear.
+            int want = -1;
+            for (int k = 0; k < 8; ++k) {
+              bool all = true;
+              for (int c = 0; c <= k && all; ++c)
+                for (int b = 0; b <= k && all; ++b)
+                  for (int a = 0; a <= k && all; ++a) {
+                    const int X2 = x + s[0] * a, Y2 = y + s[1] * b, Z2 = z + s[2] * c;
+                    all = X2 >= 0 && Y2 >= 0 && Z2 >= 0 && X2 < CX && Y2 < CY && Z2 < CZ && clear[at(X2, Y2, Z2)];
+                  }
+              if (!all) break;
+              want = k;
+            }
+            const uint32_t got = (rec[SOKUDO_CELL_RUNS + size_t(at(x, y, z))] >> (3 * o)) & 7u;
+            EXPECT_EQ(got, uint32_t(std::max(want, 0)))
+                << seed << " cell " << x << "," << y << "," << z << " octant " << o;
+          }
+    // The ranges themselves are left as they were.
+    EXPECT_EQ(rec[5], uint32_t(16383) << 16);
+  }
 }
 
 TEST(TransferClearEnds, PositionsPastTheEndsReadZeroAlphaAndTheEndsAreTight) {
