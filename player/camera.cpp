@@ -1,6 +1,9 @@
 #include "player/camera.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include <glm/glm.hpp>
 
 namespace sokudo {
 
@@ -105,6 +108,33 @@ RaySetup ray_setup_in_voxels(const Camera& c, uint32_t w, uint32_t h, const glm:
     s.footprint *= std::max(glm::length(c.down * k), glm::length(c.right * k)) / glm::length(c.forward * k);
   }
   return s;
+}
+
+PixelRect box_pixel_rect(const RaySetup& r, const glm::dvec3& lo, const glm::dvec3& hi, uint32_t w, uint32_t h) {
+  const PixelRect all{0, 0, w, h};
+  if (!(lo.x <= hi.x && lo.y <= hi.y && lo.z <= hi.z)) return PixelRect{};
+  // Pixel centre (cx, cy) = (i + 0.5, j + 0.5). Perspective: P - eye = a (corner + cx du + cy dv)
+  // with a > 0; orthographic: P = corner + cx du + cy dv + t forward.
+  const glm::dmat3 m = r.ortho ? glm::dmat3(r.du, r.dv, r.forward) : glm::dmat3(r.corner, r.du, r.dv);
+  if (std::abs(glm::determinant(m)) < 1e-300) return all;
+  const glm::dmat3 inv = glm::inverse(m);
+  double x_lo = 1e300, x_hi = -1e300, y_lo = 1e300, y_hi = -1e300;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 p(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
+    const glm::dvec3 q = inv * (p - (r.ortho ? r.corner : r.eye));
+    double cx = q.x, cy = q.y;
+    if (!r.ortho) {
+      if (q.x <= 1e-9 * glm::length(p - r.eye)) return all;
+      cx = q.y / q.x, cy = q.z / q.x;
+    }
+    x_lo = std::min(x_lo, cx), x_hi = std::max(x_hi, cx), y_lo = std::min(y_lo, cy), y_hi = std::max(y_hi, cy);
+  }
+  auto clamp_to = [](double v, uint32_t n) { return uint32_t(std::clamp(v, 0.0, double(n))); };
+  PixelRect out;
+  out.x0 = clamp_to(std::floor(x_lo - 0.5) - 1, w), out.x1 = clamp_to(std::ceil(x_hi - 0.5) + 2, w);
+  out.y0 = clamp_to(std::floor(y_lo - 0.5) - 1, h), out.y1 = clamp_to(std::ceil(y_hi - 0.5) + 2, h);
+  if (out.x1 <= out.x0 || out.y1 <= out.y0) return PixelRect{};
+  return out;
 }
 
 }  // namespace sokudo

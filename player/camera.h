@@ -40,4 +40,13 @@ RaySetup ray_setup(const Camera& c, uint32_t width, uint32_t height);
 // footprint is the pixel's extent in voxels. With voxels_per_unit 1 it is ray_setup.
 RaySetup ray_setup_in_voxels(const Camera& c, uint32_t width, uint32_t height, const glm::dvec3& voxels_per_unit);
 
+// The pixels [x0, x1) x [y0, y1) whose rays can meet the box [lo, hi] (the rays' space), with a
+// pixel of margin on each side, clamped to the image; empty (x0 == x1) for an empty box, the whole
+// image when a corner lies at or behind the eye plane (perspective).
+struct PixelRect {
+  uint32_t x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+PixelRect box_pixel_rect(const RaySetup& r, const glm::dvec3& lo, const glm::dvec3& hi, uint32_t width,
+                         uint32_t height);
+
 }  // namespace sokudo

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <numeric>
 
 #include "player/vk_check.h"
 #include "player/vk_shaders.h"
@@ -84,8 +85,9 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   lut_staging_ = vk::create_host_buffer(d, t, 256 * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
   lut_ = vk::create_image(d, t, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {256, 1, 1},
                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
-  output_ = vk::create_image(d, t, VK_IMAGE_TYPE_2D, VK_FORMAT_R8G8B8A8_UNORM, {w, h, 1},
-                             VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT);
+  output_ =
+      vk::create_image(d, t, VK_IMAGE_TYPE_2D, VK_FORMAT_R8G8B8A8_UNORM, {w, h, 1},
+                       VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   if (!mesh_color || !mesh_pos) {
     placeholder_color_ = vk::create_target(d, t, VK_FORMAT_R8G8B8A8_UNORM, 1, 1, 1, VK_IMAGE_USAGE_STORAGE_BIT);
     placeholder_pos_ = vk::create_target(d, t, VK_FORMAT_R32G32B32A32_SFLOAT, 1, 1, 1, VK_IMAGE_USAGE_STORAGE_BIT);
@@ -162,6 +164,20 @@ void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
   lut_dirty_ = true;
 }
 
+void VolumeRenderer::clear_output(VkCommandBuffer cmd, int mode) {
+  // After the last frame's march and readback copy; before this frame's march.
+  vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_GENERAL,
+                    VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT, VK_ACCESS_TRANSFER_WRITE_BIT,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                    VK_PIPELINE_STAGE_TRANSFER_BIT);
+  VkClearColorValue miss{};
+  miss.float32[3] = mode == SOKUDO_MODE_MIP ? 1.0f : 0.0f;  // mip writes opaque black, dvr and iso nothing
+  const VkImageSubresourceRange all{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  vkCmdClearColorImage(cmd, output_.image, VK_IMAGE_LAYOUT_GENERAL, &miss, 1, &all);
+  vk::image_barrier(cmd, output_.image, VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_GENERAL, VK_ACCESS_TRANSFER_WRITE_BIT,
+                    VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+}
+
 void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, const FrameUniforms& u, int mesh_layer,
                             bool one_group) {
   if (!initialised_) {
@@ -188,9 +204,26 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
     lut_dirty_ = false;
   }
+  // Only the pixels whose rays can meet the content box are marched (over meshes: every pixel,
+  // each shows its surface); the rest are cleared to what a ray that meets nothing writes.
+  PixelRect rect{0, 0, width_, height_};
+  if (mesh_layer < 0) {
+    const glm::dvec3 lo = glm::max(glm::max(u.clip_lo, glm::dvec3(0)), u.content_lo);
+    const glm::dvec3 hi = glm::min(glm::min(u.clip_hi, glm::dvec3(u.dims[0], u.dims[1], u.dims[2])), u.content_hi);
+    rect = box_pixel_rect(r, lo, hi, width_, height_);
+  }
+  const bool whole = rect.x0 == 0 && rect.y0 == 0 && rect.x1 == width_ && rect.y1 == height_;
+  if (!whole && !one_group) clear_output(cmd, mode);
+  const uint32_t gx = (rect.x1 - rect.x0 + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X;
+  const uint32_t gy = (rect.y1 - rect.y0 + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y;
+  // lavapipe hands each thread a contiguous run of workgroups: rows go in a stride order (shader).
+  uint32_t stride = std::max(1u, uint32_t(0.618 * gy));
+  while (std::gcd(stride, std::max(gy, 1u)) != 1) ++stride;
   FrameParamsStd140 p{};
   put(p.eye, r.eye, r.ortho ? 1 : 0);
   put(p.corner, r.corner, 0);
+  const uint32_t origin = rect.x0 | rect.y0 << 16;  // read as bits through the storage view (R.corner.w)
+  std::memcpy(&p.corner[3], &origin, 4);
   put(p.du, r.du, r.footprint);
   put(p.dv, r.dv, u.lod_bias);
   put(p.forward, r.forward, u.step);
@@ -202,6 +235,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   float inv[3];
   residency_.atlas_geometry(p.atlas_slots, inv);
   put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), 0);
+  std::memcpy(&p.atlas_inv[3], &stride, 4);
   p.atlas_slots[2] = u.frame;
   p.atlas_slots[3] = width_;
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
@@ -216,9 +250,8 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   if (one_group)
     vkCmdDispatch(cmd, 1, 1, 1);
-  else
-    vkCmdDispatch(cmd, (width_ + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X, (height_ + SOKUDO_LOCAL_Y - 1) / SOKUDO_LOCAL_Y,
-                  1);
+  else if (gx && gy)
+    vkCmdDispatch(cmd, gx, gy, 1);
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT | VK_ACCESS_TRANSFER_READ_BIT;

@@ -73,6 +73,7 @@ class VolumeRenderer {
   uint32_t height() const { return height_; }
 
  private:
+  void clear_output(VkCommandBuffer cmd, int mode);
   const vk::Device& device_;
   uint32_t cell_slots_ = 0;
   vk::MemoryTracker& tracker_;

@@ -26,14 +26,14 @@ layout(constant_id = 1) const int MESH = 0;
 
 layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 eye;           // xyz perspective origin; w 1 = orthographic
-  vec4 corner;        // ortho: position of pixel (0,0)'s corner; persp: its direction
+  vec4 corner;        // ortho: position of pixel (0,0)'s corner; persp: its direction; w: first pixel (R)
   vec4 du;            // per column (position or direction); w = pixel footprint in voxels (ortho) or per unit distance
   vec4 dv;            // per row; w = lod bias
   vec4 forward;       // ortho ray direction; w = step in voxels
   vec4 dims;          // level-0 dims; w = level count
   vec4 clip_lo;       // w = jitter (1 on)
   vec4 clip_hi;       // w = iso value (window units)
-  vec4 atlas_inv;     // 1 / atlas texels; w unused (the empty value is in the page entries)
+  vec4 atlas_inv;     // 1 / atlas texels; w the dispatch's row stride (read through R)
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
   vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
   vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
@@ -47,7 +47,11 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
 // uniform-buffer values that reach a branch and recompiles the shader whenever they change, which
 // for the camera is every frame of a moving view; the loop keeps reading the uniform buffer
 // (which the driver can hoist out of it).
-layout(std430, binding = SOKUDO_BIND_RAYS) readonly buffer Rays { vec4 eye, corner, du, dv, forward; } R;
+// Also the dispatch's per-frame layout: corner.w the first pixel (x | y << 16), atlas_inv.w the row
+// stride (bits of uints).
+layout(std430, binding = SOKUDO_BIND_RAYS) readonly buffer Rays {
+  vec4 eye, corner, du, dv, forward, dims_, clip_lo_, clip_hi_, atlas_inv;
+} R;
 layout(std430, binding = SOKUDO_BIND_PAGES) readonly buffer Pages { uint pages[]; };
 // MIP also skips every brick whose largest sample (its max dilated by the neighbours) cannot beat
 // the ray's running maximum; 0xffff everywhere with --no-skip.
@@ -217,7 +221,13 @@ bool slab(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
 
 void main() {
   uvec2 size = uvec2(imageSize(out_image));
-  uvec2 px = gl_GlobalInvocationID.xy;
+  // The dispatch covers the pixels whose rays can meet the content box, from this origin.
+  uint origin = floatBitsToUint(R.corner.w);
+  // Rows of workgroups in a stride order (coprime to the row count), so that a device handing each
+  // thread a contiguous run of workgroups gives each rows from all over the picture.
+  uint stride = floatBitsToUint(R.atlas_inv.w);
+  uvec2 tile = uvec2(gl_WorkGroupID.x, (gl_WorkGroupID.y * stride) % gl_NumWorkGroups.y);
+  uvec2 px = tile * uvec2(gl_WorkGroupSize.xy) + gl_LocalInvocationID.xy + uvec2(origin & 0xffffu, origin >> 16);
   if (px.x >= size.x || px.y >= size.y) return;
   vec2 c = vec2(px) + 0.5;
   vec3 o, d;

@@ -118,7 +118,7 @@ if(TARGET sokudo-play)
   sokudo_add_test(test_player_mesh_visibility SOURCES player/test_mesh_visibility.cpp LIBS sokudo_player)
   # In-process checks of the player's algorithms on archives the library converts (no CLI, no device).
   sokudo_add_test(test_player_algorithms SOURCES player/test_apron_assembly.cpp player/test_skip_rules.cpp
-                  player/test_brick_cells.cpp
+                  player/test_brick_cells.cpp player/test_pixel_rect.cpp
                   LIBS sokudo_player sokudo_tools)
   # sokudo_player_test(NAME SOURCES ... [LIBS ...]): a suite that runs sokudo-play, registered
   # twice: on the system's Vulkan driver, and as mesa25.* on Mesa 25 lavapipe (player_test_env.h).
