@@ -1,6 +1,8 @@
 #include "player/brick_cells.h"
 
 #include <algorithm>
+#include <cfloat>
+#include <cmath>
 
 #include "shaders/config.h"
 
@@ -53,15 +55,20 @@ std::vector<uint32_t> brick_cell_ranges(const uint16_t* block) {
   return out;
 }
 
+bool cell_range_clear(uint32_t range, const CellClearRule& r) {
+  // Window units. The shader maps in float (unorm * scale + offset, scale and offset rounded to
+  // float): its error grows with their size, so the margin does too (8 ulps of the larger, which
+  // a narrow window over a wide range makes large), plus a fixed part far below a LUT entry.
+  const double margin = 1e-4 + 8 * double(FLT_EPSILON) * (std::abs(r.scale) + std::abs(r.offset) + 1);
+  auto window = [&](uint32_t unorm) { return double(unorm) / 65535.0 * r.scale + r.offset; };
+  const double a = window(range & 0xffffu), b = window(range >> 16);
+  return std::max(a, b) <= r.below - margin || std::min(a, b) >= r.above + margin;
+}
+
 void cell_runs(uint32_t* record, const CellClearRule& r) {
   constexpr int CX = SOKUDO_CELLS_X, CY = SOKUDO_CELLS_Y, CZ = SOKUDO_CELLS_Z, N = SOKUDO_CELLS_PER_BRICK;
-  constexpr double kMargin = 1e-4;  // window units: far above float rounding, far below a LUT entry
-  auto window = [&](uint32_t unorm) { return double(unorm) / 65535.0 * r.scale + r.offset; };
   bool clear[N];
-  for (int i = 0; i < N; ++i) {
-    const double a = window(record[i] & 0xffffu), b = window(record[i] >> 16);
-    clear[i] = std::max(a, b) <= r.below - kMargin || std::min(a, b) >= r.above + kMargin;
-  }
+  for (int i = 0; i < N; ++i) clear[i] = cell_range_clear(record[i], r);
   uint32_t* runs = record + SOKUDO_CELL_RUNS;
   std::fill_n(runs, N, 0u);
   int8_t k[N];

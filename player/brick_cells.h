@@ -27,5 +27,7 @@ struct CellClearRule {
 // a clear cell leaps that whole box. Clear is decided with a margin, so that a cell clear here is
 // clear for the shader's float arithmetic too; cells that are not clear get 0.
 void cell_runs(uint32_t* record, const CellClearRule& rule);
+// Whether a packed range (min | max << 16, unorm) is clear under `rule`, with that margin.
+bool cell_range_clear(uint32_t range, const CellClearRule& rule);
 
 }  // namespace sokudo

@@ -1,13 +1,12 @@
 #include "player/vk_pipeline_cache.h"
 
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
 #include "player/vk_check.h"
 
@@ -31,11 +30,21 @@ uint32_t load_u32(const uint8_t* p) {
   return v;
 }
 
+constexpr uint64_t kMaxFileBytes = 256ull << 20;  // larger is not a cache this program wrote
+
+// The file's bytes; false when it is missing, not a regular file, too large or unreadable (a
+// directory in its place or an I/O error must not end the session).
 bool read_whole_file(const std::string& path, std::vector<uint8_t>* out) {
-  std::ifstream f(path, std::ios::binary);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  const uint64_t size = std::filesystem::file_size(path, ec);
+  if (ec || size > kMaxFileBytes) return false;
+  FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return false;
-  out->assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  return !f.bad();
+  out->resize(size_t(size));
+  const bool ok = std::fread(out->data(), 1, out->size(), f) == out->size() && std::fgetc(f) == EOF;
+  std::fclose(f);
+  return ok;
 }
 
 // Writes `bytes` next to `path`, then renames it into place. Returns "" or the reason.
@@ -43,14 +52,19 @@ std::string write_atomically(const std::string& path, const std::vector<uint8_t>
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
   if (ec) return "cannot create its directory: " + ec.message();
-  const std::string tmp = path + ".tmp." + std::to_string(getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-    if (!f.flush()) {
-      std::filesystem::remove(tmp, ec);
-      return "cannot write " + tmp;
-    }
+  // A unique name next to the file (mkstemp), so concurrent writers never share one.
+  std::string tmp = path + ".tmp.XXXXXX";
+  const int fd = mkstemp(tmp.data());
+  if (fd < 0) return "cannot create a temporary file next to it";
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = write(fd, bytes.data() + done, bytes.size() - done);
+    if (n <= 0) break;
+    done += size_t(n);
+  }
+  if (close(fd) != 0 || done != bytes.size()) {
+    std::filesystem::remove(tmp, ec);
+    return "cannot write " + tmp;
   }
   std::filesystem::rename(tmp, path, ec);
   if (!ec) return "";

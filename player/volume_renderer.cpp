@@ -78,7 +78,7 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   cells_ = vk::create_host_buffer(d, t, cell_bytes(residency.capacity()), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   cell_slots_ = residency.capacity();
   // Full range until a brick's own ranges arrive: never skipped.
-  std::fill_n(static_cast<uint32_t*>(cells_.mapped), cell_bytes(residency.capacity()) / 4, 0xffff0000u);
+  for (uint32_t slot = 0; slot < cell_slots_; ++slot) set_cells(slot, {});
   feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(pages_.mapped, 0, entries * 4ull);
   clear_feedback();
@@ -153,8 +153,10 @@ void VolumeRenderer::set_cells(uint32_t slot, const std::vector<uint32_t>& range
   uint32_t* rec = static_cast<uint32_t*>(cells_.mapped) + uint64_t(slot) * SOKUDO_CELL_RECORD;
   if (ranges.size() == SOKUDO_CELL_RECORD)
     std::memcpy(rec, ranges.data(), SOKUDO_CELL_RECORD * 4);
-  else
-    std::fill_n(rec, SOKUDO_CELL_RECORD, 0xffff0000u);  // full range: never leapt (no runs: cells not clear)
+  else {
+    std::fill_n(rec, SOKUDO_CELL_RUNS, 0xffff0000u);                  // full ranges: never leapt
+    std::fill_n(rec + SOKUDO_CELL_RUNS, SOKUDO_CELLS_PER_BRICK, 0u);  // and no runs
+  }
 }
 
 void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }
@@ -212,6 +214,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
     const glm::dvec3 hi = glm::min(glm::min(u.clip_hi, glm::dvec3(u.dims[0], u.dims[1], u.dims[2])), u.content_hi);
     rect = box_pixel_rect(r, lo, hi, width_, height_);
   }
+  if (rect.x0 > 0xffff || rect.y0 > 0xffff) rect = PixelRect{0, 0, width_, height_};  // origin: 16 bits each
   const bool whole = rect.x0 == 0 && rect.y0 == 0 && rect.x1 == width_ && rect.y1 == height_;
   if (!whole && !one_group) clear_output(cmd, mode);
   const uint32_t gx = (rect.x1 - rect.x0 + SOKUDO_LOCAL_X - 1) / SOKUDO_LOCAL_X;

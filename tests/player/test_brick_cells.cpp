@@ -134,6 +134,34 @@ TEST(BrickCells, RunsCoverOnlyClearCellsAndAsManyAsTheBoxCanHold) {
   }
 }
 
+// What the shader computes for a range end (raymarch.comp.glsl window_of, in float), with and
+// without a fused multiply-add.
+bool shader_clear(uint32_t v, const CellClearRule& r, bool fma) {
+  const float unorm = float(v) / 65535.0f, sc = float(r.scale), of = float(r.offset);
+  const float w = fma ? std::fma(unorm, sc, of) : unorm * sc + of;
+  return w <= float(r.below) || w >= float(r.above);
+}
+
+TEST(BrickCells, ClearOnTheCpuIsClearForTheShaderEvenForNarrowWindows) {
+  // Windows from the whole range to 1/2000 of it, placed anywhere: a value the CPU calls clear
+  // must be clear in the shader's float arithmetic, or a run would leap a sample that shows.
+  int near = 0;
+  for (double width : {1.0, 0.1, 0.01, 1.0 / 2000})
+    for (double lo : {0.0, 0.3, 0.9 - width}) {
+      CellClearRule r;
+      r.scale = 1 / width, r.offset = -lo / width;
+      // Ends whose float rounds towards the clear side (0.7 down, 0.8 up): the harder case.
+      r.below = 0.7, r.above = 0.8;
+      for (uint32_t v = 0; v < 65536; ++v) {
+        if (!cell_range_clear(v | v << 16, r)) continue;
+        ASSERT_TRUE(shader_clear(v, r, false) && shader_clear(v, r, true)) << width << " " << lo << " " << v;
+        const double w = double(v) / 65535.0 * r.scale + r.offset;
+        near += std::abs(w - r.below) < 0.01 || std::abs(w - r.above) < 0.01;
+      }
+    }
+  EXPECT_GT(near, 100);  // the check reached values next to the ends
+}
+
 TEST(TransferClearEnds, PositionsPastTheEndsReadZeroAlphaAndTheEndsAreTight) {
   for (const auto& name : transfer_presets()) {
     auto tf = transfer_preset(name);

@@ -2,7 +2,8 @@
 // damage it names (in-process, no device), and through the built sokudo-play a first launch
 // writes the cache, a second loads it, a damaged or foreign file is set aside with the reason in
 // the stats and rewritten, --no-pipeline-cache writes nothing, and an unwritable cache directory
-// costs a note on stderr, never the picture. Images are the same byte for byte in every case.
+// (or a directory where the file should be) costs a note on stderr, never the picture. Images
+// are the same byte for byte in every case.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -184,4 +185,16 @@ TEST(PipelineCache, OffWritesNothingAndAnUnwritableDirectoryOnlyCostsANote) {
   EXPECT_EQ(j["pipeline_cache"], "new");
   EXPECT_NE(err.find("pipeline cache not saved"), std::string::npos) << err;
   EXPECT_EQ(test::read_file(d.file("off.png")), test::read_file(d.file("bad.png")));
+  // A directory where the file should be: read as absent, not written, the picture unchanged.
+  const std::string cache = d.file("dircache");
+  play_cached(d, sok, cache, d.file("first.png"));
+  const std::string f = cache_file(cache);
+  ASSERT_FALSE(f.empty());
+  std::filesystem::remove(f);
+  std::filesystem::create_directories(f);
+  j = play_cached(d, sok, cache, d.file("dir.png"), {}, &err);
+  EXPECT_EQ(j["pipeline_cache"], "new");
+  EXPECT_NE(err.find("pipeline cache not saved"), std::string::npos) << err;
+  EXPECT_TRUE(std::filesystem::is_directory(f));
+  EXPECT_EQ(test::read_file(d.file("off.png")), test::read_file(d.file("dir.png")));
 }
