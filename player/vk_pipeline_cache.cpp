@@ -180,22 +180,25 @@ void close_pipeline_cache(Device& d) {
   pc.handle = VK_NULL_HANDLE;
 }
 
+// One pipeline created since t0: counted and timed.
+static VkPipeline counted(const Device& d, std::chrono::steady_clock::time_point t0, VkPipeline p) {
+  d.pipelines.create_ms += ms_since(t0);
+  d.pipelines.created += 1;
+  return p;
+}
+
 VkPipeline create_compute_pipeline_cached(const Device& d, const VkComputePipelineCreateInfo& ci) {
   const auto t0 = std::chrono::steady_clock::now();
   VkPipeline p;
   VK_CHECK(vkCreateComputePipelines(d.device, d.pipelines.handle, 1, &ci, nullptr, &p));
-  d.pipelines.create_ms += ms_since(t0);
-  d.pipelines.created += 1;
-  return p;
+  return counted(d, t0, p);
 }
 
 VkPipeline create_graphics_pipeline_cached(const Device& d, const VkGraphicsPipelineCreateInfo& ci) {
   const auto t0 = std::chrono::steady_clock::now();
   VkPipeline p;
   VK_CHECK(vkCreateGraphicsPipelines(d.device, d.pipelines.handle, 1, &ci, nullptr, &p));
-  d.pipelines.create_ms += ms_since(t0);
-  d.pipelines.created += 1;
-  return p;
+  return counted(d, t0, p);
 }
 
 }  // namespace sokudo::vk
