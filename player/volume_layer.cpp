@@ -7,8 +7,8 @@
 #include <cstring>
 
 #include "formats/archive/volume_view.h"
-#include "player/residency_atlas.h"
 #include "player/brick_cells.h"
+#include "player/residency_atlas.h"
 #include "player/residency_sparse.h"
 #include "shaders/config.h"
 
@@ -153,7 +153,9 @@ void VolumeLayer::refresh_skip() {
   skip_ = skip_flags(table(time_), r);
   reach_ = skip_reach(table(time_), skip_);
   content_ = content_boxes(table(time_), skip_);
-  for (uint32_t slot = 0; slot < renderer_impl_->cell_slots(); ++slot) set_cell_runs(slot);
+  const CellClearRule rule = cell_rule();
+  for (uint32_t slot = 0; slot < renderer_impl_->cell_slots(); ++slot)
+    cell_runs(renderer_impl_->cell_record(slot), rule);
   // MIP's per-ray test: the largest value a sample inside the brick can take.
   const BrickTable& tab = table(time_);
   uint32_t* mx = renderer_impl_->brick_max();
@@ -161,14 +163,14 @@ void VolumeLayer::refresh_skip() {
   skip_dirty_ = false;
 }
 
-// The dvr runs of a slot's cells under the current window and transfer function (the same
-// mapping as the uniforms'; player/brick_cells.h).
-void VolumeLayer::set_cell_runs(uint32_t slot) {
+// The window mapping the rays use (unorm -> window units) and where the transfer function is
+// clear: the uniforms' values and the dvr cell runs' rule (player/brick_cells.h).
+CellClearRule VolumeLayer::cell_rule() const {
   CellClearRule r;
   r.scale = (range_.hi - range_.lo) / (hi_ - lo_), r.offset = (range_.lo - lo_) / (hi_ - lo_);
   const auto clear = tf_.clear_ends();
   r.below = clear.below, r.above = clear.above;
-  cell_runs(renderer_impl_->cell_record(slot), r);
+  return r;
 }
 
 uint32_t VolumeLayer::slot_code(uint32_t slot, const uint32_t grid[2]) {
@@ -329,7 +331,7 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
   sb.staging_offset = staged * slot_bytes;
   std::memcpy(static_cast<uint8_t*>(staging_.mapped) + sb.staging_offset, b.voxels.data(), slot_bytes);
   renderer_impl_->set_cells(a->slot, b.cells);
-  set_cell_runs(a->slot);
+  cell_runs(renderer_impl_->cell_record(a->slot), cell_rule());
   if (!residency_->place(sb)) {  // no memory for it (logged by the backend): drawn from coarser levels
     drop_unplaced({b.key});
     return false;
@@ -402,12 +404,11 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   const double iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
   u.iso_window = (iso - lo_) / (hi_ - lo_);
   // window units = (phys - lo) / (hi - lo), phys = range.lo + unorm * (range.hi - range.lo)
-  u.window_scale = (range_.hi - range_.lo) / (hi_ - lo_);
-  u.window_offset = (range_.lo - lo_) / (hi_ - lo_);
+  const CellClearRule rule = cell_rule();
+  u.window_scale = rule.scale, u.window_offset = rule.offset;
   u.lod_bias = lod_bias_;
   u.cells = skip_enabled_;
-  const auto clear = tf_.clear_ends();
-  u.clear_below = clear.below, u.clear_above = clear.above;
+  u.clear_below = rule.below, u.clear_above = rule.above;
   // The content box of the levels this view's rays can sample (up to the level at the farthest
   // corner of the volume).
   int lmax = 0;

@@ -12,6 +12,7 @@
 
 #include "formats/archive/volume_view.h"
 #include "player/brick_cache.h"
+#include "player/brick_cells.h"
 #include "player/brick_streamer.h"
 #include "player/layer.h"
 #include "player/residency.h"
@@ -64,7 +65,7 @@ class VolumeLayer final : public Layer {
   uint32_t entry_of(const BrickKey& k);
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
-  void set_cell_runs(uint32_t slot);
+  CellClearRule cell_rule() const;
   void write_page_table();
   static uint32_t slot_code(uint32_t slot, const uint32_t grid[2]);  // a resident entry's slot bits (config.h)
   // The view's bricks (every eye, each once; with a contiguous residency the filter neighbours
