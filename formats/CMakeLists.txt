@@ -49,11 +49,15 @@ add_library(sokudo_io STATIC
   io/stl_reader.cpp
   io/volume_writers.cpp
   io/volume_reader_registry.cpp
+  io/volume_geometry.cpp
   io/raw_reader.cpp
   io/hdf5_reader.cpp
   io/hdf5_chunks.cpp
+  io/hdf5_util.cpp
+  io/hdf5_geometry.cpp
   io/nifti_reader.cpp
   io/tiff_reader.cpp
+  io/tiff_geometry.cpp
   io/nifti_writer.cpp
 )
 target_link_libraries(sokudo_io

@@ -4,7 +4,9 @@
 
 #include <charconv>
 #include <cstdio>
+#include <cstring>
 #include <optional>
+#include <tuple>
 
 #include "formats/archive/archive_format.h"
 #include "tools/commands.h"
@@ -41,20 +43,12 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
   return d;
 }
 
-}  // namespace
+// The strings of `volume` flags that need parsing after the command line is read.
+struct VolumeFlags {
+  std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd", spacing, origin, units;
+};
 
-int main(int argc, char** argv) {
-  // Under mpirun / srun every rank runs this; MPI starts only then (tools/process_group.h).
-  std::unique_ptr<ProcessGroup> group = join_process_group(&argc, &argv);
-  CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
-  app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format " +
-                                        std::to_string(sok::kVersionMajor) + "." + std::to_string(sok::kVersionMinor) +
-                                        ")");
-  app.require_subcommand(1);
-
-  // volume
-  VolumeCommand vol;
-  std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd";
+CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& f) {
   auto* v =
       app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
   v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")
@@ -67,12 +61,16 @@ int main(int argc, char** argv) {
   v->add_flag("--append", vol.append, "Add to an existing archive (rewritten atomically)");
   v->add_option("--name", vol.name, "Object name (default: 'volume', or the file stem with several inputs)");
   v->add_option("--format", vol.reader.format, "Force the reader: raw, hdf5, nifti, tiff, vdb");
-  v->add_option("--dims", dims, "raw: X,Y,Z[,T]");
-  v->add_option("--dtype", dtype, "raw: u8|i8|u16|i16|u32|i32|u64|i64|f32|f64");
-  v->add_option("--endian", endian, "raw: little|big")->check(CLI::IsMember({"little", "big"}));
+  v->add_option("--dims", f.dims, "raw: X,Y,Z[,T]");
+  v->add_option("--dtype", f.dtype, "raw: u8|i8|u16|i16|u32|i32|u64|i64|f32|f64");
+  v->add_option("--endian", f.endian, "raw: little|big")->check(CLI::IsMember({"little", "big"}));
   v->add_option("--offset", vol.reader.raw_offset, "raw: header bytes to skip");
   v->add_option("--dataset", vol.reader.dataset,
                 "HDF5: dataset path (default /exchange/data, else the only 3D/4D dataset)");
+  v->add_option("--spacing", f.spacing, "Voxel size X,Y,Z (wins over the file's own; raw inputs have none)");
+  v->add_option("--origin", f.origin, "Position X,Y,Z of voxel (0,0,0)'s corner (wins over the file's own)");
+  v->add_option("--units", f.units, "Spatial unit of --spacing/--origin: m, mm, um or nm")
+      ->check(CLI::IsMember({"m", "mm", "um", "nm"}));
   v->add_option("--grid", vol.reader.grid, "OpenVDB: grid name (default: the only float grid, else the first)");
   v->add_option("--store", vol.store, "Stored type: native (lossless), u8, u16, f16, f32")->capture_default_str();
   v->add_option("--window", vol.window, "u8/u16: source window LO:HI, or auto (0.1/99.9 percentiles)");
@@ -80,10 +78,10 @@ int main(int argc, char** argv) {
   v->add_option("--empty-band", vol.empty_band, "Bricks with every voxel in LO:HI are empty");
   v->add_option("--empty", vol.empty, "auto: Otsu threshold on the global histogram; none")
       ->check(CLI::IsMember({"auto", "none"}));
-  v->add_option("--lod-filter", lod, "mean or max (keeps thin bright structures)")
+  v->add_option("--lod-filter", f.lod, "mean or max (keeps thin bright structures)")
       ->check(CLI::IsMember({"mean", "max"}))
       ->capture_default_str();
-  v->add_option("--codec", codec, "none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
+  v->add_option("--codec", f.codec, "none or zstd")->check(CLI::IsMember({"none", "zstd"}))->capture_default_str();
   v->add_option("--zstd-level", vol.convert.zstd_level, "zstd level (1..22)")
       ->check(CLI::Range(1, 22))
       ->capture_default_str();
@@ -96,6 +94,45 @@ int main(int argc, char** argv) {
   v->add_flag("--profile", vol.profile,
               "Print the time per stage (read, map, cut, classify, compress, checksum, lod, "
               "write) and which stage bounds the run; also in --summary-json");
+
+  return v;
+}
+
+// Throws CLI::ValidationError naming the flag.
+void finish_volume_flags(VolumeCommand& vol, const VolumeFlags& f) {
+  if (!f.dims.empty()) vol.reader.raw_dims = parse_dims(f.dims);
+  if (!f.dtype.empty()) {
+    auto t = dtype_from_name(f.dtype);
+    if (!t || *t == DType::kF16) throw CLI::ValidationError("--dtype", "unknown type '" + f.dtype + "'");
+    vol.reader.raw_dtype = *t;
+  }
+  for (auto [text, flag, out, positive] : {std::tuple{&f.spacing, "--spacing", &vol.reader.geometry.spacing, true},
+                                           std::tuple{&f.origin, "--origin", &vol.reader.geometry.origin, false}}) {
+    if (text->empty()) continue;
+    auto t = parse_triple(*text, flag, positive);
+    if (!t) throw CLI::ValidationError(flag, t.status().message().substr(std::strlen(flag) + 1));
+    *out = *t;
+  }
+  vol.reader.geometry.units = f.units;
+  vol.reader.raw_big_endian = f.endian == "big";
+  vol.convert.lod_filter = f.lod == "max" ? sok::LodFilter::kMax : sok::LodFilter::kMean;
+  vol.convert.codec = f.codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Under mpirun / srun every rank runs this; MPI starts only then (tools/process_group.h).
+  std::unique_ptr<ProcessGroup> group = join_process_group(&argc, &argv);
+  CLI::App app{"sokudo: convert volumes and meshes larger than memory into streamable .sok archives"};
+  app.set_version_flag("--version", std::string("sokudo ") + SOKUDO_VERSION + " (archive format " +
+                                        std::to_string(sok::kVersionMajor) + "." + std::to_string(sok::kVersionMinor) +
+                                        ")");
+  app.require_subcommand(1);
+
+  VolumeCommand vol;
+  VolumeFlags vflags;
+  auto* v = add_volume_subcommand(app, vol, vflags);
 
   InfoCommand info;
   auto* i = app.add_subcommand("info", "Describe an archive");
@@ -123,12 +160,7 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
-    if (!dims.empty()) vol.reader.raw_dims = parse_dims(dims);
-    if (!dtype.empty()) {
-      auto t = dtype_from_name(dtype);
-      if (!t || *t == DType::kF16) throw CLI::ValidationError("--dtype", "unknown type '" + dtype + "'");
-      vol.reader.raw_dtype = *t;
-    }
+    finish_volume_flags(vol, vflags);
     if (!region.empty()) {
       std::array<uint64_t, 6> r{};
       size_t n = 0, pos = 0;
@@ -148,10 +180,6 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& err) {
     return app.exit(err) == 0 ? kExitOk : kExitUsage;
   }
-  vol.reader.raw_big_endian = endian == "big";
-  vol.convert.lod_filter = lod == "max" ? sok::LodFilter::kMax : sok::LodFilter::kMean;
-  vol.convert.codec = codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
-
   vol.group = group.get();
   if (*v) return run_volume(vol);
   if (*i) return run_info(info);

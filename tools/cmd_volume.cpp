@@ -53,6 +53,9 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
   std::printf("  dims        %llu x %llu x %llu, %u time step%s, %u level%s\n", (unsigned long long)s.dims[0],
               (unsigned long long)s.dims[1], (unsigned long long)s.dims[2], s.timesteps, s.timesteps == 1 ? "" : "s",
               s.levels, s.levels == 1 ? "" : "s");
+  std::printf("  geometry    spacing %s, origin %.6g, %.6g, %.6g; %s\n", describe_spacing(s.spacing, s.units).c_str(),
+              s.origin[0], s.origin[1], s.origin[2],
+              s.geometry_from.empty() ? "the input carries none" : ("from " + s.geometry_from).c_str());
   std::printf("  values      source %s, stored %s (physical = stored * %.9g + %.9g), range [%.6g, %.6g]\n",
               dtype_name(s.source_dtype), dtype_name(s.stored_dtype), s.scale, s.offset, s.value_min, s.value_max);
   std::printf("  error       max |extracted - source| = %.6g%s", s.error_bound,
@@ -82,6 +85,10 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["dims"] = s.dims;
   j["timesteps"] = s.timesteps;
   j["levels"] = s.levels;
+  j["spacing"] = s.spacing;
+  j["origin"] = s.origin;
+  j["units"] = s.units;
+  j["geometry_from"] = s.geometry_from;
   j["source_dtype"] = dtype_name(s.source_dtype);
   j["stored_dtype"] = dtype_name(s.stored_dtype);
   j["scale"] = s.scale;
@@ -136,6 +143,8 @@ int open_readers(const VolumeCommand& cmd, const std::vector<std::vector<std::st
       if (report) print_error(r.status());
       return exit_code_for(r.status(), false);
     }
+    if (report)
+      for (const std::string& w : (*r)->info().warnings) std::fprintf(stderr, "sokudo: warning: %s\n", w.c_str());
     readers.push_back(std::move(*r));
   }
   return kExitOk;

@@ -47,6 +47,8 @@ struct LevelSummary {
 struct VolumeConvertSummary {
   std::string object_name, input_description, reader;
   std::array<uint64_t, 3> dims{};
+  std::array<double, 3> spacing{1, 1, 1}, origin{0, 0, 0};
+  std::string units, geometry_from;  // geometry_from: where the reader found it (empty: nowhere)
   uint32_t timesteps = 1, levels = 0;
   DType source_dtype = DType::kU8, stored_dtype = DType::kU8;
   double scale = 1, offset = 0, error_bound = 0, step_error = 0;

@@ -324,6 +324,7 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
     p.spacing[a] = info.spacing[a];
     p.origin[a] = info.origin[a];
   }
+  std::memcpy(p.units, info.units.data(), std::min(info.units.size(), sizeof p.units - 1));
   p.timesteps = info.timesteps;
   p.levels = levels_;
   p.brick[0] = sok::kBrickX;
@@ -397,6 +398,10 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   sum_.object_name = o_.object_name;
   sum_.input_description = info.description;
   sum_.reader = r_.format_name();
+  sum_.spacing = info.spacing;
+  sum_.origin = info.origin;
+  sum_.units = info.units;
+  sum_.geometry_from = info.geometry_from;
   sum_.dims = {dims0_[0], dims0_[1], dims0_[2]};
   sum_.timesteps = info.timesteps;
   sum_.levels = levels_;

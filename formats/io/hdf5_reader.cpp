@@ -32,40 +32,13 @@
 #include <utility>
 
 #include "formats/io/hdf5_chunks.h"
+#include "formats/io/hdf5_geometry.h"
+#include "formats/io/hdf5_util.h"
 #include "formats/io/volume_readers_builtin.h"
 
 namespace sokudo {
 
 namespace {
-
-// Owns one HDF5 identifier.
-class H5Id {
- public:
-  H5Id() = default;
-  H5Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  H5Id(const H5Id&) = delete;
-  H5Id& operator=(const H5Id&) = delete;
-  H5Id(H5Id&& o) noexcept : id_(std::exchange(o.id_, H5I_INVALID_HID)), close_(o.close_) {}
-  H5Id& operator=(H5Id&& o) noexcept {
-    if (this != &o) {
-      reset();
-      id_ = std::exchange(o.id_, H5I_INVALID_HID);
-      close_ = o.close_;
-    }
-    return *this;
-  }
-  ~H5Id() { reset(); }
-  void reset() {
-    if (id_ >= 0 && close_) close_(id_);
-    id_ = H5I_INVALID_HID;
-  }
-  hid_t get() const { return id_; }
-  bool valid() const { return id_ >= 0; }
-
- private:
-  hid_t id_ = H5I_INVALID_HID;
-  herr_t (*close_)(hid_t) = nullptr;
-};
 
 // HDF5 prints its error stack to stderr by default; we report through Status instead. The
 // library is built thread-safe, which makes this setting per thread: every entry point calls it.
@@ -195,31 +168,6 @@ std::string describe_dataset(hid_t dset) {
   s += " ";
   s += et ? dtype_name(et->dtype) : class_name(H5Tget_class(type.get()));
   return s;
-}
-
-bool link_path_exists(hid_t file, const std::string& path) {
-  // H5Lexists fails (rather than answering false) when an intermediate group is missing, so
-  // check each component in turn.
-  for (size_t pos = 1;;) {
-    const size_t next = path.find('/', pos);
-    const std::string prefix = path.substr(0, next);
-    if (prefix.size() > 1 && H5Lexists(file, prefix.c_str(), H5P_DEFAULT) <= 0) {
-      H5Eclear2(H5E_DEFAULT);
-      return false;
-    }
-    if (next == std::string::npos) return true;
-    pos = next + 1;
-  }
-}
-
-bool is_dataset_at(hid_t file, const std::string& path) {
-  if (!link_path_exists(file, path)) return false;
-  H5O_info_t info{};
-  if (H5Oget_info_by_name2(file, path.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) {
-    H5Eclear2(H5E_DEFAULT);
-    return false;
-  }
-  return info.type == H5O_TYPE_DATASET;
 }
 
 struct DatasetScan {
@@ -673,6 +621,12 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
 
   // MINC2 stores real values as voxel values scaled per slice by image-min/image-max; we deliver
   // the stored voxel values as they are and leave that mapping out.
+  Hdf5Geometry geo = read_hdf5_geometry(file, dset, r->dataset_);
+  r->info_.spacing = geo.spacing;
+  r->info_.origin = geo.origin;
+  r->info_.units = geo.units;
+  r->info_.geometry_from = geo.from;
+  for (const std::string& w : geo.warnings) r->info_.warnings.push_back(path + ": " + w);
   r->info_.description = "HDF5 " + r->dataset_ + " " + dtype_name(et->dtype) +
                          (et->big_endian ? " (stored big-endian)" : "") + ", " + layout;
   return std::unique_ptr<VolumeReader>(std::move(r));

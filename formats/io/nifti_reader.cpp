@@ -359,6 +359,9 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
     info.value_offset = std::isfinite(nim->scl_inter) ? nim->scl_inter : 0.0;
   }
   const nifti_dmat44* m = nim->sform_code > 0 ? &nim->sto_xyz : nim->qform_code > 0 ? &nim->qto_xyz : nullptr;
+  info.geometry_from = std::string("NIfTI pixdim") + (nim->sform_code > 0   ? ", sform"
+                                                      : nim->qform_code > 0 ? ", qform"
+                                                                            : "");
   if (m) {
     for (int r = 0; r < 3; ++r) {
       const double v = m->m[r][3] - 0.5 * (m->m[r][0] + m->m[r][1] + m->m[r][2]);

@@ -22,6 +22,7 @@
 #include <dirent.h>
 #include <mutex>
 
+#include "formats/io/tiff_geometry.h"
 #include "formats/io/volume_readers_builtin.h"
 
 namespace sokudo {
@@ -361,6 +362,11 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
   auto f = read_format(first.get(), fl[0]);
   if (!f) return f.status();
   r->format_ = *f;
+  TiffGeometry geo = read_tiff_geometry(first.get());
+  r->info_.spacing = geo.spacing;
+  r->info_.units = geo.units;
+  r->info_.geometry_from = geo.from;
+  for (const std::string& w : geo.warnings) r->info_.warnings.push_back(fl[0] + ": " + w);
   const std::string compression = compression_name(first.get());
   const bool tiled = TIFFIsTiled(first.get());
 

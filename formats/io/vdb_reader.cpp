@@ -153,6 +153,7 @@ Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const Re
     info.spacing[a] = vs[a];
     info.origin[a] = corner[a];
   }
+  info.geometry_from = "OpenVDB transform";
   info.background = background;
   const openvdb::GridClass cls = base->getGridClass();
   info.description = "OpenVDB grid '" + name + "' (" + base->valueType() + ", " +

@@ -18,6 +18,7 @@
 
 #include "formats/archive/dtype.h"
 #include "formats/archive/status.h"
+#include "formats/io/volume_geometry.h"
 
 namespace sokudo {
 
@@ -29,6 +30,8 @@ struct VolumeInfo {
   std::array<double, 3> origin{0, 0, 0};   // physical position of voxel (0,0,0)'s corner
   double time_step = 0;                    // seconds between time steps, 0 if unknown
   std::string units = "";                  // spatial units ("mm", "um"), empty if unknown
+  std::string geometry_from;               // where spacing/origin came from, e.g. "TIFF XResolution"
+  std::vector<std::string> warnings;       // metadata the reader could not use, one line each
   // physical value = file value * value_scale + value_offset (NIfTI scl_slope/scl_inter).
   double value_scale = 1.0;
   double value_offset = 0.0;
@@ -48,6 +51,8 @@ struct ReaderOptions {
   std::string dataset;  // empty: /exchange/data if present, else the only 3D/4D dataset
   // OpenVDB
   std::string grid;  // empty: the only float grid, else the first
+  // Every format: --spacing / --origin / --units, which win over the file's own geometry.
+  GeometryOverride geometry;
   // Name of the reader to force instead of probing ("raw", "hdf5", "nifti", "tiff", "vdb").
   std::string format;
 };
@@ -87,6 +92,7 @@ const std::vector<VolumeReaderEntry>& volume_readers();
 // Opens one volume from one or more paths (several paths: a TIFF stack in the given order; a
 // directory or glob expands to its TIFF files sorted by name). Picks the reader by
 // options.format, then magic bytes, then extension; raw needs options.raw_dims and raw_dtype.
+// The file's geometry is checked (keep_valid_geometry) and options.geometry applied.
 Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths, const ReaderOptions& options);
 
 // Element count helper with overflow check: dims[0]*dims[1]*nz*elem, or an error naming `what`.

@@ -27,9 +27,8 @@ std::string lower(std::string s) {
   return s;
 }
 
-}  // namespace
-
-Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths, const ReaderOptions& options) {
+Result<std::unique_ptr<VolumeReader>> open_as_read(const std::vector<std::string>& paths,
+                                                   const ReaderOptions& options) {
   if (paths.empty()) return error(ErrorCode::kInvalidArgument, "no input given");
   const auto& table = volume_readers();
   if (!options.format.empty()) {
@@ -74,6 +73,19 @@ Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>
                first +
                    ": unknown input format (not HDF5, NIfTI, TIFF or OpenVDB by its first bytes or "
                    "extension); for raw voxels give --dims and --dtype");
+}
+
+}  // namespace
+
+Result<std::unique_ptr<VolumeReader>> open_volume(const std::vector<std::string>& paths, const ReaderOptions& options) {
+  auto r = open_as_read(paths, options);
+  if (!r) return r.status();
+  // The readers' info is theirs to fill; the checks every format shares happen here, on a copy
+  // the override wrapper owns when the file's values needed mending.
+  VolumeInfo checked = (*r)->info();
+  keep_valid_geometry(checked, paths.size() == 1 ? paths[0] : paths[0] + " (and the rest of the stack)");
+  if (checked.warnings.size() == (*r)->info().warnings.size() && !options.geometry.any()) return r;
+  return with_geometry(std::move(r.value()), options.geometry, checked);
 }
 
 Result<uint64_t> checked_volume_bytes(const std::array<uint64_t, 3>& dims, uint64_t nz, size_t elem_size,

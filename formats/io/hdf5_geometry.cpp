@@ -1,0 +1,173 @@
+#include "formats/io/hdf5_geometry.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+
+#include "formats/io/hdf5_util.h"
+#include "formats/io/volume_geometry.h"
+
+namespace sokudo {
+
+namespace {
+
+// The values of a numeric attribute or dataset (at most 16), as doubles; empty if it is not numeric.
+std::vector<double> numbers_of(hid_t obj, bool is_attribute) {
+  H5Id type(is_attribute ? H5Aget_type(obj) : H5Dget_type(obj), H5Tclose);
+  H5Id space(is_attribute ? H5Aget_space(obj) : H5Dget_space(obj), H5Sclose);
+  if (!type.valid() || !space.valid()) return {};
+  const H5T_class_t c = H5Tget_class(type.get());
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  if ((c != H5T_INTEGER && c != H5T_FLOAT) || n < 1 || n > 16) return {};
+  std::vector<double> v(size_t(n), 0.0);
+  const herr_t rc = is_attribute ? H5Aread(obj, H5T_NATIVE_DOUBLE, v.data())
+                                 : H5Dread(obj, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+  return rc < 0 ? std::vector<double>{} : v;
+}
+
+std::vector<double> attribute_numbers(hid_t obj, const char* name) {
+  if (H5Aexists(obj, name) <= 0) return {};
+  H5Id a(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+  return a.valid() ? numbers_of(a.get(), true) : std::vector<double>{};
+}
+
+std::optional<std::string> attribute_string(hid_t obj, const char* name) {
+  if (H5Aexists(obj, name) <= 0) return std::nullopt;
+  H5Id a(H5Aopen(obj, name, H5P_DEFAULT), H5Aclose);
+  H5Id type(a.valid() ? H5Aget_type(a.get()) : H5I_INVALID_HID, H5Tclose);
+  if (!type.valid() || H5Tget_class(type.get()) != H5T_STRING) return std::nullopt;
+  H5Id mem(H5Tcopy(H5T_C_S1), H5Tclose);
+  if (H5Tis_variable_str(type.get()) > 0) {
+    H5Tset_size(mem.get(), H5T_VARIABLE);
+    char* s = nullptr;
+    if (H5Aread(a.get(), mem.get(), &s) < 0 || !s) return std::nullopt;
+    std::string out(s);
+    H5free_memory(s);
+    return out;
+  }
+  const size_t n = H5Tget_size(type.get());
+  if (n == 0 || n > 4096) return std::nullopt;
+  std::string out(n + 1, '\0');
+  H5Tset_size(mem.get(), n + 1);
+  if (H5Aread(a.get(), mem.get(), out.data()) < 0) return std::nullopt;
+  out.resize(std::strlen(out.c_str()));
+  return out;
+}
+
+struct Found {
+  std::vector<double> values;
+  std::optional<std::string> units;
+};
+
+// A numeric dataset at `path` with its `units` attribute, or nothing.
+std::optional<Found> dataset_numbers(hid_t file, const std::string& path) {
+  if (!is_dataset_at(file, path)) return std::nullopt;
+  H5Id d(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!d.valid()) return std::nullopt;
+  Found f{numbers_of(d.get(), false), attribute_string(d.get(), "units")};
+  if (f.values.empty()) return std::nullopt;
+  return f;
+}
+
+// Applies a unit name to the geometry: canonical name, values scaled; an unknown name is a warning.
+void apply_units(Hdf5Geometry& g, const std::optional<std::string>& units, const char* fallback,
+                 const std::string& field) {
+  const std::string u = units ? *units : fallback;
+  if (u.empty()) return;
+  auto lu = canonical_length_unit(u);
+  if (!lu) {
+    g.warnings.push_back(field + ": unit '" + u + "' is not a length unit sokudo knows; the values are kept unitless");
+    return;
+  }
+  g.units = lu->name;
+  for (int a = 0; a < 3; ++a) g.spacing[a] *= lu->factor, g.origin[a] *= lu->factor;
+}
+
+bool read_minc2(hid_t file, Hdf5Geometry& g) {
+  const char* names[3] = {"xspace", "yspace", "zspace"};
+  std::optional<std::string> units;
+  bool any = false;
+  for (int a = 0; a < 3; ++a) {
+    const std::string path = std::string("/minc-2.0/dimensions/") + names[a];
+    if (!link_path_exists(file, path)) continue;
+    H5Id obj(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
+    if (!obj.valid()) continue;
+    const auto step = attribute_numbers(obj.get(), "step"), start = attribute_numbers(obj.get(), "start");
+    const auto cosines = attribute_numbers(obj.get(), "direction_cosines");
+    if (!units) units = attribute_string(obj.get(), "units");
+    if (step.size() != 1) continue;
+    any = true;
+    // MINC's start is the world position of voxel 0's centre; a negative step runs the axis the
+    // other way, which an axis-aligned archive cannot hold: the volume is kept as stored.
+    g.spacing[a] = std::abs(step[0]);
+    const double first_centre = start.size() == 1 ? start[0] : 0.0;
+    g.origin[a] = first_centre - 0.5 * g.spacing[a];
+    if (step[0] < 0)
+      g.warnings.push_back(path + " step " + std::to_string(step[0]) + ": the axis is flipped; stored unflipped");
+    if (cosines.size() == 3) {
+      double off = 0;
+      for (int k = 0; k < 3; ++k) off += std::abs(cosines[k] - (k == a ? 1.0 : 0.0));
+      if (off > 1e-6) g.warnings.push_back(path + " direction_cosines: a rotated volume; stored axis-aligned");
+    }
+  }
+  if (!any) return false;
+  g.from = "MINC2 /minc-2.0/dimensions step/start";
+  apply_units(g, units, "mm", "MINC2 units");
+  return true;
+}
+
+bool read_element_size(hid_t dataset, const std::string& dataset_path, Hdf5Geometry& g) {
+  const auto v = attribute_numbers(dataset, "element_size_um");
+  if (v.empty()) return false;
+  const std::string field = dataset_path + " attribute element_size_um";
+  if (v.size() != 3) {
+    g.warnings.push_back(field + ": expected 3 values (z, y, x), found " + std::to_string(v.size()));
+    return false;
+  }
+  g.spacing = {v[2], v[1], v[0]};
+  g.units = "um";
+  g.from = field;
+  return true;
+}
+
+bool read_dxchange(hid_t file, Hdf5Geometry& g) {
+  const std::string det = "/measurement/instrument/detector/";
+  const std::string sys = "/measurement/instrument/detection_system/objective/";
+  std::optional<Found> x, y;
+  std::string from;
+  double divide = 1;
+  if ((x = dataset_numbers(file, sys + "resolution"))) {
+    from = sys + "resolution";
+  } else if ((x = dataset_numbers(file, det + "actual_pixel_size_x"))) {
+    from = det + "actual_pixel_size_x";
+    y = dataset_numbers(file, det + "actual_pixel_size_y");
+  } else if ((x = dataset_numbers(file, det + "pixel_size_x"))) {
+    from = det + "pixel_size_x";
+    y = dataset_numbers(file, det + "pixel_size_y");
+    if (auto m = dataset_numbers(file, sys + "magnification"); m && m->values[0] > 0) {
+      divide = m->values[0];
+      from += " / magnification";
+    }
+  } else {
+    return false;
+  }
+  g.spacing[0] = x->values[0] / divide;
+  g.spacing[1] = (y ? y->values[0] : x->values[0]) / divide;
+  g.spacing[2] = g.spacing[0];
+  g.from = "DXchange " + from;
+  apply_units(g, x->units, "um", "DXchange " + from + " units");
+  return true;
+}
+
+}  // namespace
+
+Hdf5Geometry read_hdf5_geometry(hid_t file, hid_t dataset, const std::string& dataset_path) {
+  Hdf5Geometry g;
+  const bool minc = dataset_path.rfind("/minc-2.0/", 0) == 0;
+  if (!(minc && read_minc2(file, g)) && !read_element_size(dataset, dataset_path, g)) read_dxchange(file, g);
+  H5Eclear2(H5E_DEFAULT);
+  return g;
+}
+
+}  // namespace sokudo

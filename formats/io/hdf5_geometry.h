@@ -1,0 +1,35 @@
+// The voxel geometry an HDF5 volume file carries, from the first of these conventions present:
+//   1. MINC2: /minc-2.0/dimensions/{x,y,z}space attributes `step`, `start`, `units` (and
+//      `direction_cosines`, which must be the identity: rotated MINC volumes are stored axis-aligned
+//      with a warning until the archive holds an affine);
+//   2. the dataset's `element_size_um` attribute (z, y, x in micrometres: the ImageJ/Fiji HDF5 and
+//      ilastik convention);
+//   3. DXchange (APS tomography; the paths tomopy-cli and tomocupy read, in their order):
+//      /measurement/instrument/detection_system/objective/resolution (effective pixel size), else
+//      /measurement/instrument/detector/actual_pixel_size_x (and _y), else
+//      /measurement/instrument/detector/pixel_size_x (and _y) divided by
+//      /measurement/instrument/detection_system/objective/magnification when present. The value's
+//      `units` attribute names the unit, micrometres when absent (the DXchange default). A
+//      reconstructed slice has the pixel size, so z takes x's.
+// NeXus NXdata axes are not read.
+#pragma once
+
+#include <hdf5.h>
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace sokudo {
+
+struct Hdf5Geometry {
+  std::array<double, 3> spacing{1, 1, 1};  // x, y, z
+  std::array<double, 3> origin{0, 0, 0};   // voxel (0,0,0)'s corner
+  std::string units;                       // canonical (canonical_length_unit), empty if unknown
+  std::string from;                        // the convention and path read; empty: none found
+  std::vector<std::string> warnings;       // "field: why it was not used"
+};
+
+Hdf5Geometry read_hdf5_geometry(hid_t file, hid_t dataset, const std::string& dataset_path);
+
+}  // namespace sokudo

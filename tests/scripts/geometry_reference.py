@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Independent writers and judges for voxel geometry (tests/formats/test_geometry.cpp).
+
+  geometry_reference.py write DIR
+      DIR/ct.raw (u16, 40 x 30 x 20, x fastest) and the same voxels as
+      DIR/ct_element.h5   /exchange/data with element_size_um = (1500, 957, 957)   (h5py)
+      DIR/ct_imagej.tif   ImageJ hyperstack, resolution 1/957 per um, spacing 1500  (tifffile)
+      DIR/ct_dxchange.h5  /exchange/data, DXchange objective/resolution 957 um     (h5py)
+      DIR/ct_minc.h5      MINC2 layout, steps 0.957/0.957/1.5 mm, starts 10/-20/30 (h5py)
+      DIR/ct_cm.tif       plain TIFF, XResolution 1/0.0957 per cm                  (tifffile)
+      DIR/bad_imagej.tif  ImageJ spacing=0 ;  DIR/bad_element.h5  element_size_um (nan, 1, 1)
+  geometry_reference.py nifti OUT.nii SX,SY,SZ OX,OY,OZ UNIT
+      exit 0 when nibabel reads zooms SX,SY,SZ, spatial unit UNIT and an affine whose voxel (0,0,0)
+      centre lies at the corner O + S / 2 with axis-aligned columns S.
+"""
+import sys
+
+import numpy as np
+
+
+def volume():
+    return (np.random.default_rng(7).random((20, 30, 40)) * 4000).astype(np.uint16)
+
+
+def write(d):
+    import h5py
+    import tifffile
+    v = volume()
+    v.tofile(f"{d}/ct.raw")
+    with h5py.File(f"{d}/ct_element.h5", "w") as f:
+        f.create_dataset("/exchange/data", data=v).attrs["element_size_um"] = [1500.0, 957.0, 957.0]
+    tifffile.imwrite(f"{d}/ct_imagej.tif", v, imagej=True, resolution=(1 / 957, 1 / 957),
+                     metadata={"spacing": 1500.0, "unit": "um"})
+    with h5py.File(f"{d}/ct_dxchange.h5", "w") as f:
+        f["/exchange/data"] = v
+        r = f.create_dataset("/measurement/instrument/detection_system/objective/resolution", data=957.0)
+        r.attrs["units"] = "microns"
+    with h5py.File(f"{d}/ct_minc.h5", "w") as f:
+        f["/minc-2.0/image/0/image"] = v
+        for name, step, start in (("xspace", 0.957, 10.0), ("yspace", 0.957, -20.0), ("zspace", 1.5, 30.0)):
+            ds = f.create_dataset(f"/minc-2.0/dimensions/{name}", data=0)
+            ds.attrs["step"] = step
+            ds.attrs["start"] = start
+            ds.attrs["units"] = np.bytes_(b"mm")
+    tifffile.imwrite(f"{d}/ct_cm.tif", v, resolution=(1 / 0.0957, 1 / 0.0957, "CENTIMETER"))
+    tifffile.imwrite(f"{d}/bad_imagej.tif", v, imagej=True, resolution=(1, 1), metadata={"spacing": 0.0})
+    with h5py.File(f"{d}/bad_element.h5", "w") as f:
+        f.create_dataset("/exchange/data", data=v).attrs["element_size_um"] = [float("nan"), 1.0, 1.0]
+
+
+def check_nifti(path, spacing, origin, unit):
+    import nibabel as nib
+    img = nib.load(path)
+    s = np.array([float(x) for x in spacing.split(",")])
+    o = np.array([float(x) for x in origin.split(",")])
+    zooms = np.array(img.header.get_zooms()[:3], dtype=float)
+    got_unit = img.header.get_xyzt_units()[0]
+    want = np.diag(list(s) + [1.0])
+    want[:3, 3] = o + s / 2
+    ok = np.allclose(zooms, s, rtol=1e-6) and got_unit == unit and np.allclose(img.affine, want, rtol=1e-6,
+                                                                                  atol=1e-6)
+    if not ok:
+        print(f"{path}: zooms {zooms} unit {got_unit} affine\n{img.affine}\nwanted zooms {s} unit {unit}\n{want}")
+        return 1
+    return 0
+
+
+def main():
+    if sys.argv[1] == "write":
+        write(sys.argv[2])
+        return 0
+    if sys.argv[1] == "nifti":
+        return check_nifti(*sys.argv[2:6])
+    print(__doc__)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
