@@ -70,7 +70,16 @@ RaySetup ray_setup(const Camera& c, uint32_t w, uint32_t h) {
   const double aspect = double(w) / double(h);
   if (c.ortho) {
     double hw = c.fit_w, hh = c.fit_h;
-    if (hw <= 0 || hh <= 0) hh = c.radius, hw = c.radius * aspect;
+    if (hw <= 0 || hh <= 0) {
+      hh = c.radius, hw = c.radius * aspect;
+    } else if (std::abs(hw - hh * aspect) > 1e-12 * hw) {
+      // The extent fitted inside the image with its physical aspect (an image of the extent's own
+      // aspect keeps both half extents exactly, so voxel centres stay on pixel centres).
+      if (hw > hh * aspect)
+        hh = hw / aspect;
+      else
+        hw = hh * aspect;
+    }
     hw /= c.zoom, hh /= c.zoom;
     // Rays start on a plane outside the bounding sphere, at an integer distance, so an
     // axis-aligned view enters the volume at exactly 0.

@@ -1,9 +1,10 @@
 // Camera in physical units over the volume's box [0, dims * spacing) (voxel i spans [i, i+1) in
 // voxels; with spacing 1 the two spaces coincide); ray_setup_in_voxels hands the ray marcher its
 // rays in voxel space. Axis views (+x..-z) look along the
-// axis; with --ortho they map the volume's two visible extents exactly onto the image
-// (+z: column = +x, row 0 = y 0). iso looks from the (+x,+y,+z) corner. Orbit turns about the
-// image's vertical axis through the target (a turntable); pan moves the target; zoom scales.
+// axis; with --ortho they fit the volume's two visible extents inside the image with their
+// physical aspect, exactly onto it when the image has that aspect (+z: column = +x, row 0 = y 0). iso looks from the
+// (+x,+y,+z) corner. Orbit turns about the image's vertical axis through the target (a turntable); pan moves the
+// target; zoom scales.
 #pragma once
 
 #include <glm/glm.hpp>

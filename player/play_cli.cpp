@@ -25,7 +25,7 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
                            "culled meshlets, both in one picture when the archive holds both\n\n") +
                kPlayControls};
   auto& s = o.settings;
-  std::string mode = "dvr", window, size, clip;
+  std::string mode = "dvr", window, size, clip, shade = "auto";
   double budget_mib = double(s.budget >> 20);
   app.add_option("archive", s.archive, "Archive (.sok)");
   app.add_option("--object", s.object, "Volume object name (default: the only volume)");
@@ -57,7 +57,12 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--iso", s.iso, "iso: surface value in source units (default: the window's middle)");
   app.add_option("--tf", s.tf, "Transfer-function preset: grey, hot, bone, cool-warm, steps")->capture_default_str();
   app.add_option("--lut", s.lut_file, "Transfer function from a text LUT file (r g b a per line)");
-  app.add_option("--step", s.step, "Sample step in voxels")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--shade", shade, "Lighting: on | off | auto (iso, and dvr with --tf bone or steps)")
+      ->check(CLI::IsMember({"on", "off", "auto"}))
+      ->capture_default_str();
+  app.add_option("--step", s.step, "Sample step: dvr in units of the smallest voxel spacing, mip and iso in voxels")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_flag(
       "--no-jitter", [&](int64_t) { s.jitter = false; },
       "Start every ray at the first voxel centre (half a step in for steps below 1)");
@@ -87,6 +92,7 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
     std::fprintf(stderr, "sokudo-play: %s\n", m.c_str());
     return kExitUsage;
   };
+  s.shade = shade == "on" ? 1 : shade == "off" ? 0 : -1;
   s.mode = mode == "mip" ? SOKUDO_MODE_MIP : mode == "iso" ? SOKUDO_MODE_ISO : SOKUDO_MODE_DVR;
   if (!size.empty()) {
     unsigned w = 0, h = 0;

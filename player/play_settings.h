@@ -8,6 +8,8 @@
 #include <string>
 #include <utility>
 
+#include "shaders/config.h"
+
 namespace sokudo {
 
 struct PlayerSettings {
@@ -30,6 +32,7 @@ struct PlayerSettings {
   std::optional<std::pair<double, double>> window;
   std::optional<double> iso;
   std::string tf = "grey", lut_file;
+  int shade = -1;                             // --shade: 1 on, 0 off, -1 auto (shade_by_default)
   std::optional<std::array<double, 6>> clip;  // x0,y0,z0,x1,y1,z1 in level-0 voxels
   uint64_t budget = 256ull << 20;
   int threads = 0;
@@ -41,5 +44,14 @@ struct PlayerSettings {
   uint32_t quit_after = 0;
   std::string screenshot_cmd;
 };
+
+// --shade auto: iso surfaces are lit, and dvr with the presets that draw opaque tissue (bone,
+// steps); the emission ramps (grey, hot, cool-warm), LUT files (whose colours the user chose) and
+// mip are not.
+inline bool shade_by_default(const PlayerSettings& s) {
+  if (s.mode == SOKUDO_MODE_ISO) return true;
+  if (s.mode != SOKUDO_MODE_DVR || !s.lut_file.empty()) return false;
+  return s.tf == "bone" || s.tf == "steps";
+}
 
 }  // namespace sokudo

@@ -388,6 +388,25 @@ void VolumeLayer::drop_unplaced(const std::vector<BrickKey>& keys) {
   }
 }
 
+// Spacing relative to the smallest (the shader's world scale) and the key light: towards the
+// upper left of the picture and the viewer, (-0.5 right, -0.6 down, -1 forward) in the camera's
+// world frame, whose axes the rays carry in voxel space.
+void VolumeLayer::set_world_lighting(FrameUniforms& u, const FrameView& f) const {
+  const auto& prm = view_.params();
+  glm::dvec3 sp(1);
+  for (int a = 0; a < 3; ++a)
+    if (std::isfinite(prm.spacing[a]) && prm.spacing[a] > 0) sp[a] = prm.spacing[a];
+  const double smallest = std::min({sp.x, sp.y, sp.z});
+  u.world_rel = sp / smallest;
+  u.anisotropic = u.world_rel != glm::dvec3(1);
+  u.shade = settings_.shade > 0 || (settings_.shade < 0 && shade_by_default(settings_));
+  if (f.rays.empty()) return;
+  const RaySetup& r = f.rays[0];
+  const glm::dvec3 fwd = glm::normalize(r.forward * sp), right = glm::normalize(r.du * sp);
+  const glm::dvec3 down = glm::normalize(r.dv * sp);
+  u.key_light = glm::normalize(-0.5 * right - 0.6 * down - fwd);
+}
+
 FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   FrameUniforms u;
   const BrickTable& tab = table(time_);
@@ -401,6 +420,7 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   }
   u.step = settings_.step;
   u.jitter = settings_.jitter;
+  set_world_lighting(u, f);
   const double iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
   u.iso_window = (iso - lo_) / (hi_ - lo_);
   // window units = (phys - lo) / (hi - lo), phys = range.lo + unorm * (range.hi - range.lo)

@@ -80,6 +80,7 @@ class VolumeLayer final : public Layer {
   // Bricks the residency could not make resident (out of memory): out of the cache, marked failed.
   void drop_unplaced(const std::vector<BrickKey>& keys);
   FrameUniforms uniforms(const FrameView& f);
+  void set_world_lighting(FrameUniforms& u, const FrameView& f) const;
 
   const vk::Device& device_;
   vk::MemoryTracker& tracker_;

@@ -21,6 +21,7 @@ struct alignas(16) FrameParamsStd140 {
   float value_map[4];
   float cells[4];
   float content_lo[4], content_hi[4];
+  float world[4], light[4];
   uint32_t level_grid[SOKUDO_MAX_LEVELS][4];
   float level_scale[SOKUDO_MAX_LEVELS][4];
 };
@@ -235,6 +236,8 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   put(p.clip_hi, glm::min(u.clip_hi, glm::dvec3(1e30)), u.iso_window);
   put(p.content_lo, u.content_lo, 0);
   put(p.content_hi, glm::min(u.content_hi, glm::dvec3(1e30)), 0);
+  put(p.world, u.world_rel, u.anisotropic ? 1 : 0);
+  put(p.light, u.key_light, u.shade ? 1 : 0);
   float inv[3];
   residency_.atlas_geometry(p.atlas_slots, inv);
   put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), 0);

@@ -29,6 +29,13 @@ struct FrameUniforms {
   // The box (level-0 voxels) of every brick not skipped: a ray outside it meets nothing.
   glm::dvec3 content_lo{-1e30}, content_hi{1e30};
   double lod_bias = 0;
+  // World geometry: spacing / smallest spacing per axis (anisotropic when not all 1); the unit
+  // direction towards the key light in world space; shade: light dvr samples (iso is always lit
+  // unless shade is off).
+  glm::dvec3 world_rel{1};
+  bool anisotropic = false;
+  glm::dvec3 key_light{0, 0, -1};
+  bool shade = false;
   uint32_t frame = 0;
   std::vector<std::array<uint32_t, 4>> level_grid;  // grid xyz, first entry
   std::vector<std::array<float, 4>> level_scale;    // level dims xyz, 2^-L

@@ -39,6 +39,8 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
   vec4 content_lo;    // the box of every brick not skipped (level-0 voxels): outside it a ray meets nothing
   vec4 content_hi;
+  vec4 world;         // xyz: spacing / smallest spacing (a voxel's world extent, relative); w 1 = anisotropic
+  vec4 light;         // xyz: unit direction towards the key light (world); w 1 = shade dvr samples
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
@@ -210,6 +212,55 @@ float hash12(uvec2 p) {
   return float(h & 0xffffffu) / 16777216.0;
 }
 
+// The surface normal at p (level L) in world space, facing the viewer (d: the ray, voxel space):
+// central differences one level-L voxel apart, across brick borders through the page table; the
+// voxel-space gradient becomes a world one by dividing by the spacing (F.world), as a direction
+// through the same scale. w: how much of a surface there is, from 0 (flat: the normal faces the
+// viewer) to 1 where the window-unit gradient reaches 0.05 per voxel.
+vec4 surface_normal(vec3 p, int L, vec3 d) {
+  float h = 1.0 / F.level_scale[L].w;
+  vec3 g = vec3(sample_volume(p + vec3(h, 0, 0), L) - sample_volume(p - vec3(h, 0, 0), L),
+                sample_volume(p + vec3(0, h, 0), L) - sample_volume(p - vec3(0, h, 0), L),
+                sample_volume(p + vec3(0, 0, h), L) - sample_volume(p - vec3(0, 0, h), L));
+  vec3 v = -normalize(d * F.world.xyz);  // towards the eye, world
+  float surface = clamp(length(g) * abs(F.value_map.x) / (2.0 * h) / 0.05, 0.0, 1.0);
+  g /= F.world.xyz;
+  if (dot(g, g) < 1e-20) return vec4(v, 0.0);
+  vec3 n = -normalize(g);
+  return vec4(dot(n, v) < 0.0 ? -n : n, surface);
+}
+
+// Two lights, both white: a key light from the upper left in front (F.light) and a head light at
+// the eye; Lambert diffuse, Blinn-Phong highlight of the key light (player/README.md "Shading").
+vec3 shade(vec3 base, vec3 n, vec3 d) {
+  vec3 v = -normalize(d * F.world.xyz);
+  vec3 l = F.light.xyz;
+  float diffuse = 0.55 * max(dot(n, l), 0.0) + 0.35 * max(dot(n, v), 0.0);
+  float highlight = 0.3 * pow(max(dot(n, normalize(l + v)), 0.0), 40.0);
+  return base * (0.2 + diffuse) + vec3(highlight);
+}
+
+// A dvr sample's colour lit as far as it lies on a surface: homogeneous material keeps its
+// transfer-function colour (so shading changes nothing where there is no surface to shade).
+vec3 lit(vec3 base, vec3 p, int L, vec3 d) {
+  vec4 n = surface_normal(p, L, d);
+  return n.w > 0.0 ? mix(base, shade(base, n.xyz, d), n.w) : base;
+}
+
+// The iso crossing between samples (s0, w0) and (s1, w1) that bracket it: a secant step, then a
+// second secant step in the half that still brackets the value (one more fetch, once per ray).
+vec3 refine_crossing(vec3 po, vec3 d, float s0, float w0, float s1, float w1, float iso, int L) {
+  float s = s0 + clamp((iso - w0) / (w1 - w0), 0.0, 1.0) * (s1 - s0);
+  float w = window_of(sample_volume(po + s * d, L));
+  if ((w0 < iso) != (w < iso)) {
+    s1 = s, w1 = w;
+  } else {
+    s0 = s, w0 = w;
+  }
+  if (w1 != w0) s = s0 + clamp((iso - w0) / (w1 - w0), 0.0, 1.0) * (s1 - s0);
+  return po + s * d;
+}
+
 bool slab(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
   vec3 inv = 1.0 / d;
   vec3 a = (lo - o) * inv, c = (hi - o) * inv;
@@ -266,7 +317,14 @@ void main() {
   hit_volume = hit_volume && slab(o, dd, max(lo, F.content_lo.xyz), min(hi, F.content_hi.xyz), c_in, c_out);
   tf_ = min(tf_, c_out);
   if (hit_volume && tf_ > tn) {
-    float dt = F.forward.w;
+    // dvr: --step is in units of the smallest spacing. Along this ray one voxel-space unit spans
+    // `stretch` of them, so the voxel-space step shrinks where the ray crosses coarse axes (to a
+    // sixteenth at most) and the opacity exponent is the world length a sample stands for. mip and
+    // iso step in voxels: a maximum or a crossing does not depend on the world length of a step,
+    // and voxel steps keep axis-aligned samples on voxel centres.
+    float stretch = MODE == SOKUDO_MODE_DVR && F.world.w > 0.5 ? length(d * F.world.xyz) : 1.0;
+    float dt = F.forward.w / min(stretch, 16.0);
+    float opacity_exp = stretch == 1.0 ? F.value_map.z : dt * stretch;
     vec3 po = o + tn * d;  // entry point
     vec3 inv_d = 1.0 / dd;
     // Unjittered rays start at the first voxel centre, or half a step in when the step is
@@ -337,7 +395,9 @@ void main() {
         mx = max(mx, w);
       } else if (MODE == SOKUDO_MODE_DVR) {
         vec4 cs = tf(w);
-        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), F.value_map.z * exp2(float(L)));
+        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), opacity_exp * exp2(float(L)));
+        // Lit only where the sample can change the pixel: transparent space costs no gradient.
+        if (F.light.w > 0.5 && a > 0.25 / 255.0) cs.rgb = lit(cs.rgb, p, L, d);
         acc += (1.0 - alpha) * a * cs.rgb;
         alpha += (1.0 - alpha) * a;
         // Early ray termination once what remains cannot change the pixel by half a grey level.
@@ -346,8 +406,7 @@ void main() {
         if (have_prev && (prev < iso) != (w < iso)) {
           // The crossing is shaded after the loop: six gradient samples inside the loop body
           // would cost every lane of a SIMD group their time on every step.
-          float f = clamp((iso - prev) / (w - prev), 0.0, 1.0);
-          hit_p = po + (prev_s + f * (s - prev_s)) * d;
+          hit_p = refine_crossing(po, d, prev_s, prev, s, w, iso, L);
           hit_L = L;
           break;
         }
@@ -359,16 +418,8 @@ void main() {
     }
   }
   if (MODE == SOKUDO_MODE_ISO && hit_L >= 0) {
-    float h = 1.0 / F.level_scale[hit_L].w;
-    vec3 g = vec3(sample_volume(hit_p + vec3(h, 0, 0), hit_L) - sample_volume(hit_p - vec3(h, 0, 0), hit_L),
-                  sample_volume(hit_p + vec3(0, h, 0), hit_L) - sample_volume(hit_p - vec3(0, h, 0), hit_L),
-                  sample_volume(hit_p + vec3(0, 0, h), hit_L) - sample_volume(hit_p - vec3(0, 0, h), hit_L));
-    vec3 n = length(g) > 0.0 ? -normalize(g) : -d;
-    if (dot(n, -d) < 0.0) n = -n;
-    float diff = max(dot(n, -d), 0.0);
-    float spec = pow(diff, 32.0);
     vec3 base = tf(F.clip_hi.w).rgb;
-    acc = base * (0.25 + 0.75 * diff) + vec3(0.25 * spec);
+    acc = F.light.w > 0.5 ? shade(base, surface_normal(hit_p, hit_L, d).xyz, d) : base;
     alpha = 1.0;
   }
   vec4 result;

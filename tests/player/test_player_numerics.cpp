@@ -314,7 +314,13 @@ TEST(PlayerNumerics, SpacingFromMicroToMegaKeepsMetadataAndPixels) {
     r = play({"--headless", d.file("s.sok"), "--view", "+z", "--ortho", "--mode", "mip", "--step", "1", "--no-jitter",
               "--window", "0:255", "--size", "70x40", "--out", png});
     ASSERT_EQ(r.exit_code, 0) << spacing << r.err;
-    r = test::run_python("player_images.py", {"mip", d.file("o.raw"), "70", "40", "33", png, "0", "255", "1", "0"});
+    const bool uniform = std::string(spacing) != "1e-06,1,1000000";
+    if (uniform) {  // the image has the extent's aspect: one voxel per pixel, exactly
+      r = test::run_python("player_images.py", {"mip", d.file("o.raw"), "70", "40", "33", png, "0", "255", "1", "0"});
+    } else {  // a slab 70 um wide and 40 units high: a line, and black beside it (not stretched)
+      r = test::run_python("world_reference.py", {"aniso-mip", d.file("o.raw"), "70", "40", "33", "1e-06", "1",
+                                                  "1000000", "+z", png, "0", "255", "1", "0"});
+    }
     EXPECT_EQ(r.exit_code, 0) << spacing << ": " << r.out << r.err;
   }
 }

@@ -125,6 +125,7 @@ TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
 INSTANTIATE_TEST_SUITE_P(
     Modes, PlayerSkip,
     ::testing::Values(std::vector<std::string>{"--mode", "dvr", "--tf", "bone", "--window", "0:255"},
+                      std::vector<std::string>{"--mode", "dvr", "--tf", "grey", "--shade", "on", "--window", "0:255"},
                       std::vector<std::string>{"--mode", "mip", "--window", "60:255"},
                       std::vector<std::string>{"--mode", "iso", "--iso", "120", "--window", "0:255"},
                       std::vector<std::string>{"--mode", "dvr", "--tf", "hot", "--view", "+x", "--ortho", "--no-jitter",

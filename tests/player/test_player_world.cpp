@@ -1,0 +1,104 @@
+// The player in world space and its lighting, through the built binary on lavapipe, against
+// independent numpy references (tests/scripts/world_reference.py): anisotropic voxels drawn with
+// their physical shape on the image's world-space pixel grid, opacity per world length, and the
+// highlight of the documented lighting model where it must be.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "tests/player/player_test_env.h"
+#include "tests/support/test_support.h"
+
+using sokudo::test::play;
+using sokudo::test::RunResult;
+using sokudo::test::TempDir;
+
+namespace {
+
+RunResult reference(const std::vector<std::string>& args) {
+  return sokudo::test::run_python("world_reference.py", args);
+}
+
+}  // namespace
+
+TEST(PlayerWorld, OrthoMipOfAnisotropicVoxelsMatchesNumpyOnTheWorldPixelGrid) {
+  // Spacing 0.5 x 1 x 3: the 48 x 40 x 16 voxels span 24 x 40 x 48 world units, so each axis view
+  // has its own aspect; the square and the wide images fit it inside (letterbox, pillarbox).
+  TempDir d;
+  ASSERT_EQ(reference({"smooth", d.file("s.raw"), "48", "40", "16"}).exit_code, 0);
+  auto r = sokudo::test::run_sokudo({"volume", d.file("s.raw"), "--dims", "48,40,16", "--dtype", "u8", "--spacing",
+                                     "0.5,1,3", "-o", d.file("s.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string view : {"+z", "+x", "+y"}) {
+    for (const std::string size : {"96x96", "120x64"}) {
+      r = play({"--headless", d.file("s.sok"), "--view", view, "--ortho", "--mode", "mip", "--no-jitter", "--window",
+                "0:255", "--size", size, "--out", d.file("m.png")});
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      r = reference(
+          {"aniso-mip", d.file("s.raw"), "48", "40", "16", "0.5", "1", "3", view, d.file("m.png"), "0", "255", "2"});
+      EXPECT_EQ(r.exit_code, 0) << view << " " << size << ": " << r.out << r.err;
+    }
+  }
+}
+
+TEST(PlayerWorld, OpacityFollowsWorldLengthNotTheVoxelCount) {
+  // One physical ball sampled 1 x 1 x 1 and 1 x 1 x 2: a ray along z crosses half as many voxels
+  // of the second, and must still gather the same opacity (--step counts the smallest spacing).
+  TempDir d;
+  auto r = sokudo::test::run_python("player_images.py", {"ball-nifti", "64", "64", "64", "1", d.file("iso.nii")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = sokudo::test::run_python("player_images.py", {"ball-nifti", "64", "64", "32", "2", d.file("ani.nii")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string n : {"iso", "ani"}) {
+    r = sokudo::test::run_sokudo({"volume", d.file(n + ".nii"), "-o", d.file(n + ".sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  for (const std::vector<std::string>& view :
+       {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "iso"}}) {
+    for (const std::string n : {"iso", "ani"}) {
+      std::vector<std::string> args = {"--headless",
+                                       d.file(n + ".sok"),
+                                       "--mode",
+                                       "dvr",
+                                       "--tf",
+                                       "grey",
+                                       "--window",
+                                       "0:600",
+                                       "--size",
+                                       "96x96",
+                                       "--no-jitter",
+                                       "--out",
+                                       d.file(n + ".png")};
+      args.insert(args.end(), view.begin(), view.end());
+      r = play(args);
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    // The ball's interior (eroded 3 pixels: its z-quantised rim differs between the samplings).
+    r = reference({"interior-diff", d.file("iso.png"), d.file("ani.png"), "5", "16"});
+    EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
+  }
+}
+
+TEST(PlayerShading, TheHighlightLiesWhereTheLightsReflectionPredicts) {
+  // A 64^3 ball whose edge crosses the LUT's opacity step at radius 25.64 voxels (2 pixels per
+  // voxel), drawn opaque and uniformly grey, so the picture is the lighting model alone.
+  TempDir d;
+  ASSERT_EQ(reference({"ball", d.file("b.raw"), "64", "24"}).exit_code, 0);
+  auto r = sokudo::test::run_sokudo(
+      {"volume", d.file("b.raw"), "--dims", "64,64,64", "--dtype", "u8", "-o", d.file("b.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string lut;
+  for (int i = 0; i < 256; ++i) lut += i < 100 ? "0.6 0.6 0.6 0\n" : "0.6 0.6 0.6 1\n";
+  sokudo::test::write_file(d.file("lut.txt"), lut.data(), lut.size());
+  r = play({"--headless", d.file("b.sok"), "--view", "+z", "--ortho", "--mode", "dvr", "--no-jitter", "--window",
+            "0:255", "--lut", d.file("lut.txt"), "--shade", "on", "--size", "128x128", "--out", d.file("b.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = reference({"highlight", d.file("b.png"), "51.27"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  // Unlit, the picture is flat: no highlight to find where the model puts it.
+  r = play({"--headless", d.file("b.sok"), "--view", "+z", "--ortho", "--mode", "dvr", "--no-jitter", "--window",
+            "0:255", "--lut", d.file("lut.txt"), "--shade", "off", "--size", "128x128", "--out", d.file("f.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(reference({"highlight", d.file("f.png"), "51.27"}).exit_code, 0);
+}
