@@ -18,6 +18,7 @@ add_library(sokudo_tools STATIC
   mesh_summary.cpp
   mesh_verify.cpp
   meshlet_builder.cpp
+  crease_normals.cpp
   vertex_welder.cpp
   mesh_converter.cpp
   progress.cpp

@@ -46,6 +46,11 @@ void add_mesh_subcommand(CLI::App& app, MeshCommand& cmd) {
                 "STL welding: corners within this distance per axis merge (model units; 0 = equal coordinates)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  m->add_option("--crease-angle", cmd.crease_angle,
+                "Computed normals: split vertices where faces differ by more (degrees; 180 = smooth)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
+  m->add_flag("--recompute-normals", cmd.recompute_normals, "Ignore the file's normals (OBJ vn, PLY nx ny nz)");
   m->add_option("--cone-weight", cmd.cone_weight,
                 "Clusterizer trade-off between meshlet size and normal-cone spread (0..1)")
       ->check(CLI::Range(0.0, 1.0))
@@ -84,9 +89,15 @@ void print_summary(const MeshConvertSummary& s, const MeshCommand& c, const std:
               s.meshlets ? double(s.triangles) / double(s.meshlets) : 0.0, c.max_vertices, c.max_triangles);
   std::printf("  bounds      [%g, %g, %g] .. [%g, %g, %g], mean meshlet radius %g\n", s.bounds_min[0], s.bounds_min[1],
               s.bounds_min[2], s.bounds_max[0], s.bounds_max[1], s.bounds_max[2], s.mean_radius);
-  std::printf("  positions   %s, max position error %.6g model units%s; normals %s, %s\n", c.positions.c_str(),
+  std::string crease;
+  if (s.crease_angle > 0 && s.crease_angle < 180)
+    crease = ", split at creases over " + std::to_string(int(std::lround(s.crease_angle))) + " degrees (" +
+             std::to_string(s.split_vertices) + " vertices added)";
+  else if (s.crease_angle >= 180)
+    crease = ", smooth";
+  std::printf("  positions   %s, max position error %.6g model units%s; normals %s, %s%s\n", c.positions.c_str(),
               s.position_error, s.position_error == 0 ? " (exact)" : "", c.normals.c_str(),
-              normal_source_name(s.normal_source));
+              normal_source_name(s.normal_source), crease.c_str());
   std::printf("  payload     %s in pages (%s), read %.2f s, meshlets %.2f s, pages %.2f s\n",
               human_bytes(double(s.payload_bytes)).c_str(), c.codec.c_str(), s.read_seconds, s.build_seconds,
               s.write_seconds);
@@ -108,6 +119,8 @@ int run_mesh(MeshCommand& cmd) {
   o.codec = cmd.codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
   o.zstd_level = cmd.zstd_level;
   o.weld_tolerance = cmd.weld_tolerance;
+  o.normal_options.crease_angle = cmd.crease_angle;
+  o.normal_options.recompute = cmd.recompute_normals;
   if (!cmd.name.empty()) {
     if (cmd.name.size() > 63) {
       print_error(error(ErrorCode::kInvalidArgument, "--name is longer than 63 bytes"));

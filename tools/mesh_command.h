@@ -20,6 +20,8 @@ struct MeshCommand {
   std::string positions = "f32", normals = "oct16", codec = "zstd";
   int zstd_level = 3;
   double weld_tolerance = 0;
+  double crease_angle = 30;
+  bool recompute_normals = false;
   float cone_weight = 0.25f;
   int threads = 0;
 };

@@ -12,6 +12,7 @@
 #include "formats/archive/brick_codec.h"
 #include "formats/archive/checksum.h"
 #include "formats/archive/file_name.h"
+#include "tools/crease_normals.h"
 #include "tools/vertex_welder.h"
 
 namespace sokudo {
@@ -322,9 +323,28 @@ void drop_unused_vertices(MeshInput& mesh, bool had_normals, MeshConvertSummary&
   }
 }
 
-// Normals: the file's where it gave them, area-weighted (sum of unnormalised face normals) elsewhere.
-// `triangles` is the number of triangles kept.
-void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, MeshConvertSummary& s) {
+// Normals with creases (tools/crease_normals.h) where the file gave none; the file's are kept.
+void fill_crease_normals(MeshInput& mesh, bool from_file, const NormalOptions& n, MeshConvertSummary& s) {
+  std::vector<bool> fixed;
+  if (from_file) {
+    fixed.resize(mesh.positions.size() / 3);
+    for (size_t v = 0; v < fixed.size(); ++v) fixed[v] = !std::isnan(mesh.normals[v * 3]);
+  }
+  const CreaseStats st = crease_normals(mesh.positions, mesh.normals, mesh.triangles, n.crease_angle, fixed);
+  s.split_vertices = st.split;
+  s.vertices += st.split;
+  s.crease_angle = n.crease_angle;
+  s.normal_source = from_file ? sok::NormalSource::kMixed : sok::NormalSource::kAreaWeighted;
+}
+
+// Normals: the file's where it gave them (unless n.recompute), computed elsewhere: split at
+// creases sharper than n.crease_angle, or smooth (area-weighted: the sum of unnormalised face
+// normals) at 180 degrees. `triangles` is the number of triangles kept.
+void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, const NormalOptions& opt, MeshConvertSummary& s) {
+  if (opt.recompute && from_file) {
+    mesh.normals.clear();
+    from_file = false;
+  }
   const size_t nv = mesh.positions.size() / 3;
   bool any_missing = !from_file;
   if (from_file) {
@@ -334,6 +354,8 @@ void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, MeshConvert
     s.normal_source = sok::NormalSource::kFile;
     return;
   }
+  if (opt.crease_angle < 180) return fill_crease_normals(mesh, from_file, opt, s);
+  s.crease_angle = 180;
   // Without file normals the sums go straight into the normals (no second array).
   std::vector<float> acc_own;
   if (from_file)
@@ -363,7 +385,7 @@ void fill_normals(MeshInput& mesh, bool from_file, size_t triangles, MeshConvert
 
 }  // namespace
 
-Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& s) {
+Status prepare_mesh(MeshInput& mesh, double weld_tolerance, const NormalOptions& normals, MeshConvertSummary& s) {
   s.input_triangles = mesh.triangles.size() / 3;
   s.polygons = mesh.polygons;
   // Weld the ranges that share nothing.
@@ -376,7 +398,7 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& 
   drop_unused_vertices(mesh, had_normals, s);
   mesh.weld_ranges.clear();  // vertex numbers changed; welding is done
   // Normals: the file's where it gave them, area-weighted elsewhere.
-  fill_normals(mesh, had_normals, out, s);
+  fill_normals(mesh, had_normals, out, normals, s);
   return Status::ok();
 }
 
@@ -404,7 +426,7 @@ struct MeshRun {
 
 // Reads every input into one mesh (a part per file / group / solid, names cut to fit the part
 // record) and prepares it. An input without faces, or no triangle left, is an error.
-Status read_mesh(const std::vector<std::string>& inputs, double weld_tolerance, MeshInput& mesh,
+Status read_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o, MeshInput& mesh,
                  MeshConvertSummary& s) {
   for (const auto& path : inputs) {
     const size_t before = mesh.parts.size();
@@ -416,7 +438,7 @@ Status read_mesh(const std::vector<std::string>& inputs, double weld_tolerance, 
     if (p.name.size() > 63) p.name.resize(63);
   }
   s.input_bytes = mesh.bytes_read;
-  SOKUDO_TRY(prepare_mesh(mesh, weld_tolerance, s));
+  SOKUDO_TRY(prepare_mesh(mesh, o.weld_tolerance, o.normal_options, s));
   if (s.triangles == 0) {
     return error(ErrorCode::kFormat, inputs[0] + (inputs.size() > 1 ? " (and the other inputs)" : "") +
                                          ": no triangles left after dropping " + std::to_string(s.degenerate) +
@@ -571,6 +593,8 @@ Status write_mesh_object(const MeshRun& run, MeshConvertSummary& s, ArchiveWrite
   p.position_format = uint8_t(o.positions);
   p.normal_format = uint8_t(o.normals);
   p.normal_source = uint8_t(s.normal_source);
+  p.crease_angle = s.crease_angle;
+  p.split_vertex_count = s.split_vertices;
   p.codec = uint8_t(o.codec);
   for (int a = 0; a < 3; ++a) {
     p.bounds_min[a] = run.lo[a];
@@ -605,7 +629,7 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
   s.object_name = o.object_name;
   auto t0 = Clock::now();
   MeshInput mesh;
-  SOKUDO_TRY(read_mesh(inputs, o.weld_tolerance, mesh, s));
+  SOKUDO_TRY(read_mesh(inputs, o, mesh, s));
   s.read_seconds = since(t0);
 
   MeshRun run(o, mesh.positions.size() / 3, s.triangles * 2);

@@ -20,6 +20,12 @@
 
 namespace sokudo {
 
+// How vertex normals are made where the file has none (tools/crease_normals.h).
+struct NormalOptions {
+  double crease_angle = 30;  // degrees; vertices split where faces differ by more; 180: smooth
+  bool recompute = false;    // ignore the file's normals
+};
+
 struct MeshConvertOptions {
   std::string object_name = "mesh";
   MeshletOptions meshlets;
@@ -28,6 +34,7 @@ struct MeshConvertOptions {
   sok::Codec codec = sok::Codec::kZstd;
   int zstd_level = 3;
   double weld_tolerance = 0;  // model units; 0: bitwise-equal coordinates weld
+  NormalOptions normal_options;
   // Progress over the whole conversion: units done, units in all (triangles clustered + written).
   std::function<void(uint64_t done, uint64_t total)> progress;
 };
@@ -39,6 +46,8 @@ struct MeshConvertSummary {
   uint64_t input_triangles = 0, triangles = 0, vertices = 0, meshlet_vertices = 0, meshlets = 0;
   uint64_t degenerate = 0, welded = 0, polygons = 0;
   sok::NormalSource normal_source = sok::NormalSource::kFile;
+  double crease_angle = 0;      // the angle computed normals were split at (0: the file's normals)
+  uint64_t split_vertices = 0;  // vertices added by crease splitting
   double position_error = 0, mean_radius = 0;
   double bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};
   uint64_t input_bytes = 0, payload_bytes = 0;
@@ -53,8 +62,8 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
 
 // The steps after reading, for tests and benchmarks: welds the STL ranges, drops degenerate
 // triangles (repeated vertex or zero area in double precision), drops the vertices no triangle
-// uses (the others keep their order, renumbered) and fills missing normals with area-weighted
-// ones. Returns the counts in `summary`.
-Status prepare_mesh(MeshInput& mesh, double weld_tolerance, MeshConvertSummary& summary);
+// uses (the others keep their order, renumbered) and fills missing normals (split at creases
+// sharper than normals.crease_angle). Returns the counts in `summary`.
+Status prepare_mesh(MeshInput& mesh, double weld_tolerance, const NormalOptions& normals, MeshConvertSummary& summary);
 
 }  // namespace sokudo

@@ -30,6 +30,8 @@ Result<nlohmann::ordered_json> summarize_mesh(const Archive& a, size_t object) {
   o["normal_source"] = p.normal_source == uint8_t(sok::NormalSource::kFile)           ? "file"
                        : p.normal_source == uint8_t(sok::NormalSource::kAreaWeighted) ? "area_weighted"
                                                                                       : "mixed";
+  o["crease_angle"] = p.crease_angle;
+  o["split_vertices"] = p.split_vertex_count;
   o["degenerate_dropped"] = p.degenerate_count;
   o["welded"] = p.welded_count;
   o["weld_tolerance"] = p.weld_tolerance;

@@ -58,7 +58,9 @@ struct MeshParams {  // ObjectRecord::params for kMesh
   double mean_sphere_radius;    // mean MeshletRecord::radius
   double weld_tolerance;        // model units; 0: bitwise-equal coordinates only
   uint64_t input_bytes;
-  uint64_t reserved[32];
+  double crease_angle;          // degrees computed normals were split at (180: smooth; 0: not recorded)
+  uint64_t split_vertex_count;  // vertices added by that split (counted in vertex_count)
+  uint64_t reserved[30];
 };
 static_assert(sizeof(MeshParams) <= sizeof(ObjectRecord::params));
 

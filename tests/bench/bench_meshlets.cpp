@@ -350,7 +350,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     MeshConvertSummary sum;
-    st = prepare_mesh(m, 0, sum);
+    st = prepare_mesh(m, 0, NormalOptions{180, false}, sum);
     if (!st.is_ok()) {
       std::fprintf(stderr, "%s\n", st.to_string().c_str());
       return 2;

@@ -102,3 +102,27 @@ TEST(PlayerShading, TheHighlightLiesWhereTheLightsReflectionPredicts) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(reference({"highlight", d.file("f.png"), "51.27"}).exit_code, 0);
 }
+
+TEST(PlayerShading, ACadGearsFlatTopFaceIsOneColourWithTheDefaultCreaseAngle) {
+  // The real gear (tests/data) seen from above: every pixel of its top face (all that an
+  // orthographic view from +z shows, its rim one pixel in left out) is one colour within one level
+  // with the default crease angle; smooth normals (180 degrees) average the side faces into it.
+  const std::string stl = sokudo::test::test_data("meshes/gearwheel.bin.stl");
+  if (stl.empty()) FAIL() << "tests/data missing";
+  TempDir d;
+  for (const std::string crease : {"default", "180"}) {
+    std::vector<std::string> args = {"mesh", stl, "-o", d.file(crease + ".sok"), "-q"};
+    if (crease != "default") args.insert(args.end(), {"--crease-angle", crease});
+    auto r = sokudo::test::run_sokudo(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_EQ(sokudo::test::run_sokudo({"verify", d.file(crease + ".sok"), "-q"}).exit_code, 0);
+    r = play({"--headless", d.file(crease + ".sok"), "--view", "-z", "--ortho", "--size", "192x192", "--out",
+              d.file(crease + ".png")});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = reference({"flat-face", d.file(crease + ".png"), "1"});
+    if (crease == "default")
+      EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    else
+      EXPECT_NE(r.exit_code, 0) << "smooth normals should shade the face unevenly: " << r.out;
+  }
+}

@@ -15,6 +15,9 @@
   world_reference.py interior-diff A.png B.png MEAN MAX
       the pixels bright (> 3) in both pictures, eroded by 3 pixels, differ by at most MEAN grey levels
       on average and MAX at worst
+  world_reference.py flat-face PNG TOL
+      every covered pixel (alpha > 0) of PNG that is not on the coverage's rim (eroded 1 pixel) has
+      the same RGB within TOL levels, and there are at least 1000 of them
   world_reference.py ball RAW N RADIUS
       an N^3 u8 ball: 220 inside RADIUS voxels, falling linearly to 0 over 3 voxels outside
   world_reference.py highlight PNG RADIUS_PX
@@ -101,6 +104,19 @@ def interior_diff(a_png, b_png, mean_tol, max_tol):
     return 0 if d.mean() <= mean_tol and d.max() <= max_tol else 1
 
 
+def flat_face(png, tol):
+    from scipy.ndimage import binary_erosion
+    img = read_png(png).astype(np.float64)
+    m = binary_erosion(img[..., 3] > 0, iterations=1)
+    if m.sum() < 1000:
+        print("flat-face: only %d covered pixels" % m.sum())
+        return 1
+    rgb = img[..., :3][m]
+    spread = rgb.max(axis=0) - rgb.min(axis=0)
+    print("flat-face pixels=%d rgb spread %s" % (m.sum(), spread))
+    return 0 if spread.max() <= tol else 1
+
+
 def ball(raw, n, radius):
     zz, yy, xx = np.meshgrid(*(np.arange(n) + 0.5,) * 3, indexing="ij")
     r = np.sqrt((xx - n / 2) ** 2 + (yy - n / 2) ** 2 + (zz - n / 2) ** 2)
@@ -138,6 +154,8 @@ def main():
                          float(a[12]), float(a[13]), int(a[14]) if len(a) > 14 else 1)
     if a[1] == "interior-diff":
         return interior_diff(a[2], a[3], float(a[4]), float(a[5]))
+    if a[1] == "flat-face":
+        return flat_face(a[2], float(a[3]))
     if a[1] == "ball":
         return ball(a[2], int(a[3]), float(a[4]))
     if a[1] == "highlight":
