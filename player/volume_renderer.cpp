@@ -123,8 +123,9 @@ VolumeRenderer::~VolumeRenderer() {
   VkDevice dev = device_.device;
   vkDeviceWaitIdle(dev);
   for (auto& pm : pipelines_)
-    for (auto p : pm)
-      if (p) vkDestroyPipeline(dev, p, nullptr);
+    for (auto& ps : pm)
+      for (auto p : ps)
+        if (p) vkDestroyPipeline(dev, p, nullptr);
   vkDestroyShaderModule(dev, module_, nullptr);
   vk::destroy_descriptor_set(device_, desc_);
   vkDestroySampler(dev, volume_sampler_, nullptr);
@@ -137,13 +138,14 @@ VolumeRenderer::~VolumeRenderer() {
   vk::destroy_image(device_, tracker_, placeholder_pos_);
 }
 
-VkPipeline VolumeRenderer::pipeline(int mode, bool mesh) {
-  // Each mode is its own specialised pipeline, compiled when first drawn: a session pays only for
-  // the modes it shows (a CPU device compiles each for about as long as it draws a frame).
-  VkPipeline& p = pipelines_[mode][mesh ? 1 : 0];
+VkPipeline VolumeRenderer::pipeline(int mode, bool mesh, bool shade) {
+  // Each mode (lit or not) is its own specialised pipeline, compiled when first drawn: a session
+  // pays only for the ones it shows (a CPU device compiles each for about as long as it draws a frame).
+  shade = shade && mode != SOKUDO_MODE_MIP;
+  VkPipeline& p = pipelines_[mode][mesh ? 1 : 0][shade ? 1 : 0];
   if (!p) {
-    const int32_t spec[2] = {mode, mesh ? 1 : 0};
-    p = vk::create_compute_pipeline(device_, desc_.layout, module_, spec, 2);
+    const int32_t spec[3] = {mode, mesh ? 1 : 0, shade ? 1 : 0};
+    p = vk::create_compute_pipeline(device_, desc_.layout, module_, spec, 3);
   }
   return p;
 }
@@ -237,7 +239,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   put(p.content_lo, u.content_lo, 0);
   put(p.content_hi, glm::min(u.content_hi, glm::dvec3(1e30)), 0);
   put(p.world, u.world_rel, u.anisotropic ? 1 : 0);
-  put(p.light, u.key_light, u.shade ? 1 : 0);
+  put(p.light, u.key_light, 0);
   float inv[3];
   residency_.atlas_geometry(p.atlas_slots, inv);
   put(p.atlas_inv, glm::dvec3(inv[0], inv[1], inv[2]), 0);
@@ -252,7 +254,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
   }
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_));
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_, u.shade));
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   if (one_group)
     vkCmdDispatch(cmd, 1, 1, 1);

@@ -88,9 +88,9 @@ class VolumeRenderer {
   uint32_t width_, height_, entries_;
   vk::DescriptorSet desc_;  // set layout, pipeline layout, pool and the one set
   VkShaderModule module_ = VK_NULL_HANDLE;
-  VkPipeline pipeline(int mode, bool mesh);
-  VkPipeline pipelines_[3][2] = {};  // [mode][mesh], created on first use
-  bool has_mesh_ = false;            // mixed scene: the MESH pipelines can be used
+  VkPipeline pipeline(int mode, bool mesh, bool shade);
+  VkPipeline pipelines_[3][2][2] = {};  // [mode][mesh][shade], created on first use
+  bool has_mesh_ = false;               // mixed scene: the MESH pipelines can be used
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
   vk::Buffer uniforms_, pages_, maxes_, cells_, feedback_, lut_staging_;
   vk::Image lut_, output_, placeholder_color_, placeholder_pos_;

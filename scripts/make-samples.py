@@ -31,8 +31,9 @@ def ct_volume(n):
     return vol.astype(np.uint16)
 
 
-def gear_stl(path, teeth=24, r0=20.0, r1=23.0, h=6.0):
-    """A spur gear as a closed triangle mesh, written as binary STL."""
+def gear_stl(path, teeth=24, r0=20.0, r1=23.0, h=6.0, scale=1.0, centre=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0)):
+    """A spur gear as a closed triangle mesh, written as binary STL: scaled, its axis (model z)
+    turned onto `axis` and its centre moved to `centre`."""
     pts = []
     m = teeth * 4
     for i in range(m):
@@ -47,6 +48,12 @@ def gear_stl(path, teeth=24, r0=20.0, r1=23.0, h=6.0):
             tris.append(((x0, y0, zlo), (x1, y1, zhi), (x0, y0, zhi)))
         tris.append(((0, 0, h), (x0, y0, h), (x1, y1, h)))
         tris.append(((0, 0, 0), (x1, y1, 0), (x0, y0, 0)))
+    w = np.array(axis, dtype=float) / np.linalg.norm(axis)
+    u = np.cross(w, [0.0, 0.0, 1.0] if abs(w[2]) < 0.9 else [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    frame = np.stack([u, np.cross(w, u), w], axis=1)  # model x, y, z -> world
+    place = lambda p: tuple(frame @ (np.array(p) - [0, 0, h / 2]) * scale + np.array(centre))
+    tris = [tuple(place(p) for p in t) for t in tris]
     with open(path, "wb") as f:
         f.write(b"sokudo sample gear".ljust(80, b" "))
         f.write(struct.pack("<I", len(tris)))
@@ -61,5 +68,7 @@ if __name__ == "__main__":
     out = sys.argv[1]
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 256
     ct_volume(n).tofile(f"{out}/ct_{n}.raw")
-    gear_stl(f"{out}/gear.stl")
+    # In the air beside the cylinder, on the side the player's iso view looks from, its face
+    # turned to that view: the demo picture shows the gear's flat face and sharp edges by the CT.
+    gear_stl(f"{out}/gear.stl", scale=n / 256 * 1.6, centre=(0.84 * n, 0.84 * n, 0.6 * n), axis=(1, 1, 0.4))
     print(f"{out}/ct_{n}.raw ({n}x{n}x{n} u16), {out}/gear.stl")

@@ -23,6 +23,9 @@
 layout(local_size_x = SOKUDO_LOCAL_X, local_size_y = SOKUDO_LOCAL_Y) in;
 layout(constant_id = 0) const int MODE = SOKUDO_MODE_DVR;
 layout(constant_id = 1) const int MESH = 0;
+// Lighting is its own pipeline: the gradient's six fetches inside the dvr loop cost lavapipe ~2.5x
+// per frame even where no sample takes the branch, so unlit pictures compile without it.
+layout(constant_id = 2) const int SHADE = 0;
 
 layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 eye;           // xyz perspective origin; w 1 = orthographic
@@ -40,7 +43,7 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 content_lo;    // the box of every brick not skipped (level-0 voxels): outside it a ray meets nothing
   vec4 content_hi;
   vec4 world;         // xyz: spacing / smallest spacing (a voxel's world extent, relative); w 1 = anisotropic
-  vec4 light;         // xyz: unit direction towards the key light (world); w 1 = shade dvr samples
+  vec4 light;         // xyz: unit direction towards the key light (world)
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
 } F;
@@ -397,7 +400,7 @@ void main() {
         vec4 cs = tf(w);
         float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), opacity_exp * exp2(float(L)));
         // Lit only where the sample can change the pixel: transparent space costs no gradient.
-        if (F.light.w > 0.5 && a > 0.25 / 255.0) cs.rgb = lit(cs.rgb, p, L, d);
+        if (SHADE != 0 && a > 0.25 / 255.0) cs.rgb = lit(cs.rgb, p, L, d);
         acc += (1.0 - alpha) * a * cs.rgb;
         alpha += (1.0 - alpha) * a;
         // Early ray termination once what remains cannot change the pixel by half a grey level.
@@ -419,7 +422,7 @@ void main() {
   }
   if (MODE == SOKUDO_MODE_ISO && hit_L >= 0) {
     vec3 base = tf(F.clip_hi.w).rgb;
-    acc = F.light.w > 0.5 ? shade(base, surface_normal(hit_p, hit_L, d).xyz, d) : base;
+    acc = SHADE != 0 ? shade(base, surface_normal(hit_p, hit_L, d).xyz, d) : base;
     alpha = 1.0;
   }
   vec4 result;
