@@ -43,6 +43,22 @@ Result<Camera> make_camera(const std::string& view, const double dims[3], bool o
   return c;
 }
 
+Result<Camera> make_world_camera(const std::string& view, const double extent[3], const glm::dmat3& to_world,
+                                 bool ortho, double zoom) {
+  const glm::dvec3 e(extent[0], extent[1], extent[2]);
+  // The rotated box's world extent: along each world axis, the sum of the edges' projections.
+  double world[3];
+  for (int r = 0; r < 3; ++r)
+    world[r] = std::abs(to_world[0][r]) * e.x + std::abs(to_world[1][r]) * e.y + std::abs(to_world[2][r]) * e.z;
+  auto c = make_camera(view, world, ortho, zoom);
+  if (!c) return c;
+  const glm::dmat3 to_local = glm::transpose(to_world);
+  c->target = e * 0.5;
+  c->radius = glm::length(e) * 0.5;
+  c->forward = to_local * c->forward, c->right = to_local * c->right, c->down = to_local * c->down;
+  return c;
+}
+
 static glm::dvec3 rotate(const glm::dvec3& v, const glm::dvec3& axis, double rad) {
   // Rodrigues' rotation formula.
   const double cs = std::cos(rad), sn = std::sin(rad);

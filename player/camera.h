@@ -25,6 +25,12 @@ struct Camera {
 };
 
 Result<Camera> make_camera(const std::string& view, const double dims[3], bool ortho, double zoom);
+// The camera for a view in world space of a box [0, extent) whose axes point along the columns of
+// the rotation `to_world` (orthonormal; a reflection flips a volume stored mirrored): the views
+// are world axes, the ortho fit is the rotated box's world extent, and the returned camera is
+// expressed in the box's own frame, where the rays are cast. With the identity it is make_camera.
+Result<Camera> make_world_camera(const std::string& view, const double extent[3], const glm::dmat3& to_world,
+                                 bool ortho, double zoom);
 void orbit(Camera& c, double yaw_deg, double pitch_deg);
 void pan(Camera& c, double right_voxels, double down_voxels);
 

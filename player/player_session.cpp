@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <malloc.h>
 #include <thread>
@@ -41,6 +42,24 @@ int play_exit_code(const Status& s) { return s.code() == ErrorCode::kUnsupported
 // frame: 17% of a close-up mesh frame, half its time with the rest of the fault path. Freed
 // memory up to 256 MiB per heap is kept instead (peak RSS is unchanged: only memory already
 // touched is kept), and blocks below 32 MiB come from the heap rather than fresh mappings.
+// The rotation (or reflection) part of a volume's voxel-to-world map: its columns' directions made
+// orthonormal in axis order (Gram-Schmidt); a shear is left out, and said. Identity without a map.
+static glm::dmat3 volume_rotation(const sok::VolumeParams& p) {
+  if (!sok::has_axes(p)) return glm::dmat3(1.0);
+  glm::dmat3 a;
+  for (int c = 0; c < 3; ++c) a[c] = glm::dvec3(p.axes[c * 3], p.axes[c * 3 + 1], p.axes[c * 3 + 2]);
+  glm::dmat3 r;
+  r[0] = glm::normalize(a[0]);
+  r[1] = glm::normalize(a[1] - r[0] * glm::dot(a[1], r[0]));
+  r[2] = glm::normalize(a[2] - r[0] * glm::dot(a[2], r[0]) - r[1] * glm::dot(a[2], r[1]));
+  if (glm::determinant(a) < 0 && glm::determinant(r) > 0) r[2] = -r[2];
+  double shear = 0;
+  for (int c = 0; c < 3; ++c) shear = std::max(shear, glm::length(glm::normalize(a[c]) - r[c]));
+  if (shear > 1e-6)
+    std::fprintf(stderr, "sokudo-play: the volume's map has a shear (%.3g); drawn with its rotation only\n", shear);
+  return r;
+}
+
 static void keep_freed_heap() {
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
@@ -63,7 +82,16 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   // proportions); each frame's rays move to voxel space (ray_setup_in_voxels).
   double extent[3];
   for (int i = 0; i < 3; ++i) extent[i] = 2 * p->scene_.center[i] / p->scene_.map.scale[i];
-  auto cam = make_camera(s.view, extent, s.ortho, s.zoom);
+  glm::dmat3 to_world(1.0);
+  for (const auto& src : p->sources_)
+    if (src->volume) {
+      to_world = volume_rotation(src->volume->params());
+      break;
+    }
+  if (to_world != glm::dmat3(1.0) &&
+      std::any_of(p->sources_.begin(), p->sources_.end(), [](const auto& src) { return src->mesh.has_value(); }))
+    std::fprintf(stderr, "sokudo-play: the volume is rotated in world space; meshes are drawn in its own frame\n");
+  auto cam = make_world_camera(s.view, extent, to_world, s.ortho, s.zoom);
   if (!cam) return cam.status();
   p->camera_ = cam.value();
 

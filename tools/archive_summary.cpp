@@ -1,6 +1,7 @@
 #include "tools/archive_summary.h"
 #include "formats/archive/volume_view.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -24,6 +25,9 @@ Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object)
   o["spacing"] = {p.spacing[0], p.spacing[1], p.spacing[2]};
   o["origin"] = {p.origin[0], p.origin[1], p.origin[2]};
   o["units"] = std::string(p.units, strnlen(p.units, sizeof p.units));
+  if (sok::has_axes(p))
+    o["axes"] = {
+        {p.axes[0], p.axes[1], p.axes[2]}, {p.axes[3], p.axes[4], p.axes[5]}, {p.axes[6], p.axes[7], p.axes[8]}};
   o["time_step"] = p.time_step;
   o["brick"] = {p.brick[0], p.brick[1], p.brick[2]};
   o["levels"] = p.levels;

@@ -2,6 +2,7 @@
 // back to triangles (.ply, .obj; tools/mesh_extract.cpp).
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -65,9 +66,17 @@ int extract_volume(const Archive& a, size_t object, const ExtractCommand& cmd) {
     q.scl_inter = p.offset;
   }
   const double f = std::ldexp(1.0, int(cmd.level));
+  const bool rotated = sok::has_axes(p);
   for (int a3 = 0; a3 < 3; ++a3) {
     q.spacing[a3] = p.spacing[a3] * f;
     q.origin[a3] = p.origin[a3] + double(lo[a3]) * q.spacing[a3];
+  }
+  if (rotated) {  // the region's corner through the map; a level's voxels are f level-0 voxels
+    for (int r = 0; r < 3; ++r) {
+      q.origin[r] = p.origin[r];
+      for (int c = 0; c < 3; ++c) q.origin[r] += p.axes[c * 3 + r] * f * double(lo[c]);
+    }
+    for (int k = 0; k < 9; ++k) q.axes[k] = p.axes[k] * f;
   }
   q.time_step = p.time_step;
   q.units = std::string(p.units, strnlen(p.units, sizeof p.units));

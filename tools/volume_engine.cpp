@@ -325,6 +325,7 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
     p.origin[a] = info.origin[a];
   }
   std::memcpy(p.units, info.units.data(), std::min(info.units.size(), sizeof p.units - 1));
+  for (int k = 0; k < 9; ++k) p.axes[k] = info.axes[k];
   p.timesteps = info.timesteps;
   p.levels = levels_;
   p.brick[0] = sok::kBrickX;

@@ -10,7 +10,7 @@ namespace sokudo::sok {
 
 inline constexpr unsigned char kMagic[8] = {0x89, 'S', 'O', 'K', '\r', '\n', 0x1a, '\n'};
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 0;
+inline constexpr uint16_t kVersionMinor = 1;         // 1.1: VolumeParams::axes, MeshParams::crease_angle
 inline constexpr uint64_t kPayloadAlignment = 4096;  // every brick / page payload starts here
 inline constexpr uint64_t kTableAlignment = 64;      // every section starts on this boundary
 inline constexpr uint32_t kBrickX = 64, kBrickY = 32, kBrickZ = 32;
@@ -68,8 +68,19 @@ struct VolumeParams {  // ObjectRecord::params for kVolume
   uint64_t clamped_count;       // voxels outside the quantization window (clamped)
   char units[16];               // spatial units, NUL padded
   uint64_t reserved[6];
+  // 1.1: the voxel-to-world linear map, column-major: column a is the world vector of one voxel
+  // step along axis a (rotation, flips and shear kept; |column a| == spacing[a]), so a point p in
+  // voxel coordinates (voxel i spans [i, i + 1)) lies at origin + axes * p. All zero (every 1.0
+  // archive, and every axis-aligned volume): diag(spacing).
+  double axes[9];
 };
-static_assert(sizeof(VolumeParams) == 248);
+static_assert(sizeof(VolumeParams) == 320);
+// True when the volume carries its own voxel-to-world map (else it is diag(spacing)).
+inline bool has_axes(const VolumeParams& p) {
+  for (double a : p.axes)
+    if (a != 0) return true;
+  return false;
+}
 
 struct ObjectRecord {
   char name[64];  // NUL padded, unique within the archive

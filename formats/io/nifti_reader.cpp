@@ -22,6 +22,7 @@
 #include <nifti2_io.h>
 #include <sys/stat.h>
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -239,6 +240,42 @@ struct NiftiImageDeleter {
   void operator()(nifti_image* p) const { nifti_image_free(p); }
 };
 
+// The voxel-to-world map of the sform or qform `m` (voxel centres at integer indices): the corner
+// of voxel 0 is the translation less half a voxel along every column; a map that is not a positive
+// diagonal (rotation, flips, shear) is kept whole as VolumeInfo::axes with the spacing its column
+// lengths. No map: voxel 0's centre at the origin. A singular or non-finite map is not used.
+void set_world_map(const nifti_dmat44* m, const char* which, const std::string& file, VolumeInfo& info) {
+  if (!m) {
+    for (int a = 0; a < 3; ++a) info.origin[a] = -0.5 * info.spacing[a];
+    return;
+  }
+  for (int r = 0; r < 3; ++r) {
+    const double v = m->m[r][3] - 0.5 * (m->m[r][0] + m->m[r][1] + m->m[r][2]);
+    info.origin[r] = std::isfinite(v) ? v : 0.0;
+  }
+  std::array<double, 9> a{};
+  bool diagonal = true, finite = true;
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) {
+      a[c * 3 + r] = m->m[r][c];
+      finite = finite && std::isfinite(m->m[r][c]);
+      diagonal = diagonal && (r == c ? m->m[r][c] > 0 : m->m[r][c] == 0);
+    }
+  if (diagonal) return;
+  double len[3];
+  for (int c = 0; c < 3; ++c) len[c] = std::hypot(a[c * 3], a[c * 3 + 1], a[c * 3 + 2]);
+  const double det =
+      a[0] * (a[4] * a[8] - a[7] * a[5]) - a[3] * (a[1] * a[8] - a[7] * a[2]) + a[6] * (a[1] * a[5] - a[4] * a[2]);
+  // float32 rows: a singular map keeps a determinant of a few float epsilons.
+  if (!finite || !(std::abs(det) > 1e-5 * len[0] * len[1] * len[2])) {
+    info.warnings.push_back(file + ": the " + which +
+                            " is singular or not finite; the volume is stored axis-aligned with pixdim");
+    return;
+  }
+  info.axes = a;
+  for (int c = 0; c < 3; ++c) info.spacing[c] = len[c];
+}
+
 double time_unit_seconds(int units) {
   switch (units) {
     case NIFTI_UNITS_UNKNOWN:
@@ -362,14 +399,7 @@ Result<std::unique_ptr<VolumeReader>> open_nifti_volume(const PathList& paths, c
   info.geometry_from = std::string("NIfTI pixdim") + (nim->sform_code > 0   ? ", sform"
                                                       : nim->qform_code > 0 ? ", qform"
                                                                             : "");
-  if (m) {
-    for (int r = 0; r < 3; ++r) {
-      const double v = m->m[r][3] - 0.5 * (m->m[r][0] + m->m[r][1] + m->m[r][2]);
-      info.origin[r] = std::isfinite(v) ? v : 0.0;
-    }
-  } else {
-    for (int a = 0; a < 3; ++a) info.origin[a] = -0.5 * info.spacing[a];
-  }
+  set_world_map(m, nim->sform_code > 0 ? "sform" : "qform", reader->image_path_, info);
   info.description =
       std::string("NIfTI-") + std::to_string(raw.version) + (raw.single_file ? "" : " (.hdr/.img)") + " " +
       dtype_name(*dtype) + (reader->swap_ ? " big-endian" : "") + (gz ? ", gzip" : "") +

@@ -13,6 +13,7 @@
 // origin + spacing / 2 (VolumeInfo's origin is the corner; see nifti_reader.cpp).
 // Values: scl_slope/scl_inter from the request, so stored integers plus their scaling
 // reproduce the input's raw values exactly.
+#include <algorithm>
 #include <nifti2_io.h>
 
 #include <cerrno>
@@ -69,6 +70,31 @@ struct NiftiImageDeleter {
 
 }  // namespace
 
+// The voxel-centre map of the request (diag(spacing), or its axes) as the sform, and the nearest
+// qform (rotation and flips; a shear is in the sform alone).
+void set_world_map(nifti_image* nim, const VolumeWriteRequest& q) {
+  const bool axes = std::any_of(q.axes.begin(), q.axes.end(), [](double a) { return a != 0; });
+  std::memset(&nim->sto_xyz, 0, sizeof nim->sto_xyz);
+  for (int r = 0; r < 3; ++r) {
+    double centre = q.origin[r];
+    for (int c = 0; c < 3; ++c) {
+      nim->sto_xyz.m[r][c] = axes ? q.axes[c * 3 + r] : (r == c ? q.spacing[r] : 0.0);
+      centre += 0.5 * nim->sto_xyz.m[r][c];
+    }
+    nim->sto_xyz.m[r][3] = centre;
+  }
+  nim->sto_xyz.m[3][3] = 1.0;
+  nim->qform_code = NIFTI_XFORM_SCANNER_ANAT;
+  nim->sform_code = NIFTI_XFORM_SCANNER_ANAT;
+  double dx, dy, dz;
+  nifti_dmat44_to_quatern(nim->sto_xyz, &nim->quatern_b, &nim->quatern_c, &nim->quatern_d, &nim->qoffset_x,
+                          &nim->qoffset_y, &nim->qoffset_z, &dx, &dy, &dz, &nim->qfac);
+  if (!axes) {  // exactly the identity rotation (the conversion's rounding aside)
+    nim->quatern_b = nim->quatern_c = nim->quatern_d = 0.0;
+    nim->qfac = 1.0;
+  }
+}
+
 Status write_nifti_volume(const VolumeWriteRequest& q) {
   static std::once_flag quiet;
   std::call_once(quiet, [] { nifti_set_debug_level(0); });
@@ -87,6 +113,12 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
       float_exact(q.scl_slope) && float_exact(q.scl_inter) && float_exact(q.timesteps > 1 ? q.time_step : 0.0);
   for (int a = 0; a < 3; ++a)
     floats_exact = floats_exact && float_exact(q.spacing[a]) && float_exact(q.origin[a] + 0.5 * q.spacing[a]);
+  for (int r = 0; r < 3; ++r) {  // a rotated map's translation: voxel 0's centre
+    double centre = q.origin[r];
+    for (int c = 0; c < 3; ++c)
+      centre += 0.5 * q.axes[c * 3 + r], floats_exact = floats_exact && float_exact(q.axes[c * 3 + r]);
+    floats_exact = floats_exact && float_exact(centre);
+  }
   const bool nifti2 =
       q.dims[0] > 32767 || q.dims[1] > 32767 || q.dims[2] > 32767 || q.timesteps > 32767 || !floats_exact;
   const DType file_type = q.dtype == DType::kF16 ? DType::kF32 : q.dtype;
@@ -108,21 +140,7 @@ Status write_nifti_volume(const VolumeWriteRequest& q) {
   nim->time_units = NIFTI_UNITS_SEC;
   nim->scl_slope = q.scl_slope;
   nim->scl_inter = q.scl_inter;
-  nim->qform_code = NIFTI_XFORM_SCANNER_ANAT;
-  nim->sform_code = NIFTI_XFORM_SCANNER_ANAT;
-  nim->quatern_b = nim->quatern_c = nim->quatern_d = 0.0;
-  nim->qfac = 1.0;
-  double centre[3];
-  for (int a = 0; a < 3; ++a) centre[a] = q.origin[a] + 0.5 * q.spacing[a];
-  nim->qoffset_x = centre[0];
-  nim->qoffset_y = centre[1];
-  nim->qoffset_z = centre[2];
-  std::memset(&nim->sto_xyz, 0, sizeof nim->sto_xyz);
-  for (int a = 0; a < 3; ++a) {
-    nim->sto_xyz.m[a][a] = q.spacing[a];
-    nim->sto_xyz.m[a][3] = centre[a];
-  }
-  nim->sto_xyz.m[3][3] = 1.0;
+  set_world_map(nim.get(), q);
   std::snprintf(nim->descrip, sizeof nim->descrip, "sokudo extract");
 
   std::vector<unsigned char> header;

@@ -88,6 +88,27 @@ bool is_scalar_float(const openvdb::GridBase& g) {
   return g.isType<openvdb::FloatGrid>() || g.isType<openvdb::DoubleGrid>();
 }
 
+// A rotated, flipped or sheared linear map is kept whole (VolumeInfo::axes) with the spacing its
+// columns' lengths; a positive diagonal one stays axis-aligned with the voxel size.
+void set_linear_map(const openvdb::math::Transform& xf, const openvdb::Vec3d& vs, VolumeInfo& info) {
+  const openvdb::Vec3d o = xf.indexToWorld(openvdb::Vec3d(0.0));
+  bool diagonal = true;
+  for (int c = 0; c < 3; ++c) {
+    openvdb::Vec3d e(0.0);
+    e[c] = 1;
+    const openvdb::Vec3d col = xf.indexToWorld(e) - o;
+    for (int row = 0; row < 3; ++row) {
+      info.axes[c * 3 + row] = col[row];
+      diagonal = diagonal && (row == c ? col[row] > 0 : col[row] == 0);
+    }
+    info.spacing[c] = col.length();
+  }
+  if (diagonal) {
+    info.axes = {};
+    for (int a = 0; a < 3; ++a) info.spacing[a] = vs[a];
+  }
+}
+
 Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const ReaderOptions& options) {
   openvdb::io::File file(path);
   file.open(/*delayLoad=*/false);
@@ -154,6 +175,7 @@ Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const Re
     info.origin[a] = corner[a];
   }
   info.geometry_from = "OpenVDB transform";
+  if (xf.isLinear()) set_linear_map(xf, vs, info);
   info.background = background;
   const openvdb::GridClass cls = base->getGridClass();
   info.description = "OpenVDB grid '" + name + "' (" + base->valueType() + ", " +

@@ -9,6 +9,7 @@
 // Geometry: index (i, j, k) = voxel (i, j, k) of the extract, transform = scale by spacing,
 // translate so the centre of voxel (0,0,0) is at origin + spacing / 2 (see vdb_reader.cpp).
 // Published atomically through a temporary file.
+#include <algorithm>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Activate.h>
 #include <openvdb/tools/Dense.h>
@@ -36,10 +37,17 @@ Result<typename GridT::Ptr> build_grid(const VolumeWriteRequest& q, std::vector<
   openvdb::tools::copyFromDense(dense, *grid, V(0));
   if (bg != V(0)) openvdb::tools::deactivate(*grid, V(-bg));
   openvdb::tools::prune(grid->tree());
+  // OpenVDB maps row vectors (index * m): row c is the world step of index axis c, the last row
+  // voxel 0's centre.
+  const bool axes = std::any_of(q.axes.begin(), q.axes.end(), [](double a) { return a != 0; });
   openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
-  m.setToScale(openvdb::Vec3d(q.spacing[0], q.spacing[1], q.spacing[2]));
-  m.setTranslation(openvdb::Vec3d(q.origin[0] + 0.5 * q.spacing[0], q.origin[1] + 0.5 * q.spacing[1],
-                                  q.origin[2] + 0.5 * q.spacing[2]));
+  double centre[3] = {q.origin[0], q.origin[1], q.origin[2]};
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) {
+      m(c, r) = axes ? q.axes[c * 3 + r] : (r == c ? q.spacing[r] : 0.0);
+      centre[r] += 0.5 * m(c, r);
+    }
+  m.setTranslation(openvdb::Vec3d(centre[0], centre[1], centre[2]));
   grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
   grid->setName("density");
   return grid;

@@ -81,6 +81,10 @@ class GeometryOverrideReader final : public VolumeReader {
     std::string was;
     if (g.spacing) {
       was += "spacing " + describe_spacing(info_.spacing, info_.units);
+      for (int c = 0; c < 3; ++c) {  // a rotated map keeps its directions at the new lengths
+        const double k = info_.spacing[c] > 0 ? (*g.spacing)[c] / info_.spacing[c] : 0.0;
+        for (int r = 0; r < 3; ++r) info_.axes[c * 3 + r] *= k;
+      }
       info_.spacing = *g.spacing;
     }
     if (g.origin) {

@@ -28,10 +28,13 @@ struct VolumeInfo {
   DType dtype = DType::kU8;                // element type delivered by read_slab, host byte order
   std::array<double, 3> spacing{1, 1, 1};  // physical size of a voxel along x, y, z
   std::array<double, 3> origin{0, 0, 0};   // physical position of voxel (0,0,0)'s corner
-  double time_step = 0;                    // seconds between time steps, 0 if unknown
-  std::string units = "";                  // spatial units ("mm", "um"), empty if unknown
-  std::string geometry_from;               // where spacing/origin came from, e.g. "TIFF XResolution"
-  std::vector<std::string> warnings;       // metadata the reader could not use, one line each
+  // Voxel-to-world linear map (VolumeParams::axes: column-major, column a = one voxel step along
+  // axis a in world); all zero: axis-aligned, diag(spacing).
+  std::array<double, 9> axes{};
+  double time_step = 0;               // seconds between time steps, 0 if unknown
+  std::string units = "";             // spatial units ("mm", "um"), empty if unknown
+  std::string geometry_from;          // where spacing/origin came from, e.g. "TIFF XResolution"
+  std::vector<std::string> warnings;  // metadata the reader could not use, one line each
   // physical value = file value * value_scale + value_offset (NIfTI scl_slope/scl_inter).
   double value_scale = 1.0;
   double value_offset = 0.0;

@@ -26,6 +26,7 @@ struct VolumeWriteRequest {
   double scl_slope = 1, scl_inter = 0;
   std::array<double, 3> spacing{1, 1, 1};
   std::array<double, 3> origin{0, 0, 0};
+  std::array<double, 9> axes{};  // VolumeParams::axes; all zero: diag(spacing)
   double time_step = 0;
   std::string units;
   std::optional<double> background;  // vdb: inactive value

@@ -146,4 +146,42 @@ TEST_F(GeometryInputs, ABadOverrideIsRefusedNamingTheFlagAndNothingIsPublished) 
   }
 }
 
+TEST_F(GeometryInputs, ARotatedSformIsKeptWholeAndWrittenBackByExtract) {
+  auto r = test::run_python("geometry_reference.py", {"rotated", in("rot.nii")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto want = nlohmann::json::parse(r.out);  // the 3x3 part, column by column
+  r = test::run_sokudo({"volume", in("rot.nii"), "-o", in("rot.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"info", in("rot.sok"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto o = nlohmann::json::parse(r.out)["objects"][0];
+  ASSERT_TRUE(o.contains("axes")) << r.out;
+  const double spacing[3] = {1, 1.5, 2};
+  for (int c = 0; c < 3; ++c) {
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(o["axes"][c][k].get<double>(), want[c][k].get<double>(), 1e-7);
+    EXPECT_NEAR(o["spacing"][c].get<double>(), spacing[c], 1e-6);  // the columns' lengths
+  }
+  // Back out through NIfTI (the affine nibabel reads is the input's) and through OpenVDB and in again.
+  ASSERT_EQ(test::run_sokudo({"extract", in("rot.sok"), "-o", in("back.nii")}).exit_code, 0);
+  r = test::run_python("geometry_reference.py", {"same-affine", in("rot.nii"), in("back.nii")});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  ASSERT_EQ(test::run_sokudo({"extract", in("rot.sok"), "-o", in("back.vdb")}).exit_code, 0);
+  r = test::run_sokudo({"volume", in("back.vdb"), "-o", in("vdb.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"info", in("vdb.sok"), "--json"});
+  const auto v = nlohmann::json::parse(r.out)["objects"][0];
+  ASSERT_TRUE(v.contains("axes")) << r.out;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(v["axes"][c][k].get<double>(), want[c][k].get<double>(), 1e-7);
+}
+
+TEST_F(GeometryInputs, ASingularSformIsNotUsedAndTheWarningSaysSo) {
+  ASSERT_EQ(test::run_python("geometry_reference.py", {"singular", in("sing.nii")}).exit_code, 0);
+  auto r = test::run_sokudo({"volume", in("sing.nii"), "-o", in("sing.sok")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find(in("sing.nii") + ": the sform is singular"), std::string::npos) << r.err;
+  r = test::run_sokudo({"info", in("sing.sok"), "--json"});
+  EXPECT_FALSE(nlohmann::json::parse(r.out)["objects"][0].contains("axes")) << r.out;
+}
+
 }  // namespace

@@ -65,8 +65,12 @@ TEST(PlayerMip, MatchesRealNiftiVolume) {
   double lo, hi;
   ASSERT_EQ(std::sscanf(r.out.c_str(), "%d %d %d %lf %lf", &x, &y, &z, &lo, &hi), 5);
   const std::string win = std::to_string(lo) + ":" + std::to_string(hi);
+  // The file's sform is a coronal one (world x = -2 voxel x, world y = 3 voxel z - 254, world z =
+  // 2 voxel y): the world +y view looks along voxel +z with columns = voxel +x and rows = voxel +y,
+  // each world pixel one voxel, so the picture is numpy's max over voxel z exactly.
   for (int scale : {1, 2}) {
-    auto args = kMipTopDown;
+    std::vector<std::string> args = {"--headless", "--view", "+y", "--ortho",    "--mode",
+                                     "mip",        "--step", "1",  "--no-jitter"};
     const std::string size = std::to_string(x * scale) + "x" + std::to_string(y * scale);
     args.insert(args.end(), {d.file("k.sok"), "--size", size, "--window", win, "--out", d.file("k.png")});
     r = play(args);

@@ -80,6 +80,32 @@ TEST(PlayerWorld, OpacityFollowsWorldLengthNotTheVoxelCount) {
   }
 }
 
+TEST(PlayerWorld, ARotatedNiftiIsDrawnThroughItsSformLikeNibabelResamplesIt) {
+  // The sform turns the block 30 degrees about z and 20 about x: the +z ortho MIP must show it as
+  // nibabel + scipy resample it into axis-aligned world space (silhouette IoU >= 0.98), and the
+  // same view must fail to match when drawn axis-aligned (the check can fail).
+  TempDir d;
+  auto r = sokudo::test::run_python("geometry_reference.py", {"rotated", d.file("rot.nii")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = sokudo::test::run_sokudo({"volume", d.file("rot.nii"), "-o", d.file("rot.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string size : {"128x128", "160x96"}) {
+    r = play({"--headless", d.file("rot.sok"), "--view", "+z", "--ortho", "--mode", "mip", "--window", "0:255",
+              "--no-jitter", "--size", size, "--out", d.file("m.png")});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = reference({"rotated-mip", d.file("rot.nii"), d.file("m.png"), "100", "0.98"});
+    EXPECT_EQ(r.exit_code, 0) << size << ": " << r.out << r.err;
+  }
+  // The same voxels with the sform's rotation taken out (--spacing drops nothing but the map).
+  r = sokudo::test::run_sokudo({"volume", d.file("rot.nii"), "--format", "raw", "--dims", "48,32,24", "--dtype", "u8",
+                                "--offset", "352", "--spacing", "1,1.5,2", "-o", d.file("flat.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = play({"--headless", d.file("flat.sok"), "--view", "+z", "--ortho", "--mode", "mip", "--window", "0:255",
+            "--no-jitter", "--size", "128x128", "--out", d.file("flat.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(reference({"rotated-mip", d.file("rot.nii"), d.file("flat.png"), "100", "0.98"}).exit_code, 0);
+}
+
 TEST(PlayerShading, TheHighlightLiesWhereTheLightsReflectionPredicts) {
   // A 64^3 ball whose edge crosses the LUT's opacity step at radius 25.64 voxels (2 pixels per
   // voxel), drawn opaque and uniformly grey, so the picture is the lighting model alone.

@@ -9,6 +9,11 @@
       DIR/ct_minc.h5      MINC2 layout, steps 0.957/0.957/1.5 mm, starts 10/-20/30 (h5py)
       DIR/ct_cm.tif       plain TIFF, XResolution 1/0.0957 per cm                  (tifffile)
       DIR/bad_imagej.tif  ImageJ spacing=0 ;  DIR/bad_element.h5  element_size_um (nan, 1, 1)
+  geometry_reference.py rotated OUT.nii
+      a 48 x 32 x 24 u8 block (voxels 1 x 1.5 x 2) whose sform and qform rotate it 30 degrees about
+      z and 20 about x, translated to (10, -5, 3); prints the 3x3 part (column-major) as JSON
+  geometry_reference.py singular OUT.nii      the same voxels with a singular sform (and no qform)
+  geometry_reference.py same-affine A.nii B.nii   exit 0 when nibabel reads the same affine and voxels
   geometry_reference.py nifti OUT.nii SX,SY,SZ OX,OY,OZ UNIT
       exit 0 when nibabel reads zooms SX,SY,SZ, spatial unit UNIT and an affine whose voxel (0,0,0)
       centre lies at the corner O + S / 2 with axis-aligned columns S.
@@ -48,6 +53,46 @@ def write(d):
         f.create_dataset("/exchange/data", data=v).attrs["element_size_um"] = [float("nan"), 1.0, 1.0]
 
 
+def rotated_volume():
+    v = np.zeros((48, 32, 24), np.uint8)  # x, y, z
+    v[6:42, 10:22, 6:18] = 200
+    v[30:42, 10:22, 6:12] = 255
+    return v
+
+
+def rotation(axis, deg):
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    m = np.eye(3)
+    i, j = [(1, 2), (0, 2), (0, 1)][axis]
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
+def write_rotated(path, singular=False):
+    import json
+    import nibabel as nib
+    a = rotation(2, 30) @ rotation(0, 20) @ np.diag([1.0, 1.5, 2.0])
+    if singular:
+        a[:, 2] = a[:, 0] + a[:, 1]
+    aff = np.eye(4)
+    aff[:3, :3] = a
+    aff[:3, 3] = [10, -5, 3]
+    img = nib.Nifti1Image(rotated_volume(), aff)
+    img.set_sform(aff, 1)
+    img.set_qform(None if singular else aff, 0 if singular else 1)
+    nib.save(img, path)
+    print(json.dumps([list(img.affine[:3, c]) for c in range(3)]))
+
+
+def same_affine(a_path, b_path):
+    import nibabel as nib
+    a, b = nib.load(a_path), nib.load(b_path)
+    same_vox = np.array_equal(np.asarray(a.dataobj), np.asarray(b.dataobj))
+    d = np.abs(a.affine - b.affine).max()
+    print("affine max difference %g, voxels %s" % (d, "equal" if same_vox else "differ"))
+    return 0 if d <= 1e-6 and same_vox else 1
+
+
 def check_nifti(path, spacing, origin, unit):
     import nibabel as nib
     img = nib.load(path)
@@ -69,6 +114,11 @@ def main():
     if sys.argv[1] == "write":
         write(sys.argv[2])
         return 0
+    if sys.argv[1] in ("rotated", "singular"):
+        write_rotated(sys.argv[2], sys.argv[1] == "singular")
+        return 0
+    if sys.argv[1] == "same-affine":
+        return same_affine(sys.argv[2], sys.argv[3])
     if sys.argv[1] == "nifti":
         return check_nifti(*sys.argv[2:6])
     print(__doc__)

@@ -18,6 +18,12 @@
   world_reference.py flat-face PNG TOL
       every covered pixel (alpha > 0) of PNG that is not on the coverage's rim (eroded 1 pixel) has
       the same RGB within TOL levels, and there are at least 1000 of them
+  world_reference.py rotated-mip NII PNG THRESHOLD MIN_IOU
+      an orthographic +z MIP PNG of a NIfTI whose sform rotates the volume, against nibabel + scipy:
+      the image grid is the rotated box's world extent fitted in the image (the camera's rule),
+      every pixel's world column sampled every 0.25 world units through the inverse sform
+      (trilinear, clamped to the box) and maximised; the silhouettes (> THRESHOLD) must overlap
+      with intersection over union >= MIN_IOU
   world_reference.py ball RAW N RADIUS
       an N^3 u8 ball: 220 inside RADIUS voxels, falling linearly to 0 over 3 voxels outside
   world_reference.py highlight PNG RADIUS_PX
@@ -117,6 +123,41 @@ def flat_face(png, tol):
     return 0 if spread.max() <= tol else 1
 
 
+def rotated_mip(nii, png, threshold, min_iou):
+    import nibabel as nib
+    from scipy.ndimage import map_coordinates
+    img = nib.load(nii)
+    v = np.asarray(img.dataobj).astype(np.float64)  # [x, y, z]
+    aff = img.affine
+    a, t = aff[:3, :3], aff[:3, 3]
+    n = np.array(v.shape[:3], dtype=float)
+    corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)]) * n - 0.5  # voxel corners
+    w = corners @ a.T + t
+    lo, hi = w.min(axis=0), w.max(axis=0)
+    pic = read_png(png)[..., 0].astype(np.float64)
+    h, wd = pic.shape
+    hw, hh = (hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2
+    if hw > hh * wd / h:
+        hh = hw * h / wd
+    else:
+        hw = hh * wd / h
+    cx, cy = (lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2
+    xs = cx - hw + (np.arange(wd) + 0.5) * 2 * hw / wd
+    ys = cy - hh + (np.arange(h) + 0.5) * 2 * hh / h
+    zs = np.arange(lo[2], hi[2], 0.25)
+    yy, xx, zz = np.meshgrid(ys, xs, zs, indexing="ij")
+    pts = np.stack([xx.ravel(), yy.ravel(), zz.ravel()])
+    idx = np.linalg.solve(a, pts - t[:, None])
+    inside = np.all((idx >= -0.5) & (idx <= n[:, None] - 0.5), axis=0)
+    vals = map_coordinates(v, idx, order=1, mode="nearest") * inside
+    ref = vals.reshape(yy.shape).max(axis=2)
+    ref = np.round(255 * np.clip(ref / 255.0, 0, 1))
+    a_m, b_m = ref > threshold, pic > threshold
+    iou = (a_m & b_m).sum() / max((a_m | b_m).sum(), 1)
+    print("rotated-mip IoU %.4f (reference %d pixels, picture %d)" % (iou, a_m.sum(), b_m.sum()))
+    return 0 if iou >= min_iou and a_m.sum() > 100 else 1
+
+
 def ball(raw, n, radius):
     zz, yy, xx = np.meshgrid(*(np.arange(n) + 0.5,) * 3, indexing="ij")
     r = np.sqrt((xx - n / 2) ** 2 + (yy - n / 2) ** 2 + (zz - n / 2) ** 2)
@@ -156,6 +197,8 @@ def main():
         return interior_diff(a[2], a[3], float(a[4]), float(a[5]))
     if a[1] == "flat-face":
         return flat_face(a[2], float(a[3]))
+    if a[1] == "rotated-mip":
+        return rotated_mip(a[2], a[3], float(a[4]), float(a[5]))
     if a[1] == "ball":
         return ball(a[2], int(a[3]), float(a[4]))
     if a[1] == "highlight":
