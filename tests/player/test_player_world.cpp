@@ -106,6 +106,40 @@ TEST(PlayerWorld, ARotatedNiftiIsDrawnThroughItsSformLikeNibabelResamplesIt) {
   EXPECT_NE(reference({"rotated-mip", d.file("rot.nii"), d.file("flat.png"), "100", "0.98"}).exit_code, 0);
 }
 
+TEST(PlayerWorld, ASurfaceFromTheSameScanLiesOnTheVolume) {
+  // A ball scanned with voxels 0.5 x 1 x 2 from origin (10, 20, 30), and the sphere mesh of its
+  // surface in the same world coordinates: from every view the surface covers the volume's
+  // silhouette (the volume's window hides it in the mixed picture, leaving the surface alone, drawn
+  // with the volume's camera). Without the origin the two part, so the check can fail.
+  TempDir d;
+  ASSERT_EQ(reference({"world-ball", d.file("b.raw")}).exit_code, 0);
+  auto r = sokudo::test::run_python("mesh_scene.py", {"sphere", "26", "44", "54", "12", d.file("s.obj")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string origin : {"10,20,30", "0,0,0"}) {
+    const std::string sok = d.file("scene" + origin.substr(0, 1) + ".sok");
+    r = sokudo::test::run_sokudo({"volume", d.file("b.raw"), "--dims", "64,48,24", "--dtype", "u8", "--spacing",
+                                  "0.5,1,2", "--origin", origin, "-o", sok, "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_EQ(sokudo::test::run_sokudo({"mesh", d.file("s.obj"), "--append", "-o", sok, "-q"}).exit_code, 0);
+    for (const std::vector<std::string>& view :
+         {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "+x", "--ortho"},
+          std::vector<std::string>{"--view", "iso"}}) {
+      std::vector<std::string> common = {"--headless", sok, "--mode", "mip", "--size", "128x128"};
+      common.insert(common.end(), view.begin(), view.end());
+      auto surface = common, volume = common;
+      surface.insert(surface.end(), {"--window", "250:255", "--out", d.file("s.png")});
+      volume.insert(volume.end(), {"--only", "volume", "--window", "0:255", "--out", d.file("v.png")});
+      ASSERT_EQ(play(surface).exit_code, 0);
+      ASSERT_EQ(play(volume).exit_code, 0);
+      r = reference({"registered", d.file("s.png"), d.file("v.png"), "0.97"});
+      if (origin == "10,20,30")
+        EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
+      else
+        EXPECT_NE(r.exit_code, 0) << "misplaced, " << view[1] << ": " << r.out;
+    }
+  }
+}
+
 TEST(PlayerShading, TheHighlightLiesWhereTheLightsReflectionPredicts) {
   // A 64^3 ball whose edge crosses the LUT's opacity step at radius 25.64 voxels (2 pixels per
   // voxel), drawn opaque and uniformly grey, so the picture is the lighting model alone.

@@ -24,6 +24,12 @@
       every pixel's world column sampled every 0.25 world units through the inverse sform
       (trilinear, clamped to the box) and maximised; the silhouettes (> THRESHOLD) must overlap
       with intersection over union >= MIN_IOU
+  world_reference.py world-ball RAW
+      a 64 x 48 x 24 u8 volume with spacing 0.5 x 1 x 2 and origin (10, 20, 30) holding a ball of
+      radius 12 world units at world (26, 44, 54) (200 inside, a one-unit edge)
+  world_reference.py registered MESH.png VOLUME.png MIN_IOU
+      the surface's coverage (non-black pixels of MESH.png) and the volume's silhouette (> 100 in
+      VOLUME.png) overlap with intersection over union >= MIN_IOU (prints the IoU)
   world_reference.py ball RAW N RADIUS
       an N^3 u8 ball: 220 inside RADIUS voxels, falling linearly to 0 over 3 voxels outside
   world_reference.py highlight PNG RADIUS_PX
@@ -158,6 +164,24 @@ def rotated_mip(nii, png, threshold, min_iou):
     return 0 if iou >= min_iou and a_m.sum() > 100 else 1
 
 
+def world_ball(raw):
+    nx, ny, nz = 64, 48, 24
+    sp, o = np.array([0.5, 1, 2]), np.array([10, 20, 30.0])
+    z, y, x = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+    w = [o[a] + (c + 0.5) * sp[a] for a, c in enumerate((x, y, z))]
+    r = np.sqrt((w[0] - 26) ** 2 + (w[1] - 44) ** 2 + (w[2] - 54) ** 2)
+    np.round(np.clip(200 * (12.5 - r), 0, 200)).astype(np.uint8).tofile(raw)
+    return 0
+
+
+def registered(mesh_png, vol_png, min_iou):
+    m = read_png(mesh_png)[..., :3].max(axis=2) > 20
+    v = read_png(vol_png)[..., 0] > 100
+    iou = (m & v).sum() / max((m | v).sum(), 1)
+    print("registered IoU %.4f (surface %d pixels, volume %d)" % (iou, m.sum(), v.sum()))
+    return 0 if iou >= min_iou and v.sum() > 100 else 1
+
+
 def ball(raw, n, radius):
     zz, yy, xx = np.meshgrid(*(np.arange(n) + 0.5,) * 3, indexing="ij")
     r = np.sqrt((xx - n / 2) ** 2 + (yy - n / 2) ** 2 + (zz - n / 2) ** 2)
@@ -199,6 +223,10 @@ def main():
         return flat_face(a[2], float(a[3]))
     if a[1] == "rotated-mip":
         return rotated_mip(a[2], a[3], float(a[4]), float(a[5]))
+    if a[1] == "world-ball":
+        return world_ball(a[2])
+    if a[1] == "registered":
+        return registered(a[2], a[3], float(a[4]))
     if a[1] == "ball":
         return ball(a[2], int(a[3]), float(a[4]))
     if a[1] == "highlight":
