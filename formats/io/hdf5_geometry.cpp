@@ -1,5 +1,6 @@
 #include "formats/io/hdf5_geometry.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -82,37 +83,47 @@ void apply_units(Hdf5Geometry& g, const std::optional<std::string>& units, const
   }
   g.units = lu->name;
   for (int a = 0; a < 3; ++a) g.spacing[a] *= lu->factor, g.origin[a] *= lu->factor;
+  for (double& v : g.axes) v *= lu->factor;
 }
 
+// MINC2: voxel i's centre along axis a lies at (start_a + i * step_a) * cosines_a, so the map's
+// column a is step_a * cosines_a (a negative step or a rotation kept) and voxel 0's corner is
+// the sum of (start_a - step_a / 2) * cosines_a.
 bool read_minc2(hid_t file, Hdf5Geometry& g) {
   const char* names[3] = {"xspace", "yspace", "zspace"};
   std::optional<std::string> units;
-  bool any = false;
+  bool any = false, aligned = true;
+  std::array<double, 9> axes{};
+  std::array<double, 3> corner{0, 0, 0};
   for (int a = 0; a < 3; ++a) {
     const std::string path = std::string("/minc-2.0/dimensions/") + names[a];
-    if (!link_path_exists(file, path)) continue;
-    H5Id obj(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
-    if (!obj.valid()) continue;
-    const auto step = attribute_numbers(obj.get(), "step"), start = attribute_numbers(obj.get(), "start");
-    const auto cosines = attribute_numbers(obj.get(), "direction_cosines");
-    if (!units) units = attribute_string(obj.get(), "units");
-    if (step.size() != 1) continue;
-    any = true;
-    // MINC's start is the world position of voxel 0's centre; a negative step runs the axis the
-    // other way, which an axis-aligned archive cannot hold: the volume is kept as stored.
-    g.spacing[a] = std::abs(step[0]);
-    const double first_centre = start.size() == 1 ? start[0] : 0.0;
-    g.origin[a] = first_centre - 0.5 * g.spacing[a];
-    if (step[0] < 0)
-      g.warnings.push_back(path + " step " + std::to_string(step[0]) + ": the axis is flipped; stored unflipped");
-    if (cosines.size() == 3) {
-      double off = 0;
-      for (int k = 0; k < 3; ++k) off += std::abs(cosines[k] - (k == a ? 1.0 : 0.0));
-      if (off > 1e-6) g.warnings.push_back(path + " direction_cosines: a rotated volume; stored axis-aligned");
+    std::vector<double> step{1.0}, start{0.0}, cosines;
+    if (link_path_exists(file, path)) {
+      H5Id obj(H5Oopen(file, path.c_str(), H5P_DEFAULT), H5Oclose);
+      if (obj.valid()) {
+        if (auto s = attribute_numbers(obj.get(), "step"); s.size() == 1) step = s, any = true;
+        if (auto s = attribute_numbers(obj.get(), "start"); s.size() == 1) start = s;
+        cosines = attribute_numbers(obj.get(), "direction_cosines");
+        if (!units) units = attribute_string(obj.get(), "units");
+      }
     }
+    std::array<double, 3> dir{0, 0, 0};
+    dir[a] = 1;
+    if (cosines.size() == 3 && std::hypot(cosines[0], cosines[1], cosines[2]) > 0) {
+      const double n = std::hypot(cosines[0], cosines[1], cosines[2]);
+      for (int k = 0; k < 3; ++k) dir[k] = cosines[k] / n;
+    }
+    for (int k = 0; k < 3; ++k) {
+      axes[a * 3 + k] = step[0] * dir[k];
+      corner[k] += (start[0] - 0.5 * step[0]) * dir[k];
+      aligned = aligned && (k == a ? axes[a * 3 + k] > 0 : axes[a * 3 + k] == 0);
+    }
+    g.spacing[a] = std::abs(step[0]);
   }
   if (!any) return false;
-  g.from = "MINC2 /minc-2.0/dimensions step/start";
+  g.origin = corner;
+  if (!aligned) g.axes = axes;
+  g.from = "MINC2 /minc-2.0/dimensions step/start/direction_cosines";
   apply_units(g, units, "mm", "MINC2 units");
   return true;
 }

@@ -1,7 +1,6 @@
 // The voxel geometry an HDF5 volume file carries, from the first of these conventions present:
-//   1. MINC2: /minc-2.0/dimensions/{x,y,z}space attributes `step`, `start`, `units` (and
-//      `direction_cosines`, which must be the identity: rotated MINC volumes are stored axis-aligned
-//      with a warning until the archive holds an affine);
+//   1. MINC2: /minc-2.0/dimensions/{x,y,z}space attributes `step`, `start`, `units` and
+//      `direction_cosines` (a negative step or a rotation kept as the voxel-to-world map);
 //   2. the dataset's `element_size_um` attribute (z, y, x in micrometres: the ImageJ/Fiji HDF5 and
 //      ilastik convention);
 //   3. DXchange (APS tomography; the paths tomopy-cli and tomocupy read, in their order):
@@ -25,6 +24,7 @@ namespace sokudo {
 struct Hdf5Geometry {
   std::array<double, 3> spacing{1, 1, 1};  // x, y, z
   std::array<double, 3> origin{0, 0, 0};   // voxel (0,0,0)'s corner
+  std::array<double, 9> axes{};            // VolumeInfo::axes (MINC2 flips and rotations); zero: aligned
   std::string units;                       // canonical (canonical_length_unit), empty if unknown
   std::string from;                        // the convention and path read; empty: none found
   std::vector<std::string> warnings;       // "field: why it was not used"

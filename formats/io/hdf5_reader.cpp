@@ -624,6 +624,7 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
   Hdf5Geometry geo = read_hdf5_geometry(file, dset, r->dataset_);
   r->info_.spacing = geo.spacing;
   r->info_.origin = geo.origin;
+  r->info_.axes = geo.axes;
   r->info_.units = geo.units;
   r->info_.geometry_from = geo.from;
   for (const std::string& w : geo.warnings) r->info_.warnings.push_back(path + ": " + w);

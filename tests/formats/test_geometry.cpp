@@ -99,6 +99,25 @@ TEST_F(GeometryInputs, Minc2StepAndStartGiveSpacingAndTheCornerOrigin) {
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
 
+TEST_F(GeometryInputs, Minc2DirectionCosinesAndANegativeStepAreKeptAsTheWorldMap) {
+  auto r = test::run_sokudo({"volume", in("ct_minc_rot.h5"), "-o", dir_.file("mr.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"info", dir_.file("mr.sok"), "--json"});
+  const auto o = nlohmann::json::parse(r.out)["objects"][0];
+  ASSERT_TRUE(o.contains("axes")) << r.out;
+  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+  const double want[3][3] = {{0.957 * c, 0.957 * s, 0}, {-0.957 * s, 0.957 * c, 0}, {0, 0, -1.5}};
+  const double start[3] = {10, -20, 30}, step[3] = {0.957, 0.957, -1.5};
+  const double dir[3][3] = {{c, s, 0}, {-s, c, 0}, {0, 0, 1}};
+  for (int k = 0; k < 3; ++k) {
+    double corner = 0;  // voxel 0's corner: sum over the axes of (start - step / 2) * direction
+    for (int a = 0; a < 3; ++a) corner += (start[a] - 0.5 * step[a]) * dir[a][k];
+    EXPECT_NEAR(o["origin"][k].get<double>(), corner, 1e-9) << k;
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(o["axes"][a][k].get<double>(), want[a][k], 1e-9) << a << " " << k;
+  }
+  EXPECT_NEAR(o["spacing"][2].get<double>(), 1.5, 1e-12);
+}
+
 TEST_F(GeometryInputs, PlainTiffResolutionInCentimetresIsStoredInMillimetres) {
   const Geometry g = convert_and_read(dir_, "cm", {in("ct_cm.tif")});
   for (double s : g.spacing) EXPECT_NEAR(s, 0.957, 1e-6);

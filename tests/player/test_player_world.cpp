@@ -4,6 +4,8 @@
 // highlight of the documented lighting model where it must be.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -170,12 +172,20 @@ TEST(PlayerShading, ACadGearsFlatTopFaceIsOneColourWithTheDefaultCreaseAngle) {
   const std::string stl = sokudo::test::test_data("meshes/gearwheel.bin.stl");
   if (stl.empty()) FAIL() << "tests/data missing";
   TempDir d;
+  std::vector<uint64_t> triangles;
   for (const std::string crease : {"default", "180"}) {
     std::vector<std::string> args = {"mesh", stl, "-o", d.file(crease + ".sok"), "-q"};
     if (crease != "default") args.insert(args.end(), {"--crease-angle", crease});
     auto r = sokudo::test::run_sokudo(args);
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    ASSERT_EQ(sokudo::test::run_sokudo({"verify", d.file(crease + ".sok"), "-q"}).exit_code, 0);
+    ASSERT_EQ(sokudo::test::run_sokudo({"verify", d.file(crease + ".sok"), "-q"}).exit_code, 0);  // spheres hold
+    // Splitting adds vertices, never triangles (cones and spheres after splitting: RealMesh in
+    // tests/tools/test_mesh_convert.cpp checks every triangle of this gear against them).
+    r = sokudo::test::run_sokudo({"info", d.file(crease + ".sok"), "--json"});
+    const auto m = nlohmann::json::parse(r.out)["objects"][0];
+    triangles.push_back(m["triangles"].get<uint64_t>());
+    const uint64_t split = m["split_vertices"].get<uint64_t>();
+    EXPECT_EQ(split > 0, crease == "default") << split;
     r = play({"--headless", d.file(crease + ".sok"), "--view", "-z", "--ortho", "--size", "192x192", "--out",
               d.file(crease + ".png")});
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -185,4 +195,6 @@ TEST(PlayerShading, ACadGearsFlatTopFaceIsOneColourWithTheDefaultCreaseAngle) {
     else
       EXPECT_NE(r.exit_code, 0) << "smooth normals should shade the face unevenly: " << r.out;
   }
+  ASSERT_EQ(triangles.size(), 2u);
+  EXPECT_EQ(triangles[0], triangles[1]);
 }

@@ -7,6 +7,7 @@
       DIR/ct_imagej.tif   ImageJ hyperstack, resolution 1/957 per um, spacing 1500  (tifffile)
       DIR/ct_dxchange.h5  /exchange/data, DXchange objective/resolution 957 um     (h5py)
       DIR/ct_minc.h5      MINC2 layout, steps 0.957/0.957/1.5 mm, starts 10/-20/30 (h5py)
+      DIR/ct_minc_rot.h5  the same turned 30 degrees about z by direction_cosines, z step -1.5
       DIR/ct_cm.tif       plain TIFF, XResolution 1/0.0957 per cm                  (tifffile)
       DIR/bad_imagej.tif  ImageJ spacing=0 ;  DIR/bad_element.h5  element_size_um (nan, 1, 1)
   geometry_reference.py rotated OUT.nii
@@ -47,6 +48,15 @@ def write(d):
             ds.attrs["step"] = step
             ds.attrs["start"] = start
             ds.attrs["units"] = np.bytes_(b"mm")
+    with h5py.File(f"{d}/ct_minc_rot.h5", "w") as f:  # turned 30 degrees about z, z running down
+        f["/minc-2.0/image/0/image"] = v
+        c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+        for name, step, start, cos in (("xspace", 0.957, 10.0, [c, s, 0]), ("yspace", 0.957, -20.0, [-s, c, 0]),
+                                       ("zspace", -1.5, 30.0, [0, 0, 1])):
+            ds = f.create_dataset(f"/minc-2.0/dimensions/{name}", data=0)
+            ds.attrs["step"] = step
+            ds.attrs["start"] = start
+            ds.attrs["direction_cosines"] = cos
     tifffile.imwrite(f"{d}/ct_cm.tif", v, resolution=(1 / 0.0957, 1 / 0.0957, "CENTIMETER"))
     tifffile.imwrite(f"{d}/bad_imagej.tif", v, imagej=True, resolution=(1, 1), metadata={"spacing": 0.0})
     with h5py.File(f"{d}/bad_element.h5", "w") as f:
