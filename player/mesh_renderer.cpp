@@ -28,6 +28,7 @@ struct MeshViewStd140 {
   float palette[SOKUDO_MESH_PARTS_PALETTE][4];
   uint32_t counts[4];
   float scale[4];
+  float frame[3][4];
 };
 
 // PageInfo in meshlet_common.glsl.
@@ -85,7 +86,11 @@ vk::Buffer create_page_table(const vk::Device& d, vk::MemoryTracker& t, const Me
     for (int k = 0; k < 3; ++k) {
       info.anchor[k] = p.box_min[k];
       info.base[k] = float(base[k]);
-      info.qscale[k] = float(q16 ? double(p.q_scale[k]) * map.scale[k] : map.scale[k]);
+      // Rotated: the shader turns the model offset first, so only the q step stays per page.
+      if (map.rotated())
+        info.qscale[k] = q16 ? p.q_scale[k] : 1.f;
+      else
+        info.qscale[k] = float(q16 ? double(p.q_scale[k]) * map.scale[k] : map.scale[k]);
     }
     info.layout[0] = p.normals_offset / 4;
     info.layout[1] = p.indices_offset;
@@ -221,6 +226,9 @@ MeshRenderer::MeshRenderer(const vk::Device& d, vk::MemoryTracker& t, const Mesh
   ubo->counts[2] = uint32_t(slot_bytes_ / 4);
   ubo->counts[3] = map.isotropic() ? 1 : 0;
   for (int k = 0; k < 3; ++k) ubo->scale[k] = float(map.scale[k]);
+  ubo->scale[3] = map.rotated() ? 1.f : 0.f;
+  for (int col = 0; col < 3; ++col)
+    for (int row = 0; row < 3; ++row) ubo->frame[col][row] = float(map.to_frame[col][row]);
 }
 
 // The constructor's steps that create Vulkan objects into members name the device `d`, as the

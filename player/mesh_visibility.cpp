@@ -77,6 +77,10 @@ sok::MeshletRecord meshlet_in_scene(const sok::MeshletRecord& m, const SceneMap&
   const double ulp = 4 * std::ldexp(1.0, -23) * std::max({std::abs(c.x), std::abs(c.y), std::abs(c.z), 1.0});
   s.radius = float(double(m.radius) * map.max_scale() + ulp);
   if (!map.isotropic()) s.cone_cutoff = 1;
+  if (map.rotated() && s.cone_cutoff < 1) {
+    const glm::dvec3 ax = glm::normalize(map.to_frame * glm::dvec3(m.cone_axis[0], m.cone_axis[1], m.cone_axis[2]));
+    for (int i = 0; i < 3; ++i) s.cone_axis[i] = float(ax[i]);
+  }
   return s;
 }
 

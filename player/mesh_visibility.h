@@ -4,8 +4,9 @@
 // shaders/meshlet_common.glsl), and the choice of pages to stream.
 //
 // Scene space: the ray marcher's level-0 voxel space. A mesh's model coordinates p map to it by
-// scene = (p - offset) * scale (per axis): offset = the volume's origin and scale = 1 / spacing in a
-// mixed scene; offset = the mesh's bounds minimum and scale = 1 when there is no volume.
+// scene = (to_frame (p - offset)) * scale (per axis): offset = the volume's origin, to_frame the
+// inverse of its rotation in world (identity for an axis-aligned volume) and scale = 1 / spacing
+// in a mixed scene; offset = the mesh's bounds minimum, to_frame and scale identity without a volume.
 #pragma once
 
 #include <glm/glm.hpp>
@@ -22,7 +23,9 @@ namespace sokudo {
 
 struct SceneMap {
   glm::dvec3 offset{0}, scale{1};
-  glm::dvec3 to_scene(const glm::dvec3& p) const { return (p - offset) * scale; }
+  glm::dmat3 to_frame{1.0};  // world -> the volume's own axes (orthonormal)
+  bool rotated() const { return to_frame != glm::dmat3(1.0); }
+  glm::dvec3 to_scene(const glm::dvec3& p) const { return (rotated() ? to_frame * (p - offset) : p - offset) * scale; }
   bool isotropic() const { return scale.x == scale.y && scale.y == scale.z; }
   double max_scale() const { return std::max(scale.x, std::max(scale.y, scale.z)); }
 };
@@ -42,8 +45,9 @@ bool sphere_in_frustum(const MeshViewSetup& v, const glm::dvec3& c, double r);
 bool cone_faces_away(const MeshViewSetup& v, const glm::dvec3& apex, const glm::dvec3& axis, double cutoff);
 
 // A meshlet record moved to scene space (what the GPU tables hold): center and apex mapped,
-// radius scaled by the largest axis scale (conservative), the cone dropped (cutoff 1) when the
-// map is anisotropic (a non-uniform scale does not map a normal cone to a cone).
+// radius scaled by the largest axis scale (conservative), the cone axis turned with the map, and
+// the cone dropped (cutoff 1) when the map is anisotropic (a non-uniform scale does not map a
+// normal cone to a cone).
 sok::MeshletRecord meshlet_in_scene(const sok::MeshletRecord& m, const SceneMap& map);
 
 // Pages the views need: those whose bounding sphere meets any frustum, nearest first.

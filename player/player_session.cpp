@@ -82,16 +82,7 @@ Result<std::unique_ptr<PlayerSession>> PlayerSession::create(const PlayerSetting
   // proportions); each frame's rays move to voxel space (ray_setup_in_voxels).
   double extent[3];
   for (int i = 0; i < 3; ++i) extent[i] = 2 * p->scene_.center[i] / p->scene_.map.scale[i];
-  glm::dmat3 to_world(1.0);
-  for (const auto& src : p->sources_)
-    if (src->volume) {
-      to_world = volume_rotation(src->volume->params());
-      break;
-    }
-  if (to_world != glm::dmat3(1.0) &&
-      std::any_of(p->sources_.begin(), p->sources_.end(), [](const auto& src) { return src->mesh.has_value(); }))
-    std::fprintf(stderr, "sokudo-play: the volume is rotated in world space; meshes are drawn in its own frame\n");
-  auto cam = make_world_camera(s.view, extent, to_world, s.ortho, s.zoom);
+  auto cam = make_world_camera(s.view, extent, glm::transpose(p->scene_.map.to_frame), s.ortho, s.zoom);
   if (!cam) return cam.status();
   p->camera_ = cam.value();
 
@@ -150,6 +141,7 @@ void PlayerSession::setup_scene() {
       scene_.map.offset[i] = prm.origin[i];
       scene_.map.scale[i] = prm.spacing[i] > 0 && std::isfinite(prm.spacing[i]) ? 1.0 / prm.spacing[i] : 1.0;
     }
+    scene_.map.to_frame = glm::transpose(volume_rotation(prm));
   } else {
     const auto& mp = sources_.front()->mesh->params();
     for (int i = 0; i < 3; ++i) {
@@ -164,10 +156,12 @@ void PlayerSession::setup_scene() {
     if (!src->mesh) continue;
     // Near and far planes must enclose the mesh as well as the volume.
     const auto& mp = src->mesh->params();
-    const glm::dvec3 lo = scene_.map.to_scene(glm::dvec3(mp.bounds_min[0], mp.bounds_min[1], mp.bounds_min[2]));
-    const glm::dvec3 hi = scene_.map.to_scene(glm::dvec3(mp.bounds_max[0], mp.bounds_max[1], mp.bounds_max[2]));
-    scene_.radius =
-        std::max(scene_.radius, glm::length(glm::max(glm::abs(lo - scene_.center), glm::abs(hi - scene_.center))));
+    for (int c = 0; c < 8; ++c) {  // every corner of the box: the map may rotate it
+      const glm::dvec3 q(mp.bounds_min[0] + (c & 1 ? mp.bounds_max[0] - mp.bounds_min[0] : 0),
+                         mp.bounds_min[1] + (c & 2 ? mp.bounds_max[1] - mp.bounds_min[1] : 0),
+                         mp.bounds_min[2] + (c & 4 ? mp.bounds_max[2] - mp.bounds_min[2] : 0));
+      scene_.radius = std::max(scene_.radius, glm::length(scene_.map.to_scene(q) - scene_.center));
+    }
   }
 }
 

@@ -4,6 +4,8 @@
 // Space: the scene space the ray marcher uses (level-0 voxels of the volume in a mixed scene,
 // model units shifted to the mesh's box otherwise). A page's vertices decode to scene space as
 //   f32:  (p - anchor) * scale + base      q16:  q * scale + base
+// (a scene whose volume is rotated in world: frame * (p - anchor) * scale + base, frame * (q * q_step)
+// * scale + base, the rotation in MeshViewParams::frame)
 // where anchor, base and scale come from PageInfo (base computed on the CPU in double, so meshes
 // far from the origin keep their precision).
 #extension GL_GOOGLE_include_directive : require
@@ -21,7 +23,8 @@ layout(std140, binding = SOKUDO_MESH_BIND_VIEW) uniform MeshViewParams {
   vec4 planes[SOKUDO_MESH_MAX_VIEWS][6];           // inward frustum planes (xyz unit normal, w)
   vec4 palette[SOKUDO_MESH_PARTS_PALETTE];          // colour per part (part % palette size)
   uvec4 counts;                                    // x meshlets, y views, z slot size in uints, w cone culling on
-  vec4 scale;                                      // xyz scene units per model unit (normal transform)
+  vec4 scale;                                      // xyz scene units per model unit; w 1 = rotated (frame)
+  vec4 frame[3];                                   // columns of the world -> volume-axes rotation
 } V;
 
 // sok::MeshletRecord with sphere and cone moved to scene space on upload (in double).
@@ -71,10 +74,12 @@ vec3 vertex_position(PageInfo pg, uint base, uint v) {
   if (POSITION_Q16 != 0) {
     uint xy = pool[base + v * 2u], zw = pool[base + v * 2u + 1u];
     vec3 q = vec3(float(xy & 0xffffu), float(xy >> 16), float(zw & 0xffffu));
+    if (V.scale.w > 0.5) return (mat3(V.frame[0].xyz, V.frame[1].xyz, V.frame[2].xyz) * (q * pg.qscale.xyz)) * V.scale.xyz + pg.base.xyz;
     return q * pg.qscale.xyz + pg.base.xyz;
   }
   vec3 p = vec3(uintBitsToFloat(pool[base + v * 3u]), uintBitsToFloat(pool[base + v * 3u + 1u]),
                 uintBitsToFloat(pool[base + v * 3u + 2u]));
+  if (V.scale.w > 0.5) return (mat3(V.frame[0].xyz, V.frame[1].xyz, V.frame[2].xyz) * (p - pg.anchor.xyz)) * V.scale.xyz + pg.base.xyz;
   return (p - pg.anchor.xyz) * pg.qscale.xyz + pg.base.xyz;
 }
 
@@ -90,7 +95,9 @@ vec3 vertex_normal(PageInfo pg, uint base, uint v) {
     uint o = base + pg.layout_.x + v * 3u;
     n = vec3(uintBitsToFloat(pool[o]), uintBitsToFloat(pool[o + 1u]), uintBitsToFloat(pool[o + 2u]));
   }
-  // Normals transform with the inverse transpose of the diagonal model -> scene scale.
+  // Normals transform with the inverse transpose of the model -> scene map: turned (an orthonormal
+  // rotation is its own inverse transpose), then divided by the diagonal scale.
+  if (V.scale.w > 0.5) n = mat3(V.frame[0].xyz, V.frame[1].xyz, V.frame[2].xyz) * n;
   n = n / V.scale.xyz;
   float l = length(n);
   return l > 0.0 ? n / l : vec3(0, 0, 1);

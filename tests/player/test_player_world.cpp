@@ -142,6 +142,39 @@ TEST(PlayerWorld, ASurfaceFromTheSameScanLiesOnTheVolume) {
   }
 }
 
+TEST(PlayerWorld, ASurfaceInWorldCoordinatesLiesOnARotatedVolume) {
+  // An ellipsoid in a NIfTI whose sform rotates it, and its surface mesh in world coordinates: the
+  // mesh is mapped into the volume's own frame (rotation, then spacing) and covers the volume's
+  // silhouette from every view; the same voxels without the rotation do not match it.
+  TempDir d;
+  ASSERT_EQ(reference({"rotated-ellipsoid", d.file("e.nii"), d.file("e.obj")}).exit_code, 0);
+  auto r = sokudo::test::run_sokudo({"volume", d.file("e.nii"), "-o", d.file("rot.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = sokudo::test::run_sokudo({"volume", d.file("e.nii"), "--format", "raw", "--dims", "48,40,32", "--dtype", "u8",
+                                "--offset", "352", "--spacing", "1,1.5,2", "-o", d.file("flat.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string n : {"rot", "flat"}) {
+    ASSERT_EQ(sokudo::test::run_sokudo({"mesh", d.file("e.obj"), "--append", "-o", d.file(n + ".sok"), "-q"}).exit_code,
+              0);
+    for (const std::vector<std::string>& view :
+         {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "+x", "--ortho"},
+          std::vector<std::string>{"--view", "iso"}}) {
+      std::vector<std::string> common = {"--headless", d.file(n + ".sok"), "--mode", "mip", "--size", "128x128"};
+      common.insert(common.end(), view.begin(), view.end());
+      auto surface = common, volume = common;
+      surface.insert(surface.end(), {"--window", "250:255", "--out", d.file("s.png")});
+      volume.insert(volume.end(), {"--only", "volume", "--window", "0:255", "--out", d.file("v.png")});
+      ASSERT_EQ(play(surface).exit_code, 0);
+      ASSERT_EQ(play(volume).exit_code, 0);
+      r = reference({"registered", d.file("s.png"), d.file("v.png"), "0.97"});
+      if (n == "rot")
+        EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
+      else
+        EXPECT_NE(r.exit_code, 0) << "unrotated volume, " << view[1] << ": " << r.out;
+    }
+  }
+}
+
 TEST(PlayerShading, TheHighlightLiesWhereTheLightsReflectionPredicts) {
   // A 64^3 ball whose edge crosses the LUT's opacity step at radius 25.64 voxels (2 pixels per
   // voxel), drawn opaque and uniformly grey, so the picture is the lighting model alone.

@@ -30,6 +30,10 @@
   world_reference.py registered MESH.png VOLUME.png MIN_IOU
       the surface's coverage (non-black pixels of MESH.png) and the volume's silhouette (> 100 in
       VOLUME.png) overlap with intersection over union >= MIN_IOU (prints the IoU)
+  world_reference.py rotated-ellipsoid OUT.nii OUT.obj
+      a 48 x 40 x 32 u8 NIfTI (voxels 1 x 1.5 x 2, its sform turning it 30 degrees about z and 20
+      about x, translated to (10, -5, 3)) holding an ellipsoid of semi-axes 18, 9, 6 voxels about
+      voxel (23.5, 19.5, 15.5), and the OBJ of that ellipsoid's surface in world coordinates
   world_reference.py ball RAW N RADIUS
       an N^3 u8 ball: 220 inside RADIUS voxels, falling linearly to 0 over 3 voxels outside
   world_reference.py highlight PNG RADIUS_PX
@@ -182,6 +186,41 @@ def registered(mesh_png, vol_png, min_iou):
     return 0 if iou >= min_iou and v.sum() > 100 else 1
 
 
+def rotated_ellipsoid(nii, obj):
+    import nibabel as nib
+    sys.path.insert(0, __file__.rsplit("/", 1)[0])
+    from geometry_reference import rotation
+    a = rotation(2, 30) @ rotation(0, 20) @ np.diag([1.0, 1.5, 2.0])
+    t = np.array([10.0, -5.0, 3.0])
+    c, semi = np.array([23.5, 19.5, 15.5]), np.array([18.0, 9.0, 6.0])
+    x, y, z = np.meshgrid(np.arange(48), np.arange(40), np.arange(32), indexing="ij")
+    r = np.sqrt(((x - c[0]) / semi[0]) ** 2 + ((y - c[1]) / semi[1]) ** 2 + ((z - c[2]) / semi[2]) ** 2)
+    v = np.round(np.clip(200 * (1 - r) * 8 + 100, 0, 200)).astype(np.uint8)  # 100 on the surface
+    aff = np.eye(4)
+    aff[:3, :3], aff[:3, 3] = a, t
+    img = nib.Nifti1Image(v, aff)
+    img.set_sform(aff, 1)
+    img.set_qform(aff, 1)
+    nib.save(img, nii)
+    nu, nv = 128, 64
+    with open(obj, "w") as f:
+        for j in range(nv + 1):
+            th = np.pi * j / nv
+            for i in range(nu):
+                ph = 2 * np.pi * i / nu
+                q = c + semi * np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+                f.write("v %.9f %.9f %.9f\n" % tuple(a @ q + t))
+        idx = lambda i, j: j * nu + (i % nu) + 1
+        for j in range(nv):
+            for i in range(nu):
+                p0, p1, p2, p3 = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
+                if j > 0:
+                    f.write("f %d %d %d\n" % (p0, p3, p1))
+                if j < nv - 1:
+                    f.write("f %d %d %d\n" % (p1, p3, p2))
+    return 0
+
+
 def ball(raw, n, radius):
     zz, yy, xx = np.meshgrid(*(np.arange(n) + 0.5,) * 3, indexing="ij")
     r = np.sqrt((xx - n / 2) ** 2 + (yy - n / 2) ** 2 + (zz - n / 2) ** 2)
@@ -227,6 +266,8 @@ def main():
         return world_ball(a[2])
     if a[1] == "registered":
         return registered(a[2], a[3], float(a[4]))
+    if a[1] == "rotated-ellipsoid":
+        return rotated_ellipsoid(a[2], a[3])
     if a[1] == "ball":
         return ball(a[2], int(a[3]), float(a[4]))
     if a[1] == "highlight":
