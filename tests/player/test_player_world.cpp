@@ -231,3 +231,25 @@ TEST(PlayerShading, ACadGearsFlatTopFaceIsOneColourWithTheDefaultCreaseAngle) {
   ASSERT_EQ(triangles.size(), 2u);
   EXPECT_EQ(triangles[0], triangles[1]);
 }
+
+TEST(PlayerDemo, ThePictureShowsTheLitCtAndTheGearBesideIt) {
+  // scripts/demo's scene at a small size (scripts/make-samples.py, the same converter and player
+  // flags): the gear's flat face (its part colour) and the CT (grey bone) are both in the picture.
+  TempDir d;
+  const std::string samples = sokudo::test::test_scripts_dir() + "/../../scripts/make-samples.py";
+  auto r = sokudo::test::run_command(sokudo::test::env_or("SOKUDO_PYTHON", "python3") + " " +
+                                     sokudo::test::shell_quote(samples) + " " + d.path() + " 96");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = sokudo::test::run_sokudo({"volume", d.file("ct_96.raw"), "--dims", "96,96,96", "--dtype", "u16", "--name", "ct",
+                                "--store", "u8", "--window", "auto", "--empty", "auto", "-o", d.file("demo.sok"),
+                                "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = sokudo::test::run_sokudo(
+      {"mesh", d.file("gear.stl"), "--name", "gear", "--append", "-o", d.file("demo.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = play({"--headless", d.file("demo.sok"), "--object", "ct", "--size", "192x192", "--mode", "dvr", "--tf", "bone",
+            "--out", d.file("demo.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = reference({"demo", d.file("demo.png"), "300", "2000"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}

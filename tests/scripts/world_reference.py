@@ -34,6 +34,9 @@
       a 48 x 40 x 32 u8 NIfTI (voxels 1 x 1.5 x 2, its sform turning it 30 degrees about z and 20
       about x, translated to (10, -5, 3)) holding an ellipsoid of semi-axes 18, 9, 6 voxels about
       voxel (23.5, 19.5, 15.5), and the OBJ of that ellipsoid's surface in world coordinates
+  world_reference.py demo PNG MIN_GEAR MIN_CT
+      the demo picture holds at least MIN_GEAR pixels of the gear's part colour (orange: red above
+      blue by 60 levels) and MIN_CT of the CT (opaque, red and blue within 25 levels: bone grey)
   world_reference.py ball RAW N RADIUS
       an N^3 u8 ball: 220 inside RADIUS voxels, falling linearly to 0 over 3 voxels outside
   world_reference.py highlight PNG RADIUS_PX
@@ -221,6 +224,15 @@ def rotated_ellipsoid(nii, obj):
     return 0
 
 
+def demo(png, min_gear, min_ct):
+    img = read_png(png).astype(np.int32)
+    r, b, a = img[..., 0], img[..., 2], img[..., 3]
+    gear = ((r - b) > 60) & (a > 200)
+    ct = (np.abs(r - b) < 25) & (a > 200) & (r > 20)
+    print("demo: gear %d pixels, ct %d pixels" % (gear.sum(), ct.sum()))
+    return 0 if gear.sum() >= min_gear and ct.sum() >= min_ct else 1
+
+
 def ball(raw, n, radius):
     zz, yy, xx = np.meshgrid(*(np.arange(n) + 0.5,) * 3, indexing="ij")
     r = np.sqrt((xx - n / 2) ** 2 + (yy - n / 2) ** 2 + (zz - n / 2) ** 2)
@@ -268,6 +280,8 @@ def main():
         return registered(a[2], a[3], float(a[4]))
     if a[1] == "rotated-ellipsoid":
         return rotated_ellipsoid(a[2], a[3])
+    if a[1] == "demo":
+        return demo(a[2], int(a[3]), int(a[4]))
     if a[1] == "ball":
         return ball(a[2], int(a[3]), float(a[4]))
     if a[1] == "highlight":
