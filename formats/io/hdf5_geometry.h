@@ -3,14 +3,17 @@
 //      `direction_cosines` (a negative step or a rotation kept as the voxel-to-world map);
 //   2. the dataset's `element_size_um` attribute (z, y, x in micrometres: the ImageJ/Fiji HDF5 and
 //      ilastik convention);
-//   3. DXchange (APS tomography; the paths tomopy-cli and tomocupy read, in their order):
+//   3. NeXus NXdata: the dataset's group (NX_class "NXdata") names coordinate datasets in its
+//      `axes` attribute (slowest first, "." for none, or the older "z:y:x"); each holds the voxel
+//      centres or the bin edges, uniform (a non-uniform one gives its mean step and a warning),
+//      descending ones kept as flips, unit from their `units` attribute;
+//   4. DXchange (APS tomography; the paths tomopy-cli and tomocupy read, in their order):
 //      /measurement/instrument/detection_system/objective/resolution (effective pixel size), else
 //      /measurement/instrument/detector/actual_pixel_size_x (and _y), else
 //      /measurement/instrument/detector/pixel_size_x (and _y) divided by
 //      /measurement/instrument/detection_system/objective/magnification when present. The value's
 //      `units` attribute names the unit, micrometres when absent (the DXchange default). A
 //      reconstructed slice has the pixel size, so z takes x's.
-// NeXus NXdata axes are not read.
 #pragma once
 
 #include <hdf5.h>

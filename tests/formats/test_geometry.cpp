@@ -81,8 +81,24 @@ TEST_F(GeometryInputs, RawHdf5AndImageJTiffGiveTheSameGeometry) {
 
 TEST_F(GeometryInputs, DxchangeResolutionIsTheVoxelSizeInItsUnit) {
   const Geometry g = convert_and_read(dir_, "dx", {in("ct_dxchange.h5")});
-  EXPECT_EQ(g.spacing, (std::array<double, 3>{957, 957, 957}));
-  EXPECT_EQ(g.units, "um");  // the file says "microns"
+  EXPECT_EQ(g.spacing, (std::array<double, 3>{0.957, 0.957, 0.957}));
+  EXPECT_EQ(g.units, "mm");  // the value's units attribute (a UTF-8 string), not the micrometre default
+}
+
+TEST_F(GeometryInputs, NexusNxdataAxesGiveSpacingOriginAndFlips) {
+  auto r = test::run_sokudo({"volume", in("ct_nxdata.h5"), "-o", dir_.file("nx.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"info", dir_.file("nx.sok"), "--json"});
+  const auto o = nlohmann::json::parse(r.out)["objects"][0];
+  const double spacing[3] = {0.25, 0.5, 2}, origin[3] = {4.875, -3, 101};  // centres, edges, descending centres
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_DOUBLE_EQ(o["spacing"][a].get<double>(), spacing[a]) << a;
+    EXPECT_DOUBLE_EQ(o["origin"][a].get<double>(), origin[a]) << a;
+  }
+  EXPECT_EQ(o["units"], "um");
+  ASSERT_TRUE(o.contains("axes")) << r.out;  // z runs down: a flip
+  EXPECT_DOUBLE_EQ(o["axes"][2][2].get<double>(), -2.0);
+  EXPECT_DOUBLE_EQ(o["axes"][0][0].get<double>(), 0.25);
 }
 
 TEST_F(GeometryInputs, Minc2StepAndStartGiveSpacingAndTheCornerOrigin) {

@@ -5,7 +5,9 @@
       DIR/ct.raw (u16, 40 x 30 x 20, x fastest) and the same voxels as
       DIR/ct_element.h5   /exchange/data with element_size_um = (1500, 957, 957)   (h5py)
       DIR/ct_imagej.tif   ImageJ hyperstack, resolution 1/957 per um, spacing 1500  (tifffile)
-      DIR/ct_dxchange.h5  /exchange/data, DXchange objective/resolution 957 um     (h5py)
+      DIR/ct_dxchange.h5  /exchange/data, DXchange objective/resolution 0.957 mm   (h5py)
+      DIR/ct_nxdata.h5    NeXus /entry/data (NXdata): x centres 5 + 0.25 i um, y edges -3 + 0.5 i,
+                          z centres 100 - 2 i (descending)                          (h5py)
       DIR/ct_minc.h5      MINC2 layout, steps 0.957/0.957/1.5 mm, starts 10/-20/30 (h5py)
       DIR/ct_minc_rot.h5  the same turned 30 degrees about z by direction_cosines, z step -1.5
       DIR/ct_cm.tif       plain TIFF, XResolution 1/0.0957 per cm                  (tifffile)
@@ -39,8 +41,19 @@ def write(d):
                      metadata={"spacing": 1500.0, "unit": "um"})
     with h5py.File(f"{d}/ct_dxchange.h5", "w") as f:
         f["/exchange/data"] = v
-        r = f.create_dataset("/measurement/instrument/detection_system/objective/resolution", data=957.0)
-        r.attrs["units"] = "microns"
+        r = f.create_dataset("/measurement/instrument/detection_system/objective/resolution", data=0.957)
+        r.attrs["units"] = "mm"  # h5py: a UTF-8 variable-length string
+    with h5py.File(f"{d}/ct_nxdata.h5", "w") as f:
+        e = f.create_group("entry")
+        e.attrs["NX_class"] = "NXentry"
+        g = e.create_group("data")
+        g.attrs["NX_class"] = "NXdata"
+        g.attrs["signal"] = "data"
+        g.attrs["axes"] = ["z", "y", "x"]
+        g["data"] = v
+        g.create_dataset("x", data=5 + 0.25 * np.arange(40)).attrs["units"] = "um"
+        g.create_dataset("y", data=-3 + 0.5 * np.arange(31)).attrs["units"] = "um"
+        g.create_dataset("z", data=100 - 2.0 * np.arange(20)).attrs["units"] = "um"
     with h5py.File(f"{d}/ct_minc.h5", "w") as f:
         f["/minc-2.0/image/0/image"] = v
         for name, step, start in (("xspace", 0.957, 10.0), ("yspace", 0.957, -20.0), ("zspace", 1.5, 30.0)):
