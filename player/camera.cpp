@@ -2,10 +2,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <glm/glm.hpp>
 
 namespace sokudo {
+
+// The corner a diagonal view looks from: "iso" is "+x+y+z"; any of the eight "[+-]x[+-]y[+-]z".
+static std::optional<glm::dvec3> diagonal_view(const std::string& view) {
+  if (view == "iso") return glm::dvec3(1, 1, 1);
+  if (view.size() != 6) return std::nullopt;
+  glm::dvec3 c;
+  for (int a = 0; a < 3; ++a) {
+    const char s = view[size_t(2 * a)], n = view[size_t(2 * a + 1)];
+    if ((s != '+' && s != '-') || n != "xyz"[a]) return std::nullopt;
+    c[a] = s == '+' ? 1 : -1;
+  }
+  return c;
+}
 
 Result<Camera> make_camera(const std::string& view, const double dims[3], bool ortho, double zoom) {
   Camera c;
@@ -28,13 +42,14 @@ Result<Camera> make_camera(const std::string& view, const double dims[3], bool o
     c.forward = Y, c.right = -X, c.down = Z;
   else if (view == "-y")
     c.forward = -Y, c.right = X, c.down = Z;
-  else if (view == "iso") {
+  else if (auto corner = diagonal_view(view)) {
     axis = false;
-    c.forward = glm::normalize(glm::dvec3(-1, -1, -1));
+    c.forward = glm::normalize(-*corner);
     c.down = glm::normalize(glm::dvec3(0, 0, 1) - c.forward * glm::dot(glm::dvec3(0, 0, 1), c.forward));
     c.right = glm::cross(c.down, c.forward);
   } else {
-    return error(ErrorCode::kInvalidArgument, "--view: expected +x, -x, +y, -y, +z, -z or iso, got '" + view + "'");
+    return error(ErrorCode::kInvalidArgument,
+                 "--view: expected +x, -x, +y, -y, +z, -z, iso or a corner such as -x+y+z, got '" + view + "'");
   }
   if (axis) {
     c.fit_w = std::abs(glm::dot(d, c.right)) * 0.5;

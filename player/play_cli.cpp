@@ -47,7 +47,8 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
                "headless: render every view of the path until complete before moving on (reproducible streaming)");
   app.add_option("--out", o.headless.out, "headless: write the complete frame as 8-bit RGBA PNG");
   app.add_option("--stats", o.headless.stats, "headless: write frame and streaming stats as JSON");
-  app.add_option("--view", s.view, "Camera: +x|-x|+y|-y|+z|-z|iso")->capture_default_str();
+  app.add_option("--view", s.view, "Camera: +x|-x|+y|-y|+z|-z|iso, or a corner [+-]x[+-]y[+-]z (iso = +x+y+z)")
+      ->capture_default_str();
   app.add_flag("--ortho", s.ortho, "Orthographic projection");
   app.add_option("--zoom", s.zoom, "Zoom factor")->capture_default_str();
   app.add_option("--orbit", s.orbit_deg, "Degrees the camera turns per frame (camera paths)")->capture_default_str();

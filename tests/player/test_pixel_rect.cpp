@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <string>
 
 #include "player/camera.h"
 
@@ -89,6 +90,26 @@ TEST(PixelRect, EmptyBoxGivesNoPixelsAndAnEyeInsideGivesTheWholeImage) {
   EXPECT_EQ(all.y0, 0u);
   EXPECT_EQ(all.x1, 32u);
   EXPECT_EQ(all.y1, 32u);
+}
+
+TEST(CameraViews, EveryCornerViewLooksFromItsCornerAtTheCentre) {
+  const double dims[3] = {64, 48, 32};
+  for (int k = 0; k < 8; ++k) {
+    const glm::dvec3 corner(k & 1 ? -1 : 1, k & 2 ? -1 : 1, k & 4 ? -1 : 1);
+    std::string name;
+    for (int a = 0; a < 3; ++a) name += std::string(corner[a] > 0 ? "+" : "-") + "xyz"[a];
+    auto c = make_camera(name, dims, false, 1.0);
+    ASSERT_TRUE(c.is_ok()) << name;
+    EXPECT_NEAR(glm::length(c->forward - glm::normalize(-corner)), 0, 1e-12) << name;
+    EXPECT_NEAR(glm::dot(c->forward, c->right), 0, 1e-12) << name;
+    EXPECT_NEAR(glm::dot(c->forward, c->down), 0, 1e-12) << name;
+  }
+  auto iso = make_camera("iso", dims, false, 1.0), ppp = make_camera("+x+y+z", dims, false, 1.0);
+  ASSERT_TRUE(iso.is_ok() && ppp.is_ok());
+  EXPECT_EQ(iso->forward, ppp->forward);
+  EXPECT_EQ(iso->down, ppp->down);
+  for (const char* bad : {"+y+x+z", "+x+y", "x+y+z+", "+x+y+w", "iso "})
+    EXPECT_FALSE(make_camera(bad, dims, false, 1.0).is_ok()) << bad;
 }
 
 }  // namespace
