@@ -264,9 +264,12 @@ TEST(MeshFaults, DamagedPageIsLeftOutLoggedOnceAndRenderingGoesOn) {
 }
 
 TEST(MeshPlayer, TheValidationLayerReportsNothing) {
-  // Meshes alone, a mixed scene in every mode, stereo, and page streaming under a small budget,
-  // each with VK_LAYER_KHRONOS_validation (scripts/setup installs it; the player says so when it
-  // is missing, and that fails the test: a missing layer would report nothing).
+  // Meshes alone, a mixed scene in every mode (lit and unlit), the volume alone, stereo, and page
+  // streaming under a small budget, each with VK_LAYER_KHRONOS_validation (scripts/setup installs
+  // it; the player says so when it is missing, and that fails the test: a missing layer would
+  // report nothing). The layer's object tracker also reports every Vulkan object of ours left at
+  // vkDestroyDevice (a pipeline left undestroyed fails here: tried), which LeakSanitizer cannot
+  // see past its lavapipe suppression (tests/player/lsan.supp).
   TempDir d;
   const std::string mixed = sphere_in_volume(d, "front", 0, 16, 100);
   auto r = sokudo::test::run_sokudo({"mesh", d.file("sphere.obj"), "-o", d.file("m.sok"), "-q"});
@@ -275,6 +278,8 @@ TEST(MeshPlayer, TheValidationLayerReportsNothing) {
       {d.file("m.sok")},
       {d.file("m.sok"), "--stereo", "--no-cull"},
       {mixed, "--mode", "dvr"},
+      {mixed, "--mode", "dvr", "--tf", "grey", "--shade", "on"},
+      {mixed, "--only", "volume", "--mode", "iso"},
       {mixed, "--mode", "mip"},
       {mixed, "--mode", "iso"},
       {mixed, "--stereo", "--mode", "mip"},
