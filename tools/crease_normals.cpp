@@ -96,17 +96,22 @@ CreaseStats crease_normals(std::vector<float>& positions, std::vector<float>& no
   const Corners c = vertex_corners(triangles, nv);
   std::vector<Vec> area, unit;
   face_normals(positions, triangles, area, unit);
-  auto is_fixed = [&](size_t v) { return !fixed.empty() && fixed[v]; };
+  // Runs f(v, groups, reps, group) for every vertex that may split, on the pool.
+  auto each_vertex = [&](auto&& f) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 12), [&](const tbb::blocked_range<size_t>& r) {
+      std::vector<Vec> n, reps;
+      std::vector<uint32_t> group;
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        if ((!fixed.empty() && fixed[v]) || c.offset[v + 1] == c.offset[v]) continue;
+        corner_normals(c, v, area, unit, cos_limit, n);
+        f(v, distinct(n, reps, group), reps, group);
+      }
+    });
+  };
   // Pass 1: how many vertices each vertex becomes; then where its new ones go.
   std::vector<uint32_t> extra(nv + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 12), [&](const tbb::blocked_range<size_t>& r) {
-    std::vector<Vec> n, reps;
-    std::vector<uint32_t> group;
-    for (size_t v = r.begin(); v < r.end(); ++v) {
-      if (is_fixed(v) || c.offset[v + 1] == c.offset[v]) continue;
-      corner_normals(c, v, area, unit, cos_limit, n);
-      extra[v + 1] = uint32_t(distinct(n, reps, group) - 1);
-    }
+  each_vertex([&](size_t v, size_t k, const std::vector<Vec>&, const std::vector<uint32_t>&) {
+    extra[v + 1] = uint32_t(k - 1);
   });
   for (size_t v = 0; v < nv; ++v) extra[v + 1] += extra[v];
   CreaseStats st;
@@ -114,23 +119,14 @@ CreaseStats crease_normals(std::vector<float>& positions, std::vector<float>& no
   positions.resize((nv + st.split) * 3);
   normals.resize((nv + st.split) * 3, 0.f);
   // Pass 2: the normals, the new vertices' positions and the corners' vertex numbers.
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 12), [&](const tbb::blocked_range<size_t>& r) {
-    std::vector<Vec> n, reps;
-    std::vector<uint32_t> group;
-    for (size_t v = r.begin(); v < r.end(); ++v) {
-      if (is_fixed(v) || c.offset[v + 1] == c.offset[v]) continue;
-      corner_normals(c, v, area, unit, cos_limit, n);
-      const size_t k = distinct(n, reps, group);
-      for (size_t g = 0; g < k; ++g) {
-        const size_t id = g == 0 ? v : nv + extra[v] + g - 1;
-        std::memcpy(&normals[id * 3], reps[g].data(), sizeof(Vec));
-        if (g) std::memcpy(&positions[id * 3], &positions[v * 3], sizeof(Vec));
-      }
-      for (uint32_t i = c.offset[v]; i < c.offset[v + 1]; ++i) {
-        const uint32_t g = group[i - c.offset[v]];
-        triangles[c.corner[i]] = g == 0 ? uint32_t(v) : uint32_t(nv + extra[v] + g - 1);
-      }
+  each_vertex([&](size_t v, size_t k, const std::vector<Vec>& reps, const std::vector<uint32_t>& group) {
+    auto id_of = [&](size_t g) { return g == 0 ? v : nv + extra[v] + g - 1; };
+    for (size_t g = 0; g < k; ++g) {
+      std::memcpy(&normals[id_of(g) * 3], reps[g].data(), sizeof(Vec));
+      if (g) std::memcpy(&positions[id_of(g) * 3], &positions[v * 3], sizeof(Vec));
     }
+    for (uint32_t i = c.offset[v]; i < c.offset[v + 1]; ++i)
+      triangles[c.corner[i]] = uint32_t(id_of(group[i - c.offset[v]]));
   });
   return st;
 }

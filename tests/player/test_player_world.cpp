@@ -22,6 +22,28 @@ RunResult reference(const std::vector<std::string>& args) {
   return sokudo::test::run_python("world_reference.py", args);
 }
 
+// A mixed scene's surface (the volume hidden by its window, so the mesh alone is drawn with the
+// volume's camera) against the volume's own silhouette, from +z, +x (ortho) and iso: they must
+// overlap (IoU >= 0.97) when `match`, and must not otherwise.
+void expect_registered(const TempDir& d, const std::string& sok, bool match) {
+  for (const std::vector<std::string>& view :
+       {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "+x", "--ortho"},
+        std::vector<std::string>{"--view", "iso"}}) {
+    std::vector<std::string> common = {"--headless", sok, "--mode", "mip", "--size", "128x128"};
+    common.insert(common.end(), view.begin(), view.end());
+    auto surface = common, volume = common;
+    surface.insert(surface.end(), {"--window", "250:255", "--out", d.file("s.png")});
+    volume.insert(volume.end(), {"--only", "volume", "--window", "0:255", "--out", d.file("v.png")});
+    ASSERT_EQ(play(surface).exit_code, 0);
+    ASSERT_EQ(play(volume).exit_code, 0);
+    auto r = reference({"registered", d.file("s.png"), d.file("v.png"), "0.97"});
+    if (match)
+      EXPECT_EQ(r.exit_code, 0) << sok << " " << view[1] << ": " << r.out << r.err;
+    else
+      EXPECT_NE(r.exit_code, 0) << "should not match: " << sok << " " << view[1] << ": " << r.out;
+  }
+}
+
 }  // namespace
 
 TEST(PlayerWorld, OrthoMipOfAnisotropicVoxelsMatchesNumpyOnTheWorldPixelGrid) {
@@ -123,22 +145,7 @@ TEST(PlayerWorld, ASurfaceFromTheSameScanLiesOnTheVolume) {
                                   "0.5,1,2", "--origin", origin, "-o", sok, "-q"});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ASSERT_EQ(sokudo::test::run_sokudo({"mesh", d.file("s.obj"), "--append", "-o", sok, "-q"}).exit_code, 0);
-    for (const std::vector<std::string>& view :
-         {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "+x", "--ortho"},
-          std::vector<std::string>{"--view", "iso"}}) {
-      std::vector<std::string> common = {"--headless", sok, "--mode", "mip", "--size", "128x128"};
-      common.insert(common.end(), view.begin(), view.end());
-      auto surface = common, volume = common;
-      surface.insert(surface.end(), {"--window", "250:255", "--out", d.file("s.png")});
-      volume.insert(volume.end(), {"--only", "volume", "--window", "0:255", "--out", d.file("v.png")});
-      ASSERT_EQ(play(surface).exit_code, 0);
-      ASSERT_EQ(play(volume).exit_code, 0);
-      r = reference({"registered", d.file("s.png"), d.file("v.png"), "0.97"});
-      if (origin == "10,20,30")
-        EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
-      else
-        EXPECT_NE(r.exit_code, 0) << "misplaced, " << view[1] << ": " << r.out;
-    }
+    expect_registered(d, sok, origin == "10,20,30");
   }
 }
 
@@ -156,22 +163,7 @@ TEST(PlayerWorld, ASurfaceInWorldCoordinatesLiesOnARotatedVolume) {
   for (const std::string n : {"rot", "flat"}) {
     ASSERT_EQ(sokudo::test::run_sokudo({"mesh", d.file("e.obj"), "--append", "-o", d.file(n + ".sok"), "-q"}).exit_code,
               0);
-    for (const std::vector<std::string>& view :
-         {std::vector<std::string>{"--view", "+z", "--ortho"}, std::vector<std::string>{"--view", "+x", "--ortho"},
-          std::vector<std::string>{"--view", "iso"}}) {
-      std::vector<std::string> common = {"--headless", d.file(n + ".sok"), "--mode", "mip", "--size", "128x128"};
-      common.insert(common.end(), view.begin(), view.end());
-      auto surface = common, volume = common;
-      surface.insert(surface.end(), {"--window", "250:255", "--out", d.file("s.png")});
-      volume.insert(volume.end(), {"--only", "volume", "--window", "0:255", "--out", d.file("v.png")});
-      ASSERT_EQ(play(surface).exit_code, 0);
-      ASSERT_EQ(play(volume).exit_code, 0);
-      r = reference({"registered", d.file("s.png"), d.file("v.png"), "0.97"});
-      if (n == "rot")
-        EXPECT_EQ(r.exit_code, 0) << view[1] << ": " << r.out << r.err;
-      else
-        EXPECT_NE(r.exit_code, 0) << "unrotated volume, " << view[1] << ": " << r.out;
-    }
+    expect_registered(d, d.file(n + ".sok"), n == "rot");
   }
 }
 

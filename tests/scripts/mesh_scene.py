@@ -30,14 +30,15 @@ def load(path):
     return np.asarray(Image.open(path).convert("RGBA")).astype(np.int32)
 
 
-def sphere(cx, cy, cz, r, out, nu=128, nv=64):
-    c = np.array([cx, cy, cz])
+def uv_sphere_obj(out, place, nu=128, nv=64):
+    """A UV sphere written as OBJ, each unit-sphere point moved by place(p) (outward,
+    counter-clockwise faces for any orientation-keeping place)."""
     with open(out, "w") as f:
         for j in range(nv + 1):
             th = np.pi * j / nv
             for i in range(nu):
                 ph = 2 * np.pi * i / nu
-                p = c + r * np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+                p = place(np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)]))
                 f.write("v %.9f %.9f %.9f\n" % tuple(p))
 
         def idx(i, j):
@@ -50,6 +51,11 @@ def sphere(cx, cy, cz, r, out, nu=128, nv=64):
                     f.write("f %d %d %d\n" % (a, d, b))
                 if j < nv - 1:
                     f.write("f %d %d %d\n" % (b, d, cc))
+
+
+def sphere(cx, cy, cz, r, out, nu=128, nv=64):
+    c = np.array([cx, cy, cz])
+    uv_sphere_obj(out, lambda p: c + r * p, nu, nv)
     print("sphere: %d x %d, centre %s radius %g" % (nu, nv, c, r))
     return 0
 

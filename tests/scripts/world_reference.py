@@ -205,22 +205,8 @@ def rotated_ellipsoid(nii, obj):
     img.set_sform(aff, 1)
     img.set_qform(aff, 1)
     nib.save(img, nii)
-    nu, nv = 128, 64
-    with open(obj, "w") as f:
-        for j in range(nv + 1):
-            th = np.pi * j / nv
-            for i in range(nu):
-                ph = 2 * np.pi * i / nu
-                q = c + semi * np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
-                f.write("v %.9f %.9f %.9f\n" % tuple(a @ q + t))
-        idx = lambda i, j: j * nu + (i % nu) + 1
-        for j in range(nv):
-            for i in range(nu):
-                p0, p1, p2, p3 = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
-                if j > 0:
-                    f.write("f %d %d %d\n" % (p0, p3, p1))
-                if j < nv - 1:
-                    f.write("f %d %d %d\n" % (p1, p3, p2))
+    from mesh_scene import uv_sphere_obj
+    uv_sphere_obj(obj, lambda q: a @ (c + semi * q) + t)
     return 0
 
 
