@@ -1,6 +1,7 @@
 #include "formats/io/volume_geometry.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -48,6 +49,15 @@ Result<std::array<double, 3>> parse_triple(const std::string& text, const char* 
 
 void keep_valid_geometry(VolumeInfo& info, const std::string& file) {
   const char* axis = "xyz";
+  const auto& m = info.axes;
+  const double det =
+      m[0] * (m[4] * m[8] - m[7] * m[5]) - m[3] * (m[1] * m[8] - m[7] * m[2]) + m[6] * (m[1] * m[5] - m[4] * m[2]);
+  const bool any = std::any_of(m.begin(), m.end(), [](double v) { return v != 0; });
+  if (any && !(std::isfinite(det) && det != 0)) {
+    info.warnings.push_back(file + ": " + (info.geometry_from.empty() ? "" : info.geometry_from + ": ") +
+                            "the voxel-to-world map is singular or not finite; stored axis-aligned");
+    info.axes = {};
+  }
   for (int a = 0; a < 3; ++a) {
     const double s = info.spacing[a];
     if (!(std::isfinite(s) && s > 0)) {

@@ -39,7 +39,8 @@ std::optional<LengthUnit> canonical_length_unit(const std::string& unit);
 Result<std::array<double, 3>> parse_triple(const std::string& text, const char* flag, bool positive);
 
 // Replaces every zero, negative or non-finite spacing and every non-finite origin the reader found
-// by 1 (spacing) or 0 (origin), adding a warning to info.warnings that names `file` and the field.
+// by 1 (spacing) or 0 (origin), and drops a singular or non-finite voxel-to-world map (axis-aligned
+// instead), adding a warning to info.warnings that names `file` and the field.
 void keep_valid_geometry(VolumeInfo& info, const std::string& file);
 
 // Wraps `reader` so that its info() is `base` (the reader's info after keep_valid_geometry) with

@@ -162,6 +162,12 @@ TEST_F(GeometryInputs, AFilesOwnBadSpacingBecomesOneWithAWarningNamingFileAndFie
   g = convert_and_read(dir_, "bad2", {in("bad_element.h5")}, &err);
   EXPECT_EQ(g.spacing, (std::array<double, 3>{1, 1, 1}));  // z was NaN; x and y were 1
   EXPECT_NE(err.find("element_size_um: the spacing along z is nan"), std::string::npos) << err;
+  g = convert_and_read(dir_, "bad3", {in("bad_minc.h5")}, &err);
+  EXPECT_EQ(g.spacing, (std::array<double, 3>{1, 1, 2}));  // x NaN -> 1; z's negative step is its length
+  EXPECT_NE(err.find(in("bad_minc.h5") + ": MINC2"), std::string::npos) << err;
+  EXPECT_NE(err.find("the voxel-to-world map is singular or not finite"), std::string::npos) << err;
+  auto info = test::run_sokudo({"info", dir_.file("bad3.sok"), "--json"});
+  EXPECT_FALSE(nlohmann::json::parse(info.out)["objects"][0].contains("axes")) << info.out;
 }
 
 TEST_F(GeometryInputs, ABadOverrideIsRefusedNamingTheFlagAndNothingIsPublished) {

@@ -12,6 +12,7 @@
       DIR/ct_minc_rot.h5  the same turned 30 degrees about z by direction_cosines, z step -1.5
       DIR/ct_cm.tif       plain TIFF, XResolution 1/0.0957 per cm                  (tifffile)
       DIR/bad_imagej.tif  ImageJ spacing=0 ;  DIR/bad_element.h5  element_size_um (nan, 1, 1)
+      DIR/bad_minc.h5     MINC2 steps (nan, 1, -2): the map is not finite
   geometry_reference.py rotated OUT.nii
       a 48 x 32 x 24 u8 block (voxels 1 x 1.5 x 2) whose sform and qform rotate it 30 degrees about
       z and 20 about x, translated to (10, -5, 3); prints the 3x3 part (column-major) as JSON
@@ -72,6 +73,10 @@ def write(d):
             ds.attrs["direction_cosines"] = cos
     tifffile.imwrite(f"{d}/ct_cm.tif", v, resolution=(1 / 0.0957, 1 / 0.0957, "CENTIMETER"))
     tifffile.imwrite(f"{d}/bad_imagej.tif", v, imagej=True, resolution=(1, 1), metadata={"spacing": 0.0})
+    with h5py.File(f"{d}/bad_minc.h5", "w") as f:  # a NaN step: no usable map
+        f["/minc-2.0/image/0/image"] = v
+        for name, step in (("xspace", float("nan")), ("yspace", 1.0), ("zspace", -2.0)):
+            f.create_dataset(f"/minc-2.0/dimensions/{name}", data=0).attrs["step"] = step
     with h5py.File(f"{d}/bad_element.h5", "w") as f:
         f.create_dataset("/exchange/data", data=v).attrs["element_size_um"] = [float("nan"), 1.0, 1.0]
 
