@@ -3,7 +3,8 @@
 #                                      writer, codecs, checksums, and the basics under them (Status,
 #                                      dtypes, atomic publication). The player links this alone.
 #   formats/io/       sokudo_io        the input/output file formats (HDF5, NIfTI, TIFF, raw, OBJ,
-#                     sokudo_io_vdb    PLY, STL, OpenVDB): readers and writers that only tools/ link.
+#                     sokudo_io_vdb    PLY, STL, OpenVDB, Zarr/OME-NGFF): readers and writers that only
+#                                      tools/ link.
 # sokudo_io -> sokudo_io_vdb -> sokudo_archive; nothing links back. None of them links Vulkan or
 # GLFW: the check below fails the configure step if one of them ever does.
 add_library(sokudo_archive STATIC
@@ -59,9 +60,13 @@ add_library(sokudo_io STATIC
   io/tiff_reader.cpp
   io/tiff_geometry.cpp
   io/nifti_writer.cpp
+  io/crc32c.cpp
+  io/zarr_array.cpp
+  io/zarr_shard.cpp
+  io/ome_ngff.cpp
 )
 target_link_libraries(sokudo_io
-  PUBLIC sokudo_archive sokudo_io_vdb
+  PUBLIC sokudo_archive sokudo_io_vdb nlohmann_json::nlohmann_json
   PRIVATE sokudo_warnings hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb)
 
 # Layering: formats/ must never reach Vulkan or GLFW.

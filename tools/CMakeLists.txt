@@ -22,6 +22,10 @@ add_library(sokudo_tools STATIC
   vertex_welder.cpp
   mesh_converter.cpp
   progress.cpp
+  zarr_export_plan.cpp
+  zarr_brick_chunks.cpp
+  zarr_export.cpp
+  bdv_xml.cpp
 )
 # The per-voxel kernels: -O3 lets GCC vectorise their compare-and-count and min/max loops.
 set_source_files_properties(value_mapping.cpp value_table.cpp brick_classifier.cpp lod_pyramid.cpp PROPERTIES COMPILE_OPTIONS "$<$<CONFIG:Release,RelWithDebInfo>:-O3>")
@@ -35,6 +39,7 @@ add_executable(sokudo
   cmd_verify.cpp
   cmd_extract.cpp
   cmd_mesh.cpp
+  cmd_export.cpp
   mesh_extract.cpp
 )
 target_compile_definitions(sokudo PRIVATE SOKUDO_VERSION="${PROJECT_VERSION}")

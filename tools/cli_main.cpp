@@ -158,6 +158,21 @@ int main(int argc, char** argv) {
   MeshCommand mesh;
   add_mesh_subcommand(app, mesh);
 
+  ExportCommand xp;
+  auto* xs = app.add_subcommand("export", "Write a volume as OME-Zarr: v0.5 (Zarr v3, sharded) or v0.4 (Zarr v2)");
+  xs->add_option("archive", xp.archive, "Archive (.sok)")->required();
+  xs->add_option("-o,--output", xp.output, "Output directory (.ome.zarr)")->required();
+  xs->add_option("--object", xp.object, "Volume object (default: the only one)");
+  xs->add_option("--zarr", xp.zarr, "Zarr version: 3 (OME-NGFF 0.5, sharded) or 2 (0.4, a file per brick)")
+      ->check(CLI::IsMember({2, 3}))
+      ->capture_default_str();
+  xs->add_option("--shard", xp.shard, "v3 shard shape ZxYxX in voxels, multiples of 32x32x64 (default 256x256x512)");
+  xs->add_option("--zstd-level", xp.zstd_level, "zstd level of chunks that must be encoded")->capture_default_str();
+  xs->add_option("--threads", xp.threads, "Worker threads (0: all cores)")->capture_default_str();
+  xs->add_flag("--force", xp.force, "Replace an existing output");
+  xs->add_flag("--no-bdv-xml", xp.no_bdv, "Do not write the BigDataViewer XML sidecar (--zarr 2)");
+  xs->add_flag("-q,--quiet", xp.quiet, "Print nothing on success");
+
   try {
     app.parse(argc, argv);
     finish_volume_flags(vol, vflags);
@@ -185,6 +200,7 @@ int main(int argc, char** argv) {
   if (*i) return run_info(info);
   if (*vf) return run_verify(ver);
   if (*e) return run_extract(ex);
+  if (*xs) return run_export(xp);
   if (mesh_subcommand_parsed(app)) return run_mesh(mesh);
   return kExitUsage;
 }

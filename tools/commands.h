@@ -5,6 +5,7 @@
 //   cmd_verify.cpp   sokudo verify   every checksum, every brick decoded
 //   cmd_extract.cpp  sokudo extract  voxels back to .raw/.nii/.vdb (meshes to .ply/.obj)
 //   cmd_mesh.cpp     sokudo mesh     OBJ/PLY/STL -> meshlets in .sok (mesh_converter.h)
+//   cmd_export.cpp   sokudo export   a volume as OME-Zarr, v3 sharded or v2 (zarr_export.h)
 //   progress.cpp     the progress bar and summary helpers
 #pragma once
 
@@ -67,6 +68,15 @@ struct ExtractCommand {
   std::optional<std::array<uint64_t, 6>> region;
 };
 int run_extract(const ExtractCommand& cmd);
+
+struct ExportCommand {
+  std::string archive, output, object, shard;  // shard: "ZxYxX" voxels
+  int zarr = 3;
+  int zstd_level = 3;
+  int threads = 0;
+  bool force = false, quiet = false, no_bdv = false;
+};
+int run_export(const ExportCommand& cmd);
 
 // Peak resident set size of this process, bytes.
 uint64_t peak_rss_bytes();

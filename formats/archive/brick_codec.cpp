@@ -14,14 +14,14 @@ BrickEncoder::BrickEncoder(sok::Codec codec, int zstd_level) : codec_(codec), le
 
 BrickEncoder::~BrickEncoder() { ZSTD_freeCCtx(static_cast<ZSTD_CCtx*>(cctx_)); }
 
-sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned char>& out) {
+sok::Codec BrickEncoder::encode(const void* src, size_t n, std::vector<unsigned char>& out, bool always_compress) {
   if (codec_ == sok::Codec::kZstd) {
     // Compress into a scratch buffer of the bound, then copy the result: resizing `out` up to the
     // bound each time would zero-fill it.
     scratch_.resize(std::max(scratch_.size(), ZSTD_compressBound(n)));
     const size_t r =
         ZSTD_compressCCtx(static_cast<ZSTD_CCtx*>(cctx_), scratch_.data(), scratch_.size(), src, n, level_);
-    if (!ZSTD_isError(r) && r < n) {
+    if (!ZSTD_isError(r) && (r < n || always_compress)) {
       out.assign(scratch_.data(), scratch_.data() + r);
       return sok::Codec::kZstd;
     }

@@ -17,8 +17,9 @@ class BrickEncoder {
   ~BrickEncoder();
   BrickEncoder(const BrickEncoder&) = delete;
   BrickEncoder& operator=(const BrickEncoder&) = delete;
-  // Encodes n bytes into out (resized); returns the codec actually used.
-  sok::Codec encode(const void* src, size_t n, std::vector<unsigned char>& out);
+  // Encodes n bytes into out (resized); returns the codec actually used: raw when zstd does not
+  // shrink them, unless always_compress (a Zarr chunk must be a zstd frame whatever its size).
+  sok::Codec encode(const void* src, size_t n, std::vector<unsigned char>& out, bool always_compress = false);
 
  private:
   sok::Codec codec_;
