@@ -64,10 +64,15 @@ add_library(sokudo_io STATIC
   io/zarr_array.cpp
   io/zarr_shard.cpp
   io/ome_ngff.cpp
+  io/zarr_codecs.cpp
+  io/zarr_chunk_source.cpp
+  io/zarr_reader.cpp
 )
 target_link_libraries(sokudo_io
   PUBLIC sokudo_archive sokudo_io_vdb nlohmann_json::nlohmann_json
-  PRIVATE sokudo_warnings hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb)
+  PRIVATE sokudo_warnings hdf5::hdf5 sokudo_nifti TIFF::TIFF ZLIB::ZLIB PkgConfig::LIBDEFLATE TBB::tbb
+          zstd::libzstd_shared PkgConfig::LZ4 ${SOKUDO_BLOSC_LIBRARY})
+target_include_directories(sokudo_io PRIVATE ${SOKUDO_BLOSC_INCLUDE_DIR})
 
 # Layering: formats/ must never reach Vulkan or GLFW.
 foreach(tgt sokudo_archive sokudo_io sokudo_io_vdb)

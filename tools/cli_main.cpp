@@ -49,8 +49,8 @@ struct VolumeFlags {
 };
 
 CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& f) {
-  auto* v =
-      app.add_subcommand("volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB) into a .sok archive");
+  auto* v = app.add_subcommand(
+      "volume", "Convert a volume (raw, HDF5, NIfTI, TIFF stack, OpenVDB, OME-Zarr / Zarr) into a .sok archive");
   v->add_option("inputs", vol.inputs, "Input file(s); several TIFF files, a directory or a glob form one stack")
       ->required();
   v->add_option("-o,--output", vol.output, "Output archive (.sok)");
@@ -60,7 +60,7 @@ CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& 
   v->add_flag("--resume", vol.resume, "Batch: skip archives that already exist and verify");
   v->add_flag("--append", vol.append, "Add to an existing archive (rewritten atomically)");
   v->add_option("--name", vol.name, "Object name (default: 'volume', or the file stem with several inputs)");
-  v->add_option("--format", vol.reader.format, "Force the reader: raw, hdf5, nifti, tiff, vdb");
+  v->add_option("--format", vol.reader.format, "Force the reader: raw, hdf5, nifti, tiff, vdb, zarr");
   v->add_option("--dims", f.dims, "raw: X,Y,Z[,T]");
   v->add_option("--dtype", f.dtype, "raw: u8|i8|u16|i16|u32|i32|u64|i64|f32|f64");
   v->add_option("--endian", f.endian, "raw: little|big")->check(CLI::IsMember({"little", "big"}));
@@ -71,6 +71,7 @@ CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& 
   v->add_option("--origin", f.origin, "Position X,Y,Z of voxel (0,0,0)'s corner (wins over the file's own)");
   v->add_option("--units", f.units, "Spatial unit of --spacing/--origin: m, mm, um or nm")
       ->check(CLI::IsMember({"m", "mm", "um", "nm"}));
+  v->add_option("--level", vol.reader.zarr_level, "OME-Zarr: the multiscales level to convert (default 0, full size)");
   v->add_option("--grid", vol.reader.grid, "OpenVDB: grid name (default: the only float grid, else the first)");
   v->add_option("--store", vol.store, "Stored type: native (lossless), u8, u16, f16, f32")->capture_default_str();
   v->add_option("--window", vol.window, "u8/u16: source window LO:HI, or auto (0.1/99.9 percentiles)");

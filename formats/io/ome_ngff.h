@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "formats/archive/status.h"
+
 namespace sokudo {
 
 struct OmeAxis {
@@ -39,5 +41,19 @@ std::string ome_space_unit(const std::string& short_unit);
 nlohmann::json ome_multiscales(const OmeMultiscale& m, const std::string& version);
 // {"ome": {"version": "0.5", "multiscales": [...]}}: a v0.5 image group's attributes.
 nlohmann::json ome_v05_attributes(const OmeMultiscale& m);
+
+}  // namespace sokudo
+
+namespace sokudo {
+
+// Reads the first image of an OME-Zarr group's attributes: v0.5 (`ome.multiscales`) or v0.4
+// and earlier (`multiscales`). Each dataset's scale and translation are composed with the
+// multiscale's own coordinateTransformations; missing ones are 1 and 0. version is set to the
+// version found. `what` names the group in errors (kFormat; kNotFound when there are none).
+Result<OmeMultiscale> parse_ome_multiscales(const nlohmann::json& attributes, std::string& version,
+                                            const std::string& what);
+
+// "millimeter" -> "mm", "micrometer" -> "um", "nanometer" -> "nm", "meter" -> "m"; else "".
+std::string short_space_unit(const std::string& ome_unit);
 
 }  // namespace sokudo

@@ -54,9 +54,11 @@ struct ReaderOptions {
   std::string dataset;  // empty: /exchange/data if present, else the only 3D/4D dataset
   // OpenVDB
   std::string grid;  // empty: the only float grid, else the first
+  // OME-Zarr: the multiscales dataset (level) to read, 0 = full size
+  uint32_t zarr_level = 0;
   // Every format: --spacing / --origin / --units, which win over the file's own geometry.
   GeometryOverride geometry;
-  // Name of the reader to force instead of probing ("raw", "hdf5", "nifti", "tiff", "vdb").
+  // Name of the reader to force instead of probing ("raw", "hdf5", "nifti", "tiff", "vdb", "zarr").
   std::string format;
 };
 

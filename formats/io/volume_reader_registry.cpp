@@ -15,6 +15,7 @@ const std::vector<VolumeReaderEntry>& volume_readers() {
       {"nifti", {".nii", ".nii.gz", ".hdr"}, probe_nifti, open_nifti_volume},
       {"tiff", {".tif", ".tiff"}, probe_tiff, open_tiff_volume},
       {"vdb", {".vdb"}, probe_vdb, open_vdb_volume},
+      {"zarr", {".zarr"}, nullptr, open_zarr_volume},
       {"raw", {".raw", ".bin", ".dat", ".vol"}, nullptr, open_raw_volume},
   };
   return table;
@@ -44,6 +45,9 @@ Result<std::unique_ptr<VolumeReader>> open_as_read(const std::vector<std::string
   // A name with glob characters that exists as a file is that file.
   struct stat st {};
   const bool pattern = first.find_first_of("*?[") != std::string::npos && stat(first.c_str(), &st) != 0;
+  if (paths.size() == 1 &&
+      (is_zarr_store(first) || (is_directory(first) && lower(first).find(".zarr") != std::string::npos)))
+    return open_zarr_volume(paths, options);
   if (paths.size() > 1 || pattern || is_directory(first)) {
     return open_tiff_volume(paths, options);
   }

@@ -4,6 +4,7 @@
 //   nifti_reader.cpp  NIfTI-1/2, .nii/.nii.gz, 3D and 4D, scl_slope/scl_inter
 //   tiff_reader.cpp   TIFF slice stacks (directory, glob, list) and multi-page TIFF
 //   vdb_reader.cpp    OpenVDB float grids, active bounding box, background as empty
+//   zarr_reader.cpp   OME-Zarr (v0.4 / v0.5) and bare Zarr v2 / v3 arrays, sharded or not
 //     vdb_file_check.cpp  its pre-validation: every length, count and tree node backed by the file
 #pragma once
 
@@ -30,6 +31,10 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
 
 bool probe_vdb(const unsigned char* head, size_t n);
 Result<std::unique_ptr<VolumeReader>> open_vdb_volume(const PathList& paths, const ReaderOptions& options);
+
+// A directory holding zarr.json, .zarray or .zgroup (an OME-Zarr image or a bare Zarr array).
+bool is_zarr_store(const std::string& path);
+Result<std::unique_ptr<VolumeReader>> open_zarr_volume(const PathList& paths, const ReaderOptions& options);
 
 bool is_directory(const std::string& path);
 

@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include "formats/archive/dtype.h"
+#include "formats/archive/status.h"
+#include "formats/io/zarr_codecs.h"
 
 namespace sokudo {
 
@@ -38,5 +40,32 @@ nlohmann::json zarr_v2_array_metadata(const ZarrArraySpec& spec);
 
 // The key of a chunk (v2) or shard (v3) below its array: "0/1/2" (v2), "c/0/1/2" (v3).
 std::string zarr_chunk_key(int zarr_format, std::span<const uint64_t> coords);
+
+}  // namespace sokudo
+
+namespace sokudo {
+
+// A Zarr array as read from its metadata (`.zarray` or `zarr.json`), either version.
+struct ZarrArrayMeta {
+  int zarr_format = 3;
+  std::vector<uint64_t> shape;        // slowest first
+  std::vector<uint64_t> chunk_shape;  // of one stored chunk: the inner chunk when sharded
+  DType dtype = DType::kU8;
+  double fill = 0;                    // every missing chunk reads as this
+  std::string key_prefix;             // "c/" (v3 default encoding) or ""
+  char separator = '/';               // between chunk coordinates in keys
+  ZarrChunkCodecs codecs;             // of a chunk (inner chunk when sharded)
+  std::vector<uint64_t> shard_shape;  // sharded: the shard (file) shape; empty: unsharded
+  bool index_at_start = false;
+  bool index_crc = true;    // index_codecs [bytes, crc32c] (else [bytes])
+  std::string description;  // "Zarr v3, sharded 64x128x128, chunks 32x32x64, zstd"
+};
+
+// Parses an array's metadata; `what` names the array (its directory) in errors.
+Result<ZarrArrayMeta> parse_zarr_v2_array(const nlohmann::json& zarray, const std::string& what);
+Result<ZarrArrayMeta> parse_zarr_v3_array(const nlohmann::json& zarr_json, const std::string& what);
+
+// The key of a stored file (chunk or shard) with these grid coordinates, e.g. "c/0/1/2".
+std::string zarr_file_key(const ZarrArrayMeta& m, std::span<const uint64_t> coords);
 
 }  // namespace sokudo

@@ -24,15 +24,17 @@ struct ZarrShardEntry {
 };
 
 // Bytes of the encoded index of a shard of `chunks` inner chunks: 16 per chunk + 4 (CRC-32C).
-inline size_t zarr_shard_index_bytes(size_t chunks) { return 16 * chunks + 4; }
+inline size_t zarr_shard_index_bytes(size_t chunks, bool with_crc = true) { return 16 * chunks + (with_crc ? 4 : 0); }
 
 // Writes the index of entries (in C order) to out, which holds zarr_shard_index_bytes(n) bytes.
 void encode_zarr_shard_index(std::span<const ZarrShardEntry> entries, unsigned char* out);
 
-// Reads the index at the end of a shard of shard_size bytes (`tail` is its last
-// zarr_shard_index_bytes(chunks) bytes): the checksum must match and every present chunk lie
-// inside the data part of the shard. `what` names the shard in errors (kFormat / kChecksum).
-Result<std::vector<ZarrShardEntry>> decode_zarr_shard_index(std::span<const unsigned char> tail, size_t chunks,
-                                                            uint64_t shard_size, const std::string& what);
+// Reads the index of a shard of shard_size bytes (`index` is its last -- or, with at_start,
+// first -- zarr_shard_index_bytes(chunks, with_crc) bytes): the checksum must match and every
+// present chunk lie inside the data part of the shard. `what` names the shard in errors
+// (kFormat: an input is damaged, exit 2).
+Result<std::vector<ZarrShardEntry>> decode_zarr_shard_index(std::span<const unsigned char> index, size_t chunks,
+                                                            uint64_t shard_size, const std::string& what,
+                                                            bool with_crc = true, bool at_start = false);
 
 }  // namespace sokudo

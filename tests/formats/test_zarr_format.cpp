@@ -60,7 +60,8 @@ TEST(ZarrFormat, ShardIndexRoundTripsAndRefusesDamage) {
   flipped[17] ^= 1;
   auto bad = decode_zarr_shard_index(flipped, e.size(), size, "s");
   ASSERT_FALSE(bad);
-  EXPECT_EQ(bad.status().code(), ErrorCode::kChecksum);
+  EXPECT_EQ(bad.status().code(), ErrorCode::kFormat);
+  EXPECT_NE(bad.status().message().find("CRC-32C"), std::string::npos);
   auto outside = decode_zarr_shard_index(tail, e.size(), size - 1, "shard c/0/0/0");  // chunk 5 ends past the data
   ASSERT_FALSE(outside);
   EXPECT_EQ(outside.status().code(), ErrorCode::kFormat);
@@ -114,6 +115,63 @@ TEST(ZarrFormat, MultiscalesOfBothVersions) {
   EXPECT_FALSE(v5["ome"]["multiscales"][0].contains("version"));
   EXPECT_EQ(ome_space_unit("um"), "micrometer");
   EXPECT_EQ(ome_space_unit("furlong"), "");
+}
+
+}  // namespace
+}  // namespace sokudo
+
+namespace sokudo {
+namespace {
+
+TEST(ZarrFormat, TransposeBecomesStrides) {
+  // Stored axis i is array axis order[i]: order [2, 0, 1] stores x slowest, then z, then y.
+  auto c = parse_zarr_v3_codecs(nlohmann::json::parse(R"([{"name": "transpose", "configuration": {"order": [2, 0, 1]}},
+                                                          {"name": "bytes", "configuration": {"endian": "big"}},
+                                                          {"name": "zstd", "configuration": {"level": 1}}])"),
+                                3, "a");
+  ASSERT_TRUE(c) << c.status().message();
+  EXPECT_TRUE(c->big_endian);
+  ASSERT_EQ(c->byte_codecs.size(), 1u);
+  const auto s = zarr_chunk_strides({4, 5, 6}, c->order);  // z, y, x sizes
+  EXPECT_EQ(s, (std::vector<uint64_t>{5, 1, 20}));         // y fastest, then z (5), then x (4 * 5)
+  EXPECT_FALSE(
+      parse_zarr_v3_codecs(nlohmann::json::parse(R"([{"name": "transpose", "configuration": {"order": [0, 0, 1]}},
+                                                             {"name": "bytes"}])"),
+                           3, "a"));
+  auto unknown = parse_zarr_v3_codecs(nlohmann::json::parse(R"([{"name": "bytes"}, {"name": "bz2"}])"), 3, "arr");
+  ASSERT_FALSE(unknown);
+  EXPECT_EQ(unknown.status().code(), ErrorCode::kUnsupported);
+  EXPECT_NE(unknown.status().message().find("bz2"), std::string::npos);
+}
+
+TEST(ZarrFormat, ParsesArraysOfBothVersions) {
+  auto v2 = parse_zarr_v2_array(nlohmann::json::parse(R"({"zarr_format": 2, "shape": [3, 4, 5], "chunks": [1, 4, 5],
+      "dtype": ">i2", "compressor": {"id": "blosc", "cname": "lz4"}, "fill_value": null, "order": "F",
+      "filters": null})"),
+                                "a2");
+  ASSERT_TRUE(v2) << v2.status().message();
+  EXPECT_EQ(v2->dtype, DType::kI16);
+  EXPECT_TRUE(v2->codecs.big_endian);
+  EXPECT_EQ(v2->separator, '.');
+  const uint64_t c[3] = {1, 2, 3};
+  EXPECT_EQ(zarr_file_key(*v2, c), "1.2.3");
+  EXPECT_EQ(zarr_chunk_strides(v2->chunk_shape, v2->codecs.order), (std::vector<uint64_t>{1, 1, 4}));  // F order
+  ZarrArraySpec s;
+  s.shape = {62, 128, 128};
+  s.chunk_shape = {32, 32, 64};
+  s.shard_shape = {64, 128, 128};
+  s.dtype = DType::kU16;
+  auto v3 = parse_zarr_v3_array(zarr_v3_array_metadata(s), "a3");  // what sokudo writes, it reads
+  ASSERT_TRUE(v3) << v3.status().message();
+  EXPECT_EQ(v3->shard_shape, s.shard_shape);
+  EXPECT_EQ(v3->chunk_shape, s.chunk_shape);
+  EXPECT_TRUE(v3->index_crc);
+  EXPECT_EQ(zarr_file_key(*v3, c), "c/1/2/3");
+  for (const char* bad : {R"({"zarr_format": 2, "shape": [3, 4], "chunks": [1, 0], "dtype": "<u1"})",
+                          R"({"zarr_format": 2, "shape": [3, 4], "chunks": [1, 4], "dtype": "|b1"})",
+                          R"({"zarr_format": 2, "shape": [3, 4], "chunks": [1, 4], "dtype": "<u2",
+                              "filters": [{"id": "delta"}]})"})
+    EXPECT_FALSE(parse_zarr_v2_array(nlohmann::json::parse(bad), "x")) << bad;
 }
 
 }  // namespace
