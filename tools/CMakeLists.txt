@@ -24,6 +24,7 @@ add_library(sokudo_tools STATIC
   progress.cpp
   zarr_export_plan.cpp
   zarr_brick_chunks.cpp
+  zarr_file_writer.cpp
   zarr_export.cpp
   bdv_xml.cpp
 )

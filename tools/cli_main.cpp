@@ -171,6 +171,10 @@ int main(int argc, char** argv) {
   xs->add_option("--zstd-level", xp.zstd_level, "zstd level of chunks that must be encoded")->capture_default_str();
   xs->add_option("--threads", xp.threads, "Worker threads (0: all cores)")->capture_default_str();
   xs->add_flag("--force", xp.force, "Replace an existing output");
+  xs->add_flag("--no-verify", xp.no_verify,
+               "Copy payloads without checking their checksums (as cp would; default: check every one)");
+  xs->add_flag("--pack", xp.pack,
+               "v3: pack chunks tightly in shards (default: copied payloads start on 4 KiB, as in the archive)");
   xs->add_flag("--no-bdv-xml", xp.no_bdv, "Do not write the BigDataViewer XML sidecar (--zarr 2)");
   xs->add_flag("-q,--quiet", xp.quiet, "Print nothing on success");
 

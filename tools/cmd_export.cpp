@@ -61,6 +61,8 @@ int run_export(const ExportCommand& cmd) {
   o.shard = *shard;
   o.zstd_level = cmd.zstd_level;
   o.force = cmd.force;
+  o.pack = cmd.pack;
+  o.verify = !cmd.no_verify;
   o.bdv_xml = !cmd.no_bdv;
   auto s = export_zarr(o);
   if (!s) {

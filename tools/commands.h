@@ -74,7 +74,7 @@ struct ExportCommand {
   int zarr = 3;
   int zstd_level = 3;
   int threads = 0;
-  bool force = false, quiet = false, no_bdv = false;
+  bool force = false, quiet = false, no_bdv = false, pack = false, no_verify = false;
 };
 int run_export(const ExportCommand& cmd);
 

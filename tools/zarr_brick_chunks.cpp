@@ -6,8 +6,8 @@
 
 namespace sokudo {
 
-BrickChunker::BrickChunker(const VolumeView& v, const ZarrExportPlan& plan, int zstd_level)
-    : v_(v), plan_(plan), encoder_(sok::Codec::kZstd, zstd_level), brick_(v.brick_bytes()) {}
+BrickChunker::BrickChunker(const VolumeView& v, const ZarrExportPlan& plan, int zstd_level, bool verify)
+    : v_(v), plan_(plan), verify_(verify), encoder_(sok::Codec::kZstd, zstd_level), brick_(v.brick_bytes()) {}
 
 Result<ChunkBytes> BrickChunker::chunk(uint32_t t, uint32_t level, uint64_t index, std::vector<unsigned char>& arena) {
   const auto& e = v_.bricks(t, level)[index];
@@ -22,7 +22,7 @@ Result<ChunkBytes> BrickChunker::chunk(uint32_t t, uint32_t level, uint64_t inde
   }
   if (sok::Codec(e.codec) != sok::Codec::kZstd || plan_.widen_f16) return encode_brick(t, level, index, arena);
   const unsigned char* src = v_.archive().data() + e.offset;
-  if (checksum64(src, e.stored_size) != e.checksum)
+  if (verify_ && checksum64(src, e.stored_size) != e.checksum)
     return error(ErrorCode::kChecksum,
                  v_.archive().where("time " + std::to_string(t) + " level " + std::to_string(level) + " brick " +
                                     std::to_string(index) + ": payload checksum mismatch (damaged archive)"));

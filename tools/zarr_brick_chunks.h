@@ -1,6 +1,6 @@
 // One brick as one Zarr chunk (`bytes` little-endian + `zstd`): an empty brick, or a constant
 // one equal to the fill value, is a missing chunk; a zstd payload of the export's type is
-// copied as it is (after its checksum is checked); anything else (raw payloads, other constant
+// copied as it is (after its checksum is checked, unless verify is off); anything else (raw payloads, other constant
 // bricks, f16 widened to f32) is zstd-encoded here.
 #pragma once
 
@@ -25,7 +25,7 @@ struct ChunkBytes {
 // One per thread.
 class BrickChunker {
  public:
-  BrickChunker(const VolumeView& v, const ZarrExportPlan& plan, int zstd_level);
+  BrickChunker(const VolumeView& v, const ZarrExportPlan& plan, int zstd_level, bool verify);
   // The chunk of brick `index` of (t, level). Encoded bytes are appended to `arena`.
   Result<ChunkBytes> chunk(uint32_t t, uint32_t level, uint64_t index, std::vector<unsigned char>& arena);
 
@@ -34,6 +34,7 @@ class BrickChunker {
 
   const VolumeView& v_;
   const ZarrExportPlan& plan_;
+  bool verify_;
   BrickEncoder encoder_;
   std::vector<unsigned char> brick_, wide_, out_;
 };

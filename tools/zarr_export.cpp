@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
-#include <sys/uio.h>
 #include <unistd.h>
 
 #include <tbb/enumerable_thread_specific.h>
@@ -20,6 +19,7 @@
 #include "formats/io/zarr_shard.h"
 #include "tools/bdv_xml.h"
 #include "tools/zarr_brick_chunks.h"
+#include "tools/zarr_file_writer.h"
 
 namespace sokudo {
 
@@ -52,41 +52,9 @@ Status io_error(const std::string& path, const std::string& what) {
   return error(ErrorCode::kIo, path + ": " + what + ": " + std::strerror(errno));
 }
 
-// Writes the gathered buffers to a new file at path, all or an error.
-Status write_file(const std::string& path, std::vector<iovec> iov) {
-  std::error_code ec;
-  fs::create_directories(fs::path(path).parent_path(), ec);
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return io_error(path, "cannot create");
-  size_t first = 0;
-  while (first < iov.size()) {
-    const int n = int(std::min<size_t>(iov.size() - first, IOV_MAX));
-    const ssize_t w = ::writev(fd, iov.data() + first, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      Status s = io_error(path, "write failed");
-      ::close(fd);
-      return s;
-    }
-    for (size_t left = size_t(w); left > 0;) {  // advance past what was written
-      if (left >= iov[first].iov_len) {
-        left -= iov[first].iov_len;
-        ++first;
-      } else {
-        iov[first].iov_base = static_cast<char*>(iov[first].iov_base) + left;
-        iov[first].iov_len -= left;
-        left = 0;
-      }
-    }
-    while (first < iov.size() && iov[first].iov_len == 0) ++first;
-  }
-  if (::close(fd) != 0) return io_error(path, "close failed");
-  return Status::ok();
-}
-
 Status write_json(const std::string& path, const nlohmann::json& j) {
   const std::string text = j.dump(2) + "\n";
-  return write_file(path, {iovec{const_cast<char*>(text.data()), text.size()}});
+  return write_pieces(path, {FilePiece{reinterpret_cast<const unsigned char*>(text.data()), text.size()}}, -1);
 }
 
 void count(Counters& c, const ChunkBytes& b) {
@@ -99,7 +67,7 @@ class Exporter {
  public:
   Exporter(const VolumeView& v, const ZarrExportPlan& plan, const ZarrExportOptions& o, std::string root)
       : v_(v), plan_(plan), o_(o), root_(std::move(root)), chunkers_([&] {
-          return BrickChunker(v, plan, o.zstd_level);
+          return BrickChunker(v, plan, o.zstd_level, o.verify);
         }) {}
 
   Status run();
@@ -110,6 +78,10 @@ class Exporter {
   Status write_shard(const FileTask& f, BrickChunker& chunker);
   Status write_chunk(const FileTask& f, BrickChunker& chunker);
   std::string file_path(const FileTask& f) const;
+  FilePiece piece(const ChunkBytes& c, const std::vector<unsigned char>& arena, uint64_t at) const {
+    if (c.kind == ChunkKind::kCopied) return {c.data, c.size, at, int64_t(c.data - v_.archive().data())};
+    return {arena.data() + c.arena_offset, c.size, at};
+  }
   uint64_t shard_bricks(uint32_t level, int zyx) const {
     return plan_.levels[level].shard_shape.empty() ? 1 : plan_.levels[level].shard_shape[shard_axis(zyx)] / chunk(zyx);
   }
@@ -161,22 +133,23 @@ Status Exporter::write_shard(const FileTask& f, BrickChunker& chunker) {
         count(counters, *c);
         parts[ix + nx * (iy + ny * iz)] = *c;
       }
-  std::vector<iovec> iov;
+  std::vector<FilePiece> pieces;
   uint64_t offset = 0;
   for (size_t i = 0; i < parts.size(); ++i) {
     if (parts[i].kind == ChunkKind::kMissing) continue;
-    const unsigned char* p = parts[i].kind == ChunkKind::kCopied ? parts[i].data : arena.data() + parts[i].arena_offset;
-    iov.push_back({const_cast<unsigned char*>(p), parts[i].size});
+    // Copied payloads start on 4 KiB, as in the archive, so the kernel copies whole pages.
+    if (parts[i].kind == ChunkKind::kCopied && !o_.pack) offset = (offset + 4095) & ~uint64_t(4095);
+    pieces.push_back(piece(parts[i], arena, offset));
     index[i] = {offset, parts[i].size};
     offset += parts[i].size;
   }
-  if (iov.empty()) return Status::ok();  // every chunk missing: no shard file
+  if (pieces.empty()) return Status::ok();  // every chunk missing: no shard file
   std::vector<unsigned char> tail(zarr_shard_index_bytes(index.size()));
   encode_zarr_shard_index(index, tail.data());
-  iov.push_back({tail.data(), tail.size()});
+  pieces.push_back({tail.data(), tail.size(), offset});
   ++counters.files;
   counters.bytes += offset + tail.size();
-  return write_file(file_path(f), std::move(iov));
+  return write_pieces(file_path(f), pieces, v_.archive().fd());
 }
 
 Status Exporter::write_chunk(const FileTask& f, BrickChunker& chunker) {
@@ -186,10 +159,9 @@ Status Exporter::write_chunk(const FileTask& f, BrickChunker& chunker) {
   if (!c) return c.status();
   count(counters, *c);
   if (c->kind == ChunkKind::kMissing) return Status::ok();
-  const unsigned char* p = c->kind == ChunkKind::kCopied ? c->data : arena.data() + c->arena_offset;
   ++counters.files;
   counters.bytes += c->size;
-  return write_file(file_path(f), {iovec{const_cast<unsigned char*>(p), c->size}});
+  return write_pieces(file_path(f), {piece(*c, arena, 0)}, v_.archive().fd());
 }
 
 Status Exporter::run() {

@@ -24,7 +24,13 @@ struct ZarrExportOptions {
   std::array<uint64_t, 3> shard{0, 0, 0};  // z, y, x voxels (multiples of 32, 32, 64); 0: default 256x256x512
   int zstd_level = 3;                      // for chunks that must be (re-)encoded
   bool force = false;                      // replace an existing destination
-  bool bdv_xml = true;                     // write the BigDataViewer sidecar (<output stem>.xml)
+  // Pack chunks tightly in shards. Default: copied payloads start on 4 KiB as in the archive
+  // (the same disk blocks, copied page by page in the kernel, several times faster).
+  bool pack = false;
+  // Check every copied payload's XXH3 checksum first (a damaged archive is refused, exit 3). Off:
+  // the bytes are copied unread, as cp would (for an archive `sokudo verify` has just checked).
+  bool verify = true;
+  bool bdv_xml = true;  // write the BigDataViewer sidecar (<output stem>.xml)
 };
 
 struct ZarrExportSummary {

@@ -38,6 +38,8 @@ class Archive {
   const std::string& path() const { return path_; }
   uint64_t file_size() const { return size_; }
   const unsigned char* data() const { return base_; }
+  // The open file (read-only), for in-kernel copies of payload ranges (copy_file_range).
+  int fd() const { return fd_; }
   const sok::FileHeader& header() const { return header_; }
   std::string format_version() const;  // "1.0"
 

@@ -151,6 +151,22 @@ TEST(ZarrExport, ShardShapeIsCheckedAndHonoured) {
   EXPECT_EQ(c.exit_code, 0) << c.out << c.err;
 }
 
+// --pack (chunks back to back) and --no-verify (payloads copied unread) change how, not what.
+TEST(ZarrExport, PackedAndUnverifiedExportsAreTheSameArrays) {
+  TempDir d;
+  convert(cases()[0], d.file("a.sok"));
+  for (const std::vector<std::string>& flags : std::vector<std::vector<std::string>>{{"--pack"}, {"--no-verify"}}) {
+    SCOPED_TRACE(flags[0]);
+    std::vector<std::string> args = {"export", d.file("a.sok"), "-o", d.file("p.ome.zarr"), "--force"};
+    args.insert(args.end(), flags.begin(), flags.end());
+    auto r = test::run_sokudo(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto c = test::run_python("zarr_reference.py",
+                              {"check", test::sokudo_bin(), d.file("a.sok"), d.file("p.ome.zarr"), d.path()});
+    EXPECT_EQ(c.exit_code, 0) << c.out << c.err;
+  }
+}
+
 TEST(ZarrExport, BigDataViewerSidecarForV2) {
   TempDir d;
   convert(cases()[1], d.file("t1.sok"));  // 128 x 128 x 62, 2 x 2 x 3 mm
