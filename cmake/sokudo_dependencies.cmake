@@ -14,6 +14,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # several times faster than zlib, which libhdf5 runs on one thread.
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)          # PkgConfig::LZ4 (Zarr lz4 chunks)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)   # PkgConfig::MHD (sokudo serve)
 
 # NIfTI's CMake config in Debian points at a wrong library path; find the pieces directly.
 find_path(NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti REQUIRED)

@@ -86,6 +86,7 @@ sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sok
 sokudo_add_test(test_formats_zarr SOURCES formats/test_zarr_format.cpp LIBS sokudo_io)
 sokudo_add_test(test_tools_zarr_export SOURCES tools/test_zarr_export.cpp support/archive_surgery.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_zarr_import SOURCES tools/test_zarr_import.cpp LIBS nlohmann_json::nlohmann_json)
+sokudo_add_test(test_tools_zarr_serve SOURCES tools/test_zarr_serve.cpp)
 
 # Layering in every direction (also checked by the build: target sokudo_layering).
 add_test(NAME layering_every_direction

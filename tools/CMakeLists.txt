@@ -25,7 +25,9 @@ add_library(sokudo_tools STATIC
   zarr_export_plan.cpp
   zarr_brick_chunks.cpp
   zarr_file_writer.cpp
+  zarr_export_files.cpp
   zarr_export.cpp
+  zarr_store_view.cpp
   bdv_xml.cpp
 )
 # The per-voxel kernels: -O3 lets GCC vectorise their compare-and-count and min/max loops.
@@ -41,10 +43,12 @@ add_executable(sokudo
   cmd_extract.cpp
   cmd_mesh.cpp
   cmd_export.cpp
+  cmd_serve.cpp
+  zarr_http_server.cpp
   mesh_extract.cpp
 )
 target_compile_definitions(sokudo PRIVATE SOKUDO_VERSION="${PROJECT_VERSION}")
-target_link_libraries(sokudo PRIVATE sokudo_tools CLI11::CLI11 sokudo_warnings)
+target_link_libraries(sokudo PRIVATE sokudo_tools CLI11::CLI11 sokudo_warnings PkgConfig::MHD)
 # MPI only in the binary, and only when found: the split converter itself talks through
 # tools/process_group.h and builds everywhere.
 if(MPI_C_FOUND)

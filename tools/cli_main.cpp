@@ -178,6 +178,20 @@ int main(int argc, char** argv) {
   xs->add_flag("--no-bdv-xml", xp.no_bdv, "Do not write the BigDataViewer XML sidecar (--zarr 2)");
   xs->add_flag("-q,--quiet", xp.quiet, "Print nothing on success");
 
+  ServeCommand sv;
+  auto* ss = app.add_subcommand("serve", "Serve a volume as an OME-Zarr 0.5 store over HTTP (read-only)");
+  ss->add_option("archive", sv.archive, "Archive (.sok)")->required();
+  ss->add_option("--object", sv.object, "Volume object (default: the only one)");
+  ss->add_option("--port", sv.port, "TCP port (0: any free one, printed)")->capture_default_str();
+  ss->add_option("--bind", sv.bind, "IPv4 address to listen on")->capture_default_str();
+  ss->add_option("--threads", sv.threads, "Request threads")->capture_default_str()->check(CLI::Range(1u, 64u));
+  ss->add_option("--max-connections", sv.max_connections, "Connections served at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 4096u));
+  ss->add_option("--cache-mib", sv.cache_mib, "Memory for laid-out shards (encoded chunks and indexes)")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1u << 20));
+
   try {
     app.parse(argc, argv);
     finish_volume_flags(vol, vflags);
@@ -206,6 +220,7 @@ int main(int argc, char** argv) {
   if (*vf) return run_verify(ver);
   if (*e) return run_extract(ex);
   if (*xs) return run_export(xp);
+  if (*ss) return run_serve(sv);
   if (mesh_subcommand_parsed(app)) return run_mesh(mesh);
   return kExitUsage;
 }

@@ -6,6 +6,7 @@
 //   cmd_extract.cpp  sokudo extract  voxels back to .raw/.nii/.vdb (meshes to .ply/.obj)
 //   cmd_mesh.cpp     sokudo mesh     OBJ/PLY/STL -> meshlets in .sok (mesh_converter.h)
 //   cmd_export.cpp   sokudo export   a volume as OME-Zarr, v3 sharded or v2 (zarr_export.h)
+//   cmd_serve.cpp    sokudo serve    a volume as an OME-Zarr store over HTTP (zarr_http_server.h)
 //   progress.cpp     the progress bar and summary helpers
 #pragma once
 
@@ -77,6 +78,13 @@ struct ExportCommand {
   bool force = false, quiet = false, no_bdv = false, pack = false, no_verify = false;
 };
 int run_export(const ExportCommand& cmd);
+
+struct ServeCommand {
+  std::string archive, object, bind = "127.0.0.1";
+  uint16_t port = 8000;
+  unsigned threads = 4, max_connections = 64, cache_mib = 256;
+};
+int run_serve(const ServeCommand& cmd);
 
 // Peak resident set size of this process, bytes.
 uint64_t peak_rss_bytes();

@@ -16,23 +16,14 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/atomic_file.h"
-#include "formats/io/zarr_shard.h"
 #include "tools/bdv_xml.h"
-#include "tools/zarr_brick_chunks.h"
-#include "tools/zarr_file_writer.h"
+#include "tools/zarr_export_files.h"
 
 namespace sokudo {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-// One output file: a v3 shard or a v2 chunk, by its chunk-grid coordinates (t, z, y, x bricks;
-// a v3 shard's are in shards).
-struct FileTask {
-  uint32_t t, level;
-  uint64_t z, y, x;
-};
 
 struct Counters {
   std::atomic<uint64_t> copied{0}, encoded{0}, missing{0}, files{0}, bytes{0};
@@ -57,16 +48,10 @@ Status write_json(const std::string& path, const nlohmann::json& j) {
   return write_pieces(path, {FilePiece{reinterpret_cast<const unsigned char*>(text.data()), text.size()}}, -1);
 }
 
-void count(Counters& c, const ChunkBytes& b) {
-  if (b.kind == ChunkKind::kCopied) ++c.copied;
-  if (b.kind == ChunkKind::kEncoded) ++c.encoded;
-  if (b.kind == ChunkKind::kMissing) ++c.missing;
-}
-
 class Exporter {
  public:
   Exporter(const VolumeView& v, const ZarrExportPlan& plan, const ZarrExportOptions& o, std::string root)
-      : v_(v), plan_(plan), o_(o), root_(std::move(root)), chunkers_([&] {
+      : v_(v), plan_(plan), o_(o), root_(std::move(root)), layout_(v, plan, o.zarr_format, o.pack), chunkers_([&] {
           return BrickChunker(v, plan, o.zstd_level, o.verify);
         }) {}
 
@@ -74,94 +59,26 @@ class Exporter {
   Counters counters;
 
  private:
-  std::vector<FileTask> tasks() const;
-  Status write_shard(const FileTask& f, BrickChunker& chunker);
-  Status write_chunk(const FileTask& f, BrickChunker& chunker);
-  std::string file_path(const FileTask& f) const;
-  FilePiece piece(const ChunkBytes& c, const std::vector<unsigned char>& arena, uint64_t at) const {
-    if (c.kind == ChunkKind::kCopied) return {c.data, c.size, at, int64_t(c.data - v_.archive().data())};
-    return {arena.data() + c.arena_offset, c.size, at};
-  }
-  uint64_t shard_bricks(uint32_t level, int zyx) const {
-    return plan_.levels[level].shard_shape.empty() ? 1 : plan_.levels[level].shard_shape[shard_axis(zyx)] / chunk(zyx);
-  }
-  size_t shard_axis(int zyx) const { return plan_.levels[0].shape.size() - 3 + size_t(zyx); }
-  static uint64_t chunk(int zyx) { return zyx == 0 ? sok::kBrickZ : zyx == 1 ? sok::kBrickY : sok::kBrickX; }
+  Status write(const ExportFileKey& f, BrickChunker& chunker);
 
   const VolumeView& v_;
   const ZarrExportPlan& plan_;
   const ZarrExportOptions& o_;
   std::string root_;
+  ExportLayout layout_;
   tbb::enumerable_thread_specific<BrickChunker> chunkers_;
 };
 
-std::vector<FileTask> Exporter::tasks() const {
-  std::vector<FileTask> out;
-  for (uint32_t l = 0; l < v_.levels(); ++l) {
-    const auto& L = v_.level(0, l);
-    const uint64_t n[3] = {L.grid[2], L.grid[1], L.grid[0]};  // z, y, x bricks
-    uint64_t per[3];
-    for (int a = 0; a < 3; ++a) per[a] = (n[a] + shard_bricks(l, a) - 1) / shard_bricks(l, a);
-    for (uint32_t t = 0; t < v_.timesteps(); ++t)
-      for (uint64_t z = 0; z < per[0]; ++z)
-        for (uint64_t y = 0; y < per[1]; ++y)
-          for (uint64_t x = 0; x < per[2]; ++x) out.push_back({t, l, z, y, x});
-  }
-  return out;
-}
-
-std::string Exporter::file_path(const FileTask& f) const {
-  std::vector<uint64_t> key;
-  if (v_.timesteps() > 1) key.push_back(f.t);
-  key.insert(key.end(), {f.z, f.y, f.x});
-  return root_ + "/" + std::to_string(f.level) + "/" + zarr_chunk_key(o_.zarr_format, key);
-}
-
-Status Exporter::write_shard(const FileTask& f, BrickChunker& chunker) {
-  const auto& L = v_.level(f.t, f.level);
-  const uint64_t nz = shard_bricks(f.level, 0), ny = shard_bricks(f.level, 1), nx = shard_bricks(f.level, 2);
-  std::vector<ZarrShardEntry> index(nz * ny * nx);
-  std::vector<ChunkBytes> parts(index.size());
-  std::vector<unsigned char> arena;
-  for (uint64_t iz = 0; iz < nz; ++iz)
-    for (uint64_t iy = 0; iy < ny; ++iy)
-      for (uint64_t ix = 0; ix < nx; ++ix) {
-        const uint64_t bz = f.z * nz + iz, by = f.y * ny + iy, bx = f.x * nx + ix;
-        if (bz >= L.grid[2] || by >= L.grid[1] || bx >= L.grid[0]) continue;  // beyond the array: missing
-        auto c = chunker.chunk(f.t, f.level, bx + uint64_t(L.grid[0]) * (by + uint64_t(L.grid[1]) * bz), arena);
-        if (!c) return c.status();
-        count(counters, *c);
-        parts[ix + nx * (iy + ny * iz)] = *c;
-      }
-  std::vector<FilePiece> pieces;
-  uint64_t offset = 0;
-  for (size_t i = 0; i < parts.size(); ++i) {
-    if (parts[i].kind == ChunkKind::kMissing) continue;
-    // Copied payloads start on 4 KiB, as in the archive, so the kernel copies whole pages.
-    if (parts[i].kind == ChunkKind::kCopied && !o_.pack) offset = (offset + 4095) & ~uint64_t(4095);
-    pieces.push_back(piece(parts[i], arena, offset));
-    index[i] = {offset, parts[i].size};
-    offset += parts[i].size;
-  }
-  if (pieces.empty()) return Status::ok();  // every chunk missing: no shard file
-  std::vector<unsigned char> tail(zarr_shard_index_bytes(index.size()));
-  encode_zarr_shard_index(index, tail.data());
-  pieces.push_back({tail.data(), tail.size(), offset});
+Status Exporter::write(const ExportFileKey& f, BrickChunker& chunker) {
+  ExportFile file;
+  if (auto s = layout_.lay_out(f, chunker, file); !s) return s;
+  counters.copied += file.copied;
+  counters.encoded += file.encoded;
+  counters.missing += file.missing;
+  if (file.size == 0) return Status::ok();
   ++counters.files;
-  counters.bytes += offset + tail.size();
-  return write_pieces(file_path(f), pieces, v_.archive().fd());
-}
-
-Status Exporter::write_chunk(const FileTask& f, BrickChunker& chunker) {
-  const auto& L = v_.level(f.t, f.level);
-  std::vector<unsigned char> arena;
-  auto c = chunker.chunk(f.t, f.level, f.x + uint64_t(L.grid[0]) * (f.y + uint64_t(L.grid[1]) * f.z), arena);
-  if (!c) return c.status();
-  count(counters, *c);
-  if (c->kind == ChunkKind::kMissing) return Status::ok();
-  ++counters.files;
-  counters.bytes += c->size;
-  return write_pieces(file_path(f), {piece(*c, arena, 0)}, v_.archive().fd());
+  counters.bytes += file.size;
+  return write_pieces(root_ + "/" + layout_.key(f), file.pieces, v_.archive().fd());
 }
 
 Status Exporter::run() {
@@ -172,11 +89,10 @@ Status Exporter::run() {
                                  : write_json(dir + "/.zarray", zarr_v2_array_metadata(spec));
     if (!s) return s;
   }
-  const auto work = tasks();
+  const auto work = layout_.files();
   tbb::parallel_for(size_t(0), work.size(), [&](size_t i) {
     if (counters.failed()) return;
-    auto& chunker = chunkers_.local();
-    Status s = o_.zarr_format == 3 ? write_shard(work[i], chunker) : write_chunk(work[i], chunker);
+    Status s = write(work[i], chunkers_.local());
     if (!s) counters.fail(std::move(s));
   });
   return counters.first_error;
