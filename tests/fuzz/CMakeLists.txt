@@ -50,6 +50,7 @@ sokudo_add_fuzzer(vdb SOURCES fuzz_volume_reader.cpp DEFINES SOKUDO_FUZZ_FORMAT=
 sokudo_add_fuzzer(obj SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_obj SOKUDO_FUZZ_SUFFIX=".obj")
 sokudo_add_fuzzer(ply SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_ply SOKUDO_FUZZ_SUFFIX=".ply")
 sokudo_add_fuzzer(stl SOURCES fuzz_mesh_reader.cpp DEFINES SOKUDO_FUZZ_MESH_READER=read_stl SOKUDO_FUZZ_SUFFIX=".stl")
+sokudo_add_fuzzer(zarr SOURCES fuzz_zarr.cpp LIBS nlohmann_json::nlohmann_json)
 
 # The list scripts/fuzz runs.
 get_property(SOKUDO_FUZZ_TARGETS GLOBAL PROPERTY SOKUDO_FUZZ_TARGETS)

@@ -235,4 +235,6 @@ done
 prefix 00 "$tmp/grid.sok" | seed mesh_tables grid-asis.bin
 prefix 03 "$tmp/grid_q16.sok" | seed mesh_tables grid_q16-repair-size.bin
 
+/usr/bin/python3 "$here/make_zarr_seeds.py"
+
 du -sh "$here"

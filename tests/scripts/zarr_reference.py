@@ -130,7 +130,7 @@ def load_levels(export, fmt, work):
     if fmt == 2:
         import zarr
         g = zarr.open_group(export, mode="r")
-        return lambda lv: (g[str(lv)][...], str(g[str(lv)].dtype))
+        return lambda lv: (g[str(lv)], str(g[str(lv)].dtype))
     out = os.path.join(work, "zarrita")
     subprocess.run(["node", os.path.join(ROOT, "js", "zarr_dump.mjs"), export, out], check=True)
     meta = json.load(open(os.path.join(out, "meta.json")))
@@ -140,8 +140,23 @@ def load_levels(export, fmt, work):
     def level(lv):
         m = meta["levels"][lv]
         dt = np.dtype(names[m["dtype"]]).newbyteorder("<")
-        return np.fromfile(os.path.join(out, "%d.bin" % lv), dtype=dt).reshape(m["shape"]), names[m["dtype"]]
+        return np.memmap(os.path.join(out, "%d.bin" % lv), dtype=dt, mode="r", shape=tuple(m["shape"])), names[m["dtype"]]
     return level
+
+
+def compare_in_slabs(lv, arr, ref_all, obj, depth=32):
+    """Voxel for voxel, 32 z-slices at a time (bounded memory on the 2 GiB benchmark volume)."""
+    lead = arr.shape[:-3]
+    for t in np.ndindex(*lead):
+        for z0 in range(0, arr.shape[-3], depth):
+            sl = t + (slice(z0, z0 + depth),)
+            got, ref = physical(np.asarray(arr[sl]), obj), np.asarray(ref_all[sl])
+            same = (got == ref) | (np.isnan(got) & np.isnan(ref)) if got.dtype.kind == "f" else got == ref
+            if not same.all():
+                bad = np.argwhere(~same)[0]
+                where = list(t) + [int(bad[0]) + z0] + [int(b) for b in bad[1:]]
+                fail("level %d voxel %r (t/z/y/x): zarr gives %r, extract %r" % (lv, where, got[tuple(bad)],
+                                                                               ref[tuple(bad)]))
 
 
 def main():
@@ -167,13 +182,9 @@ def main():
             fail("level %d dtype %s, expected %s" % (lv, dt, stored))
         raw = os.path.join(work, "level%d.raw" % lv)
         subprocess.run([sokudo, "extract", archive, "-o", raw, "--level", str(lv)], check=True, capture_output=True)
-        ref = np.fromfile(raw, dtype=DTYPES[obj["source_dtype"]]).reshape(arr.shape)
-        got = physical(arr, obj)
-        same = (got == ref) | (np.isnan(got) & np.isnan(ref)) if got.dtype.kind == "f" else got == ref
-        if not same.all():
-            bad = np.argwhere(~same)[0]
-            fail("level %d voxel %r (t/z/y/x): zarr gives %r, extract %r" % (lv, list(bad), got[tuple(bad)],
-                                                                           ref[tuple(bad)]))
+        ref_all = np.memmap(raw, dtype=DTYPES[obj["source_dtype"]], mode="r", shape=tuple(arr.shape))
+        compare_in_slabs(lv, arr, ref_all, obj)
+        os.remove(raw)
         present += count_present(export, fmt, lv)
     print("present %d" % present)
     print("zarr_reference: OK, %d levels of %s equal sokudo extract (Zarr v%d)" % (obj["levels"], export, fmt))
