@@ -1,6 +1,7 @@
 #include "tools/zarr_export.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
@@ -119,7 +121,11 @@ Status publish_tree(const std::string& temp, const std::string& dest, bool force
     old = temporary_name_for(dest, ".old");
     if (::rename(dest.c_str(), old.c_str()) != 0) return io_error(dest, "cannot move the old export aside");
   }
-  if (::rename(temp.c_str(), dest.c_str()) != 0) return io_error(dest, "cannot publish");
+  if (::rename(temp.c_str(), dest.c_str()) != 0) {
+    Status s = io_error(dest, "cannot publish");
+    if (!old.empty()) ::rename(old.c_str(), dest.c_str());  // put the old export back
+    return s;
+  }
   if (!old.empty()) fs::remove_all(old, ec);
   const int dfd = ::open(directory_of(dest).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
@@ -127,6 +133,19 @@ Status publish_tree(const std::string& temp, const std::string& dest, bool force
     ::close(dfd);
   }
   return Status::ok();
+}
+
+// Removes temporary trees of earlier exports to `dest` whose process is gone (a killed export).
+void remove_stale_trees(const std::string& dest) {
+  const std::string prefix = temporary_prefix_for(dest);
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(directory_of(dest), ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+    if (pid <= 0 || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // its owner still runs
+    fs::remove_all(e.path(), ec);
+  }
 }
 
 struct TreeGuard {  // removes the temporary tree unless released
@@ -154,6 +173,7 @@ Result<ZarrExportSummary> export_zarr(const ZarrExportOptions& o) {
   if (!plan) return plan.status();
   if (!o.force && fs::exists(o.output))
     return error(ErrorCode::kIo, o.output + ": exists; pass --force to replace it (nothing written)");
+  remove_stale_trees(o.output);
   TreeGuard tree{temporary_name_for(o.output)};
   if (::mkdir(tree.path.c_str(), 0755) != 0) return io_error(tree.path, "cannot create the export directory");
   if (auto s = write_group(tree.path, *plan, o.zarr_format); !s) return s;

@@ -4,7 +4,7 @@
 //   node tests/js/zarr_dump.mjs <store: directory or http(s) URL> <out directory>
 import * as zarr from "zarrita";
 import { FileSystemStore } from "@zarrita/storage";
-import { mkdirSync, writeFileSync } from "node:fs";
+import { closeSync, mkdirSync, openSync, writeFileSync, writeSync } from "node:fs";
 
 const [source, out] = process.argv.slice(2);
 if (!source || !out) {
@@ -20,7 +20,11 @@ const levels = [];
 for (const d of ome.multiscales[0].datasets) {
   const array = await zarr.open(root.resolve(d.path), { kind: "array" });
   const { data } = await zarr.get(array);
-  writeFileSync(`${out}/${d.path}.bin`, new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+  // In pieces: one write of 2 GiB or more is more than node's fs allows.
+  const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
+  const fd = openSync(`${out}/${d.path}.bin`, "w");
+  for (let at = 0; at < bytes.length; at += 1 << 28) writeSync(fd, bytes.subarray(at, Math.min(bytes.length, at + (1 << 28))));
+  closeSync(fd);
   levels.push({ path: d.path, shape: array.shape, dtype: array.dtype });
 }
 writeFileSync(`${out}/meta.json`, JSON.stringify({ attributes: group.attrs, levels }, null, 1));

@@ -8,7 +8,7 @@
 
 Options: --shape T,Z,Y,X or Z,Y,X (slowest first)  --chunks ...  --dtype <u2|>i2|<f4|...
          --compressor none|zstd|gzip|zlib|lz4|blosc-lz4|blosc-zstd-bitshuffle|blosc-blosclz
-         --order C|F (v2)  --shard ... (v3)  --fill V  --drop N (delete N chunks: they read as
+         --order C|F (v2)  --separator /|. (v2)  --shard ... (v3)  --fill V  --drop N (delete N chunks: they read as
          the fill value)  --ome (wrap as an OME-Zarr image: level 0 = the array, level 1 its
          2x2x2 subsample, scale 0.5,0.25,0.125 mm, translation 10,20,30)
 Writes the store at OUT and the values every reader must see at OUT.raw: C order, slowest
@@ -64,13 +64,14 @@ def apply_drops(a, chunks, keys, fill):
 def write_v2(out, a, args):
     import zarr
     chunks = ints(args.chunks)
-    store = zarr.DirectoryStore(out, dimension_separator="/")
+    store = zarr.DirectoryStore(out, dimension_separator=args.separator)
     z = zarr.create(store=store, path="0" if args.ome else None, shape=a.shape, chunks=chunks, dtype=a.dtype,
                     compressor=compressor(args.compressor), order=args.order, fill_value=args.fill)
     z[...] = a
     keys = chunk_keys(a.shape, chunks)[1:1 + args.drop * 3:3]
     for k in keys:
-        os.remove(os.path.join(out, "0" if args.ome else "", *[str(i) for i in k]))
+        key = args.separator.join(str(i) for i in k)
+        os.remove(os.path.join(out, "0" if args.ome else "", *key.split("/")))
     expect = apply_drops(a, chunks, keys, args.fill)
     if args.ome:
         sub = expect[(slice(None),) * (a.ndim - 3) + (slice(None, None, 2),) * 3]
@@ -177,6 +178,7 @@ def main():
     ap.add_argument("--fill", type=float, default=0)
     ap.add_argument("--drop", type=int, default=0)
     ap.add_argument("--ome", action="store_true")
+    ap.add_argument("--separator", default="/", help="v2 chunk key separator: / or . (python3-zarr's default)")
     args = ap.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
     a = values(ints(args.shape), args.dtype)

@@ -133,6 +133,18 @@ TEST(ZarrExport, ExistingOutputNeedsForce) {
     EXPECT_TRUE(n == "a.sok" || n == "a.ome.zarr" || n == "a.xml") << "left " << n;
 }
 
+// A killed export leaves its temporary tree; the next export to the same place removes it.
+TEST(ZarrExport, AKilledExportsTreeIsRemovedByTheNextOne) {
+  TempDir d;
+  convert(cases()[1], d.file("a.sok"));
+  const std::string stale = d.file(".a.ome.zarr.tmp.4194305.0badf00d");  // a pid above Linux's pid_max
+  ASSERT_EQ(test::run_command("mkdir -p " + test::shell_quote(stale + "/0/c")).exit_code, 0);
+  test::write_file(stale + "/zarr.json", "{}", 2);
+  ASSERT_EQ(test::run_sokudo({"export", d.file("a.sok"), "-o", d.file("a.ome.zarr"), "-q"}).exit_code, 0);
+  EXPECT_FALSE(test::file_exists(stale));
+  EXPECT_TRUE(test::file_exists(d.file("a.ome.zarr/zarr.json")));
+}
+
 TEST(ZarrExport, ShardShapeIsCheckedAndHonoured) {
   TempDir d;
   convert(cases()[0], d.file("a.sok"));
