@@ -4,9 +4,13 @@ of both versions, OME-NGFF attributes, chunks made by numcodecs (blosc, zstd, gz
 zstd + crc32c) and a shard index. Called by make_seeds.sh."""
 import json
 import os
+import sys
 
 import numpy as np
 from numcodecs import LZ4, Blosc, GZip, Zlib, Zstd
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+from crc32c_reference import crc32c  # noqa: E402
 
 D = os.path.join(os.path.dirname(os.path.abspath(__file__)), "zarr")
 
@@ -14,15 +18,6 @@ D = os.path.join(os.path.dirname(os.path.abspath(__file__)), "zarr")
 def w(name, b):
     os.makedirs(D, exist_ok=True)
     open(os.path.join(D, name), "wb").write(b)
-
-
-def crc32c(data):
-    crc = 0xFFFFFFFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ (0x82F63B78 if crc & 1 else 0)
-    return crc ^ 0xFFFFFFFF
 
 
 def main():

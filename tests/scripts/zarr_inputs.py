@@ -20,6 +20,7 @@ import os
 import shutil
 
 import numpy as np
+from crc32c_reference import crc32c
 from numcodecs import GZip, LZ4, Blosc, Zlib, Zstd
 
 
@@ -95,15 +96,6 @@ def ome_multiscale(ndim, version):
     if version == "0.4":
         m["version"] = "0.4"
     return m
-
-
-def crc32c(data):
-    crc = 0xFFFFFFFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = (crc >> 1) ^ (0x82F63B78 if crc & 1 else 0)
-    return crc ^ 0xFFFFFFFF
 
 
 def v3_codec_json(name):
