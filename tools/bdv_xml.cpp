@@ -29,6 +29,23 @@ std::string affine_text(const OmeMultiscale& m) {
   return s;
 }
 
+std::string xml_escaped(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '&')
+      out += "&amp;";
+    else if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
+  }
+  return out;
+}
+
 std::string sidecar_text(const VolumeView& v, const ZarrExportPlan& plan, const std::string& zarr_name) {
   const auto& p = v.params();
   const std::string unit = plan.multiscale.axes.back().unit.empty() ? "pixel" : plan.multiscale.axes.back().unit;
@@ -36,8 +53,8 @@ std::string sidecar_text(const VolumeView& v, const ZarrExportPlan& plan, const 
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<SpimData version=\"0.2\">\n"
     << "  <BasePath type=\"relative\">.</BasePath>\n  <SequenceDescription>\n"
     << "    <ImageLoader format=\"bdv.ome.zarr\" version=\"0.2\">\n"
-    << "      <zarr type=\"relative\">" << zarr_name << "</zarr>\n    </ImageLoader>\n"
-    << "    <ViewSetups>\n      <ViewSetup>\n        <id>0</id>\n        <name>" << plan.multiscale.name
+    << "      <zarr type=\"relative\">" << xml_escaped(zarr_name) << "</zarr>\n    </ImageLoader>\n"
+    << "    <ViewSetups>\n      <ViewSetup>\n        <id>0</id>\n        <name>" << xml_escaped(plan.multiscale.name)
     << "</name>\n        <size>" << p.dims[0] << " " << p.dims[1] << " " << p.dims[2] << "</size>\n"
     << "        <voxelSize>\n          <unit>" << unit << "</unit>\n          <size>" << num(p.spacing[0]) << " "
     << num(p.spacing[1]) << " " << num(p.spacing[2]) << "</size>\n        </voxelSize>\n"
@@ -71,23 +88,22 @@ std::string bdv_sidecar_path(const std::string& export_path) {
   return p + ".xml";
 }
 
-Result<std::string> write_bdv_sidecar(const VolumeView& v, const ZarrExportPlan& plan, const std::string& export_path,
-                                      int zarr_format, std::vector<std::string>& notes) {
+Result<std::unique_ptr<TemporaryFile>> prepare_bdv_sidecar(const VolumeView& v, const ZarrExportPlan& plan,
+                                                           const std::string& export_path, int zarr_format,
+                                                           std::vector<std::string>& notes) {
   if (zarr_format != 2) {
     notes.push_back(
         "no BigDataViewer XML: its OME-Zarr loaders read Zarr v2 (OME-NGFF 0.4); export with --zarr 2 "
         "for BigDataViewer, MoBIE and BigStitcher");
-    return std::string();
+    return std::unique_ptr<TemporaryFile>();
   }
   const std::string path = bdv_sidecar_path(export_path);
-  TemporaryFile tmp(temporary_name_for(path));
-  {
-    std::ofstream f(tmp.path());
-    f << sidecar_text(v, plan, base_name(export_path));
-    if (!f.good()) return error(ErrorCode::kIo, path + ": cannot write the BigDataViewer sidecar");
-  }
-  if (auto s = tmp.publish(path); !s) return s;
-  return path;
+  auto tmp = std::make_unique<TemporaryFile>(temporary_name_for(path));
+  std::ofstream f(tmp->path());
+  f << sidecar_text(v, plan, base_name(export_path));
+  f.close();
+  if (!f.good()) return error(ErrorCode::kIo, path + ": cannot write the BigDataViewer sidecar (nothing published)");
+  return tmp;
 }
 
 }  // namespace sokudo

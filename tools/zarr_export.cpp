@@ -144,6 +144,9 @@ void remove_stale_trees(const std::string& dest) {
     if (name.compare(0, prefix.size(), prefix) != 0) continue;
     const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
     if (pid <= 0 || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // its owner still runs
+    // An old export a killed --force run had moved aside goes back where it was, if nothing took
+    // its place; anything else of a dead run is removed.
+    if (name.ends_with(".old") && !fs::exists(dest, ec) && ::rename(e.path().c_str(), dest.c_str()) == 0) continue;
     fs::remove_all(e.path(), ec);
   }
 }
@@ -171,16 +174,29 @@ Result<ZarrExportSummary> export_zarr(const ZarrExportOptions& o) {
   sum.object = (*a)->object_name(*obj);
   auto plan = plan_zarr_export(*v, sum.object, o.zarr_format, o.shard, o.zstd_level);
   if (!plan) return plan.status();
-  if (!o.force && fs::exists(o.output))
-    return error(ErrorCode::kIo, o.output + ": exists; pass --force to replace it (nothing written)");
-  remove_stale_trees(o.output);
+  remove_stale_trees(o.output);  // first: it may put back an old export a killed run moved aside
+  const bool sidecar = o.bdv_xml && o.zarr_format == 2;
+  for (const std::string& p : {o.output, sidecar ? bdv_sidecar_path(o.output) : std::string()})
+    if (!o.force && !p.empty() && fs::exists(p))
+      return error(ErrorCode::kIo, p + ": exists; pass --force to replace it (nothing written)");
   TreeGuard tree{temporary_name_for(o.output)};
   if (::mkdir(tree.path.c_str(), 0755) != 0) return io_error(tree.path, "cannot create the export directory");
   if (auto s = write_group(tree.path, *plan, o.zarr_format); !s) return s;
   Exporter ex(*v, *plan, o, tree.path);
   if (auto s = ex.run(); !s) return s;
+  sum.notes = plan->notes;
+  std::unique_ptr<TemporaryFile> xml;  // written before the tree is published, renamed after it
+  if (o.bdv_xml) {
+    auto x = prepare_bdv_sidecar(*v, *plan, o.output, o.zarr_format, sum.notes);
+    if (!x) return x.status();
+    xml = std::move(*x);
+  }
   if (auto s = publish_tree(tree.path, o.output, o.force); !s) return s;
   tree.path.clear();
+  if (xml) {
+    if (auto s = xml->publish(bdv_sidecar_path(o.output)); !s) return s;
+    sum.bdv_xml = bdv_sidecar_path(o.output);
+  }
   sum.dtype = dtype_name(plan->dtype);
   sum.levels = v->levels();
   sum.timesteps = v->timesteps();
@@ -189,12 +205,6 @@ Result<ZarrExportSummary> export_zarr(const ZarrExportOptions& o) {
   sum.chunks_missing = ex.counters.missing;
   sum.files = ex.counters.files;
   sum.bytes = ex.counters.bytes;
-  sum.notes = plan->notes;
-  if (o.bdv_xml) {
-    auto x = write_bdv_sidecar(*v, *plan, o.output, o.zarr_format, sum.notes);
-    if (!x) return x.status();
-    sum.bdv_xml = *x;
-  }
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

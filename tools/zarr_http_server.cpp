@@ -5,6 +5,7 @@
 #include <netinet/in.h>
 
 #include <charconv>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 
@@ -34,29 +35,30 @@ bool to_u64(std::string_view s, uint64_t& v) {
   return ec == std::errc() && end == s.data() + s.size();
 }
 
-// "bytes=a-b" | "bytes=a-" | "bytes=-n" over a value of `size` bytes -> [lo, hi). 0: no range
-// (the whole value), 1: a range, -1: not satisfiable or not understood (several ranges included).
+// "bytes=a-b" | "bytes=a-" | "bytes=-n" over a value of `size` bytes -> [lo, hi). 1: that range;
+// 0: no Range header, or one this server does not take (several ranges, another unit, a
+// malformed one), which RFC 9110 says to answer with the whole value; -1: not satisfiable.
 int parse_range(const char* header, uint64_t size, uint64_t& lo, uint64_t& hi) {
   if (!header) return 0;
   std::string_view h(header);
-  if (h.substr(0, 6) != "bytes=" || h.find(',') != std::string_view::npos) return -1;
+  if (h.substr(0, 6) != "bytes=" || h.find(',') != std::string_view::npos) return 0;
   h.remove_prefix(6);
   const size_t dash = h.find('-');
-  if (dash == std::string_view::npos) return -1;
+  if (dash == std::string_view::npos) return 0;
   uint64_t a = 0, b = 0;
   if (dash == 0) {  // suffix: the last n bytes
-    if (!to_u64(h.substr(1), b) || b == 0) return -1;
+    if (!to_u64(h.substr(1), b)) return 0;
+    if (b == 0 || size == 0) return -1;
     lo = size - std::min(b, size);
     hi = size;
-    return size == 0 ? -1 : 1;
+    return 1;
   }
-  if (!to_u64(h.substr(0, dash), a) || a >= size) return -1;
-  hi = size;
-  if (dash + 1 < h.size()) {
-    if (!to_u64(h.substr(dash + 1), b) || b < a) return -1;
-    hi = std::min(size, b + 1);
-  }
+  if (!to_u64(h.substr(0, dash), a)) return 0;
+  const bool open_end = dash + 1 == h.size();
+  if (!open_end && (!to_u64(h.substr(dash + 1), b) || b < a)) return 0;
+  if (a >= size) return -1;
   lo = a;
+  hi = open_end || b >= size - 1 ? size : b + 1;  // b + 1 cannot overflow here
   return 1;
 }
 
@@ -137,7 +139,10 @@ int ZarrHttpServer::answer(void* connection, const char* url, const char* method
   if (key.empty() || key[0] != '/') return send_status(c, MHD_HTTP_NOT_FOUND, "not found\n");
   key.erase(0, 1);
   auto v = store_.get(key);
-  if (!v) return send_status(c, MHD_HTTP_INTERNAL_SERVER_ERROR, v.status().message() + "\n");
+  if (!v) {  // the detail (paths, offsets) goes to the server's log, not to the client
+    std::fprintf(stderr, "sokudo serve: %s: %s\n", key.c_str(), v.status().message().c_str());
+    return send_status(c, MHD_HTTP_INTERNAL_SERVER_ERROR, "internal error (see the server's log)\n");
+  }
   if (!*v) return send_status(c, MHD_HTTP_NOT_FOUND, "not found\n");
   const uint64_t size = (*v)->size();
   uint64_t lo = 0, hi = size;

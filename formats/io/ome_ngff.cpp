@@ -79,8 +79,8 @@ std::string short_space_unit(const std::string& u) {
   return "";
 }
 
-Result<OmeMultiscale> parse_ome_multiscales(const nlohmann::json& attrs, std::string& version,
-                                            const std::string& what) {
+static Result<OmeMultiscale> parse_ome_multiscales_unchecked(const nlohmann::json& attrs, std::string& version,
+                                                             const std::string& what) {
   const bool v05 = attrs.contains("ome") && attrs["ome"].is_object();
   const auto& holder = v05 ? attrs["ome"] : attrs;
   if (!holder.contains("multiscales") || !holder["multiscales"].is_array() || holder["multiscales"].empty())
@@ -114,6 +114,15 @@ Result<OmeMultiscale> parse_ome_multiscales(const nlohmann::json& attrs, std::st
     m.datasets.push_back(std::move(ds));
   }
   return m;
+}
+
+Result<OmeMultiscale> parse_ome_multiscales(const nlohmann::json& attributes, std::string& version,
+                                            const std::string& what) {
+  try {
+    return parse_ome_multiscales_unchecked(attributes, version, what);
+  } catch (const nlohmann::json::exception& e) {
+    return ome_error(what, std::string("malformed (") + e.what() + ")");
+  }
 }
 
 }  // namespace sokudo

@@ -240,7 +240,7 @@ Status parse_sharding(const nlohmann::json& cfg, ZarrArrayMeta& m, const std::st
 
 }  // namespace
 
-Result<ZarrArrayMeta> parse_zarr_v2_array(const nlohmann::json& j, const std::string& what) {
+static Result<ZarrArrayMeta> parse_zarr_v2_array_unchecked(const nlohmann::json& j, const std::string& what) {
   ZarrArrayMeta m;
   m.zarr_format = 2;
   if (j.value("zarr_format", 0) != 2) return meta_error(what, ".zarray is not zarr_format 2");
@@ -271,7 +271,7 @@ Result<ZarrArrayMeta> parse_zarr_v2_array(const nlohmann::json& j, const std::st
   return m;
 }
 
-Result<ZarrArrayMeta> parse_zarr_v3_array(const nlohmann::json& j, const std::string& what) {
+static Result<ZarrArrayMeta> parse_zarr_v3_array_unchecked(const nlohmann::json& j, const std::string& what) {
   ZarrArrayMeta m;
   if (j.value("zarr_format", 0) != 3 || j.value("node_type", "") != "array")
     return meta_error(what, "zarr.json is not a Zarr v3 array");
@@ -312,6 +312,52 @@ Result<ZarrArrayMeta> parse_zarr_v3_array(const nlohmann::json& j, const std::st
   m.codecs = *c;
   m.description = "Zarr v3, chunks " + dims_text(m.chunk_shape) + ", " + codecs_text(m.codecs);
   return m;
+}
+
+namespace {
+
+// Sizes from the metadata must describe chunks a reader can hold: at most 2 GiB of elements per
+// chunk and 2^24 chunks per shard, every product checked before it is formed.
+Status check_sizes(const ZarrArrayMeta& m, const std::string& what) {
+  uint64_t bytes = dtype_size(m.dtype);
+  for (uint64_t c : m.chunk_shape) {
+    if (bytes > (uint64_t(1) << 31) / c)
+      return error(ErrorCode::kUnsupported, what + ": chunks of " + dims_text(m.chunk_shape) + " x " +
+                                                std::to_string(dtype_size(m.dtype)) + " bytes exceed 2 GiB");
+    bytes *= c;
+  }
+  uint64_t inner = 1;
+  for (size_t i = 0; i < m.shard_shape.size(); ++i) {
+    const uint64_t per = m.shard_shape[i] / m.chunk_shape[i];
+    if (inner > (uint64_t(1) << 24) / per)
+      return error(ErrorCode::kUnsupported,
+                   what + ": shards of " + dims_text(m.shard_shape) + " hold more than 2^24 inner chunks");
+    inner *= per;
+  }
+  return Status::ok();
+}
+
+// A JSON value of the wrong type (nlohmann throws on it) is a malformed file, not a crash.
+template <typename F>
+Result<ZarrArrayMeta> parse_checked(F&& parse, const std::string& what) {
+  try {
+    auto m = parse();
+    if (!m) return m;
+    if (auto s = check_sizes(*m, what); !s) return s;
+    return m;
+  } catch (const nlohmann::json::exception& e) {
+    return error(ErrorCode::kFormat, what + ": malformed array metadata (" + e.what() + ")");
+  }
+}
+
+}  // namespace
+
+Result<ZarrArrayMeta> parse_zarr_v2_array(const nlohmann::json& zarray, const std::string& what) {
+  return parse_checked([&] { return parse_zarr_v2_array_unchecked(zarray, what); }, what);
+}
+
+Result<ZarrArrayMeta> parse_zarr_v3_array(const nlohmann::json& zarr_json, const std::string& what) {
+  return parse_checked([&] { return parse_zarr_v3_array_unchecked(zarr_json, what); }, what);
 }
 
 std::string zarr_file_key(const ZarrArrayMeta& m, std::span<const uint64_t> coords) {

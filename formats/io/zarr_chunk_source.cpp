@@ -37,7 +37,7 @@ Status pread_exact(int fd, void* dst, size_t n, uint64_t offset, const std::stri
 
 // Opens path; false in *exists when there is no such file.
 Result<uint64_t> open_sized(const std::string& path, Fd& f, bool* exists, const std::string& what) {
-  f.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  f.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);  // a FIFO must not block us
   *exists = f.fd >= 0;
   if (f.fd < 0) {
     if (errno == ENOENT) return uint64_t(0);
@@ -51,7 +51,27 @@ Result<uint64_t> open_sized(const std::string& path, Fd& f, bool* exists, const 
 }  // namespace
 
 std::string ZarrChunkSource::where(const std::vector<uint64_t>& coords) const {
-  return "array " + dir_ + " chunk " + zarr_file_key(m_, coords);
+  if (m_.shard_shape.empty()) return "array " + dir_ + " chunk " + zarr_file_key(m_, coords);
+  std::vector<uint64_t> shard(coords.size());
+  std::string inner;
+  for (size_t i = 0; i < coords.size(); ++i) {
+    const uint64_t per = m_.shard_shape[i] / m_.chunk_shape[i];
+    shard[i] = coords[i] / per;
+    inner += (i ? "," : "") + std::to_string(coords[i] % per);
+  }
+  return "array " + dir_ + " shard " + zarr_file_key(m_, shard) + " inner chunk (" + inner + ")";
+}
+
+uint64_t ZarrChunkSource::max_stored_bytes() const {
+  uint64_t n = dtype_size(m_.dtype);
+  for (uint64_t c : m_.chunk_shape) n *= c;  // at most 2 GiB (parse_zarr_*_array checked it)
+  return n + n / 8 + 65536 + 4 * m_.codecs.byte_codecs.size();
+}
+
+Status ZarrChunkSource::check_stored_size(uint64_t n, const std::vector<uint64_t>& coords) const {
+  if (n <= max_stored_bytes()) return Status::ok();
+  return error(ErrorCode::kFormat,
+               where(coords) + ": " + std::to_string(n) + " stored bytes, more than any encoding of the chunk takes");
 }
 
 Result<ZarrChunkSource::Index> ZarrChunkSource::shard_index(const std::vector<uint64_t>& shard,
@@ -94,6 +114,7 @@ Status ZarrChunkSource::read(const std::vector<uint64_t>& coords, std::vector<un
     auto size = open_sized(dir_ + "/" + zarr_file_key(m_, coords), f, &exists, what);
     if (!size) return size.status();
     if (!exists) return Status::ok();
+    if (auto s = check_stored_size(*size, coords); !s) return s;
     out.resize(*size);
     if (auto s = pread_exact(f.fd, out.data(), out.size(), 0, what); !s) return s;
     bytes_ += out.size();
@@ -112,6 +133,7 @@ Status ZarrChunkSource::read(const std::vector<uint64_t>& coords, std::vector<un
   if (!index) return index.status();
   if (!*index || (**index)[inner].missing()) return Status::ok();
   const auto& e = (**index)[inner];
+  if (auto s = check_stored_size(e.nbytes, coords); !s) return s;
   Fd f;
   bool exists = false;
   if (auto size = open_sized(path, f, &exists, where(coords)); !size || !exists)

@@ -24,13 +24,15 @@ class ZarrChunkSource {
 
   // Reads the stored bytes of chunk `coords` into out; false in *present when missing.
   Status read(const std::vector<uint64_t>& coords, std::vector<unsigned char>& out, bool* present);
-  // "array <dir> chunk <key>" for messages.
+  // "array <dir> chunk <key>" (sharded: "... shard <key> inner chunk (z,y,x)") for messages.
   std::string where(const std::vector<uint64_t>& coords) const;
   const ZarrArrayMeta& meta() const { return m_; }
   uint64_t bytes_read() const { return bytes_; }
 
  private:
   using Index = std::shared_ptr<const std::vector<ZarrShardEntry>>;
+  uint64_t max_stored_bytes() const;  // a chunk's largest encoding: bigger files are damage
+  Status check_stored_size(uint64_t n, const std::vector<uint64_t>& coords) const;
   Result<Index> shard_index(const std::vector<uint64_t>& shard, const std::string& path);
 
   std::string dir_;

@@ -112,7 +112,8 @@ const char* zarr_byte_codec_name(ZarrByteCodec c) {
   return "?";
 }
 
-Result<ZarrChunkCodecs> parse_zarr_v3_codecs(const nlohmann::json& codecs, size_t ndim, const std::string& what) {
+static Result<ZarrChunkCodecs> parse_zarr_v3_codecs_unchecked(const nlohmann::json& codecs, size_t ndim,
+                                                              const std::string& what) {
   ZarrChunkCodecs c;
   c.order.resize(ndim);
   std::iota(c.order.begin(), c.order.end(), size_t(0));
@@ -145,9 +146,9 @@ Result<ZarrChunkCodecs> parse_zarr_v3_codecs(const nlohmann::json& codecs, size_
   return c;
 }
 
-Result<ZarrChunkCodecs> parse_zarr_v2_codecs(const nlohmann::json& compressor, const nlohmann::json& filters,
-                                             const std::string& order, bool big_endian, size_t ndim,
-                                             const std::string& what) {
+static Result<ZarrChunkCodecs> parse_zarr_v2_codecs_unchecked(const nlohmann::json& compressor,
+                                                              const nlohmann::json& filters, const std::string& order,
+                                                              bool big_endian, size_t ndim, const std::string& what) {
   if (!filters.is_null() && !(filters.is_array() && filters.empty()))
     return error(ErrorCode::kUnsupported, what + ": v2 filters are not supported (" + filters.dump() + ")");
   ZarrChunkCodecs c;
@@ -166,15 +167,35 @@ Result<ZarrChunkCodecs> parse_zarr_v2_codecs(const nlohmann::json& compressor, c
   return c;
 }
 
+Result<ZarrChunkCodecs> parse_zarr_v3_codecs(const nlohmann::json& codecs, size_t ndim, const std::string& what) {
+  try {
+    return parse_zarr_v3_codecs_unchecked(codecs, ndim, what);
+  } catch (const nlohmann::json::exception& e) {
+    return bad(what, std::string("malformed codecs (") + e.what() + ")");
+  }
+}
+
+Result<ZarrChunkCodecs> parse_zarr_v2_codecs(const nlohmann::json& compressor, const nlohmann::json& filters,
+                                             const std::string& order, bool big_endian, size_t ndim,
+                                             const std::string& what) {
+  try {
+    return parse_zarr_v2_codecs_unchecked(compressor, filters, order, big_endian, ndim, what);
+  } catch (const nlohmann::json::exception& e) {
+    return bad(what, std::string("malformed compressor or filters (") + e.what() + ")");
+  }
+}
+
 Status decode_zarr_chunk(const ZarrChunkCodecs& c, const unsigned char* src, size_t n, size_t elem_size,
                          unsigned char* dst, size_t expected, const std::string& what) {
-  thread_local std::vector<unsigned char> a, b;
+  std::vector<unsigned char> a, b;  // freed with the call: a worker keeps no chunk-sized buffers
   const unsigned char* cur = src;
   size_t len = n;
-  // Every step but the last may produce at most the chunk plus a CRC per remaining step.
+  // A step before the last produces another codec's output: at most the chunk's size plus what a
+  // compressor may add to incompressible data (zstd, deflate, blosc: well under 1/8 + 64 KiB).
   for (size_t i = c.byte_codecs.size(); i-- > 0;) {
     auto& out = (i % 2) ? a : b;
-    if (auto s = decode_step(c.byte_codecs[i], cur, len, out, expected + 4 * i, what); !s) return s;
+    const size_t cap = i == 0 ? expected : expected + expected / 8 + 65536;
+    if (auto s = decode_step(c.byte_codecs[i], cur, len, out, cap, what); !s) return s;
     cur = out.data();
     len = out.size();
   }

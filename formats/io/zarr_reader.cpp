@@ -27,6 +27,9 @@ bool exists(const std::string& p) {
 }
 
 Result<nlohmann::json> read_json(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size > (64 << 20))
+    return error(ErrorCode::kFormat, path + ": not a regular JSON file of at most 64 MiB");
   std::ifstream f(path);
   if (!f) return error(ErrorCode::kNotFound, path + ": cannot open");
   auto j = nlohmann::json::parse(f, nullptr, /*allow_exceptions=*/false);
@@ -106,6 +109,15 @@ Result<Located> locate(const std::string& dir, uint32_t level) {
   l.meta = *m;
   l.ms = *ms;
   return l;
+}
+
+// locate(), with a document of the wrong shape (nlohmann throws on it) an error naming the store.
+Result<Located> locate_checked(const std::string& dir, uint32_t level) {
+  try {
+    return locate(dir, level);
+  } catch (const nlohmann::json::exception& e) {
+    return error(ErrorCode::kFormat, dir + ": malformed Zarr metadata (" + e.what() + ")");
+  }
 }
 
 // Which array axis is t, z, y, x (t: -1 when there is none); the others have size 1.
@@ -239,7 +251,7 @@ void ZarrVolumeReader::copy_rows(const unsigned char* chunk, const std::vector<u
 
 Status ZarrVolumeReader::copy_chunk(const std::vector<uint64_t>& coords, uint32_t t, uint64_t z0, uint64_t nz,
                                     unsigned char* dst) {
-  thread_local std::vector<unsigned char> stored, decoded;
+  std::vector<unsigned char> stored, decoded;  // per chunk: no worker keeps chunk-sized buffers
   bool present = false;
   if (auto s = src_.read(coords, stored, &present); !s) return s;
   if (!present) {
@@ -290,7 +302,7 @@ Result<std::unique_ptr<VolumeReader>> open_zarr_volume(const PathList& paths, co
   std::string dir = paths[0];
   while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
   if (!is_directory(dir)) return error(ErrorCode::kNotFound, dir + ": not a directory (a Zarr store is one)");
-  auto l = locate(dir, options.zarr_level);
+  auto l = locate_checked(dir, options.zarr_level);
   if (!l) return l.status();
   auto r = assign_axes(*l);
   if (!r) return r.status();

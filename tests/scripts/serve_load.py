@@ -108,6 +108,12 @@ def hostile(port):
             fail(method + " was not refused with 405")
     if raw_status(port, "GET", "/zarr.json", {"Range": "bytes=999999999-"})[0] != 416:
         fail("an unsatisfiable range was not answered with 416")
+    whole = raw_status(port, "GET", "/zarr.json")[1]
+    for rng, status, body in [("bytes=5-3", 200, whole), ("bytes=0-1,4-5", 200, whole), ("items=0-3", 200, whole),
+                              ("bytes=1-18446744073709551615", 206, whole[1:]), ("bytes=-99999999", 206, whole)]:
+        got = raw_status(port, "GET", "/zarr.json", {"Range": rng})
+        if got != (status, body):
+            fail("Range %s: status %d, %d bytes (expected %d, %d bytes)" % (rng, got[0], len(got[1]), status, len(body)))
 
 
 def main():

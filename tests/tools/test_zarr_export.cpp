@@ -143,6 +143,16 @@ TEST(ZarrExport, AKilledExportsTreeIsRemovedByTheNextOne) {
   ASSERT_EQ(test::run_sokudo({"export", d.file("a.sok"), "-o", d.file("a.ome.zarr"), "-q"}).exit_code, 0);
   EXPECT_FALSE(test::file_exists(stale));
   EXPECT_TRUE(test::file_exists(d.file("a.ome.zarr/zarr.json")));
+  // Killed between moving the old export aside and publishing the new one (--force): the next
+  // run puts the old one back instead of deleting the only copy.
+  const std::string old = d.file(".b.ome.zarr.tmp.4194305.0badf00d.old");
+  ASSERT_EQ(
+      test::run_command("cp -r " + test::shell_quote(d.file("a.ome.zarr")) + " " + test::shell_quote(old)).exit_code,
+      0);
+  auto r = test::run_sokudo({"export", d.file("a.sok"), "-o", d.file("b.ome.zarr"), "-q"});
+  EXPECT_EQ(r.exit_code, 4) << r.err;  // the restored export is there, so without --force: refused
+  EXPECT_TRUE(test::file_exists(d.file("b.ome.zarr/zarr.json")));
+  EXPECT_FALSE(test::file_exists(old));
 }
 
 TEST(ZarrExport, ShardShapeIsCheckedAndHonoured) {
@@ -195,6 +205,12 @@ TEST(ZarrExport, BigDataViewerSidecarForV2) {
   ASSERT_EQ(v3.exit_code, 0) << v3.err;
   EXPECT_FALSE(test::file_exists(d.file("v3.xml")));
   EXPECT_NE(v3.out.find("--zarr 2 for BigDataViewer"), std::string::npos) << v3.out;
+  // Someone else's t1.xml is not replaced without --force (and nothing else is written).
+  ASSERT_EQ(test::run_command("rm -r " + test::shell_quote(d.file("t1.ome.zarr"))).exit_code, 0);
+  auto again = test::run_sokudo({"export", d.file("t1.sok"), "-o", d.file("t1.ome.zarr"), "--zarr", "2"});
+  EXPECT_EQ(again.exit_code, 4) << again.err;
+  EXPECT_NE(again.err.find("t1.xml"), std::string::npos) << again.err;
+  EXPECT_FALSE(test::file_exists(d.file("t1.ome.zarr")));
 }
 
 TEST(ZarrExport, MeshOnlyArchiveIsRefused) {

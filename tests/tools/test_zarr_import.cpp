@@ -179,6 +179,37 @@ TEST(ZarrImport, BadStoresAreRefusedNamingArrayAndChunk) {
   expect_refused(convert(), d, "one channel", "3 channels");
   expect_refused(test::run_sokudo({"volume", store, "-o", d.file("o.sok"), "--level", "1"}), d, "leaves the store",
                  "dataset path outside the store");
+  // Metadata a reader must not trust: wrong JSON types, chunks or shards too large to hold, a
+  // chunk file larger than any encoding of its chunk (sparse, 8 GiB).
+  const std::vector<std::pair<std::string, std::string>> hostile = {
+      {R"({"zarr_format": "2"})", "malformed"},
+      {R"([1, 2, 3])", "malformed"},
+      {R"({"zarr_format": 2, "shape": [2, 2], "chunks": [1099511627776, 16777216], "dtype": "|u1",
+           "compressor": null, "filters": null, "order": "C"})",
+       "exceed 2 GiB"},
+      {R"({"zarr_format": 2, "shape": [4, 4], "chunks": [2, 2], "dtype": "|u1", "compressor": {"id": 5},
+           "filters": null, "order": "C"})",
+       "malformed"},
+  };
+  for (const auto& [doc, needle] : hostile) {
+    ASSERT_EQ(
+        test::run_command("rm -rf " + test::shell_quote(store) + " && mkdir -p " + test::shell_quote(store)).exit_code,
+        0);
+    test::write_file(store + "/.zarray", doc.data(), doc.size());
+    expect_refused(convert(), d, needle, doc);
+  }
+  ASSERT_EQ(
+      test::run_command("rm -rf " + test::shell_quote(store) + " && mkdir -p " + test::shell_quote(store)).exit_code,
+      0);
+  const std::string v3 = R"({"zarr_format": 3, "node_type": "array", "shape": [64, 64], "data_type": "uint8",
+      "chunk_grid": {"name": "regular", "configuration": {"chunk_shape": [8192, 8192]}}, "fill_value": 0,
+      "codecs": [{"name": "sharding_indexed", "configuration": {"chunk_shape": [1, 1],
+        "codecs": [{"name": "bytes"}], "index_codecs": [{"name": "bytes"}, {"name": "crc32c"}]}}]})";
+  test::write_file(store + "/zarr.json", v3.data(), v3.size());
+  expect_refused(convert(), d, "2^24 inner chunks", "a shard of 2^26 chunks");
+  ASSERT_TRUE(write_input({"v2", store, "--shape", "20,30,40", "--chunks", "8,30,40", "--compressor", "zstd"}));
+  ASSERT_EQ(test::run_command("truncate -s 8G " + test::shell_quote(store + "/1/0/0")).exit_code, 0);
+  expect_refused(convert(), d, "more than any encoding", "an 8 GiB chunk file");
   ASSERT_EQ(test::run_command("mkdir -p " + test::shell_quote(d.file("empty.zarr"))).exit_code, 0);
   expect_refused(test::run_sokudo({"volume", d.file("empty.zarr"), "-o", d.file("o.sok")}), d, "not a Zarr store",
                  "a directory that is not Zarr");
