@@ -139,6 +139,12 @@ namespace sokudo {
 
 namespace {
 
+// zarr_format is exactly the integer v (a huge float must not be converted to int: UB).
+bool is_format(const nlohmann::json& j, int v) {
+  return j.is_object() && j.contains("zarr_format") && j["zarr_format"].is_number_integer() &&
+         j["zarr_format"].get<int64_t>() == v;
+}
+
 Status meta_error(const std::string& what, const std::string& msg) {
   return error(ErrorCode::kFormat, what + ": " + msg);
 }
@@ -243,7 +249,7 @@ Status parse_sharding(const nlohmann::json& cfg, ZarrArrayMeta& m, const std::st
 static Result<ZarrArrayMeta> parse_zarr_v2_array_unchecked(const nlohmann::json& j, const std::string& what) {
   ZarrArrayMeta m;
   m.zarr_format = 2;
-  if (j.value("zarr_format", 0) != 2) return meta_error(what, ".zarray is not zarr_format 2");
+  if (!is_format(j, 2)) return meta_error(what, ".zarray is not zarr_format 2");
   if (!j.contains("shape") || !j["shape"].is_array()) return meta_error(what, ".zarray has no shape");
   const size_t nd = j["shape"].size();
   auto shape = positive_list(j, "shape", nd, what);
@@ -273,7 +279,7 @@ static Result<ZarrArrayMeta> parse_zarr_v2_array_unchecked(const nlohmann::json&
 
 static Result<ZarrArrayMeta> parse_zarr_v3_array_unchecked(const nlohmann::json& j, const std::string& what) {
   ZarrArrayMeta m;
-  if (j.value("zarr_format", 0) != 3 || j.value("node_type", "") != "array")
+  if (!is_format(j, 3) || j.value("node_type", "") != "array")
     return meta_error(what, "zarr.json is not a Zarr v3 array");
   if (!j.contains("shape") || !j["shape"].is_array()) return meta_error(what, "zarr.json has no shape");
   const size_t nd = j["shape"].size();

@@ -125,7 +125,9 @@ static Result<ZarrChunkCodecs> parse_zarr_v3_codecs_unchecked(const nlohmann::js
         codec.is_object() && codec.contains("configuration") ? codec["configuration"] : nlohmann::json::object();
     if (name == "transpose") {
       if (have_bytes) return bad(what, "transpose after bytes");
-      std::vector<size_t> o = cfg.value("order", std::vector<size_t>{});
+      std::vector<size_t> o;
+      for (const auto& x : cfg.value("order", nlohmann::json::array()))
+        o.push_back(x.is_number_unsigned() && x.get<uint64_t>() < ndim ? size_t(x.get<uint64_t>()) : ndim);
       std::vector<size_t> sorted = o;
       std::sort(sorted.begin(), sorted.end());
       if (o.size() != ndim || sorted != c.order) return bad(what, "transpose order is not a permutation of the axes");

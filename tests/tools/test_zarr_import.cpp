@@ -182,8 +182,10 @@ TEST(ZarrImport, BadStoresAreRefusedNamingArrayAndChunk) {
   // Metadata a reader must not trust: wrong JSON types, chunks or shards too large to hold, a
   // chunk file larger than any encoding of its chunk (sparse, 8 GiB).
   const std::vector<std::pair<std::string, std::string>> hostile = {
-      {R"({"zarr_format": "2"})", "malformed"},
-      {R"([1, 2, 3])", "malformed"},
+      {R"({"zarr_format": "2"})", "zarr_format 2"},
+      {R"([1, 2, 3])", "zarr_format 2"},
+      {R"({"zarr_format": 1e300})", "zarr_format 2"},
+      {R"({"zarr_format": 2, "shape": [4], "chunks": [2], "dtype": "|u1", "dimension_separator": 5})", "malformed"},
       {R"({"zarr_format": 2, "shape": [2, 2], "chunks": [1099511627776, 16777216], "dtype": "|u1",
            "compressor": null, "filters": null, "order": "C"})",
        "exceed 2 GiB"},
