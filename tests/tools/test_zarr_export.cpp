@@ -4,7 +4,7 @@
 // voxel, with `sokudo extract` (and checks the multiscales and each shard's CRC-32C itself).
 #include <gtest/gtest.h>
 
-#include <regex>
+#include <cctype>
 #include <string>
 #include <vector>
 
@@ -42,10 +42,25 @@ const std::vector<Case>& cases() {
   return c;
 }
 
+// The number just before " <what>" in a summary ("10525 copied"); ~0 when there is none.
+// (No std::regex: GCC 12's <regex> trips -Wmaybe-uninitialized in the -O1 sanitizer build.)
 uint64_t summary_count(const std::string& out, const std::string& what) {
-  std::smatch m;
-  if (!std::regex_search(out, m, std::regex("([0-9]+) " + what))) return ~uint64_t(0);
-  return std::stoull(m[1]);
+  for (size_t at = out.find(" " + what); at != std::string::npos; at = out.find(" " + what, at + 1)) {
+    size_t begin = at;
+    while (begin > 0 && std::isdigit(static_cast<unsigned char>(out[begin - 1]))) --begin;
+    if (begin < at) return std::stoull(out.substr(begin, at - begin));
+  }
+  return ~uint64_t(0);
+}
+
+// The number just after "<what> " ("present 483").
+uint64_t number_after(const std::string& out, const std::string& what) {
+  const size_t at = out.find(what + " ");
+  if (at == std::string::npos) return ~uint64_t(0);
+  size_t end = at + what.size() + 1;
+  while (end < out.size() && std::isdigit(static_cast<unsigned char>(out[end]))) ++end;
+  return end > at + what.size() + 1 ? std::stoull(out.substr(at + what.size() + 1, end - at - what.size() - 1))
+                                    : ~uint64_t(0);
 }
 
 void convert(const Case& c, const std::string& sok) {
@@ -68,9 +83,8 @@ void export_and_compare_all(const std::string& zarr) {
     ASSERT_EQ(e.exit_code, 0) << e.err;
     auto r = test::run_python("zarr_reference.py", {"check", test::sokudo_bin(), sok, out, d.path()});
     ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(r.out, m, std::regex("present ([0-9]+)"))) << r.out;
-    const uint64_t present = std::stoull(m[1]);
+    const uint64_t present = number_after(r.out, "present");
+    ASSERT_NE(present, ~uint64_t(0)) << r.out;
     EXPECT_EQ(present, summary_count(e.out, "copied") + summary_count(e.out, "encoded")) << e.out;
     EXPECT_GT(present, 0u);
   }

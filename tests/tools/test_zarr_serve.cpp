@@ -5,6 +5,7 @@
 // the server cleanly.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,18 @@ using test::TempDir;
 namespace {
 
 std::string q(const std::string& s) { return test::shell_quote(s); }
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;  // built with -fsanitize=address (SOKUDO_SANITIZE)
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAsan = true;
+#else
+constexpr bool kAsan = false;
+#endif
+#else
+constexpr bool kAsan = false;
+#endif
 
 void convert(const std::string& data, const std::vector<std::string>& flags, const std::string& sok) {
   const std::string in = test::test_data(data);
@@ -59,6 +72,12 @@ TEST(ZarrServe, UnderLoadEveryResponseEqualsTheExport) {
   TempDir d;
   convert("volumes/ch2better.nii.gz", {"--store", "u16", "--window", "0:200", "--empty-below", "5"}, d.file("a.sok"));
   ASSERT_EQ(test::run_sokudo({"export", d.file("a.sok"), "-o", d.file("a.ome.zarr"), "-q"}).exit_code, 0);
+  // ASan keeps freed memory in quarantine (256 MiB by default), which serve_load's flat-memory
+  // check would take for growth; a small quarantine keeps the check meaningful there too.
+  if (kAsan) {
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    setenv("ASAN_OPTIONS", (std::string(asan ? asan : "") + ":quarantine_size_mb=8").c_str(), 1);
+  }
   auto r = test::run_python(
       "serve_load.py", {test::sokudo_bin(), d.file("a.sok"), d.file("a.ome.zarr"), "--seconds", "4", "--clients", "8"});
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
