@@ -1,7 +1,6 @@
 #include "tools/zarr_export.h"
 
 #include <fcntl.h>
-#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -11,7 +10,6 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
@@ -137,17 +135,12 @@ Status publish_tree(const std::string& temp, const std::string& dest, bool force
 
 // Removes temporary trees of earlier exports to `dest` whose process is gone (a killed export).
 void remove_stale_trees(const std::string& dest) {
-  const std::string prefix = temporary_prefix_for(dest);
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(directory_of(dest), ec)) {
-    const std::string name = e.path().filename().string();
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
-    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid <= 0 || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // its owner still runs
+  for (const auto& path : stale_temporaries(dest)) {
     // An old export a killed --force run had moved aside goes back where it was, if nothing took
     // its place; anything else of a dead run is removed.
-    if (name.ends_with(".old") && !fs::exists(dest, ec) && ::rename(e.path().c_str(), dest.c_str()) == 0) continue;
-    fs::remove_all(e.path(), ec);
+    if (path.ends_with(".old") && !fs::exists(dest, ec) && ::rename(path.c_str(), dest.c_str()) == 0) continue;
+    fs::remove_all(path, ec);
   }
 }
 

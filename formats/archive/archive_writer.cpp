@@ -1,8 +1,6 @@
 #include "formats/archive/archive_writer.h"
 
-#include <dirent.h>
 #include <fcntl.h>
-#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -26,20 +24,8 @@ uint64_t align_up(uint64_t v, uint64_t a) { return (v + a - 1) / a * a; }
 }  // namespace
 
 int remove_stale_temporaries(const std::string& destination) {
-  const std::string dir = directory_of(destination);
-  const std::string prefix = temporary_prefix_for(destination);
-  DIR* d = opendir(dir.c_str());
-  if (!d) return 0;
   int removed = 0;
-  while (dirent* e = readdir(d)) {
-    const std::string name = e->d_name;
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
-    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid <= 0) continue;
-    if (kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // owner alive (or not ours to judge)
-    if (unlink((dir + "/" + name).c_str()) == 0) ++removed;
-  }
-  closedir(d);
+  for (const auto& path : stale_temporaries(destination)) removed += unlink(path.c_str()) == 0;
   return removed;
 }
 

@@ -1,9 +1,12 @@
 #include "formats/archive/atomic_file.h"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 
@@ -27,6 +30,24 @@ std::string temporary_name_for(const std::string& destination, const std::string
   char suffix[40];
   std::snprintf(suffix, sizeof suffix, "%ld.%08x", long(getpid()), unsigned(rng()));
   return directory_of(destination) + "/" + temporary_prefix_for(destination) + suffix + keep_suffix;
+}
+
+std::vector<std::string> stale_temporaries(const std::string& destination) {
+  const std::string dir = directory_of(destination);
+  const std::string prefix = temporary_prefix_for(destination);
+  std::vector<std::string> out;
+  DIR* d = opendir(dir.c_str());
+  if (!d) return out;
+  while (dirent* e = readdir(d)) {
+    const std::string name = e->d_name;
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+    if (pid <= 0) continue;
+    if (kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // owner alive (or not ours to judge)
+    out.push_back(dir + "/" + name);
+  }
+  closedir(d);
+  return out;
 }
 
 Status publish_file(const std::string& temp, const std::string& destination) {

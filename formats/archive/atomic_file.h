@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "formats/archive/status.h"
 
@@ -15,6 +16,9 @@ std::string temporary_name_for(const std::string& destination, const std::string
 // The prefix all temporaries of `destination` share (for stale-file cleanup).
 std::string temporary_prefix_for(const std::string& destination);
 std::string directory_of(const std::string& path);
+// Paths of the temporaries beside `destination` whose creating process no longer runs (a killed
+// writer's leftovers), for the next writer to remove or recover.
+std::vector<std::string> stale_temporaries(const std::string& destination);
 
 // fsync(temp), rename(temp, destination), fsync(directory). On failure the temporary is removed.
 Status publish_file(const std::string& temp, const std::string& destination);
