@@ -8,7 +8,6 @@ namespace sokudo {
 
 namespace {
 
-uint64_t brick_side(int zyx) { return zyx == 0 ? sok::kBrickZ : zyx == 1 ? sok::kBrickY : sok::kBrickX; }
 uint64_t grid_along(const sok::LevelRecord& L, int zyx) { return L.grid[2 - zyx]; }
 
 void count(ExportFile& f, const ChunkBytes& c) {
@@ -26,8 +25,9 @@ bool parse_u64(const std::string& s, uint64_t& v) {
 }  // namespace
 
 uint64_t ExportLayout::per_file(uint32_t level, int zyx) const {
-  const auto& shard = plan_.levels[level].shard_shape;
-  return shard.empty() ? 1 : shard[shard.size() - 3 + size_t(zyx)] / brick_side(zyx);
+  const auto& spec = plan_.levels[level];  // its chunk shape is the brick's, t first when 4D
+  const size_t a = spec.chunk_shape.size() - 3 + size_t(zyx);
+  return spec.shard_shape.empty() ? 1 : spec.shard_shape[a] / spec.chunk_shape[a];
 }
 
 uint64_t ExportLayout::files_along(uint32_t level, int zyx) const {

@@ -149,21 +149,23 @@ Status meta_error(const std::string& what, const std::string& msg) {
   return error(ErrorCode::kFormat, what + ": " + msg);
 }
 
-std::optional<DType> dtype_from_v3(const std::string& s) {
-  for (DType t : {DType::kU8, DType::kI8, DType::kU16, DType::kI16, DType::kU32, DType::kI32, DType::kU64, DType::kI64,
-                  DType::kF16, DType::kF32, DType::kF64})
-    if (s == zarr_v3_data_type(t)) return t;
+// The element type whose Zarr spelling `spelled(t)` is `s` (every DType, dtype_valid's range).
+template <typename Spelling>
+std::optional<DType> dtype_spelled(const std::string& s, Spelling spelled) {
+  for (uint8_t raw = 1; dtype_valid(raw); ++raw)
+    if (s == spelled(DType(raw))) return DType(raw);
   return std::nullopt;
+}
+
+std::optional<DType> dtype_from_v3(const std::string& s) {
+  return dtype_spelled(s, [](DType t) { return std::string(zarr_v3_data_type(t)); });
 }
 
 // "<u2", ">f4", "|u1" -> the type and whether it is big-endian.
 std::optional<DType> dtype_from_v2(const std::string& s, bool& big) {
   if (s.size() < 3 || (s[0] != '<' && s[0] != '>' && s[0] != '|')) return std::nullopt;
   big = s[0] == '>';
-  for (DType t : {DType::kU8, DType::kI8, DType::kU16, DType::kI16, DType::kU32, DType::kI32, DType::kU64, DType::kI64,
-                  DType::kF16, DType::kF32, DType::kF64})
-    if (zarr_v2_dtype(t).substr(1) == s.substr(1)) return t;
-  return std::nullopt;
+  return dtype_spelled(s.substr(1), [](DType t) { return zarr_v2_dtype(t).substr(1); });
 }
 
 Result<double> parse_fill(const nlohmann::json& f, DType t, const std::string& what) {
