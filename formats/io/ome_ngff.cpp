@@ -1,12 +1,20 @@
 #include "formats/io/ome_ngff.h"
 
+#include <utility>
+
 namespace sokudo {
 
+namespace {
+
+// sokudo's spatial units and their UDUNITS-2 names, both ways.
+constexpr std::pair<const char*, const char*> kUnits[] = {
+    {"mm", "millimeter"}, {"um", "micrometer"}, {"nm", "nanometer"}, {"m", "meter"}};
+
+}  // namespace
+
 std::string ome_space_unit(const std::string& u) {
-  if (u == "mm") return "millimeter";
-  if (u == "um") return "micrometer";
-  if (u == "nm") return "nanometer";
-  if (u == "m") return "meter";
+  for (const auto& [short_name, ome_name] : kUnits)
+    if (u == short_name) return ome_name;
   return "";
 }
 
@@ -72,10 +80,8 @@ Status apply_transforms(const nlohmann::json& list, size_t n, std::vector<double
 }  // namespace
 
 std::string short_space_unit(const std::string& u) {
-  if (u == "millimeter") return "mm";
-  if (u == "micrometer") return "um";
-  if (u == "nanometer") return "nm";
-  if (u == "meter") return "m";
+  for (const auto& [short_name, ome_name] : kUnits)
+    if (u == ome_name) return short_name;
   return "";
 }
 
