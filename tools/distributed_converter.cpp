@@ -25,31 +25,6 @@ Status io_error(const std::string& what, const std::string& path) {
   return error(ErrorCode::kIo, path + ": " + what + ": " + std::strerror(errno));
 }
 
-// Copies [from, from + size) of `in` to offset `to` of `out`, in the kernel where it can.
-Status copy_range(int in, uint64_t from, int out, uint64_t to, uint64_t size, const std::string& path) {
-  while (size > 0) {
-    loff_t a = loff_t(from), b = loff_t(to);
-    const ssize_t n = ::copy_file_range(in, &a, out, &b, size_t(std::min<uint64_t>(size, 1 << 30)), 0);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;  // not supported here (or a short read): fall back to pread/pwrite
-    from += uint64_t(n);
-    to += uint64_t(n);
-    size -= uint64_t(n);
-  }
-  std::vector<unsigned char> buf(size_t(std::min<uint64_t>(size, 8 << 20)));
-  while (size > 0) {
-    const size_t n = size_t(std::min<uint64_t>(size, buf.size()));
-    const ssize_t r = ::pread(in, buf.data(), n, off_t(from));
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return io_error("cannot read back the payload spool", path);
-    SOKUDO_TRY(pwrite_all(out, buf.data(), size_t(r), to, path));
-    from += uint64_t(r);
-    to += uint64_t(r);
-    size -= uint64_t(r);
-  }
-  return Status::ok();
-}
-
 // Unlinked file beside the output holding this process's payloads until their offsets are known:
 // it vanishes with the process whatever happens.
 Result<int> open_spool(const std::string& destination) {

@@ -26,7 +26,7 @@ Result<ChunkBytes> BrickChunker::chunk(uint32_t t, uint32_t level, uint64_t inde
     return error(ErrorCode::kChecksum,
                  v_.archive().where("time " + std::to_string(t) + " level " + std::to_string(level) + " brick " +
                                     std::to_string(index) + ": payload checksum mismatch (damaged archive)"));
-  return ChunkBytes{ChunkKind::kCopied, src, 0, e.stored_size};
+  return ChunkBytes{ChunkKind::kCopied, src, 0, e.stored_size, e.checksum};
 }
 
 Result<ChunkBytes> BrickChunker::encode_brick(uint32_t t, uint32_t level, uint64_t index,

@@ -1,7 +1,8 @@
 // One brick as one Zarr chunk (`bytes` little-endian + `zstd`): an empty brick, or a constant
 // one equal to the fill value, is a missing chunk; a zstd payload of the export's type is
-// copied as it is (after its checksum is checked, unless verify is off); anything else (raw payloads, other constant
-// bricks, f16 widened to f32) is zstd-encoded here.
+// copied as it is (its checksum checked here with `verify`, else left to the caller: the export
+// checks it as it copies); anything else (raw payloads, other constant bricks, f16 widened to
+// f32) is zstd-encoded here.
 #pragma once
 
 #include <cstddef>
@@ -20,6 +21,7 @@ struct ChunkBytes {
   const unsigned char* data = nullptr;  // kCopied: inside the archive's mapping
   size_t arena_offset = 0;              // kEncoded: inside the caller's arena
   size_t size = 0;
+  uint64_t checksum = 0;  // kCopied: the payload's checksum64 from the brick directory
 };
 
 // One per thread.

@@ -52,7 +52,7 @@ class Exporter {
  public:
   Exporter(const VolumeView& v, const ZarrExportPlan& plan, const ZarrExportOptions& o, std::string root)
       : v_(v), plan_(plan), o_(o), root_(std::move(root)), layout_(v, plan, o.zarr_format, o.pack), chunkers_([&] {
-          return BrickChunker(v, plan, o.zstd_level, o.verify);
+          return BrickChunker(v, plan, o.zstd_level, /*verify=*/false);  // the writer checks as it copies
         }) {}
 
   Status run();
@@ -78,7 +78,12 @@ Status Exporter::write(const ExportFileKey& f, BrickChunker& chunker) {
   if (file.size == 0) return Status::ok();
   ++counters.files;
   counters.bytes += file.size;
-  return write_pieces(root_ + "/" + layout_.key(f), file.pieces, v_.archive().fd());
+  Status s = write_pieces(root_ + "/" + layout_.key(f), file.pieces, v_.archive().fd(), o_.verify);
+  if (s.code() != ErrorCode::kChecksum) return s;
+  // Name the damaged brick: lay the file out again, checking each payload at the layout.
+  BrickChunker checking(v_, plan_, o_.zstd_level, /*verify=*/true);
+  Status named = layout_.lay_out(f, checking, file);
+  return named ? s : named;
 }
 
 Status Exporter::run() {

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "formats/archive/file_io.h"
 #include "formats/io/volume_readers_builtin.h"
 
 namespace sokudo {
@@ -25,23 +26,10 @@ class RawReader final : public VolumeReader {
   Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
     assert(t < info_.timesteps && z0 + nz <= info_.dims[2]);
     const uint64_t slice = info_.dims[0] * info_.dims[1] * elem_;
-    uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
-    uint64_t left = nz * slice;
-    auto* p = static_cast<unsigned char*>(dst);
-    while (left > 0) {
-      const size_t want = size_t(std::min<uint64_t>(left, 1u << 30));
-      const ssize_t n = ::pread(fd_, p, want, off_t(pos));
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0)
-        return error(ErrorCode::kIo,
-                     path_ + ": read failed at offset " + std::to_string(pos) + ": " + std::strerror(errno));
-      if (n == 0)
-        return error(ErrorCode::kFormat, path_ + ": file ends at offset " + std::to_string(pos) + " (truncated?)");
-      p += n;
-      pos += uint64_t(n);
-      left -= uint64_t(n);
-      bytes_read_ += uint64_t(n);
-    }
+    const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
+    const uint64_t n = nz * slice;
+    if (auto s = pread_all(fd_, dst, size_t(n), pos, path_); !s) return s;
+    bytes_read_ += n;
     if (big_endian_) byteswap_inplace(dst, size_t(nz * info_.dims[0] * info_.dims[1]), elem_);
     return Status::ok();
   }

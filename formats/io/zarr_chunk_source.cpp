@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "formats/archive/file_io.h"
+
 namespace sokudo {
 
 namespace {
@@ -19,21 +21,6 @@ struct Fd {
     if (fd >= 0) ::close(fd);
   }
 };
-
-Status pread_exact(int fd, void* dst, size_t n, uint64_t offset, const std::string& what) {
-  auto* p = static_cast<unsigned char*>(dst);
-  while (n > 0) {
-    const ssize_t r = ::pread(fd, p, n, off_t(offset));
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0)
-      return error(r == 0 ? ErrorCode::kFormat : ErrorCode::kIo,
-                   what + (r == 0 ? ": file ends early" : std::string(": read failed: ") + std::strerror(errno)));
-    p += r;
-    n -= size_t(r);
-    offset += uint64_t(r);
-  }
-  return Status::ok();
-}
 
 // Opens path; false in *exists when there is no such file.
 Result<uint64_t> open_sized(const std::string& path, Fd& f, bool* exists, const std::string& what) {
@@ -93,7 +80,7 @@ Result<ZarrChunkSource::Index> ZarrChunkSource::shard_index(const std::vector<ui
     if (*size < n)
       return error(ErrorCode::kFormat, what + ": " + std::to_string(*size) + " bytes, shorter than its index");
     std::vector<unsigned char> raw(n);
-    if (auto s = pread_exact(f.fd, raw.data(), n, m_.index_at_start ? 0 : *size - n, what); !s) return s;
+    if (auto s = pread_all(f.fd, raw.data(), n, m_.index_at_start ? 0 : *size - n, what); !s) return s;
     bytes_ += n;
     auto e = decode_zarr_shard_index(raw, chunks, *size, what, m_.index_crc, m_.index_at_start);
     if (!e) return e.status();
@@ -116,7 +103,7 @@ Status ZarrChunkSource::read(const std::vector<uint64_t>& coords, std::vector<un
     if (!exists) return Status::ok();
     if (auto s = check_stored_size(*size, coords); !s) return s;
     out.resize(*size);
-    if (auto s = pread_exact(f.fd, out.data(), out.size(), 0, what); !s) return s;
+    if (auto s = pread_all(f.fd, out.data(), out.size(), 0, what); !s) return s;
     bytes_ += out.size();
     *present = true;
     return Status::ok();
@@ -139,7 +126,7 @@ Status ZarrChunkSource::read(const std::vector<uint64_t>& coords, std::vector<un
   if (auto size = open_sized(path, f, &exists, where(coords)); !size || !exists)
     return size ? error(ErrorCode::kIo, where(coords) + ": shard vanished while reading") : size.status();
   out.resize(e.nbytes);
-  if (auto s = pread_exact(f.fd, out.data(), out.size(), e.offset, where(coords)); !s) return s;
+  if (auto s = pread_all(f.fd, out.data(), out.size(), e.offset, where(coords)); !s) return s;
   bytes_ += out.size();
   *present = true;
   return Status::ok();

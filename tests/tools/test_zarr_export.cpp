@@ -126,6 +126,7 @@ TEST(ZarrExport, DamagedPayloadIsRefusedAndNothingPublished) {
     EXPECT_EQ(r.exit_code, 3) << r.err;
     EXPECT_NE(r.err.find("checksum"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("a.sok"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("level 0 brick 0:"), std::string::npos) << r.err;  // the damaged brick, named
     for (const auto& n : test::list_dir(d.path())) EXPECT_TRUE(n == "a.sok") << "left " << n;
   }
 }
