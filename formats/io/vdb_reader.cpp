@@ -36,7 +36,7 @@
 #include <mutex>
 
 #include "formats/io/vdb_file_check.h"
-#include "formats/io/volume_readers_builtin.h"
+#include "formats/io/vdb_module.h"
 
 namespace sokudo {
 
@@ -194,13 +194,7 @@ Result<std::unique_ptr<VolumeReader>> open_vdb(const std::string& path, const Re
 
 }  // namespace
 
-bool probe_vdb(const unsigned char* head, size_t n) {
-  // io::File magic: the 64-bit little-endian integer 0x56444220 ("VDB " in the low word).
-  static const unsigned char magic[8] = {0x20, 0x42, 0x44, 0x56, 0, 0, 0, 0};
-  return n >= 8 && std::memcmp(head, magic, 8) == 0;
-}
-
-Result<std::unique_ptr<VolumeReader>> open_vdb_volume(const PathList& paths, const ReaderOptions& options) {
+Result<std::unique_ptr<VolumeReader>> vdb_module_open_volume(const PathList& paths, const ReaderOptions& options) {
   if (paths.size() != 1) return error(ErrorCode::kInvalidArgument, "OpenVDB input takes exactly one file");
   init_openvdb();
   struct stat st {};

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "formats/archive/atomic_file.h"
-#include "formats/io/volume_writer.h"
+#include "formats/io/vdb_module.h"
 
 namespace sokudo {
 
@@ -83,7 +83,7 @@ Status write_grid(const VolumeWriteRequest& q) {
 
 }  // namespace
 
-Status write_vdb_volume(const VolumeWriteRequest& q) {
+Status vdb_module_write_volume(const VolumeWriteRequest& q) {
   static std::once_flag once;
   std::call_once(once, [] { openvdb::initialize(); });
   for (int a = 0; a < 3; ++a) {

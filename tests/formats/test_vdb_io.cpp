@@ -283,6 +283,51 @@ TEST(VdbGrids, NotAVdbFileIsAnInputError) {
   EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"x.vdb"});
 }
 
+// OpenVDB is a module loaded on first use (formats/io/vdb_module.h): a command that reads no
+// .vdb file does not load libopenvdb (its ~52,000 relocations cost ~40 ms of every start); one
+// that does loads it, so the check can fail.
+TEST(VdbModule, LibopenvdbIsLoadedOnlyForVdbFiles) {
+  TempDir d;
+  write_grids(d.file("a.vdb"), {box_grid("density", 0, 1, {0, 0, 0}, {9, 4, 3})});
+  auto vdb = test::run_command("LD_DEBUG=libs " + test::shell_quote(test::sokudo_bin()) + " volume " +
+                               test::shell_quote(d.file("a.vdb")) + " -q -o " + test::shell_quote(d.file("a.sok")));
+  ASSERT_EQ(vdb.exit_code, 0) << vdb.err;
+  EXPECT_NE(vdb.err.find("calling init: /lib/x86_64-linux-gnu/libopenvdb"), std::string::npos) << vdb.err;
+  auto info = test::run_command("LD_DEBUG=libs " + test::shell_quote(test::sokudo_bin()) + " info " +
+                                test::shell_quote(d.file("a.sok")));
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.err.find("calling init:"), std::string::npos) << info.err;  // LD_DEBUG did report
+  EXPECT_EQ(info.err.find("libopenvdb"), std::string::npos) << info.err;
+  EXPECT_EQ(info.err.find("libsokudo_vdb"), std::string::npos) << info.err;
+}
+
+// Without the module, .vdb input and output are refused with the file, the cause and the
+// places looked at; nothing is written.
+TEST(VdbModule, AMissingModuleIsAClearErrorAndNothingIsWritten) {
+  TempDir d;
+  write_grids(d.file("a.vdb"), {box_grid("density", 0, 1, {0, 0, 0}, {9, 4, 3})});
+  ASSERT_EQ(test::run_sokudo({"volume", d.file("a.vdb"), "-o", d.file("a.sok"), "-q"}).exit_code, 0);
+  const std::string env = "SOKUDO_VDB_MODULE=" + test::shell_quote(d.file("gone/libsokudo_vdb.so")) + " ";
+  const std::string bin = test::shell_quote(test::sokudo_bin());
+  auto in = test::run_command(env + bin + " volume " + test::shell_quote(d.file("a.vdb")) + " -q -o " +
+                              test::shell_quote(d.file("b.sok")));
+  EXPECT_EQ(in.exit_code, 2) << in.err;
+  auto out = test::run_command(env + bin + " extract " + test::shell_quote(d.file("a.sok")) + " -o " +
+                               test::shell_quote(d.file("b.vdb")));
+  EXPECT_NE(out.exit_code, 0) << out.err;
+  EXPECT_LT(out.exit_code, 128) << out.err;
+  for (const auto* r : {&in, &out}) {
+    EXPECT_NE(r->err.find("OpenVDB support"), std::string::npos) << r->err;
+    EXPECT_NE(r->err.find("gone/libsokudo_vdb.so"), std::string::npos) << r->err;
+    EXPECT_NE(r->err.find("SOKUDO_VDB_MODULE"), std::string::npos) << r->err;
+  }
+  EXPECT_NE(in.err.find("a.vdb"), std::string::npos) << in.err;
+  EXPECT_NE(out.err.find("b.vdb"), std::string::npos) << out.err;
+  std::vector<std::string> left = test::list_dir(d.path());
+  std::sort(left.begin(), left.end());
+  EXPECT_EQ(left, (std::vector<std::string>{"a.sok", "a.vdb"}));
+}
+
 // Lengths and offsets that run past the end, and files cut inside the header, metadata or grid
 // descriptors, are refused before libopenvdb reads them (it would allocate by them, or use a
 // length it failed to read); the valid file itself still converts.
