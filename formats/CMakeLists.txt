@@ -64,6 +64,7 @@ add_library(sokudo_io STATIC
   io/raw_reader.cpp
   io/hdf5_reader.cpp
   io/hdf5_chunks.cpp
+  io/hdf5_filters.cpp
   io/hdf5_util.cpp
   io/hdf5_geometry.cpp
   io/nifti_reader.cpp

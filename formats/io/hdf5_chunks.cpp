@@ -1,6 +1,5 @@
 #include "formats/io/hdf5_chunks.h"
 
-#include <libdeflate.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -8,6 +7,7 @@
 #include <mutex>
 
 #include "formats/archive/dtype.h"
+#include "formats/io/hdf5_filters.h"
 
 namespace sokudo {
 
@@ -33,63 +33,6 @@ namespace {
 // Chunks fetched, then decoded in parallel, per batch: bounds the compressed bytes held at once.
 constexpr size_t kBatchChunks = 64;
 
-struct DecompressorDeleter {
-  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
-};
-
-libdeflate_decompressor* thread_decompressor() {
-  thread_local std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> d(libdeflate_alloc_decompressor());
-  return d.get();
-}
-
-// HDF5's Fletcher-32 (H5checksum.c): 16-bit words taken big-endian, sums folded every 360 words.
-uint32_t fletcher32(const unsigned char* data, size_t bytes) {
-  uint32_t s1 = 0, s2 = 0;
-  size_t words = bytes / 2;
-  while (words) {
-    size_t n = std::min<size_t>(words, 360);
-    words -= n;
-    for (; n; --n, data += 2) {
-      s1 += (uint32_t(data[0]) << 8) | data[1];
-      s2 += s1;
-    }
-    s1 = (s1 & 0xffff) + (s1 >> 16);
-    s2 = (s2 & 0xffff) + (s2 >> 16);
-  }
-  if (bytes % 2) {
-    s1 += uint32_t(*data) << 8;
-    s2 += s1;
-    s1 = (s1 & 0xffff) + (s1 >> 16);
-    s2 = (s2 & 0xffff) + (s2 >> 16);
-  }
-  s1 = (s1 & 0xffff) + (s1 >> 16);
-  s2 = (s2 & 0xffff) + (s2 >> 16);
-  return (s2 << 16) | s1;
-}
-
-// libhdf5 also accepts the checksum with the bytes of each 16-bit half swapped (files written by
-// HDF5 1.6 / 1.8.0 on some hosts).
-bool fletcher32_matches(uint32_t stored, uint32_t computed) {
-  const uint32_t swapped = ((computed & 0x00ff00ffu) << 8) | ((computed & 0xff00ff00u) >> 8);
-  return stored == computed || stored == swapped;
-}
-
-// Undoes HDF5's shuffle: byte k of element i was stored at k * count + i.
-void unshuffle(const unsigned char* in, unsigned char* out, size_t bytes, size_t es) {
-  const size_t count = bytes / es;
-  if (es == 2) {
-    const unsigned char *lo = in, *hi = in + count;
-    for (size_t i = 0; i < count; ++i) {
-      out[2 * i] = lo[i];
-      out[2 * i + 1] = hi[i];
-    }
-  } else {
-    for (size_t k = 0; k < es; ++k)
-      for (size_t i = 0; i < count; ++i) out[i * es + k] = in[k * count + i];
-  }
-  std::memcpy(out + count * es, in + count * es, bytes - count * es);
-}
-
 }  // namespace
 
 Hdf5DirectChunks::~Hdf5DirectChunks() = default;
@@ -102,23 +45,17 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
   for (int i = 0; i < layout.rank; ++i) d->chunk_bytes_ *= layout.chunk[i];
   const int n = H5Pget_nfilters(dcpl);
   for (int i = 0; i < n; ++i) {
-    unsigned flags = 0, cd[8] = {}, config = 0;
-    size_t ncd = 8;
+    unsigned flags = 0, cd[16] = {}, config = 0;
+    size_t ncd = 16;
     char name[64] = {};
-    switch (H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &config)) {
-      case H5Z_FILTER_DEFLATE:
-        d->filters_.push_back(Filter::kDeflate);
-        break;
-      case H5Z_FILTER_SHUFFLE:
-        d->filters_.push_back(Filter::kShuffle);
-        break;
-      case H5Z_FILTER_FLETCHER32:
-        d->filters_.push_back(Filter::kFletcher32);
-        break;
-      default:
-        why_not = std::string("filter ") + (name[0] ? name : "?") + " is decoded by libhdf5 only";
-        return nullptr;
+    const int id = H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &config);
+    auto f = hdf5_filter_for(id, cd, std::min<size_t>(ncd, 16), layout.elem_size, &why_not);
+    if (!f) {
+      if (name[0] && why_not.find("libhdf5 only") != std::string::npos)
+        why_not = std::string("filter ") + name + " (" + std::to_string(id) + ") is decoded by libhdf5 only";
+      return nullptr;
     }
+    d->filters_.push_back(*f);
   }
   // Only types whose stored bytes are the delivered value up to byte order: full-precision
   // integers and IEEE floats (libhdf5 converts anything else, e.g. 12-bit integers in 16 bits).
@@ -188,42 +125,17 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
                                          std::to_string(c.offset[L_.rank - 2]) + ", x " +
                                          std::to_string(c.offset[L_.rank - 1]) + " " + what + " (a damaged file)");
   };
-  out.resize(chunk_bytes_);
-  tmp.resize(chunk_bytes_);
   for (size_t i = filters_.size(); i-- > 0;) {
     if (c.mask & (1u << i)) continue;
-    switch (filters_[i]) {
-      case Filter::kFletcher32: {
-        if (n < 4) return damaged("is too short for its Fletcher-32 checksum");
-        n -= 4;
-        const uint32_t stored =
-            uint32_t(data[n]) | uint32_t(data[n + 1]) << 8 | uint32_t(data[n + 2]) << 16 | uint32_t(data[n + 3]) << 24;
-        if (!fletcher32_matches(stored, fletcher32(data, n))) return damaged("fails its Fletcher-32 checksum");
-        break;
-      }
-      case Filter::kDeflate: {
-        unsigned char* dst = data == out.data() ? tmp.data() : out.data();
-        if (libdeflate_zlib_decompress(thread_decompressor(), data, n, dst, chunk_bytes_, nullptr) !=
-            LIBDEFLATE_SUCCESS) {
-          return damaged("does not inflate to its " + std::to_string(chunk_bytes_) + " bytes");
-        }
-        data = dst;
-        n = chunk_bytes_;
-        break;
-      }
-      case Filter::kShuffle: {
-        if (n != chunk_bytes_)
-          return damaged("has " + std::to_string(n) + " bytes where its filters need " + std::to_string(chunk_bytes_));
-        unsigned char* dst = data == out.data() ? tmp.data() : out.data();
-        unshuffle(data, dst, n, L_.elem_size);
-        data = dst;
-        break;
-      }
-    }
+    std::vector<unsigned char>& dst = data == out.data() ? tmp : out;
+    bool in_place = false;
+    const std::string what = undo_hdf5_filter(filters_[i], data, &n, dst, L_.elem_size, chunk_bytes_, &in_place);
+    if (!what.empty()) return damaged(what);
+    if (!in_place) data = dst.data();
   }
   if (n != chunk_bytes_)
     return damaged("decodes to " + std::to_string(n) + " bytes, not " + std::to_string(chunk_bytes_));
-  if (data != out.data()) std::memcpy(out.data(), data, n);
+  if (data != out.data()) out.assign(data, data + n);
   return Status::ok();
 }
 

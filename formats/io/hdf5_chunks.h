@@ -1,10 +1,11 @@
 // Hdf5DirectChunks: reads slabs of a chunked HDF5 dataset by fetching each chunk's stored bytes
 // (H5Dread_chunk, no libhdf5 filter pipeline, no chunk cache) and undoing its filters on the TBB
-// worker pool: fletcher32 (checked, both byte orders libhdf5 accepts), deflate (libdeflate, several
-// times faster than zlib) and shuffle (undone here). libhdf5 runs its filters on the calling thread
-// one chunk at a time; this runs them on every core, and the slab is byte-identical to H5Dread's.
+// worker pool (formats/io/hdf5_filters.h: deflate with libdeflate, shuffle, fletcher32, and the
+// lz4, bitshuffle and zstd plugins' formats, which libhdf5 can read only with a plugin installed).
+// libhdf5 runs its filters on the calling thread one chunk at a time; this runs them on every
+// core, and the slab is byte-identical to H5Dread's.
 //
-// Only datasets whose every filter is one of those three, of integer or float elements, take this
+// Only datasets whose every filter is one of those, of integer or float elements, take this
 // path: make() says why not otherwise and the reader keeps H5Dread. Unallocated chunks read as the
 // dataset's fill value, as with H5Dread. libhdf5 is only called from the thread calling read_slab.
 #pragma once
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "formats/archive/status.h"
+#include "formats/io/hdf5_filters.h"
 
 namespace sokudo {
 
@@ -41,7 +43,6 @@ class Hdf5DirectChunks {
   Status read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where);
 
  private:
-  enum class Filter : uint8_t { kDeflate, kShuffle, kFletcher32 };
   struct Chunk;
   Hdf5DirectChunks() = default;
   Status fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const;
@@ -50,7 +51,7 @@ class Hdf5DirectChunks {
   void place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz, unsigned char* dst) const;
 
   Hdf5ChunkLayout L_;
-  std::vector<Filter> filters_;  // pipeline order (as written); decoding runs it backwards
+  std::vector<Hdf5Filter> filters_;  // pipeline order (as written); decoding runs it backwards
   size_t chunk_bytes_ = 0;
   std::vector<unsigned char> fill_;  // one element, native order
   std::vector<Chunk> batch_;

@@ -412,6 +412,18 @@ std::string filter_list(hid_t dcpl, Status& unavailable, const std::string& wher
       case H5Z_FILTER_SCALEOFFSET:
         label = "scaleoffset";
         break;
+      case 32001:
+        label = "blosc";
+        break;
+      case 32004:
+        label = "lz4";
+        break;
+      case 32008:
+        label = ncd > 4 && cd[4] == 2 ? "bitshuffle-lz4" : "bitshuffle";
+        break;
+      case 32015:
+        label = "zstd";
+        break;
       default:
         label = name[0] ? std::string(name) + " (filter " + std::to_string(id) + ")" : "filter " + std::to_string(id);
     }
@@ -612,7 +624,12 @@ Result<std::unique_ptr<VolumeReader>> open_in_process(const std::string& path, c
     layout += rank == 4 ? " (x,y,z,t)" : " (x,y,z)";
     const std::string filters = filter_list(dcpl.get(), unavailable, where);
     if (!filters.empty()) layout += ", " + filters;
-    if (unavailable.is_ok()) layout += direct_read_path(*r, dcpl.get(), et->big_endian);
+    layout += direct_read_path(*r, dcpl.get(), et->big_endian);
+    // A filter libhdf5 has no plugin for is no obstacle where we decode every chunk ourselves.
+    if (r->direct_ && !unavailable.is_ok()) {
+      unavailable = Status::ok();
+      layout += " (libhdf5 itself lacks a plugin for it)";
+    }
   } else if (dcpl.valid() && H5Pget_layout(dcpl.get()) == H5D_COMPACT) {
     layout = "compact";
   }

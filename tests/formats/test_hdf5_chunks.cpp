@@ -1,13 +1,16 @@
 // The HDF5 direct chunk path (formats/io/hdf5_chunks.h) against libhdf5's own H5Dread and against
 // the arrays h5py wrote: every slab byte-identical on every filter combination the path decodes
-// (deflate, shuffle, fletcher32), big-endian and 4D data, edge chunks, unallocated chunks with a
-// fill value and a user block; archives byte-identical across the two paths and thread counts;
-// damaged chunks refused naming the chunk; filters it cannot decode left to H5Dread, said so.
+// (deflate, shuffle, fletcher32; lz4 and bitshuffle through Debian's plugins, which libhdf5
+// reads them with; zstd, for which Debian has no plugin, against the array alone), big-endian
+// and 4D data, edge chunks, unallocated chunks with a fill value and a user block; archives
+// byte-identical across the two paths and thread counts; damaged chunks refused naming the
+// chunk; filters it cannot decode left to H5Dread, said so.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <cstring>
 
+#include "formats/io/hdf5_filters.h"
 #include "formats/io/volume_reader.h"
 #include "tests/support/test_support.h"
 
@@ -97,8 +100,74 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"unallocated_chunks_big_endian_fill",
              {"--shape", "20,20,20", "--dtype", ">f4", "--chunks", "8,8,8", "--sparse", "--fill", "2.5"}},
         Case{"user_block",
-             {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--gzip", "1", "--userblock", "512"}}),
+             {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--gzip", "1", "--userblock", "512"}},
+        // Plugin filters, written and read back by libhdf5 through Debian's plugins.
+        Case{"lz4_u16", {"--shape", "37,29,31", "--dtype", "u2", "--chunks", "16,16,16", "--lz4"}},
+        Case{"lz4_many_blocks_i32",
+             {"--shape", "20,30,40", "--dtype", "i4", "--chunks", "10,10,10", "--lz4", "--lz4-block", "1000"}},
+        Case{"lz4_shuffle_fletcher32_f32",
+             {"--shape", "17,18,19", "--dtype", "f4", "--chunks", "8,8,8", "--lz4", "--shuffle", "--fletcher32"}},
+        // 9x17x33 = 5049 elements: one default block of 4096, then 952, then one raw element.
+        Case{"bitshuffle_lz4_u16_blocks_and_leftover",
+             {"--shape", "20,40,70", "--dtype", "u2", "--chunks", "9,17,33", "--bitshuffle", "lz4"}},
+        Case{"bitshuffle_lz4_u8_block_64",
+             {"--shape", "25,23,21", "--dtype", "u1", "--chunks", "10,10,11", "--bitshuffle", "lz4",
+              "--bitshuffle-block", "64"}},
+        Case{"bitshuffle_uncompressed_f32",
+             {"--shape", "11,12,13", "--dtype", "f4", "--chunks", "5,7,9", "--bitshuffle", "none"}},
+        Case{"bitshuffle_lz4_big_endian_i32",
+             {"--shape", "12,13,14", "--dtype", ">i4", "--chunks", "5,6,7", "--bitshuffle", "lz4"}},
+        Case{"bitshuffle_lz4_f64_four_d",
+             {"--shape", "3,9,10,11", "--dtype", "f8", "--chunks", "2,4,10,6", "--bitshuffle", "lz4"}},
+        Case{"bitshuffle_lz4_unallocated_fill",
+             {"--shape", "30,30,30", "--dtype", "u2", "--chunks", "16,16,16", "--bitshuffle", "lz4", "--sparse",
+              "--fill", "9"}}),
     [](const auto& p) { return std::string(p.param.name); });
+
+// Debian has no zstd plugin: libhdf5 cannot read these chunks at all, the direct path reads them
+// exactly (each chunk one frame from numcodecs' Zstd), and H5Dread, asked for, is a clear refusal.
+TEST(Hdf5Direct, ZstdChunksDecodeWithoutAPluginAndH5DreadRefusesThem) {
+  TempDir d;
+  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "19,21,23", "--dtype", "i2", "--chunks", "8,8,8", "--zstd",
+                                                 "3", "--ref", d.file("ref.raw")}));
+  auto v = open_with(d.file("in.h5"), "");
+  ASSERT_TRUE(v);
+  EXPECT_NE(v->info().description.find("zstd; chunks decoded in parallel (libhdf5 itself lacks a plugin"),
+            std::string::npos)
+      << v->info().description;
+  for (auto [dep, first] : std::vector<std::pair<uint64_t, uint64_t>>{{8, 0}, {5, 2}})
+    EXPECT_TRUE(read_all(*v, dep, first) == test::read_file(d.file("ref.raw"))) << "depth " << dep;
+  setenv("SOKUDO_HDF5_READ", "h5dread", 1);
+  auto h5 = open_volume({d.file("in.h5")}, ReaderOptions{});
+  unsetenv("SOKUDO_HDF5_READ");
+  ASSERT_FALSE(h5);
+  EXPECT_NE(h5.status().to_string().find("is compressed with zstd, which this HDF5 library cannot decode"),
+            std::string::npos)
+      << h5.status().to_string();
+}
+
+// The 8x8 bit transpose and the block inverse, against their definitions bit by bit.
+TEST(Hdf5Filters, BitTransposeAndBitunshuffleMatchTheirDefinitions) {
+  uint64_t x = 0x0123456789abcdefull;
+  for (int round = 0; round < 200; ++round) {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    const uint64_t y = transpose_bits_8x8(x);
+    for (int r = 0; r < 8; ++r)
+      for (int c = 0; c < 8; ++c) ASSERT_EQ((y >> (8 * c + r)) & 1, (x >> (8 * r + c)) & 1) << r << "," << c;
+  }
+  for (size_t es : {1, 2, 4, 8}) {
+    const size_t count = 24;
+    std::vector<unsigned char> elems(count * es), shuffled(count * es, 0), back(count * es);
+    for (size_t i = 0; i < elems.size(); ++i) elems[i] = uint8_t(i * 37 + es);
+    // Bit b of byte j of element e goes to bit row 8j + b (count / 8 bytes each), bit e.
+    for (size_t e = 0; e < count; ++e)
+      for (size_t j = 0; j < es; ++j)
+        for (size_t b = 0; b < 8; ++b)
+          if (elems[e * es + j] >> b & 1) shuffled[(8 * j + b) * (count / 8) + e / 8] |= uint8_t(1u << (e % 8));
+    bitunshuffle_block(shuffled.data(), back.data(), count, es);
+    EXPECT_EQ(back, elems) << "element size " << es;
+  }
+}
 
 TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
   TempDir d;
@@ -128,28 +197,40 @@ TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
   EXPECT_TRUE(read_all(*v, 8, 0) == test::read_file(d.file("ref.raw")));
 }
 
-// Bytes flipped inside a stored deflate chunk, or in its Fletcher-32 checksum: a clear error
-// naming the file and the chunk, exit 2, nothing published.
+// Bytes flipped inside a stored chunk: in a deflate stream, a Fletcher-32 checksum, the first
+// block length of an LZ4 or bitshuffle-LZ4 chunk, a zstd frame's magic number. A clear error
+// naming the file, the chunk and the cause, exit 2, nothing published.
 TEST(Hdf5Direct, DamagedChunksAreRefusedNamingTheChunk) {
-  for (const bool fletcher : {false, true}) {
+  struct Damage {
+    std::vector<std::string> filter;
+    long at;  // from the chunk's start; -1: its middle, -2: its last byte
+    const char* says;
+  };
+  const std::vector<Damage> cases = {
+      {{"--gzip", "1"}, -1, "(a damaged file)"},
+      {{"--gzip", "1", "--fletcher32"}, -2, "fails its Fletcher-32 checksum"},
+      {{"--lz4"}, 12, "has an LZ4 block longer than the chunk"},
+      {{"--bitshuffle", "lz4"}, 12, "has a bitshuffle block longer than the chunk"},
+      {{"--zstd", "1"}, 0, "does not decompress (zstd) to its 8192 bytes"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.filter[0]);
     TempDir d;
-    std::vector<std::string> args = {"--shape", "32,32,32", "--dtype",       "u2", "--chunks", "16,16,16",
-                                     "--gzip",  "1",        "--print-chunk", "5"};
-    if (fletcher) args.push_back("--fletcher32");
-    args.insert(args.begin(), d.file("in.h5"));
+    std::vector<std::string> args = {d.file("in.h5"), "--shape",  "32,32,32",      "--dtype", "u2",
+                                     "--chunks",      "16,16,16", "--print-chunk", "5"};
+    args.insert(args.end(), c.filter.begin(), c.filter.end());
     auto w = test::run_python("write_hdf5_volume.py", args);
     ASSERT_EQ(w.exit_code, 0) << w.err;
     const long offset = std::stol(w.out), size = std::stol(w.out.substr(w.out.find(' ')));
     auto bytes = test::read_file(d.file("in.h5"));
     ASSERT_LE(size_t(offset + size), bytes.size());
-    // Chunk 5 of the 2x2x2 grid in storage order is (z 16, y 0, x 16). Flip a byte in the middle
-    // of its deflate stream, or the last byte of its checksum.
-    bytes[size_t(fletcher ? offset + size - 1 : offset + size / 2)] ^= 0x5a;
+    // Chunk 5 of the 2x2x2 grid in storage order is (z 16, y 0, x 16).
+    bytes[size_t(offset + (c.at == -1 ? size / 2 : c.at == -2 ? size - 1 : c.at))] ^= 0x5a;
     test::write_file(d.file("bad.h5"), bytes.data(), bytes.size());
     auto r = test::run_sokudo({"volume", d.file("bad.h5"), "-q", "-o", d.file("a.sok")});
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find("bad.h5: dataset /exchange/data: the chunk at z 16, y 0, x 16"), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(fletcher ? "fails its Fletcher-32 checksum" : "(a damaged file)"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << r.err;
     EXPECT_FALSE(test::file_exists(d.file("a.sok")));
   }
 }

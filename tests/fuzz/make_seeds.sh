@@ -90,6 +90,14 @@ with h5py.File(d + "/plain.h5", "w") as f:
     f.create_dataset("volume", data=np.arange(2 * 3 * 4, dtype=np.float32).reshape(2, 3, 4))
 PY
 seed hdf5 plain.h5 <"$tmp/plain.h5"
+# chunked, through the direct chunk path's own decoders (formats/io/hdf5_filters.cpp)
+for spec in "gzip_shuffle:--gzip 1 --shuffle --fletcher32" "lz4:--lz4 --lz4-block 64" \
+  "bitshuffle_lz4:--bitshuffle lz4 --bitshuffle-block 16" "bitshuffle:--bitshuffle none" "zstd:--zstd 1"; do
+  name=${spec%%:*}
+  # shellcheck disable=SC2086  # the filter flags are words
+  "$py" "$root/tests/scripts/write_hdf5_volume.py" "$tmp/$name.h5" --shape 6,5,7 --dtype u2 --chunks 4,4,4 ${spec#*:}
+  seed hdf5 "chunks_$name.h5" <"$tmp/$name.h5"
+done
 for f in tiff_ok_000.tif tiff_other_type.tif tiff_garbage.tif tiff_ifd_loop.tif; do
   seed tiff "$f" <"$tmp/h/$f"
 done

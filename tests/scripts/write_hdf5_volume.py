@@ -9,6 +9,11 @@
       [--raw-shape 2,1024,1024,1024 (a huge chunked dataset, never written)]
       [--fletcher32] [--userblock 512] [--fill V --sparse (only every third chunk written:
        the rest unallocated, read as the fill value)]
+      [--lz4 [--lz4-block B] | --bitshuffle none|lz4 [--bitshuffle-block N] | --zstd LEVEL]
+The plugin filters: --lz4 (32004) and --bitshuffle (32008) are written by libhdf5 through
+Debian's plugins (hdf5-filter-plugin, bitshuffle), the writers everyone's files come from;
+--zstd (32015), for which Debian has no plugin, is written chunk by chunk with
+write_direct_chunk, each chunk one frame from numcodecs' Zstd.
 """
 import argparse
 
@@ -32,9 +37,12 @@ def volume(shape, dtype, seed):
     return a
 
 
+PLUGIN = {}  # the plugin filter options of this run: compression and compression_opts
+
+
 def create(f, path, data=None, shape=None, dtype=None, chunks=None, gzip=None, shuffle=False, szip=False,
            fletcher32=False, fill=None):
-    kw = {}
+    kw = dict(PLUGIN)
     if fletcher32:
         kw["fletcher32"] = True
     if fill is not None:
@@ -68,6 +76,20 @@ def write_sparse(f, a, data, chunks):
             data[sl] = fill
 
 
+def write_zstd(f, a, data, chunks, level):
+    """Every chunk written as one zstd frame of its C-order bytes (edge chunks padded with zeros
+    to the full chunk, as libhdf5 stores them)."""
+    import numcodecs
+    d = f.create_dataset(a.dataset, shape=data.shape, dtype=data.dtype, chunks=chunks, compression=32015,
+                         compression_opts=(level,), allow_unknown_filter=True)
+    codec = numcodecs.Zstd(level=level)
+    for origin in np.ndindex(*[(n + c - 1) // c for n, c in zip(data.shape, chunks)]):
+        sl = tuple(slice(o * c, min(n, (o + 1) * c)) for o, c, n in zip(origin, chunks, data.shape))
+        block = np.zeros(chunks, dtype=data.dtype)
+        block[tuple(slice(0, s.stop - s.start) for s in sl)] = data[sl]
+        d.id.write_direct_chunk(tuple(o * c for o, c in zip(origin, chunks)), codec.encode(block.tobytes()))
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("out")
@@ -90,7 +112,16 @@ def main():
     p.add_argument("--fill", type=float)
     p.add_argument("--sparse", action="store_true")
     p.add_argument("--print-chunk", type=int, help="print 'offset size' of the main dataset's stored chunk N")
+    p.add_argument("--lz4", action="store_true")
+    p.add_argument("--lz4-block", type=int, default=0, help="bytes per LZ4 block (the plugin's default: 1 GiB)")
+    p.add_argument("--bitshuffle", choices=["none", "lz4"])
+    p.add_argument("--bitshuffle-block", type=int, default=0)
+    p.add_argument("--zstd", type=int)
     a = p.parse_args()
+    if a.lz4:
+        PLUGIN.update(compression=32004, compression_opts=(a.lz4_block,))
+    if a.bitshuffle:
+        PLUGIN.update(compression=32008, compression_opts=(a.bitshuffle_block, 2 if a.bitshuffle == "lz4" else 0))
     chunks = tuple(int(c) for c in a.chunks.split(",")) if a.chunks else None
     with h5py.File(a.out, "w", userblock_size=a.userblock) as f:
         if not a.no_main:
@@ -99,7 +130,9 @@ def main():
                 create(f, a.dataset, shape=shape, dtype=a.dtype, chunks=chunks, gzip=a.gzip)
             else:
                 data = volume(shape, a.dtype, a.seed)
-                if a.sparse:
+                if a.zstd is not None:
+                    write_zstd(f, a, data, chunks, a.zstd)
+                elif a.sparse:
                     write_sparse(f, a, data, chunks)
                 else:
                     create(f, a.dataset, data=data, chunks=chunks, gzip=a.gzip, shuffle=a.shuffle, szip=a.szip,
