@@ -12,6 +12,7 @@
 // TIFFReadEncodedStrip, TIFFReadEncodedTile, TIFFSetSubDirectory).
 #include <glob.h>
 #include <sys/stat.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tiffio.h>
 
@@ -209,15 +210,9 @@ class TiffReader final : public VolumeReader {
     (void)t;
     const uint64_t slice = info_.dims[0] * info_.dims[1] * dtype_size(info_.dtype);
     auto* out = static_cast<unsigned char*>(dst);
-    if (multipage_) {  // one handle, one directory at a time
-      for (uint64_t z = z0; z < z0 + nz; ++z) {
-        SOKUDO_TRY(read_slice(z, out + (z - z0) * slice));
-        bytes_read_ += slice;
-      }
-      return Status::ok();
-    }
-    // A stack: every slice is its own file with its own libtiff handle, decoded in parallel; the
-    // error reported is the first slice's that failed, whatever the thread count.
+    // Slices are decoded in parallel, each with its own libtiff handle: a stack's slice is its own
+    // file; a multi-page file is open once per thread, each handle seeking to its page. The error
+    // reported is the first slice's that failed, whatever the thread count.
     std::vector<Status> status(static_cast<size_t>(nz));
     tbb::parallel_for(uint64_t(0), nz, [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * slice); });
     for (const Status& s : status) SOKUDO_TRY(s);
@@ -232,14 +227,20 @@ class TiffReader final : public VolumeReader {
     TIFF* tif = nullptr;
     TiffPtr slice_file;
     TiffMessages slice_msgs;
-    TiffMessages& msgs = multipage_ ? msgs_ : slice_msgs;
+    PageHandle* page = multipage_ ? &pages_open_.local() : nullptr;
+    if (page && !page->tif) {
+      page->msgs = std::make_unique<TiffMessages>();
+      page->tif = open_tiff(files_[0], page->msgs.get());
+      if (!page->tif) return error(ErrorCode::kFormat, files_[0] + ": cannot reopen: " + page->msgs->text());
+    }
+    TiffMessages& msgs = page ? *page->msgs : slice_msgs;
     msgs.errors.clear();
     msgs.warnings.clear();
-    if (multipage_) {
-      if (!TIFFSetSubDirectory(multi_.get(), pages_[z])) {
+    if (page) {
+      if (!TIFFSetSubDirectory(page->tif.get(), pages_[z])) {
         return error(ErrorCode::kFormat, where(z) + ": cannot read its directory: " + msgs.text());
       }
-      tif = multi_.get();
+      tif = page->tif.get();
     } else {
       slice_file = open_tiff(files_[z], &slice_msgs);
       if (!slice_file) {
@@ -316,10 +317,13 @@ class TiffReader final : public VolumeReader {
   }
 
   std::vector<std::string> files_;
-  bool multipage_ = false;       // one file, one slice per page (a single-page file is depth 1)
-  TiffMessages msgs_;            // the multi-page file's messages (the handle points at it)
-  TiffPtr multi_;                // the multi-page file, open while reading
-  std::vector<uint64_t> pages_;  // directory offsets of the pages
+  bool multipage_ = false;  // one file, one slice per page (a single-page file is depth 1)
+  struct PageHandle {       // a thread's handle on the multi-page file; its messages at a fixed address
+    std::unique_ptr<TiffMessages> msgs;
+    TiffPtr tif;
+  };
+  tbb::enumerable_thread_specific<PageHandle> pages_open_;  // opened on a thread's first page
+  std::vector<uint64_t> pages_;                             // directory offsets of the pages
   SliceFormat format_;
   VolumeInfo info_;
   uint64_t bytes_read_ = 0;
@@ -386,10 +390,7 @@ Result<std::unique_ptr<VolumeReader>> open_tiff_volume(const PathList& paths, co
       return error(ErrorCode::kFormat,
                    fl[0] + ": page " + std::to_string(r->pages_.size()) + " cannot be read: " + first_msgs.errors);
     }
-    // The handle reports into first_msgs; reopen it reporting into the reader's own.
-    first.reset();
-    r->multi_ = open_tiff(fl[0], &r->msgs_);
-    if (!r->multi_) return error(ErrorCode::kFormat, fl[0] + ": cannot reopen: " + r->msgs_.text());
+    first.reset();  // each reading thread opens its own handle (read_slice)
   } else {
     first.reset();
     for (size_t z = 1; z < fl.size(); ++z) {

@@ -153,6 +153,29 @@ TEST(TiffReader, RejectsAnEmptyDirectoryAndAPatternWithoutMatches) {
   expect_input_error(d, {d.file("junk.tif")}, {d.file("junk.tif")});
 }
 
+// Pages of a multi-page file decode in parallel, one libtiff handle per thread: a damaged page is
+// still reported by its number, the same one whatever the thread count, and nothing is published.
+TEST(TiffReader, DamagedPageOfAMultiPageFileIsNamedWhateverTheThreads) {
+  TempDir d;
+  auto w =
+      test::run_python("write_tiff_stack.py", {d.file("m.tif"), "--mode", "multipage", "--shape", "40,64,64", "--dtype",
+                                               "u2", "--compression", "tiff_deflate", "--print-strip", "21"});
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  const long offset = std::stol(w.out), size = std::stol(w.out.substr(w.out.find(' ')));
+  auto bytes = test::read_file(d.file("m.tif"));
+  ASSERT_LE(size_t(offset + size), bytes.size());
+  for (long i = size / 4; i < size / 4 + 64; ++i) bytes[size_t(offset + i)] ^= 0xa5;  // inside page 21's stream
+  test::write_file(d.file("bad.tif"), bytes.data(), bytes.size());
+  for (const char* threads : {"1", "2"}) {
+    auto r = test::run_sokudo({"volume", d.file("bad.tif"), "--threads", threads, "-q", "-o", d.file("a.sok")});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("bad.tif page 21: strip 0 (rows from 0) cannot be decoded"), std::string::npos) << r.err;
+    EXPECT_FALSE(test::file_exists(d.file("a.sok")));
+  }
+  auto good = test::run_sokudo({"volume", d.file("m.tif"), "-q", "-o", d.file("good.sok")});
+  EXPECT_EQ(good.exit_code, 0) << good.err;
+}
+
 TEST(TiffReader, ReadsArbitrarySlabsOfAStackAndAMultiPageFile) {
   TempDir d;
   ASSERT_TRUE(write_tiff(d.file("s"), {"--shape", "13,9,11", "--dtype", "u2", "--ref", d.file("ref.raw")}));

@@ -6,7 +6,8 @@ tiles (Pillow writes strips only).
 
   write_tiff_stack.py OUT --shape Z,Y,X --dtype u1|u2|>u2|i4|f4
       [--mode dir|multipage] [--names slice_{}.tif] [--compression raw|tiff_deflate|tiff_lzw|packbits]
-      [--ref REF.raw] [--seed N] [--odd-slice Z:W,H] [--rgb]
+      [--ref REF.raw] [--seed N] [--odd-slice Z:W,H] [--rgb] [--print-strip K]
+--print-strip K prints "offset size" of the first strip of page K of a multipage file (tifffile).
 mode dir writes OUT/<name> per slice (names unpadded: slice_2 sorts before slice_10 only in
 natural order); multipage writes one file OUT with a page per slice.
 """
@@ -37,6 +38,7 @@ def main():
     p.add_argument("--odd-slice", default="")
     p.add_argument("--rgb", action="store_true")
     p.add_argument("--tile-with-imagemagick", action="store_true")
+    p.add_argument("--print-strip", type=int)
     a = p.parse_args()
     z, y, x = (int(s) for s in a.shape.split(","))
     dt = np.dtype(a.dtype)
@@ -65,6 +67,11 @@ def main():
                 subprocess.run(["convert", path, "-define", "tiff:tile-geometry=16x16", path], check=True)
     if a.ref:
         vol.astype(dt.newbyteorder("=")).tofile(a.ref)
+    if a.print_strip is not None:
+        import tifffile
+        with tifffile.TiffFile(a.out) as t:
+            page = t.pages[a.print_strip]
+            print(page.dataoffsets[0], page.databytecounts[0])
 
 
 if __name__ == "__main__":
