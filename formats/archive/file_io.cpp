@@ -62,7 +62,8 @@ Status copy_range(int in, uint64_t from, int out, uint64_t to, uint64_t size, co
   std::vector<unsigned char> buf(size_t(std::min<uint64_t>(size, 8 << 20)));
   while (size > 0) {
     const size_t n = size_t(std::min<uint64_t>(size, buf.size()));
-    if (auto s = pread_all(in, buf.data(), n, from, path + " (copy source)"); !s) return s;
+    if (auto s = pread_all(in, buf.data(), n, from, "the source of " + path); !s)
+      return error(ErrorCode::kIo, s.message());
     if (auto s = pwrite_all(out, buf.data(), n, to, path); !s) return s;
     from += n;
     to += n;

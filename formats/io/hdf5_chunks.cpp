@@ -57,6 +57,13 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
     }
     d->filters_.push_back(*f);
   }
+  // Every stage but Fletcher-32 decodes to the chunk's size; a checksum taken before another
+  // filter sits inside its output, which libhdf5 alone sizes.
+  for (size_t i = 0; i + 1 < d->filters_.size(); ++i)
+    if (d->filters_[i].kind == Hdf5FilterKind::kFletcher32) {
+      why_not = "fletcher32 is applied before another filter";
+      return nullptr;
+    }
   // Only types whose stored bytes are the delivered value up to byte order: full-precision
   // integers and IEEE floats (libhdf5 converts anything else, e.g. 12-bit integers in 16 bits).
   const hid_t type = H5Dget_type(dset);

@@ -16,7 +16,8 @@ namespace {
 constexpr int kFilterLz4 = 32004;
 constexpr int kFilterBitshuffle = 32008;
 constexpr int kFilterZstd = 32015;
-constexpr unsigned kBitshuffleLz4 = 2;  // cd[4]: 0 none, 2 lz4 (3, zstd, came with bitshuffle 0.4)
+constexpr size_t kMaxLz4Block = 0x7E000000;  // LZ4_MAX_INPUT_SIZE: LZ4 takes sizes as int
+constexpr unsigned kBitshuffleLz4 = 2;       // cd[4]: 0 none, 2 lz4 (3, zstd, came with bitshuffle 0.4)
 
 struct DecompressorDeleter {
   void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
@@ -96,6 +97,12 @@ std::string inflate(const unsigned char* in, size_t n, unsigned char* out, size_
   return "";
 }
 
+// One LZ4 block of c stored bytes that must decode to exactly n (both within LZ4's int sizes).
+bool lz4_block(const unsigned char* in, size_t c, unsigned char* out, size_t n) {
+  const int r = LZ4_decompress_safe(reinterpret_cast<const char*>(in), reinterpret_cast<char*>(out), int(c), int(n));
+  return r >= 0 && size_t(r) == n;
+}
+
 // The LZ4 plugin's framing (see the header).
 std::string lz4_frames(const unsigned char* in, size_t n, unsigned char* out, size_t expect) {
   if (n < 12) return "is too short for its LZ4 header";
@@ -110,10 +117,10 @@ std::string lz4_frames(const unsigned char* in, size_t n, unsigned char* out, si
     const uint32_t c = be32(in + pos);
     pos += 4;
     if (c > n - pos) return "has an LZ4 block longer than the chunk";
+    if (b > kMaxLz4Block || c > kMaxLz4Block) return "has an LZ4 block larger than LZ4 allows";
     if (c == b) {
       std::memcpy(out + done, in + pos, b);  // stored raw: it did not shrink
-    } else if (LZ4_decompress_safe(reinterpret_cast<const char*>(in + pos), reinterpret_cast<char*>(out + done), int(c),
-                                   int(b)) != int(b)) {
+    } else if (!lz4_block(in + pos, c, out + done, b)) {
       return "has an LZ4 block that does not decode to its " + std::to_string(b) + " bytes";
     }
     pos += c;
@@ -142,9 +149,9 @@ std::string bitshuffle_blocks(const unsigned char* in, size_t n, unsigned char* 
       const uint32_t c = be32(in + pos);
       pos += 4;
       if (c > n - pos) return "has a bitshuffle block longer than the chunk";
+      if (bytes > kMaxLz4Block || c > kMaxLz4Block) return "has a bitshuffle block larger than LZ4 allows";
       scratch.resize(std::max(scratch.size(), bytes));
-      if (LZ4_decompress_safe(reinterpret_cast<const char*>(in + pos), reinterpret_cast<char*>(scratch.data()), int(c),
-                              int(bytes)) != int(bytes))
+      if (!lz4_block(in + pos, c, scratch.data(), bytes))
         return "has a bitshuffle block that does not decode to its " + std::to_string(bytes) + " bytes";
       src = scratch.data();
       pos += c;
@@ -176,8 +183,13 @@ std::string bitshuffle(const Hdf5Filter& f, const unsigned char* in, size_t n, u
   return bitshuffle_blocks(in + 12, n - 12, out, expect, es, block, true);
 }
 
+struct DCtxDeleter {
+  void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
+};
+
 std::string unzstd(const unsigned char* in, size_t n, unsigned char* out, size_t expect) {
-  const size_t r = ZSTD_decompress(out, expect, in, n);
+  thread_local std::unique_ptr<ZSTD_DCtx, DCtxDeleter> ctx(ZSTD_createDCtx());
+  const size_t r = ZSTD_decompressDCtx(ctx.get(), out, expect, in, n);
   if (ZSTD_isError(r) || r != expect) return "does not decompress (zstd) to its " + std::to_string(expect) + " bytes";
   return "";
 }

@@ -57,6 +57,7 @@ Loaded load() {
       return l;
     }
     l.why += "\n  " + path + ": " + (api ? "built from another version of sokudo" : "no sokudo_vdb_module entry");
+    ::dlclose(h);
   }
   return l;
 }

@@ -195,6 +195,16 @@ TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
   ASSERT_TRUE(v);
   EXPECT_NE(v->info().description.find("read with H5Dread (filter "), std::string::npos) << v->info().description;
   EXPECT_TRUE(read_all(*v, 8, 0) == test::read_file(d.file("ref.raw")));
+  // A Fletcher-32 checksum taken before deflate sits inside the deflate stream: libhdf5 sizes
+  // that stage, so the dataset stays with H5Dread and reads exactly.
+  ASSERT_TRUE(test::write_hdf5(d.file("f.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8",
+                                                "--fletcher32-first", "--ref", d.file("fref.raw")}));
+  auto f = open_with(d.file("f.h5"), "");
+  ASSERT_TRUE(f);
+  EXPECT_NE(f->info().description.find("read with H5Dread (fletcher32 is applied before another filter)"),
+            std::string::npos)
+      << f->info().description;
+  EXPECT_TRUE(read_all(*f, 8, 0) == test::read_file(d.file("fref.raw")));
 }
 
 // Bytes flipped inside a stored chunk: in a deflate stream, a Fletcher-32 checksum, the first

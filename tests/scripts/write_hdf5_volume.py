@@ -76,6 +76,20 @@ def write_sparse(f, a, data, chunks):
             data[sl] = fill
 
 
+def write_fletcher32_first(f, a, data, chunks):
+    """Fletcher-32 set before deflate (the low-level API: h5py's high level always puts the
+    checksum last), so the checksum is taken of the raw chunk and sits inside the deflate stream."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_chunk(chunks)
+    dcpl.set_fletcher32()
+    dcpl.set_deflate(1)
+    space = h5py.h5s.create_simple(data.shape)
+    lcpl = h5py.h5p.create(h5py.h5p.LINK_CREATE)
+    lcpl.set_create_intermediate_group(True)
+    ds = h5py.h5d.create(f.id, a.dataset.encode(), h5py.h5t.py_create(data.dtype), space, dcpl=dcpl, lcpl=lcpl)
+    ds.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(data))
+
+
 def write_zstd(f, a, data, chunks, level):
     """Every chunk written as one zstd frame of its C-order bytes (edge chunks padded with zeros
     to the full chunk, as libhdf5 stores them)."""
@@ -117,6 +131,7 @@ def main():
     p.add_argument("--bitshuffle", choices=["none", "lz4"])
     p.add_argument("--bitshuffle-block", type=int, default=0)
     p.add_argument("--zstd", type=int)
+    p.add_argument("--fletcher32-first", action="store_true", help="fletcher32, then deflate (low-level API)")
     a = p.parse_args()
     if a.lz4:
         PLUGIN.update(compression=32004, compression_opts=(a.lz4_block,))
@@ -132,6 +147,8 @@ def main():
                 data = volume(shape, a.dtype, a.seed)
                 if a.zstd is not None:
                     write_zstd(f, a, data, chunks, a.zstd)
+                elif a.fletcher32_first:
+                    write_fletcher32_first(f, a, data, chunks)
                 elif a.sparse:
                     write_sparse(f, a, data, chunks)
                 else:
