@@ -103,7 +103,7 @@ Status ExportLayout::lay_out_shard(const ExportFileKey& f, BrickChunker& chunker
     // Copied payloads start on 4 KiB, as in the archive, so the kernel copies whole pages.
     if (c.kind == ChunkKind::kCopied && !pack_) offset = (offset + 4095) & ~uint64_t(4095);
     if (c.kind == ChunkKind::kCopied)
-      out.pieces.push_back({c.data, c.size, offset, int64_t(c.data - v_.archive().data()), true, c.checksum});
+      out.pieces.push_back({c.data, c.size, offset, int64_t(c.data - v_.archive().data()), c.checksum});
     else
       out.pieces.push_back({out.arena.data() + c.arena_offset, c.size, offset});
     index[i] = {offset, c.size};
@@ -126,7 +126,7 @@ Status ExportLayout::lay_out(const ExportFileKey& f, BrickChunker& chunker, Expo
   count(out, *c);
   if (c->kind == ChunkKind::kMissing) return Status::ok();
   if (c->kind == ChunkKind::kCopied)
-    out.pieces.push_back({c->data, c->size, 0, int64_t(c->data - v_.archive().data()), true, c->checksum});
+    out.pieces.push_back({c->data, c->size, 0, int64_t(c->data - v_.archive().data()), c->checksum});
   else
     out.pieces.push_back({out.arena.data() + c->arena_offset, c->size, 0});
   out.size = c->size;

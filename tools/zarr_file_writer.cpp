@@ -36,9 +36,15 @@ uint64_t span(const std::vector<FilePiece>& pieces, size_t i, size_t j) {
   return pieces[j - 1].at + pieces[j - 1].size - pieces[i].at;
 }
 
-Status checksum_error(const FilePiece& p, const std::string& path) {
-  return error(ErrorCode::kChecksum,
-               path + ": the payload at archive offset " + std::to_string(p.archive_offset) + " fails its checksum");
+// Checks pieces[a, b) of one run, whose bytes start at `bytes` (pieces[a]'s), against their
+// checksums: a kChecksum error naming the first that fails.
+Status check_run(const std::vector<FilePiece>& pieces, size_t a, size_t b, const unsigned char* bytes,
+                 const std::string& path) {
+  for (size_t k = a; k < b; ++k)
+    if (checksum64(bytes + (pieces[k].at - pieces[a].at), pieces[k].size) != pieces[k].checksum)
+      return error(ErrorCode::kChecksum, path + ": the payload at archive offset " +
+                                             std::to_string(pieces[k].archive_offset) + " fails its checksum");
+  return Status::ok();
 }
 
 // pieces[i, j), one run of archive ranges, read through a buffer a window at a time; each checked
@@ -53,10 +59,7 @@ Status copy_checked(int fd, int archive_fd, const std::vector<FilePiece>& pieces
     if (buf.size() < n) buf.resize(n);
     if (auto s = pread_all(archive_fd, buf.data(), n, uint64_t(pieces[a].archive_offset), path + " (archive)"); !s)
       return s;
-    for (size_t k = a; k < b; ++k)
-      if (pieces[k].checked &&
-          checksum64(buf.data() + (pieces[k].at - pieces[a].at), pieces[k].size) != pieces[k].checksum)
-        return checksum_error(pieces[k], path);
+    if (auto s = check_run(pieces, a, b, buf.data(), path); !s) return s;
     if (auto s = pwrite_all(fd, buf.data(), n, pieces[a].at, path); !s) return s;
     a = b;
   }
@@ -67,9 +70,7 @@ Status put_run(int fd, int archive_fd, const std::vector<FilePiece>& pieces, siz
                const std::string& path) {
   const FilePiece& p = pieces[i];
   if (p.archive_offset >= 0 && archive_fd < 0 && check)  // no descriptor: checked in the mapping
-    for (size_t k = i; k < j; ++k)
-      if (pieces[k].checked && checksum64(pieces[k].data, pieces[k].size) != pieces[k].checksum)
-        return checksum_error(pieces[k], path);
+    if (auto s = check_run(pieces, i, j, p.data, path); !s) return s;
   if (p.archive_offset < 0 || archive_fd < 0) return pwrite_all(fd, p.data, span(pieces, i, j), p.at, path);
   if (check) return copy_checked(fd, archive_fd, pieces, i, j, path);
   return copy_range(archive_fd, uint64_t(p.archive_offset), fd, p.at, span(pieces, i, j), path);

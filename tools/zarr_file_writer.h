@@ -21,12 +21,11 @@ struct FilePiece {
   size_t size = 0;
   uint64_t at = 0;              // offset in the output file
   int64_t archive_offset = -1;  // >= 0: the same bytes at this offset of archive_fd
-  bool checked = false;         // an archive range whose checksum64 must equal `checksum`
-  uint64_t checksum = 0;
+  uint64_t checksum = 0;        // archive ranges: the checksum64 their bytes must have
 };
 
 // Creates path (and its parent directories) holding the pieces; gaps between pieces read as
-// zeros. All of it or an error naming the path; with `check`, a checked piece whose bytes do
+// zeros. All of it or an error naming the path; with `check`, an archive range whose bytes do
 // not match its checksum is a kChecksum error naming the path and the archive offset.
 Status write_pieces(const std::string& path, const std::vector<FilePiece>& pieces, int archive_fd, bool check = false);
 

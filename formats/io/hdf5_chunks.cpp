@@ -49,12 +49,8 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
     size_t ncd = 16;
     char name[64] = {};
     const int id = H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, sizeof name, name, &config);
-    auto f = hdf5_filter_for(id, cd, std::min<size_t>(ncd, 16), layout.elem_size, &why_not);
-    if (!f) {
-      if (name[0] && why_not.find("libhdf5 only") != std::string::npos)
-        why_not = std::string("filter ") + name + " (" + std::to_string(id) + ") is decoded by libhdf5 only";
-      return nullptr;
-    }
+    auto f = hdf5_filter_for(id, name, cd, std::min<size_t>(ncd, 16), layout.elem_size, &why_not);
+    if (!f) return nullptr;
     d->filters_.push_back(*f);
   }
   // Every stage but Fletcher-32 decodes to the chunk's size; a checksum taken before another

@@ -219,7 +219,7 @@ void bitunshuffle_block(const unsigned char* in, unsigned char* out, size_t coun
     }
 }
 
-std::optional<Hdf5Filter> hdf5_filter_for(int id, const unsigned* cd, size_t ncd, size_t elem_size,
+std::optional<Hdf5Filter> hdf5_filter_for(int id, const char* name, const unsigned* cd, size_t ncd, size_t elem_size,
                                           std::string* why_not) {
   Hdf5Filter f;
   switch (id) {
@@ -251,7 +251,9 @@ std::optional<Hdf5Filter> hdf5_filter_for(int id, const unsigned* cd, size_t ncd
       }
       return f;
     default:
-      *why_not = "filter " + std::to_string(id) + " is decoded by libhdf5 only";
+      *why_not = std::string("filter ") +
+                 (*name ? std::string(name) + " (" + std::to_string(id) + ")" : std::to_string(id)) +
+                 " is decoded by libhdf5 only";
       return std::nullopt;
   }
 }

@@ -32,9 +32,9 @@ struct Hdf5Filter {
   bool lz4 = false;    // bitshuffle: blocks are LZ4-compressed
 };
 
-// The filter with HDF5 id `id` and client data cd[0, ncd) for elements of elem_size bytes, or
-// nothing (with *why_not) when the direct path does not decode it.
-std::optional<Hdf5Filter> hdf5_filter_for(int id, const unsigned* cd, size_t ncd, size_t elem_size,
+// The filter with HDF5 id `id` (named `name` in the file, or "") and client data cd[0, ncd) for
+// elements of elem_size bytes, or nothing (with *why_not) when the direct path does not decode it.
+std::optional<Hdf5Filter> hdf5_filter_for(int id, const char* name, const unsigned* cd, size_t ncd, size_t elem_size,
                                           std::string* why_not);
 
 // Undoes filter f on [in, in + n): the result goes to out (resized as needed; never aliasing

@@ -51,6 +51,22 @@ std::vector<unsigned char> read_all(VolumeReader& v, uint64_t depth, uint64_t fi
   return all;
 }
 
+// Writes `name` with h5py (args of write_hdf5_volume.py), opens it on the default path, and
+// expects its description to say `says` and every slab (depth 8 from z 0, depth 5 from z 2) to
+// equal the written array. Returns the reader, or null after a failed expectation.
+std::unique_ptr<VolumeReader> expect_exact(const TempDir& d, const std::string& name, std::vector<std::string> args,
+                                           const std::string& says) {
+  const std::string ref = d.file(name + ".raw");
+  args.insert(args.end(), {"--ref", ref});
+  EXPECT_TRUE(test::write_hdf5(d.file(name), args));
+  auto v = open_with(d.file(name), "");
+  if (!v) return nullptr;
+  EXPECT_NE(v->info().description.find(says), std::string::npos) << v->info().description;
+  for (auto [dep, first] : std::vector<std::pair<uint64_t, uint64_t>>{{8, 0}, {5, 2}})
+    EXPECT_TRUE(read_all(*v, dep, first) == test::read_file(ref)) << name << " depth " << dep;
+  return v;
+}
+
 struct Case {
   const char* name;
   std::vector<std::string> args;
@@ -128,15 +144,8 @@ INSTANTIATE_TEST_SUITE_P(
 // exactly (each chunk one frame from numcodecs' Zstd), and H5Dread, asked for, is a clear refusal.
 TEST(Hdf5Direct, ZstdChunksDecodeWithoutAPluginAndH5DreadRefusesThem) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "19,21,23", "--dtype", "i2", "--chunks", "8,8,8", "--zstd",
-                                                 "3", "--ref", d.file("ref.raw")}));
-  auto v = open_with(d.file("in.h5"), "");
-  ASSERT_TRUE(v);
-  EXPECT_NE(v->info().description.find("zstd; chunks decoded in parallel (libhdf5 itself lacks a plugin"),
-            std::string::npos)
-      << v->info().description;
-  for (auto [dep, first] : std::vector<std::pair<uint64_t, uint64_t>>{{8, 0}, {5, 2}})
-    EXPECT_TRUE(read_all(*v, dep, first) == test::read_file(d.file("ref.raw"))) << "depth " << dep;
+  ASSERT_TRUE(expect_exact(d, "in.h5", {"--shape", "19,21,23", "--dtype", "i2", "--chunks", "8,8,8", "--zstd", "3"},
+                           "zstd; chunks decoded in parallel (libhdf5 itself lacks a plugin"));
   setenv("SOKUDO_HDF5_READ", "h5dread", 1);
   auto h5 = open_volume({d.file("in.h5")}, ReaderOptions{});
   unsetenv("SOKUDO_HDF5_READ");
@@ -189,22 +198,13 @@ TEST(Hdf5Direct, ArchivesAreByteIdenticalAcrossReadPathsAndThreadCounts) {
 
 TEST(Hdf5Direct, FiltersItCannotDecodeStayWithH5Dread) {
   TempDir d;
-  ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip",
-                                                 "--ref", d.file("ref.raw")}));
-  auto v = open_with(d.file("in.h5"), "");
-  ASSERT_TRUE(v);
-  EXPECT_NE(v->info().description.find("read with H5Dread (filter "), std::string::npos) << v->info().description;
-  EXPECT_TRUE(read_all(*v, 8, 0) == test::read_file(d.file("ref.raw")));
+  EXPECT_TRUE(expect_exact(d, "in.h5", {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--szip"},
+                           "read with H5Dread (filter "));
   // A Fletcher-32 checksum taken before deflate sits inside the deflate stream: libhdf5 sizes
   // that stage, so the dataset stays with H5Dread and reads exactly.
-  ASSERT_TRUE(test::write_hdf5(d.file("f.h5"), {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8",
-                                                "--fletcher32-first", "--ref", d.file("fref.raw")}));
-  auto f = open_with(d.file("f.h5"), "");
-  ASSERT_TRUE(f);
-  EXPECT_NE(f->info().description.find("read with H5Dread (fletcher32 is applied before another filter)"),
-            std::string::npos)
-      << f->info().description;
-  EXPECT_TRUE(read_all(*f, 8, 0) == test::read_file(d.file("fref.raw")));
+  EXPECT_TRUE(expect_exact(d, "f.h5",
+                           {"--shape", "20,20,20", "--dtype", "u2", "--chunks", "8,8,8", "--fletcher32-first"},
+                           "read with H5Dread (fletcher32 is applied before another filter)"));
 }
 
 // Bytes flipped inside a stored chunk: in a deflate stream, a Fletcher-32 checksum, the first
