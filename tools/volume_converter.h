@@ -3,7 +3,8 @@
 //
 // Memory bound (documented in docs/architecture.md): two input slabs (read-ahead), one stored
 // layer of 32 slices, one layer per coarser level (< 1/3 of a layer in all), and the payload
-// buffers of one batch of bricks (kBatchBricks); independent of the volume's depth.
+// buffers of two batches of bricks (kBatchBricks each: one is encoded while the sink writes the
+// other); independent of the volume's depth.
 // Output is byte-identical for any thread count: bricks are classified and compressed in
 // parallel but written in directory order, and every reduction is order-independent.
 #pragma once
@@ -71,7 +72,7 @@ struct VolumeConvertSummary {
 Result<VolumeConvertSummary> convert_volume(VolumeReader& reader, const VolumeConvertOptions& options,
                                             ArchiveWriter& writer);
 
-// Bricks per parallel batch: bounds payload buffer memory.
-inline constexpr size_t kBatchBricks = 256;
+// Bricks per parallel batch (two are in flight): bounds payload buffer memory.
+inline constexpr size_t kBatchBricks = 128;
 
 }  // namespace sokudo

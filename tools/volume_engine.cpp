@@ -94,7 +94,7 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
       break;
     }
   }
-  slots_.resize(kBatchBricks);
+  slots_.resize(2 * kBatchBricks);
   pending_.assign(levels_, {});
   spare_.assign(levels_, {});
   stats_.assign(info.timesteps, {});
@@ -118,6 +118,7 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
   const bool level0 = id.level == 0;
   for (uint64_t first = 0; first < count; first += kBatchBricks) {
     const size_t n = size_t(std::min<uint64_t>(kBatchBricks, count - first));
+    const size_t base = batch_half_ * kBatchBricks;
     tbb::parallel_for(size_t(0), n, [&](size_t i) {
       thread_local std::unique_ptr<BrickEncoder> enc;
       thread_local std::pair<int, int> enc_key{-1, -1};
@@ -125,7 +126,7 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
         enc = std::make_unique<BrickEncoder>(o_.codec, o_.zstd_level);
         enc_key = {int(o_.codec), o_.zstd_level};
       }
-      BrickSlot& s = slots_[i];
+      BrickSlot& s = slots_[base + i];
       s.raw.resize(sok::kBrickVoxels * es);
       const uint64_t b = first + i;
       sok::BrickEntry e{};
@@ -157,10 +158,23 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
       }
       s.entry = e;
     });
-    StageClock clock(times_, Stage::kWrite);
-    for (size_t i = 0; i < n; ++i) SOKUDO_TRY(sink.take(t, id, first + i, slots_[i]));
+    SOKUDO_TRY(finish_take());
+    start_take(t, id, first, n, base, sink);
+    batch_half_ ^= 1;
   }
   return Status::ok();
+}
+
+void VolumeEngine::start_take(uint32_t t, LayerId id, uint64_t first, size_t n, size_t base, LayerSink& sink) {
+  takes_.run([this, t, id, first, n, base, &sink] {
+    StageClock clock(times_, Stage::kWrite);
+    for (size_t i = 0; i < n && take_status_.is_ok(); ++i) take_status_ = sink.take(t, id, first + i, slots_[base + i]);
+  });
+}
+
+Status VolumeEngine::finish_take() {
+  takes_.wait();
+  return take_status_;
 }
 
 Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
@@ -243,6 +257,12 @@ Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
 }
 
 Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
+  Status s = run_layers(t, part, sink, exchange);
+  const Status taken = finish_take();  // the last batch, and the one in flight when a step failed
+  return s.is_ok() ? taken : s;
+}
+
+Status VolumeEngine::run_layers(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
   const LodSchedule& S = *schedule_;
   const VolumeInfo& info = r_.info();
   const uint64_t L0 = S.first_layer(part), L1 = S.first_layer(part + 1);
@@ -283,7 +303,7 @@ Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, Ha
       for (const auto& lv : spare_)
         for (const auto& b : lv) held += b.capacity();
       peak_ = std::max(peak_, stream.bytes_held() + layer.capacity() + held + half_.capacity() +
-                                  kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
+                                  2 * kBatchBricks * (sok::kBrickVoxels * stored_es * 2));
     }
   }
   // Coarse layers whose first child belongs to a lower part, finest level first: their halves

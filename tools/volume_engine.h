@@ -5,6 +5,8 @@
 // the one-part case: it runs the same code, and writes each brick's payload as soon as it is made.
 #pragma once
 
+#include <tbb/task_group.h>
+
 #include <chrono>
 #include <functional>
 #include <map>
@@ -84,7 +86,12 @@ class VolumeEngine {
   };
   // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
   Status buffers_fit(uint64_t depth, size_t stored_es) const;
+  Status run_layers(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
+  // The sink takes a batch of bricks (slots_[base, base + n)) on the pool while the next batch is
+  // encoded into the other half of slots_; takes stay in order, one at a time.
+  void start_take(uint32_t t, LayerId id, uint64_t first, size_t n, size_t base, LayerSink& sink);
+  Status finish_take();
   Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   PageBuffer take_spare(uint32_t level, size_t bytes);
   void reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out);
@@ -100,7 +107,10 @@ class VolumeEngine {
   uint32_t levels_ = 1;
   uint64_t depth_ = sok::kBrickZ;
   std::unique_ptr<LodSchedule> schedule_;
-  std::vector<BrickSlot> slots_;
+  std::vector<BrickSlot> slots_;  // two batches: one being encoded, one being taken by the sink
+  size_t batch_half_ = 0;         // the half of slots_ the next batch is encoded into
+  tbb::task_group takes_;
+  Status take_status_;
   std::vector<std::map<uint64_t, Pending>> pending_;  // per level
   std::vector<std::vector<PageBuffer>> spare_;        // per level: layer buffers to reuse
   std::vector<unsigned char> half_;                   // scratch for halves sent away
