@@ -96,6 +96,14 @@ add_test(NAME formatting COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_fo
 # No function over 120 lines in formats/, tools/, player/; prints the ten longest (docs/style.md).
 add_test(NAME function_lengths
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/function_lengths.py ${PROJECT_SOURCE_DIR})
+# docs/targets.md: every generated block has its producer in scripts/bench-targets and holds a
+# complete run; the same check on a copy without one block must fail.
+add_test(NAME bench_targets_blocks COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench-targets --check)
+add_test(NAME bench_targets_blocks_missing_block_is_found
+         COMMAND sh -c "f=$(mktemp) && sed '/<!-- bench: mpi -->/,/<!-- .bench: mpi -->/d' \"$1\" > \"$f\" && \"$2\" --check --file \"$f\"; r=$?; rm -f \"$f\"; exit $r"
+                 sh ${PROJECT_SOURCE_DIR}/docs/targets.md ${PROJECT_SOURCE_DIR}/scripts/bench-targets)
+set_tests_properties(bench_targets_blocks_missing_block_is_found PROPERTIES PASS_REGULAR_EXPRESSION
+                     "producer 'mpi' has no block")
 add_subdirectory(bench)
 
 # Player tests: only where the player was configured (Vulkan, GLFW, glslang found).

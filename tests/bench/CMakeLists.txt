@@ -12,3 +12,9 @@ target_link_libraries(bench_vdb_dense PRIVATE OpenVDB::openvdb)
 # sokudo's meshlet builder against meshopt_buildMeshlets (scripts/bench-meshlets).
 add_executable(bench_meshlets bench_meshlets.cpp)
 target_link_libraries(bench_meshlets PRIVATE sokudo_tools meshoptimizer::meshoptimizer sokudo_warnings)
+
+# The machine's own thread scaling (register work, memory streaming, page zeroing): the ceiling of
+# any speedup here (scripts/bench-convert prints it beside the --threads ratio).
+find_package(Threads REQUIRED)
+add_executable(bench_core_scaling bench_core_scaling.cpp)
+target_link_libraries(bench_core_scaling PRIVATE Threads::Threads sokudo_warnings)

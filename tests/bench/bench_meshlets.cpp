@@ -361,7 +361,7 @@ int main(int argc, char** argv) {
     MeshInput m = make_torus(t);
     items.push_back({"torus_" + std::to_string(m.triangles.size() / 3), std::move(m)});
   }
-  double worst_speed = 1e30, worst_radius = 0, worst_tris = 1e30;
+  double worst_speed = 1e30, worst_chunked = 1e30, worst_radius = 0, worst_tris = 1e30;
   for (const auto& it : items) {
     const uint64_t nt = it.mesh.triangles.size() / 3;
     const Stats a = only_sokudo ? Stats{} : run_meshopt(it.mesh, o, reps, dirs);
@@ -392,15 +392,22 @@ int main(int argc, char** argv) {
     }
     if (nt >= 100000) {
       worst_speed = std::min(worst_speed, speed);
+      if (threads > 1 && !only_sokudo) worst_chunked = std::min(worst_chunked, c.seconds / b.seconds);
       worst_radius = std::max(worst_radius, radius);
       worst_tris = std::min(worst_tris, tris);
     }
   }
   if (worst_speed < 1e29) {
+    auto met = [](bool ok) { return ok ? "met" : "**not met**"; };
     std::printf(
-        "%smeshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x), mean radius <= %.3fx (target <= 1.0x), "
-        "triangles per meshlet >= %.3fx (target >= 0.98x)\n",
-        markdown ? "\n" : "", worst_speed, worst_radius, worst_tris);
+        "%smeshes >= 100k triangles: throughput >= %.2fx meshopt (target 2x: %s), mean radius <= %.3fx (target <= "
+        "1.0x: %s), triangles per meshlet >= %.3fx (target >= 0.98x: %s)",
+        markdown ? "\n" : "", worst_speed, met(worst_speed >= 2), worst_radius, met(worst_radius <= 1), worst_tris,
+        met(worst_tris >= 0.98));
+    if (worst_chunked < 1e29)
+      std::printf("; against meshopt on %d chunks: throughput >= %.2fx (target 2x: %s)", threads, worst_chunked,
+                  met(worst_chunked >= 2));
+    std::printf("\n");
   }
   return 0;
 }

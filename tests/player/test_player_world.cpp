@@ -19,7 +19,9 @@ using sokudo::test::TempDir;
 namespace {
 
 RunResult reference(const std::vector<std::string>& args) {
-  return sokudo::test::run_python("world_reference.py", args);
+  RunResult r = sokudo::test::run_python("world_reference.py", args);
+  sokudo::test::report_figure(r.out);
+  return r;
 }
 
 // A mixed scene's surface (the volume hidden by its window, so the mesh alone is drawn with the

@@ -77,6 +77,14 @@ RunResult run_python(const std::string& script, const std::vector<std::string>& 
   return run_command(cmd);
 }
 
+void report_figure(const std::string& text) {
+  if (text.empty()) return;
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string name = info ? std::string(info->test_suite_name()) + "." + info->name() : "(no test)";
+  std::printf("[figure] %s: %s\n", name.c_str(), text.substr(0, text.find('\n')).c_str());
+  std::fflush(stdout);
+}
+
 ::testing::AssertionResult write_hdf5(const std::string& out, std::vector<std::string> args) {
   args.insert(args.begin(), out);
   auto r = run_python("write_hdf5_volume.py", args);
