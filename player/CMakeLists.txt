@@ -46,6 +46,7 @@ add_library(sokudo_player STATIC
   brick_cells.cpp
   brick_streamer.cpp
   brick_visibility.cpp
+  time_sharing.cpp
   residency_atlas.cpp
   residency_sparse.cpp
   renderer_registry.cpp

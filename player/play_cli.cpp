@@ -53,6 +53,7 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--zoom", s.zoom, "Zoom factor")->capture_default_str();
   app.add_option("--orbit", s.orbit_deg, "Degrees the camera turns per frame (camera paths)")->capture_default_str();
   app.add_option("--time", s.time, "Time step of a 4D archive")->capture_default_str();
+  app.add_flag("--play", s.play, "headless: each view along the path (--frames) shows the next time step");
   app.add_option("--mode", mode, "dvr | mip | iso")->check(CLI::IsMember({"dvr", "mip", "iso"}))->capture_default_str();
   app.add_option("--window", window, "Density window LO:HI in source units (default: the value range)");
   app.add_option("--iso", s.iso, "iso: surface value in source units (default: the window's middle)");

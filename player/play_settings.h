@@ -22,6 +22,7 @@ struct PlayerSettings {
   bool ortho = false;
   double zoom = 1, orbit_deg = 0;
   uint32_t time = 0;
+  bool play = false;  // headless: each view along the path shows the next time step (4D playback)
   double step = 1;
   double lod_bias = 0;  // levels coarser than the pixels need (the budget may add more)
   bool jitter = true, skip = true;

@@ -38,6 +38,7 @@ int run_headless(const PlayerSettings& s, const HeadlessOptions& h, PlayerSessio
     }
     if (!last_view && (r.complete || r.budget_full || !h.settle)) {
       orbit(p.camera(), s.orbit_deg, 0);
+      if (s.play && p.timesteps() > 1) p.set_time((p.time() + 1) % p.timesteps());
       ++view;
       continue;
     }

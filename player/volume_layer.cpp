@@ -110,12 +110,21 @@ const BrickTable& VolumeLayer::table(uint32_t t) {
 
 uint32_t VolumeLayer::entry_of(const BrickKey& k) { return table(k.t).levels()[k.level].first + uint32_t(k.index); }
 
+BrickKey VolumeLayer::content_key(uint32_t t, uint32_t e) {
+  const BrickTable& tab = table(t);
+  BrickKey k = tab.key(e);
+  if (view_.timesteps() > 1) k.t = sharing_.source(tab, t, e);
+  return k;
+}
+
+bool VolumeLayer::current(const BrickKey& k) { return content_key(time_, entry_of(k)) == k; }
+
 void VolumeLayer::evict(uint32_t slot, const BrickKey& k) {
   const uint32_t e = entry_of(k);
   uint32_t b[3];
   table(k.t).brick_coords(e, b);
   residency_->evict(slot, k, b);
-  if (k.t == time_) slot_of_[e] = -1;
+  if (current(k)) slot_of_[e] = -1;
 }
 
 void VolumeLayer::set_mode(int m) { mode_ = m, skip_dirty_ = true; }
@@ -133,12 +142,12 @@ void VolumeLayer::set_time(uint32_t t) {
   if (t >= view_.timesteps() || t == time_) return;
   time_ = t;
   if (!residency_->multi_time())
-    for (auto& [s, k] : cache_->evict_if([&](const BrickKey& key) { return key.t != t; })) evict(s, k);
+    for (auto& [s, k] : cache_->evict_if([&](const BrickKey& key) { return !current(key); })) evict(s, k);
   const BrickTable& tab = table(t);
   std::fill(slot_of_.begin(), slot_of_.end(), -1);
   std::fill(failed_.begin(), failed_.end(), 0);
   for (uint32_t e = 0; e < tab.entries(); ++e)
-    if (auto s = cache_->find(tab.key(e))) slot_of_[e] = int32_t(*s);
+    if (auto s = cache_->find(content_key(t, e))) slot_of_[e] = int32_t(*s);
   requested_.clear();
   skip_dirty_ = true;
 }
@@ -292,7 +301,7 @@ std::vector<BrickKey> VolumeLayer::wanted_bricks(const std::vector<uint32_t>& ne
     if (slot_of_[e] >= 0)
       cache_->touch(uint32_t(slot_of_[e]), frame);
     else
-      wanted.push_back(tab.key(e));
+      wanted.push_back(content_key(time_, e));
   };
   // The coarsest level first: it is what a missing brick falls back to.
   for (uint32_t e = tab.levels().back().first; e < tab.entries(); ++e)
@@ -305,7 +314,7 @@ std::vector<BrickKey> VolumeLayer::wanted_bricks(const std::vector<uint32_t>& ne
 bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
   const uint32_t e = entry_of(b.key);
   if (b.failed) {
-    if (b.key.t == time_) failed_[e] = kUnreadable;
+    if (current(b.key)) failed_[e] = kUnreadable;
     // Log each unreadable brick once per session: several requests for it (its own and as a
     // neighbour) can be in flight, and revisiting a time step requests it again.
     if (logged_failures_.insert((uint64_t(b.key.t) << 32) | e).second)
@@ -314,9 +323,9 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
     return false;
   }
   if (cache_->find(b.key)) return false;
-  const bool current = b.key.t == time_;
-  if (!current && (!residency_->multi_time() || cache_->resident() >= cache_->capacity())) return false;
-  auto a = cache_->allocate(b.key, current ? frame : 0, frame);
+  const bool now = current(b.key);
+  if (!now && (!residency_->multi_time() || cache_->resident() >= cache_->capacity())) return false;
+  auto a = cache_->allocate(b.key, now ? frame : 0, frame);
   if (!a) {  // everything resident is in use this frame
     // At the coarsest level nothing can make room: the view needs more than the budget holds.
     if (lod_bias_ >= int(table(time_).levels().size()) - 1) slots_exhausted_ = true;
@@ -336,7 +345,7 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
     drop_unplaced({b.key});
     return false;
   }
-  if (current) slot_of_[e] = int32_t(a->slot);
+  if (now) slot_of_[e] = int32_t(a->slot);
   ++bricks_uploaded_;
   if (!ever_uploaded_.insert(b.key).second) ++bricks_reuploaded_;
   return true;
@@ -360,9 +369,13 @@ void VolumeLayer::stream(const FrameView& f) {
   wants_ = !wanted.empty();
   // Prefetch the next time step's bricks for this view once the current one is satisfied.
   if (wanted.empty() && view_.timesteps() > 1 && residency_->multi_time()) {
-    const BrickTable& nt = table((time_ + 1) % view_.timesteps());
-    for (uint32_t e : needed_)
-      if (!nt.info(e).uniform && !failed_[e] && !cache_->find(nt.key(e))) wanted.push_back(nt.key(e));
+    const uint32_t next = (time_ + 1) % view_.timesteps();
+    const BrickTable& nt = table(next);
+    for (uint32_t e : needed_) {
+      if (nt.info(e).uniform || failed_[e]) continue;
+      const BrickKey k = content_key(next, e);
+      if (!cache_->find(k)) wanted.push_back(k);
+    }
   }
   if (!wanted.empty() && first_request_ms_ < 0) first_request_ms_ = ms_since(start_);
   streamer_->want(wanted);
@@ -381,7 +394,7 @@ void VolumeLayer::drop_unplaced(const std::vector<BrickKey>& keys) {
   // levels the rays fall back to.
   for (const BrickKey& k : keys) {
     cache_->evict_if([&](const BrickKey& c) { return c == k; });
-    if (k.t != time_) continue;
+    if (!current(k)) continue;
     const uint32_t e = entry_of(k);
     slot_of_[e] = -1;
     failed_[e] = kNoMemory;

@@ -16,6 +16,7 @@
 #include "player/brick_streamer.h"
 #include "player/layer.h"
 #include "player/residency.h"
+#include "player/time_sharing.h"
 #include "player/volume_renderer.h"
 
 namespace sokudo {
@@ -63,6 +64,10 @@ class VolumeLayer final : public Layer {
 
   const BrickTable& table(uint32_t t);
   uint32_t entry_of(const BrickKey& k);
+  // The slot key of brick e in step t: its time is the first step of the run over which the brick
+  // and its neighbours repeat (player/time_sharing.h), so a repeated brick is streamed once.
+  BrickKey content_key(uint32_t t, uint32_t e);
+  bool current(const BrickKey& k);  // k is what the current step draws at its entry
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
   CellClearRule cell_rule() const;
@@ -97,6 +102,7 @@ class VolumeLayer final : public Layer {
   uint32_t staging_slots_ = 0;
   ValueRange range_;
   std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
+  TimeSharing sharing_{view_};
   std::vector<uint8_t> skip_;
   std::vector<uint8_t> reach_;    // skip_reach(skip_): levels up a skipped region reaches
   std::vector<Box> content_;      // content_boxes(skip_)

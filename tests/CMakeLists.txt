@@ -82,6 +82,8 @@ target_compile_definitions(test_tools_write_faults PRIVATE SOKUDO_FAULT_SHIM="$<
 add_dependencies(test_tools_write_faults sokudo_fault_inject)
 sokudo_add_test(test_formats_damaged_archive SOURCES formats/test_damaged_archive.cpp support/archive_surgery.cpp
                 LIBS sokudo_tools zstd::libzstd_shared)
+sokudo_add_test(test_tools_shared_payloads SOURCES tools/test_shared_payloads.cpp support/archive_surgery.cpp
+                LIBS nlohmann_json::nlohmann_json)
 sokudo_add_test(test_tools_bad_inputs SOURCES tools/test_bad_inputs.cpp LIBS sokudo_tools)
 sokudo_add_test(test_formats_zarr SOURCES formats/test_zarr_format.cpp LIBS sokudo_io)
 sokudo_add_test(test_tools_zarr_export SOURCES tools/test_zarr_export.cpp support/archive_surgery.cpp LIBS sokudo_tools)

@@ -12,6 +12,7 @@ add_library(sokudo_tools STATIC
   slab_stream.h
   volume_engine.cpp
   volume_converter.cpp
+  payload_sharing.cpp
   distributed_converter.cpp
   archive_summary.cpp
   archive_verify.cpp

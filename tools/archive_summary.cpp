@@ -1,5 +1,6 @@
 #include "tools/archive_summary.h"
 #include "formats/archive/volume_view.h"
+#include "tools/payload_sharing.h"
 
 #include <algorithm>
 #include <cmath>
@@ -74,6 +75,11 @@ Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object)
   }
   o["bricks"] = {{"total", total}, {"empty", empty}, {"constant", constant}, {"stored", stored}};
   o["bytes_stored"] = bytes;
+  if (p.timesteps > 1) {
+    const SharedPayloads shared =
+        count_shared(p.timesteps, p.levels, [&](uint32_t t, uint32_t l) { return v->bricks(t, l); });
+    o["shared_payloads"] = {{"bricks", shared.bricks}, {"bytes_saved", shared.bytes}};
+  }
   o["per_level"] = levels;
   return o;
 }

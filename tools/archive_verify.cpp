@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <mutex>
+#include <span>
 
 namespace sokudo {
 
@@ -32,15 +33,27 @@ void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vect
         Status s = v->decode_brick(t, l, i, buf.data(), true);
         if (!s.is_ok()) bad[i] = s.message();
       });
+      std::span<const sok::BrickEntry> before;
+      if (t > 0) before = v->bricks(t - 1, l);
       for (size_t i = 0; i < entries.size(); ++i) {
         if (!bad[i].empty()) rep.problems.push_back(bad[i]);
         const auto& e = entries[i];
-        if (e.state == uint8_t(sok::BrickState::kStored)) {
-          spans.push_back({e.offset, e.offset + e.stored_size,
-                           "volume '" + a.object_name(object) + "' time " + std::to_string(t) + " level " +
-                               std::to_string(l) + " brick " + std::to_string(i)});
-          rep.payload_bytes += e.stored_size;
+        if (e.state != uint8_t(sok::BrickState::kStored)) continue;
+        const std::string what = "volume '" + a.object_name(object) + "' time " + std::to_string(t) + " level " +
+                                 std::to_string(l) + " brick " + std::to_string(i);
+        // A payload shared with the same brick of the previous time step (tools/payload_sharing.h)
+        // is that brick's range again, and must describe the same bytes the same way.
+        if (i < before.size() && before[i].state == e.state && before[i].offset == e.offset) {
+          if (before[i].stored_size != e.stored_size || before[i].codec != e.codec ||
+              before[i].checksum != e.checksum) {
+            rep.problems.push_back(a.where(what + " shares the payload of time " + std::to_string(t - 1) +
+                                           " but records another size, codec or checksum"));
+          }
+          ++rep.shared_bricks;
+          continue;
         }
+        spans.push_back({e.offset, e.offset + e.stored_size, what});
+        rep.payload_bytes += e.stored_size;
       }
       rep.bricks_checked += entries.size();
     }

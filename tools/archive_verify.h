@@ -1,6 +1,7 @@
 // Deep verification of an archive: every payload checksum, every brick and mesh page decoded,
 // every payload range (volume bricks, mesh pages) and table section inside the payload area and
-// disjoint from every other, mesh tables in range. Used by `sokudo verify` and by batch --resume.
+// disjoint from every other (a volume brick may share the payload of the same brick in the
+// previous time step, described alike), mesh tables in range. Used by `sokudo verify` and by batch --resume.
 #pragma once
 
 #include <string>
@@ -11,8 +12,9 @@
 namespace sokudo {
 
 struct VerifyReport {
-  uint64_t bricks_checked = 0, payload_bytes = 0;
-  std::vector<std::string> problems;  // one line each, naming object, time, level, brick
+  uint64_t bricks_checked = 0, payload_bytes = 0;  // payload_bytes: each payload once
+  uint64_t shared_bricks = 0;                      // stored bricks sharing the previous step's payload
+  std::vector<std::string> problems;               // one line each, naming object, time, level, brick
   bool ok() const { return problems.empty(); }
 };
 

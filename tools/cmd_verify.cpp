@@ -20,8 +20,11 @@ int run_verify(const VerifyCommand& cmd) {
     return kExitDamaged;
   }
   if (!cmd.quiet) {
-    std::printf("%s: OK, %zu object(s), %llu bricks decoded, %llu payload bytes checked\n", cmd.archive.c_str(),
+    std::printf("%s: OK, %zu object(s), %llu bricks decoded, %llu payload bytes checked", cmd.archive.c_str(),
                 (*a)->object_count(), (unsigned long long)rep.bricks_checked, (unsigned long long)rep.payload_bytes);
+    if (rep.shared_bricks)
+      std::printf(", %llu bricks share the previous time step's payload", (unsigned long long)rep.shared_bricks);
+    std::printf("\n");
   }
   return kExitOk;
 }

@@ -73,6 +73,10 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
                 (unsigned long long)L.empty, (unsigned long long)L.constant, (unsigned long long)L.stored,
                 human_bytes(double(L.stored_bytes)).c_str());
   }
+  if (s.timesteps > 1) {
+    std::printf("  time steps  %llu stored bricks repeat the previous step's payload: written once, %s saved\n",
+                (unsigned long long)s.shared_bricks, human_bytes(double(s.shared_bytes)).c_str());
+  }
 }
 
 }  // namespace
@@ -109,6 +113,8 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["per_level"] = levels;
   j["input_bytes"] = s.input_bytes;
   j["payload_bytes"] = s.payload_bytes;
+  j["shared_bricks"] = s.shared_bricks;
+  j["shared_bytes"] = s.shared_bytes;
   j["buffer_bytes_peak"] = s.peak_buffer_bytes;
   j["bytes_read_per_process"] = s.bytes_read_per_process;
   j["seconds"] = s.seconds;

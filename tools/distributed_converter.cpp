@@ -8,10 +8,13 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <set>
+#include <unordered_map>
 
 #include "formats/archive/atomic_file.h"
 #include "formats/archive/file_io.h"
+#include "tools/payload_sharing.h"
 #include "tools/volume_engine.h"
 
 namespace sokudo {
@@ -48,7 +51,9 @@ struct LayerRecord {
   uint64_t global = 0;                   // index in the archive's layer order (time step, then schedule order)
   uint64_t spool_start = 0;              // aligned offset in the spool
   uint64_t size = 0;                     // bytes from the first payload's start to the last payload's end
-  std::vector<sok::BrickEntry> entries;  // offsets relative to the layer's start until placed
+  std::vector<sok::BrickEntry> entries;  // offsets relative to their holder's start until placed
+  std::vector<uint64_t> holder;          // per entry: the layer holding its payload (itself, or an
+                                         // earlier time step's layer whose payload it repeats)
   std::vector<FillRecord> fills;         // empty level-0 bricks, in brick order
 };
 
@@ -66,16 +71,25 @@ class SpoolSink : public LayerSink {
       layers.emplace_back();
       layers.back().global = uint64_t(t) * s_.order().size() + position_[id.level][size_t(id.layer)];
       layers.back().spool_start = align_up(end_);
+      by_global_[layers.back().global] = layers.size() - 1;
     }
     LayerRecord& L = layers.back();
+    uint64_t holder = L.global;
     if (slot.entry.state == uint8_t(sok::BrickState::kStored)) {
-      const uint64_t rel = align_up(L.size);
-      SOKUDO_TRY(pwrite_all(fd_, slot.payload.data(), slot.payload.size(), L.spool_start + rel, path_));
-      L.size = rel + slot.payload.size();
-      end_ = L.spool_start + L.size;
-      slot.entry.offset = rel;
+      auto shared = repeated(t, L, brick, slot);
+      if (!shared) return shared.status();
+      if (*shared) {
+        holder = **shared;
+      } else {
+        const uint64_t rel = align_up(L.size);
+        SOKUDO_TRY(pwrite_all(fd_, slot.payload.data(), slot.payload.size(), L.spool_start + rel, path_));
+        L.size = rel + slot.payload.size();
+        end_ = L.spool_start + L.size;
+        slot.entry.offset = rel;
+      }
     }
     L.entries.push_back(slot.entry);
+    L.holder.push_back(holder);
     if (id.level == 0 && slot.entry.state == uint8_t(sok::BrickState::kEmpty)) {
       L.fills.push_back({slot.fill_sum, slot.fill_count});
     }
@@ -84,12 +98,31 @@ class SpoolSink : public LayerSink {
   std::vector<LayerRecord> layers;
 
  private:
+  // When the stored brick repeats the same brick of time step t - 1 (tools/payload_sharing.h): the
+  // layer holding that payload, with slot.entry.offset set relative to it.
+  Result<std::optional<uint64_t>> repeated(uint32_t t, const LayerRecord& L, uint64_t brick, BrickSlot& slot) {
+    if (t == 0) return std::optional<uint64_t>();
+    const auto before = by_global_.find(L.global - s_.order().size());
+    if (before == by_global_.end()) return std::optional<uint64_t>();
+    const LayerRecord& P = layers[before->second];
+    const sok::BrickEntry& prev = P.entries[size_t(brick)];
+    const uint64_t holder = P.holder[size_t(brick)];
+    const LayerRecord& H = layers[by_global_.at(holder)];
+    auto same = repeats_payload(prev, H.spool_start + prev.offset, slot.entry, slot.payload,
+                                [this](uint64_t at, void* dst, size_t n) { return pread_all(fd_, dst, n, at, path_); });
+    if (!same) return same.status();
+    if (!*same) return std::optional<uint64_t>();
+    slot.entry.offset = prev.offset;
+    return std::optional<uint64_t>(holder);
+  }
+
   int fd_;
   std::string path_;
   const LodSchedule& s_;
   bool inject_;
   uint64_t end_ = 0;
   std::vector<std::vector<size_t>> position_;
+  std::unordered_map<uint64_t, size_t> by_global_;  // layer order index -> position in `layers`
 };
 
 // Half layers between processes. Between two processes there is at most one message per
@@ -237,8 +270,8 @@ Gathered gather_tables(ProcessGroup& group, SpoolSink& sink, const std::vector<u
             [](const LayerRecord& a, const LayerRecord& b) { return a.global < b.global; });
   std::vector<unsigned char> entries, fills, stats;
   for (auto& L : sink.layers) {
-    for (auto& en : L.entries)
-      if (en.state == uint8_t(sok::BrickState::kStored)) en.offset += offsets[size_t(L.global)];
+    for (size_t j = 0; j < L.entries.size(); ++j)
+      if (L.entries[j].state == uint8_t(sok::BrickState::kStored)) L.entries[j].offset += offsets[size_t(L.holder[j])];
     append_bytes(entries, L.entries.data(), L.entries.size());
     append_bytes(fills, L.fills.data(), L.fills.size());
   }

@@ -1,25 +1,38 @@
 #include "tools/volume_converter.h"
 
+#include "tools/payload_sharing.h"
 #include "tools/volume_engine.h"
 
 namespace sokudo {
 
 namespace {
 
-// The serial sink: payloads go to the archive as soon as they exist, in completion order.
+// The serial sink: payloads go to the archive as soon as they exist, in directory order; a payload
+// that repeats the same brick's in the previous time step is not written again.
 class WriterSink : public LayerSink {
  public:
   WriterSink(ArchiveWriter& w, const LodSchedule& s, std::vector<std::vector<sok::BrickEntry>>& dirs)
       : w_(w), s_(s), dirs_(dirs) {}
   Status take(uint32_t t, LayerId id, uint64_t brick, BrickSlot& slot) override {
+    const size_t index = size_t(id.layer * s_.bricks_per_layer(id.level) + brick);
     if (slot.entry.state == uint8_t(sok::BrickState::kStored)) {
-      auto off = w_.append_payload(slot.payload.data(), slot.payload.size());
-      if (!off) return off.status();
-      slot.entry.offset = *off;
+      const sok::BrickEntry* prev = t > 0 ? &dirs_[size_t(t - 1) * s_.levels() + id.level][index] : nullptr;
+      auto repeats =
+          prev ? repeats_payload(*prev, prev->offset, slot.entry, slot.payload,
+                                 [this](uint64_t at, void* dst, size_t n) { return w_.read_back(at, dst, n); })
+               : Result<bool>(false);
+      if (!repeats) return repeats.status();
+      if (*repeats) {
+        slot.entry.offset = prev->offset;
+      } else {
+        auto off = w_.append_payload(slot.payload.data(), slot.payload.size());
+        if (!off) return off.status();
+        slot.entry.offset = *off;
+      }
     }
     fill_sum += slot.fill_sum;
     fill_count += slot.fill_count;
-    dirs_[size_t(t) * s_.levels() + id.level][size_t(id.layer * s_.bricks_per_layer(id.level) + brick)] = slot.entry;
+    dirs_[size_t(t) * s_.levels() + id.level][index] = slot.entry;
     return Status::ok();
   }
   double fill_sum = 0;

@@ -57,8 +57,11 @@ struct VolumeConvertSummary {
   std::optional<double> auto_threshold;
   std::optional<std::array<double, 2>> window;
   uint64_t nonfinite = 0, clamped = 0;
-  std::vector<LevelSummary> per_level;  // summed over time steps
-  uint64_t input_bytes = 0, payload_bytes = 0;
+  std::vector<LevelSummary> per_level;          // summed over time steps
+  uint64_t input_bytes = 0, payload_bytes = 0;  // payload_bytes: as written (shared ones once)
+  // Stored bricks of time steps t > 0 that share the same brick's payload of step t - 1, and the
+  // payload bytes that saved (tools/payload_sharing.h).
+  uint64_t shared_bricks = 0, shared_bytes = 0;
   uint64_t peak_buffer_bytes = 0;  // bytes held by the converter's own buffers
   // Input bytes each process read (VolumeReader::bytes_read), one entry per process.
   std::vector<uint64_t> bytes_read_per_process;

@@ -14,6 +14,7 @@
 #include "formats/archive/checksum.h"
 #include "formats/archive/volume_view.h"
 #include "tools/lod_pyramid.h"
+#include "tools/payload_sharing.h"
 #include "tools/slab_stream.h"
 #include "tools/value_histogram.h"
 
@@ -437,8 +438,14 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   sum_.nonfinite = mstats.nonfinite;
   sum_.clamped = mstats.clamped;
   sum_.input_bytes = dims0_[0] * dims0_[1] * dims0_[2] * info.timesteps * dtype_size(info.dtype);
+  const SharedPayloads shared = count_shared(info.timesteps, levels_, [&](uint32_t t, uint32_t l) {
+    return std::span<const sok::BrickEntry>(dirs[size_t(t) * levels_ + l]);
+  });
+  sum_.shared_bricks = shared.bricks;
+  sum_.shared_bytes = shared.bytes;
   sum_.payload_bytes = 0;
   for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
+  sum_.payload_bytes -= shared.bytes;
   sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
   sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   sum_.stage_seconds = times_.seconds();

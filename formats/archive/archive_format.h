@@ -10,7 +10,7 @@ namespace sokudo::sok {
 
 inline constexpr unsigned char kMagic[8] = {0x89, 'S', 'O', 'K', '\r', '\n', 0x1a, '\n'};
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 1;         // 1.1: VolumeParams::axes, MeshParams::crease_angle
+inline constexpr uint16_t kVersionMinor = 2;  // 1.1: VolumeParams::axes, MeshParams::crease_angle; 1.2: shared payloads
 inline constexpr uint64_t kPayloadAlignment = 4096;  // every brick / page payload starts here
 inline constexpr uint64_t kTableAlignment = 64;      // every section starts on this boundary
 inline constexpr uint32_t kBrickX = 64, kBrickY = 32, kBrickZ = 32;

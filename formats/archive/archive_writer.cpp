@@ -112,6 +112,18 @@ Result<uint64_t> ArchiveWriter::append_payload(const void* data, size_t size) {
   return offset;
 }
 
+Status ArchiveWriter::read_back(uint64_t offset, void* dst, size_t size) const {
+  const uint64_t tail_start = end_ - tail_.size();
+  if (offset > end_ || size > end_ - offset) {
+    return error(ErrorCode::kInvalidArgument, temp_path_ + ": read back past the end of what was written");
+  }
+  auto* out = static_cast<unsigned char*>(dst);
+  const size_t in_file = offset < tail_start ? size_t(std::min<uint64_t>(size, tail_start - offset)) : 0;
+  if (in_file) SOKUDO_TRY(pread_all(fd_, out, in_file, offset, temp_path_));
+  if (size > in_file) std::memcpy(out + in_file, tail_.data() + (offset + in_file - tail_start), size - in_file);
+  return Status::ok();
+}
+
 Result<uint64_t> ArchiveWriter::reserve_payload(uint64_t size) {
   SOKUDO_TRY(pad_to(sok::kPayloadAlignment));
   SOKUDO_TRY(flush());

@@ -36,6 +36,8 @@ class ArchiveWriter {
   Result<uint64_t> reserve_payload(uint64_t size);
   // Writes bytes at an offset already reserved.
   Status write_at(uint64_t offset, const void* data, size_t size);
+  // Reads back `size` bytes appended earlier at `offset` (the buffered tail included).
+  Status read_back(uint64_t offset, void* dst, size_t size) const;
 
   // Starts an object; its sections follow. Returns the object index.
   Result<uint32_t> add_object(const std::string& name, sok::ObjectKind kind, const void* params, size_t params_size);

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -98,6 +99,48 @@ TEST(PlayerMip, PlaysTheRequestedTimeStepOf4DArchive) {
   r = play(args);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = images({"mip", d.file("t1.raw"), "70", "40", "33", d.file("m.png"), "0", "255", "1", "1"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+TEST(PlayerMip, PlaybackStreamsABrickRepeatedAcrossTimeStepsOnce) {
+  // Four time steps of the same voxels: the converter stores each payload once
+  // (tools/payload_sharing.h) and the player keys every brick by the first step, so playing all
+  // four (one per view, --play) uploads what one step needs; four different steps upload more.
+  TempDir d;
+  ASSERT_EQ(images({"volume", "random", "140", "40", "33", d.file("t0.raw")}).exit_code, 0);
+  ASSERT_EQ(images({"volume", "smooth", "140", "40", "33", d.file("t1.raw")}).exit_code, 0);
+  const auto a = sokudo::test::read_file(d.file("t0.raw")), b = sokudo::test::read_file(d.file("t1.raw"));
+  std::vector<unsigned char> same, varied;
+  for (int t = 0; t < 4; ++t) {
+    same.insert(same.end(), a.begin(), a.end());
+    varied.insert(varied.end(), (t % 2 ? b : a).begin(), (t % 2 ? b : a).end());
+  }
+  varied[varied.size() - 1] ^= 1;  // step 3 differs from step 1 in one voxel (one brick)
+  std::map<std::string, uint64_t> uploaded;
+  for (const auto& [name, data] :
+       {std::pair<std::string, const std::vector<unsigned char>&>{"same", same}, {"varied", varied}}) {
+    sokudo::test::write_file(d.file(name + ".raw"), data.data(), data.size());
+    auto r = sokudo::test::run_sokudo(
+        {"volume", d.file(name + ".raw"), "--dims", "140,40,33,4", "--dtype", "u8", "-o", d.file(name + ".sok"), "-q"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto args = kMipTopDown;
+    args.insert(args.end(), {d.file(name + ".sok"), "--frames", "4", "--play", "--settle", "--size", "140x40",
+                             "--window", "0:255", "--out", d.file(name + ".png"), "--stats", d.file(name + ".json")});
+    r = play(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    uploaded[name] = read_json(d.file(name + ".json"))["bricks_uploaded"].get<uint64_t>();
+  }
+  // One step alone, for what a single step needs.
+  auto args = kMipTopDown;
+  args.insert(args.end(), {d.file("same.sok"), "--frames", "4", "--settle", "--size", "140x40", "--window", "0:255",
+                           "--stats", d.file("one.json")});
+  ASSERT_EQ(play(args).exit_code, 0);
+  const uint64_t one = read_json(d.file("one.json"))["bricks_uploaded"].get<uint64_t>();
+  EXPECT_GT(one, 0u);
+  EXPECT_EQ(uploaded["same"], one) << "a brick repeated in every step is streamed once";
+  EXPECT_GT(uploaded["varied"], 2 * one) << "steps 0/2 and 1 differ: their bricks are streamed each";
+  // The last view shows step 3, which is step 0's voxels.
+  auto r = images({"mip", d.file("t0.raw"), "140", "40", "33", d.file("same.png"), "0", "255", "1", "1"});
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
 

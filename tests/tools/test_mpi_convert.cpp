@@ -117,6 +117,26 @@ TEST(MpiConvert, FourDFloatWithAutomaticWindowAndEmptyIsIdenticalForOneTwoThreeR
       {"f32 4D", DType::kF32, {77, 45, 70, 3}, {"--store", "u8", "--window", "auto", "--empty", "auto"}});
 }
 
+TEST(MpiConvert, TimeStepsThatRepeatShareTheSamePayloadsForOneTwoThreeRanks) {
+  SKIP_WITHOUT_MPI();
+  // Step 1 repeats the upper half of step 0 and step 2 repeats step 1: each rank shares the
+  // payloads of its own layers, and the layout is the serial one (tools/payload_sharing.h).
+  TempDir d;
+  const uint64_t n = 100 * 40 * 130;
+  const auto step0 = make_volume(DType::kU16, n, 5, 1000, 300), other = make_volume(DType::kU16, n, 6, 1000, 300);
+  auto step1 = step0;
+  std::copy(other.begin(), other.begin() + long(other.size() / 2), step1.begin());
+  std::vector<unsigned char> v = step0;
+  v.insert(v.end(), step1.begin(), step1.end());
+  v.insert(v.end(), step1.begin(), step1.end());
+  test::write_file(d.file("in.raw"), v.data(), v.size());
+  expect_ranks_match_serial(d, {"volume", d.file("in.raw"), "--dtype", "u16", "--dims", "100,40,130,3", "-q"},
+                            "repeating steps");
+  auto r = test::run_sokudo({"verify", d.file("np3.sok")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("bricks share the previous time step's payload"), std::string::npos) << r.out;
+}
+
 // A gzip + shuffle chunked HDF5 file: every rank decodes its chunks on the direct path; the
 // archive equals the serial one and the one libhdf5's own H5Dread path makes.
 TEST(MpiConvert, DirectHdf5ChunksAreIdenticalForOneTwoThreeRanksAndToH5Dread) {
