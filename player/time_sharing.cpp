@@ -7,9 +7,7 @@ namespace {
 bool same_entry(const sok::BrickEntry& a, const sok::BrickEntry& b) {
   if (a.state != b.state) return false;
   if (a.state == uint8_t(sok::BrickState::kConstant)) return a.constant_bits == b.constant_bits;
-  if (a.state == uint8_t(sok::BrickState::kStored)) {
-    return a.offset == b.offset && a.stored_size == b.stored_size && a.codec == b.codec && a.checksum == b.checksum;
-  }
+  if (a.state == uint8_t(sok::BrickState::kStored)) return a.offset == b.offset && sok::same_payload_description(a, b);
   return true;  // empty: every empty brick reads back as the volume's one fill value
 }
 

@@ -44,8 +44,7 @@ void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vect
         // A payload shared with the same brick of the previous time step (tools/payload_sharing.h)
         // is that brick's range again, and must describe the same bytes the same way.
         if (i < before.size() && before[i].state == e.state && before[i].offset == e.offset) {
-          if (before[i].stored_size != e.stored_size || before[i].codec != e.codec ||
-              before[i].checksum != e.checksum) {
+          if (!sok::same_payload_description(before[i], e)) {
             rep.problems.push_back(a.where(what + " shares the payload of time " + std::to_string(t - 1) +
                                            " but records another size, codec or checksum"));
           }

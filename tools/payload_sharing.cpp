@@ -12,10 +12,7 @@ bool stored(const sok::BrickEntry& e) { return e.state == uint8_t(sok::BrickStat
 
 Result<bool> repeats_payload(const sok::BrickEntry& prev, uint64_t prev_at, const sok::BrickEntry& entry,
                              const std::vector<unsigned char>& payload, const ReadPayload& read) {
-  if (!stored(prev) || !stored(entry) || prev.stored_size != entry.stored_size || prev.codec != entry.codec ||
-      prev.checksum != entry.checksum || payload.size() != entry.stored_size) {
-    return false;
-  }
+  if (!sok::same_payload_description(prev, entry) || payload.size() != entry.stored_size) return false;
   thread_local std::vector<unsigned char> earlier;
   earlier.resize(payload.size());
   SOKUDO_TRY(read(prev_at, earlier.data(), earlier.size()));

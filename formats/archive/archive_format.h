@@ -140,4 +140,11 @@ struct BrickEntry {
 };
 static_assert(sizeof(BrickEntry) == 64);
 
+// Two stored bricks whose entries describe their payloads alike (size, codec, checksum), wherever
+// each lies: the condition for sharing one payload (archive_format.md "Shared payloads").
+inline bool same_payload_description(const BrickEntry& a, const BrickEntry& b) {
+  return a.state == uint8_t(BrickState::kStored) && b.state == uint8_t(BrickState::kStored) &&
+         a.stored_size == b.stored_size && a.codec == b.codec && a.checksum == b.checksum;
+}
+
 }  // namespace sokudo::sok
