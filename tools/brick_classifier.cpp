@@ -22,22 +22,21 @@ void cut_brick(const LayerView& L, uint64_t bx, uint64_t by, void* dst, uint16_t
   extent[2] = uint16_t(L.depth);
   const auto* src = static_cast<const unsigned char*>(L.data);
   auto* out = static_cast<unsigned char*>(dst);
-  const size_t row = sok::kBrickX * es;
-  for (uint32_t z = 0; z < sok::kBrickZ; ++z) {
-    const uint64_t sz = std::min<uint64_t>(z, L.depth - 1);
+  const size_t row = sok::kBrickX * es, slice = sok::kBrickY * row;
+  for (uint32_t z = 0; z < L.depth; ++z) {
     for (uint32_t y = 0; y < sok::kBrickY; ++y) {
       unsigned char* d = out + (uint64_t(z) * sok::kBrickY + y) * row;
-      if (z >= L.depth || y >= ey) {  // replicate the nearest edge row already written
-        const uint64_t ny = std::min<uint64_t>(y, ey - 1);
-        const unsigned char* s = out + (sz * sok::kBrickY + ny) * row;
-        std::memcpy(d, s, row);
+      if (y >= ey) {  // replicate the last row of the extent, already written
+        std::memcpy(d, out + (uint64_t(z) * sok::kBrickY + ey - 1) * row, row);
         continue;
       }
-      const unsigned char* s = src + ((sz * L.dims_y + (y0 + y)) * L.dims_x + x0) * es;
+      const unsigned char* s = src + ((uint64_t(z) * L.dims_y + (y0 + y)) * L.dims_x + x0) * es;
       std::memcpy(d, s, ex * es);
       for (uint64_t x = ex; x < sok::kBrickX; ++x) std::memcpy(d + x * es, d + (ex - 1) * es, es);
     }
   }
+  // Slices past the depth repeat the last one.
+  for (uint32_t z = L.depth; z < sok::kBrickZ; ++z) std::memcpy(out + z * slice, out + (L.depth - 1) * slice, slice);
 }
 
 namespace {
@@ -113,6 +112,29 @@ SOKUDO_TARGET_CLONES void integer_stats(const T* v, const uint16_t ext[3], T& lo
   sum_out = sum;
 }
 
+// Whether every element of the brick has v[0]'s bit pattern: blocks of 256 without an early exit
+// inside, so the compiler vectorises them (an all-zero brick is scanned at memory speed).
+template <typename U>
+SOKUDO_TARGET_CLONES bool all_bits_equal(const U* v) {
+  static_assert(std::is_unsigned_v<U> && sok::kBrickVoxels % 256 == 0);
+  const U first = v[0];
+  for (size_t i = 0; i < sok::kBrickVoxels; i += 256) {
+    U diff = 0;
+    for (size_t k = 0; k < 256; ++k) diff |= U(v[i + k] ^ first);
+    if (diff) return false;
+  }
+  return true;
+}
+
+template <typename T>
+bool brick_is_constant(const T* v) {
+  using U = std::conditional_t<
+      sizeof(T) == 1, uint8_t,
+      std::conditional_t<sizeof(T) == 2, uint16_t, std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>>>;
+  static_assert(sizeof(U) == sizeof(T));
+  return all_bits_equal(reinterpret_cast<const U*>(v));
+}
+
 // Voxels of the extent outside [a, b].
 template <typename T>
 SOKUDO_TARGET_CLONES uint32_t count_outside(const T* v, const uint16_t ext[3], T a, T b) {
@@ -131,13 +153,6 @@ SOKUDO_TARGET_CLONES uint32_t count_outside(const T* v, const uint16_t ext[3], T
 template <typename T>
 BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, double offset, const EmptyBand& band) {
   BrickStats st;
-  bool constant = true;
-  for (size_t i = 1; i < sok::kBrickVoxels; ++i) {
-    if (v[i] != v[0]) {
-      constant = false;
-      break;
-    }
-  }
   T lo, hi;
   double sum;
   integer_stats(v, ext, lo, hi, sum);
@@ -164,7 +179,8 @@ BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, dou
     const bool any = band_interval<T>(lo, hi, scale, offset, band, a, b);
     st.occupied = any ? count_outside(v, ext, a, b) : uint32_t(count);
   }
-  if (constant) {
+  // Constant: the extent's min equals its max, and the padding around it repeats that value.
+  if (lo == hi && brick_is_constant(v)) {
     st.state = sok::BrickState::kConstant;
     std::memcpy(&st.constant_bits, &v[0], sizeof(T));
   }
@@ -175,8 +191,6 @@ BrickStats classify_integer(const T* v, const uint16_t ext[3], double scale, dou
 template <typename T, bool kHalf>
 BrickStats classify_float(const T* v, const uint16_t ext[3], double scale, double offset, const EmptyBand& band) {
   BrickStats st;
-  bool constant = true;
-  for (size_t i = 1; i < sok::kBrickVoxels && constant; ++i) constant = std::memcmp(&v[i], &v[0], sizeof(T)) == 0;
   double lo = INFINITY, hi = -INFINITY, sum = 0;
   uint64_t finite = 0;
   uint32_t occupied = 0;
@@ -218,7 +232,7 @@ BrickStats classify_float(const T* v, const uint16_t ext[3], double scale, doubl
   st.count_for_fill = finite;
   if (all_in_band) {
     st.state = sok::BrickState::kEmpty;
-  } else if (constant) {
+  } else if (brick_is_constant(v)) {
     st.state = sok::BrickState::kConstant;
     std::memcpy(&st.constant_bits, &v[0], sizeof(T));
   }
