@@ -57,6 +57,7 @@ sokudo_add_test(test_tools_volume_semantics SOURCES tools/test_volume_semantics.
 sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_huge_volumes SOURCES tools/test_huge_volumes.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_tiled_slabs SOURCES tools/test_tiled_slabs.cpp)
 sokudo_add_test(test_tools_mesh_numerics SOURCES tools/test_mesh_numerics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_lod_schedule SOURCES tools/test_lod_schedule.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_batch SOURCES tools/test_batch_convert.cpp LIBS sokudo_tools)

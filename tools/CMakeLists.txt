@@ -11,6 +11,7 @@ add_library(sokudo_tools STATIC
   lod_schedule.cpp
   slab_stream.h
   volume_engine.cpp
+  volume_tiles.cpp
   volume_converter.cpp
   payload_sharing.cpp
   distributed_converter.cpp

@@ -87,6 +87,10 @@ CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& 
       ->check(CLI::Range(1, 22))
       ->capture_default_str();
   v->add_option("--levels", vol.convert.max_levels, "At most this many LOD levels (default: down to one brick)");
+  v->add_option("--tile-rows", vol.convert.tile_rows,
+                "Read each 32-slice slab in bands of N brick rows (32 N voxel rows), so memory is bounded by a "
+                "band, not by the slice size (default: only when whole slabs would not fit in half the memory)")
+      ->check(CLI::PositiveNumber);
   v->add_option("--threads", vol.threads,
                 "Worker threads (default: all cores; 1: one core, the input read inline, "
                 "else a reader thread beside them); output is identical for any value");

@@ -73,6 +73,11 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
                 (unsigned long long)L.empty, (unsigned long long)L.constant, (unsigned long long)L.stored,
                 human_bytes(double(L.stored_bytes)).c_str());
   }
+  if (s.tile_rows) {
+    std::printf("  bands       slabs read in bands of %llu brick rows (%llu voxel rows); buffers peak %s\n",
+                (unsigned long long)s.tile_rows, (unsigned long long)(s.tile_rows * sok::kBrickY),
+                human_bytes(double(s.peak_buffer_bytes)).c_str());
+  }
   if (s.timesteps > 1) {
     std::printf("  time steps  %llu stored bricks repeat the previous step's payload: written once, %s saved\n",
                 (unsigned long long)s.shared_bricks, human_bytes(double(s.shared_bytes)).c_str());
@@ -116,6 +121,7 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["shared_bricks"] = s.shared_bricks;
   j["shared_bytes"] = s.shared_bytes;
   j["buffer_bytes_peak"] = s.peak_buffer_bytes;
+  j["tile_rows"] = s.tile_rows;
   j["bytes_read_per_process"] = s.bytes_read_per_process;
   j["seconds"] = s.seconds;
   j["map_kernel"] = s.map_kernel;

@@ -43,20 +43,25 @@ double ValueHistogram::otsu_threshold() const {
 
 namespace {
 
+// Every voxel of the input (this process's share), slab by slab or, with band_rows, band by band;
+// the order does not matter to a histogram.
 template <typename F>
-Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* split, std::vector<unsigned char>& buf,
-                     F&& f) {
+Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* split, uint64_t band_rows,
+                     std::vector<unsigned char>& buf, F&& f) {
   const auto& info = r.info();
   const size_t es = dtype_size(info.dtype);
-  const uint64_t slice = info.dims[0] * info.dims[1];
+  const uint64_t rows = band_rows ? std::min(band_rows, info.dims[1]) : info.dims[1];
   const uint64_t z_begin = split ? split->z_begin : 0;
   const uint64_t z_end = split ? std::min(split->z_end, info.dims[2]) : info.dims[2];
-  buf.resize(size_t(slice * depth * es));
+  buf.resize(size_t(info.dims[0] * rows * depth * es));
   for (uint32_t t = 0; t < info.timesteps; ++t)
     for (uint64_t z = z_begin; z < z_end; z += depth) {
       const uint64_t nz = std::min(depth, z_end - z);
-      SOKUDO_TRY(r.read_slab(t, z, nz, buf.data()));
-      f(buf.data(), size_t(slice * nz));
+      for (uint64_t y = 0; y < info.dims[1]; y += rows) {
+        const uint64_t ny = std::min(rows, info.dims[1] - y);
+        SOKUDO_TRY(band_rows ? r.read_band(t, z, nz, y, ny, buf.data()) : r.read_slab(t, z, nz, buf.data()));
+        f(buf.data(), size_t(info.dims[0] * ny * nz));
+      }
     }
   return Status::ok();
 }
@@ -64,7 +69,7 @@ Status for_each_slab(VolumeReader& r, uint64_t depth, const HistogramSplit* spli
 }  // namespace
 
 Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& m, uint64_t depth,
-                                      const HistogramSplit* split) {
+                                      const HistogramSplit* split, uint64_t band_rows) {
   const auto other_failed = [] { return error(ErrorCode::kAborted, "another process of the conversion failed"); };
   ValueHistogram h;
   std::vector<unsigned char> buf;
@@ -77,7 +82,7 @@ Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& 
     h.bins.assign(size_t(dtype_highest(t) - dtype_lowest(t) + 1), 0);
   } else {
     double lo = INFINITY, hi = -INFINITY;
-    Status s = for_each_slab(reader, depth, split, buf, [&](const void* p, size_t n) {
+    Status s = for_each_slab(reader, depth, split, band_rows, buf, [&](const void* p, size_t n) {
       for (size_t i = 0; i < n; ++i) {
         const double v = m.physical_from_file(load_as_double(t, p, i));
         if (!std::isfinite(v)) continue;
@@ -93,7 +98,7 @@ Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& 
     h.bins.assign(65536, 0);
   }
   const double inv = double(h.bins.size()) / (h.hi - h.lo);
-  Status s = for_each_slab(reader, depth, split, buf, [&](const void* p, size_t n) {
+  Status s = for_each_slab(reader, depth, split, band_rows, buf, [&](const void* p, size_t n) {
     for (size_t i = 0; i < n; ++i) {
       const double v = m.physical_from_file(load_as_double(t, p, i));
       if (!std::isfinite(v)) continue;

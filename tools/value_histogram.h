@@ -37,7 +37,8 @@ struct HistogramSplit {
   std::function<bool(bool ok, std::vector<uint64_t>& bins, uint64_t& total)> merge_bins;
 };
 
+// band_rows > 0: reads bands of that many rows (VolumeReader::read_band) instead of whole slabs.
 Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& mapping, uint64_t slab_depth,
-                                      const HistogramSplit* split = nullptr);
+                                      const HistogramSplit* split = nullptr, uint64_t band_rows = 0);
 
 }  // namespace sokudo

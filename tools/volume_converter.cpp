@@ -1,5 +1,7 @@
 #include "tools/volume_converter.h"
 
+#include <utility>
+
 #include "tools/payload_sharing.h"
 #include "tools/volume_engine.h"
 
@@ -30,10 +32,19 @@ class WriterSink : public LayerSink {
         slot.entry.offset = *off;
       }
     }
-    fill_sum += slot.fill_sum;
+    if (!fill_by_brick_.empty() && id.level == 0)
+      fill_by_brick_[index] = slot.fill_sum;
+    else
+      fill_sum += slot.fill_sum;
     fill_count += slot.fill_count;
     dirs_[size_t(t) * s_.levels() + id.level][index] = slot.entry;
     return Status::ok();
+  }
+  // Bricks arriving out of directory order (bands of rows): their fill sums are kept per brick
+  // and added in directory order at the end of each time step, the whole-slab path's order.
+  void keep_fill_by_brick() { fill_by_brick_.assign(size_t(s_.bricks_per_layer(0) * s_.layers(0)), 0.0); }
+  void end_timestep() {
+    for (double& v : fill_by_brick_) fill_sum += std::exchange(v, 0.0);
   }
   double fill_sum = 0;
   uint64_t fill_count = 0;
@@ -42,6 +53,7 @@ class WriterSink : public LayerSink {
   ArchiveWriter& w_;
   const LodSchedule& s_;
   std::vector<std::vector<sok::BrickEntry>>& dirs_;
+  std::vector<double> fill_by_brick_;
 };
 
 }  // namespace
@@ -52,7 +64,11 @@ Result<VolumeConvertSummary> convert_volume(VolumeReader& reader, const VolumeCo
   SOKUDO_TRY(e.prepare(1, nullptr));
   auto dirs = e.empty_directories();
   WriterSink sink(writer, e.schedule(), dirs);
-  for (uint32_t t = 0; t < reader.info().timesteps; ++t) SOKUDO_TRY(e.run_timestep(t, 0, sink, nullptr));
+  if (e.tile_rows()) sink.keep_fill_by_brick();
+  for (uint32_t t = 0; t < reader.info().timesteps; ++t) {
+    SOKUDO_TRY(e.run_timestep(t, 0, sink, nullptr));
+    sink.end_timestep();
+  }
   MappingStats m;
   for (const auto& s : e.stats_per_timestep()) m.merge(s);
   SOKUDO_TRY(e.write_tables(writer, dirs, m, sink.fill_sum, sink.fill_count));

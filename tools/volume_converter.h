@@ -4,7 +4,8 @@
 // Memory bound (documented in docs/architecture.md): two input slabs (read-ahead), one stored
 // layer of 32 slices, one layer per coarser level (< 1/3 of a layer in all), and the payload
 // buffers of two batches of bricks (kBatchBricks each: one is encoded while the sink writes the
-// other); independent of the volume's depth.
+// other); independent of the volume's depth. Slices too large for that are cut into bands of
+// brick rows (tools/volume_tiles.cpp): then one band per level, independent of the slice size.
 // Output is byte-identical for any thread count: bricks are classified and compressed in
 // parallel but written in directory order, and every reduction is order-independent.
 #pragma once
@@ -35,6 +36,9 @@ struct VolumeConvertOptions {
   sok::Codec codec = sok::Codec::kZstd;
   int zstd_level = 1;
   uint32_t max_levels = 0;  // 0: down to one brick
+  // Brick rows per band of a slab (tools/volume_tiles.cpp); 0: whole slabs, unless two of them
+  // would take more than half the machine's memory, then bands sized by the converter.
+  uint64_t tile_rows = 0;
   // Progress: voxels of level 0 done, voxels in all.
   std::function<void(uint64_t done, uint64_t total)> progress;
   // Notes for the user (automatic choices), one line each.
@@ -63,6 +67,7 @@ struct VolumeConvertSummary {
   // payload bytes that saved (tools/payload_sharing.h).
   uint64_t shared_bricks = 0, shared_bytes = 0;
   uint64_t peak_buffer_bytes = 0;  // bytes held by the converter's own buffers
+  uint64_t tile_rows = 0;          // brick rows per band, 0: whole slabs
   // Input bytes each process read (VolumeReader::bytes_read), one entry per process.
   std::vector<uint64_t> bytes_read_per_process;
   double seconds = 0;

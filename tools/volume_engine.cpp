@@ -40,7 +40,10 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   // Slab depth: the reader's preference rounded up to whole layers, at most 8 layers.
   uint64_t depth = std::max<uint64_t>(r_.preferred_slab_depth(), sok::kBrickZ);
   depth = std::min<uint64_t>((depth + sok::kBrickZ - 1) / sok::kBrickZ * sok::kBrickZ, 8 * sok::kBrickZ);
+  SOKUDO_TRY(choose_tiles(parts, depth));
+  if (tile_rows_) depth = sok::kBrickZ;
   r_.set_slab_depth(depth);
+  if (tile_rows_) r_.set_band_rows(tile_rows_ * sok::kBrickY);
   depth_ = depth;
 
   // Value mapping, with the automatic choices from a pre-pass where asked for.
@@ -49,8 +52,9 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   std::array<double, 2> window{0, 1};
   std::optional<ValueHistogram> hist;
   if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
-    SOKUDO_TRY(buffers_fit(depth, 0));  // the pre-pass reads slabs too
-    auto h = histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth);
+    if (!tile_rows_) SOKUDO_TRY(buffers_fit(depth, 0));  // the pre-pass reads slabs too
+    auto h =
+        histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth, nullptr, tile_rows_ * sok::kBrickY);
     if (!h) return h.status();
     hist = std::move(*h);
   }
@@ -112,9 +116,16 @@ std::vector<std::vector<sok::BrickEntry>> VolumeEngine::empty_directories() cons
 
 Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink) {
   const uint64_t* dims = schedule_->level_dims(id.level);
-  const uint64_t gx = (dims[0] + sok::kBrickX - 1) / sok::kBrickX;
-  const LayerView layer{data, map_.stored_dtype, dims[0], dims[1], schedule_->layer_depth(id.level, id.layer)};
-  const uint64_t count = schedule_->bricks_per_layer(id.level);
+  return encode_bricks(t, id, {data, map_.stored_dtype, dims[0], dims[1], schedule_->layer_depth(id.level, id.layer)},
+                       0, sink);
+}
+
+// The bricks of `layer` (a whole layer of level id.level, or a band of its brick rows starting at
+// brick row `first_row`), in batches of kBatchBricks handed to the sink in directory order.
+Status VolumeEngine::encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row,
+                                   LayerSink& sink) {
+  const uint64_t gx = (layer.dims_x + sok::kBrickX - 1) / sok::kBrickX;
+  const uint64_t count = gx * ((layer.dims_y + sok::kBrickY - 1) / sok::kBrickY), index0 = first_row * gx;
   const size_t es = dtype_size(map_.stored_dtype);
   const bool level0 = id.level == 0;
   for (uint64_t first = 0; first < count; first += kBatchBricks) {
@@ -160,7 +171,7 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
       s.entry = e;
     });
     SOKUDO_TRY(finish_take());
-    start_take(t, id, first, n, base, sink);
+    start_take(t, id, index0 + first, n, base, sink);
     batch_half_ ^= 1;
   }
   return Status::ok();
@@ -187,9 +198,11 @@ Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t
 
 // The next level's (depth + 1) / 2 slices of a child layer, one output slice per task: each reads
 // only its own pair of input slices, so the result does not depend on the thread count.
-void VolumeEngine::reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out) {
+void VolumeEngine::reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out,
+                                size_t out_slice) {
   const size_t es = dtype_size(map_.stored_dtype);
-  const size_t in_slice = size_t(nx * ny) * es, out_slice = size_t(((nx + 1) / 2) * ((ny + 1) / 2)) * es;
+  const size_t in_slice = size_t(nx * ny) * es;
+  if (out_slice == 0) out_slice = size_t(((nx + 1) / 2) * ((ny + 1) / 2)) * es;
   tbb::parallel_for(uint32_t(0), (depth + 1) / 2, [&](uint32_t k) {
     StageClock clock(times_, Stage::kLod);
     reduce_slices(map_.stored_dtype, o_.lod_filter, static_cast<const unsigned char*>(child) + 2 * size_t(k) * in_slice,
@@ -258,7 +271,7 @@ Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
 }
 
 Status VolumeEngine::run_timestep(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange) {
-  Status s = run_layers(t, part, sink, exchange);
+  Status s = tile_rows_ ? run_tiles(t, sink) : run_layers(t, part, sink, exchange);
   const Status taken = finish_take();  // the last batch, and the one in flight when a step failed
   return s.is_ok() ? taken : s;
 }
@@ -447,6 +460,7 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   for (const auto& l : sum_.per_level) sum_.payload_bytes += l.stored_bytes;
   sum_.payload_bytes -= shared.bytes;
   sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
+  sum_.tile_rows = tile_rows_;
   sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   sum_.stage_seconds = times_.seconds();
   sum_.map_kernel = ValueMapper::kernel_name(mapper_->kernel());

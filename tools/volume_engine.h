@@ -3,6 +3,8 @@
 // histogram pre-pass), slab reading, level-0 mapping, brick classification and compression, the
 // partitioned LOD cascade (tools/lod_schedule.h) and the volume's tables. The serial converter is
 // the one-part case: it runs the same code, and writes each brick's payload as soon as it is made.
+// Slices too large for whole slabs are read in bands of brick rows (tools/volume_tiles.cpp), in
+// the serial converter only.
 #pragma once
 
 #include <tbb/task_group.h>
@@ -76,6 +78,8 @@ class VolumeEngine {
   const std::vector<MappingStats>& stats_per_timestep() const { return stats_; }
   VolumeConvertSummary& summary() { return sum_; }
   uint64_t peak_buffer_bytes() const { return peak_; }
+  // Brick rows per band when the slabs are cut into bands, 0 for whole slabs.
+  uint64_t tile_rows() const { return tile_rows_; }
   // Empty directories, one per (t, level).
   std::vector<std::vector<sok::BrickEntry>> empty_directories() const;
 
@@ -87,14 +91,23 @@ class VolumeEngine {
   // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
   Status buffers_fit(uint64_t depth, size_t stored_es) const;
   Status run_layers(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange);
+  // Bands of brick rows (tools/volume_tiles.cpp).
+  Status choose_tiles(uint32_t parts, uint64_t depth);
+  Status run_tiles(uint32_t t, LayerSink& sink);
+  Status make_tile(uint32_t t, uint32_t level, uint64_t layer, uint64_t band, LayerSink& sink);
+  uint64_t band_count(uint32_t level) const;
+  uint64_t band_rows(uint32_t level, uint64_t band) const;
+  void note_peak();
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
+  Status encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row, LayerSink& sink);
   // The sink takes a batch of bricks (slots_[base, base + n)) on the pool while the next batch is
   // encoded into the other half of slots_; takes stay in order, one at a time.
   void start_take(uint32_t t, LayerId id, uint64_t first, size_t n, size_t base, LayerSink& sink);
   Status finish_take();
   Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   PageBuffer take_spare(uint32_t level, size_t bytes);
-  void reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out);
+  // Writes (depth + 1) / 2 output slices, out_slice bytes apart (0: packed).
+  void reduce_layer(const void* child, uint64_t nx, uint64_t ny, uint32_t depth, void* out, size_t out_slice = 0);
   Status add_half(uint32_t t, LayerId parent, uint32_t half, const void* child_data, LayerId child, uint32_t part,
                   LayerSink& sink, HalfExchange* exchange);
 
@@ -116,6 +129,9 @@ class VolumeEngine {
   std::vector<unsigned char> half_;                   // scratch for halves sent away
   std::vector<MappingStats> stats_;
   uint64_t done_voxels_ = 0, peak_ = 0;
+  uint64_t tile_rows_ = 0;         // brick rows per band, 0: whole slabs
+  std::vector<PageBuffer> tiles_;  // per level: the band being made
+  PageBuffer tile_input_;          // a level-0 band as read, in the file's dtype
   StageTimes times_;
   std::chrono::steady_clock::time_point start_;
   VolumeConvertSummary sum_;

@@ -263,16 +263,27 @@ class Hdf5Reader final : public VolumeReader {
   uint64_t bytes_read() const override { return bytes_read_; }
 
   void set_slab_depth(uint64_t depth) override {
+    depth_ = depth;
+    size_cache(depth, 0);
+  }
+  void set_band_rows(uint64_t rows) override { size_cache(depth_, rows); }
+
+  // Sizes the chunk cache for slabs of `depth` slices, read whole (rows 0) or in bands of `rows`.
+  void size_cache(uint64_t depth, uint64_t rows) {
     silence_hdf5();
     if (!chunked_ || depth == 0) return;
     // Chunks one slab touches: a full layer in x and y, times the chunk layers in z that one of
     // the slabs [i * depth, (i + 1) * depth) meets: depth / cz where chunks tile the slab, 1
     // where a slab lies inside one chunk layer, else at most ceil(depth / cz) + 1. A 4D chunk
-    // may also span time steps, which makes it larger, not more numerous.
+    // may also span time steps, which makes it larger, not more numerous. A band of rows meets
+    // the chunk rows the same way in y; its bands are read so that the chunks of one band stay
+    // cached until every band inside them has been read (tools/volume_tiles.cpp).
     const uint64_t cx = chunk_[rank_ - 1], cy = chunk_[rank_ - 2], cz = chunk_[rank_ - 3];
-    const uint64_t nx = (info_.dims[0] + cx - 1) / cx, ny = (info_.dims[1] + cy - 1) / cy;
+    const auto meets = [](uint64_t n, uint64_t c) { return n % c == 0 ? n / c : c % n == 0 ? 1 : n / c + 2; };
+    const uint64_t nx = (info_.dims[0] + cx - 1) / cx, ny_all = (info_.dims[1] + cy - 1) / cy;
+    const uint64_t ny = rows ? std::min(ny_all, meets(rows, cy)) : ny_all;
     const uint64_t layers = (info_.dims[2] + cz - 1) / cz;
-    const uint64_t nz = std::min(layers, depth % cz == 0 ? depth / cz : cz % depth == 0 ? 1 : depth / cz + 2);
+    const uint64_t nz = std::min(layers, meets(depth, cz));
     // No overflow: nx * ny * nz <= x * y * z elements, which checked_volume_bytes bounded.
     const uint64_t chunks = nx * ny * nz;
     uint64_t chunk_bytes = elem_size_;  // HDF5 keeps a chunk under 4 GiB: no overflow either
@@ -282,7 +293,7 @@ class Hdf5Reader final : public VolumeReader {
     // slab covers nz * 2^by * 2^bx consecutive hash values, all distinct modulo nslots when
     // nslots is at least that span. Past 2^24 slots (128 MiB of table) collisions are accepted.
     const uint64_t cap = 1ull << 24;
-    const uint64_t layer_span = power2_up(ny, cap) * power2_up(nx, cap);  // <= 2^48
+    const uint64_t layer_span = (rows ? ny : power2_up(ny, cap)) * power2_up(nx, cap);  // <= 2^48
     const uint64_t span = layer_span >= cap ? cap : std::min(cap, layer_span * std::min(nz, cap));
     const uint64_t slots = next_prime(std::min(cap, std::max<uint64_t>({span + 1, std::min(cap, chunks) * 10, 521})));
     H5Id dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
@@ -312,6 +323,19 @@ class Hdf5Reader final : public VolumeReader {
       bytes_read_ += nz * info_.dims[1] * info_.dims[0] * elem_size_;
       return Status::ok();
     }
+    return read_box(t, z0, nz, 0, info_.dims[1], dst);
+  }
+
+  // Bands through H5Dread (its own filters, one thread), the chunk cache sized to a band.
+  bool reads_bands() const override { return true; }
+  Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
+    assert(t < info_.timesteps && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
+    silence_hdf5();
+    if (nz == 0 || ny == 0) return Status::ok();
+    return read_box(t, z0, nz, y0, ny, dst);
+  }
+
+  Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) {
     H5Id fspace(H5Dget_space(dset_.get()), H5Sclose);
     hsize_t start[4] = {}, count[4] = {};
     int a = 0;
@@ -321,25 +345,28 @@ class Hdf5Reader final : public VolumeReader {
     }
     start[a] = z0;
     count[a++] = nz;
-    count[a++] = info_.dims[1];
+    start[a] = y0;
+    count[a++] = ny;
     count[a++] = info_.dims[0];
-    const hsize_t n = hsize_t(nz * info_.dims[1] * info_.dims[0]);
+    const hsize_t n = hsize_t(nz * ny * info_.dims[0]);
     // The memory space has the selection's own shape: with any other shape (a flat 1D one, say)
     // HDF5 maps chunks to memory element by element, ~100x slower on chunked datasets.
     H5Id mspace(H5Screate_simple(rank_, count, nullptr), H5Sclose);
     if (!fspace.valid() || !mspace.valid() ||
         H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
         H5Dread(dset_.get(), memtype_, mspace.get(), fspace.get(), H5P_DEFAULT, dst) < 0) {
-      return error(ErrorCode::kFormat, path_ + ": dataset " + dataset_ + ": reading z " + std::to_string(z0) + ".." +
-                                           std::to_string(z0 + nz - 1) +
-                                           (rank_ == 4 ? " of time step " + std::to_string(t) : "") +
-                                           " failed: " + h5_error_text());
+      return error(
+          ErrorCode::kFormat,
+          path_ + ": dataset " + dataset_ + ": reading z " + std::to_string(z0) + ".." + std::to_string(z0 + nz - 1) +
+              (ny < info_.dims[1] ? ", y " + std::to_string(y0) + ".." + std::to_string(y0 + ny - 1) : std::string()) +
+              (rank_ == 4 ? " of time step " + std::to_string(t) : "") + " failed: " + h5_error_text());
     }
     bytes_read_ += n * elem_size_;
     return Status::ok();
   }
 
   std::string path_, dataset_;
+  uint64_t depth_ = 0;  // slab depth the caller reads in (set_slab_depth)
   H5Id file_, dset_;
   VolumeInfo info_;
   int rank_ = 3;

@@ -34,6 +34,20 @@ class RawReader final : public VolumeReader {
     return Status::ok();
   }
 
+  bool reads_bands() const override { return true; }
+  // One read per slice: the band's rows of a slice are contiguous in the file.
+  Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
+    assert(t < info_.timesteps && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
+    const uint64_t row = info_.dims[0] * elem_, slice = row * info_.dims[1], n = row * ny;
+    for (uint64_t z = 0; z < nz; ++z) {
+      const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0 + z) * slice + y0 * row;
+      if (auto s = pread_all(fd_, static_cast<unsigned char*>(dst) + z * n, size_t(n), pos, path_); !s) return s;
+    }
+    bytes_read_ += nz * n;
+    if (big_endian_) byteswap_inplace(dst, size_t(nz * info_.dims[0] * ny), elem_);
+    return Status::ok();
+  }
+
   std::string path_;
   int fd_ = -1;
   VolumeInfo info_;

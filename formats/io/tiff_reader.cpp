@@ -214,16 +214,34 @@ class TiffReader final : public VolumeReader {
     // file; a multi-page file is open once per thread, each handle seeking to its page. The error
     // reported is the first slice's that failed, whatever the thread count.
     std::vector<Status> status(static_cast<size_t>(nz));
-    tbb::parallel_for(uint64_t(0), nz, [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * slice); });
+    tbb::parallel_for(uint64_t(0), nz,
+                      [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * slice, 0, info_.dims[1]); });
     for (const Status& s : status) SOKUDO_TRY(s);
     bytes_read_ += nz * slice;
+    return Status::ok();
+  }
+
+  // Bands: only the strips or tiles that hold the band's rows are decoded (an uncompressed strip
+  // is read row by row), so a band costs its own rows, not its slices.
+  bool reads_bands() const override { return true; }
+  Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
+    assert(t == 0 && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
+    (void)t;
+    const uint64_t band = info_.dims[0] * ny * dtype_size(info_.dtype);
+    auto* out = static_cast<unsigned char*>(dst);
+    std::vector<Status> status(static_cast<size_t>(nz));
+    tbb::parallel_for(uint64_t(0), nz,
+                      [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * band, y0, ny); });
+    for (const Status& s : status) SOKUDO_TRY(s);
+    bytes_read_ += nz * band;
     return Status::ok();
   }
 
   // "FILE" for a stack, "FILE page N" for a multi-page file.
   std::string where(uint64_t z) const { return multipage_ ? files_[0] + " page " + std::to_string(z) : files_[z]; }
 
-  Status read_slice(uint64_t z, unsigned char* dst) {
+  // Rows [y0, y0 + ny) of slice z into dst (ny rows of the slice's width).
+  Status read_slice(uint64_t z, unsigned char* dst, uint64_t y0, uint64_t ny) {
     TIFF* tif = nullptr;
     TiffPtr slice_file;
     TiffMessages slice_msgs;
@@ -252,56 +270,80 @@ class TiffReader final : public VolumeReader {
     auto f = read_format(tif, where(z));
     if (!f) return f.status();
     if (!(*f == format_)) return mismatch(z, *f);
+    return TIFFIsTiled(tif) ? read_tiles(tif, z, msgs, dst, y0, ny) : read_strips(tif, z, msgs, dst, y0, ny);
+  }
+
+  Status read_tiles(TIFF* tif, uint64_t z, const TiffMessages& msgs, unsigned char* dst, uint64_t y0, uint64_t ny) {
     const size_t es = dtype_size(format_.dtype);
     const uint64_t w = format_.width, h = format_.height;
-    if (TIFFIsTiled(tif)) {
-      uint32_t tw = 0, th = 0;
-      TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
-      TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
-      const uint64_t tile_bytes = uint64_t(tw) * th * es;
-      if (tw == 0 || th == 0 || TIFFTileSize64(tif) != tile_bytes) {
-        return error(ErrorCode::kFormat, where(z) + ": bad tile size " + std::to_string(tw) + "x" + std::to_string(th));
-      }
-      // Tiles are multiples of 16 and need not exceed the image by more than that: a larger one
-      // holds nothing but padding, and its buffer would be sized by the header alone.
-      auto padded = [](uint64_t n) { return std::max<uint64_t>(16, (n + 15) / 16 * 16); };
-      if (tw > padded(w) || th > padded(h)) {
-        return error(ErrorCode::kFormat, where(z) + ": tile size " + std::to_string(tw) + "x" + std::to_string(th) +
-                                             " is larger than the " + std::to_string(w) + "x" + std::to_string(h) +
-                                             " image it tiles");
-      }
-      std::vector<unsigned char> tile_buf(static_cast<size_t>(tile_bytes));  // per call: slices decode in parallel
-      for (uint32_t ty = 0; ty < h; ty += th) {
-        for (uint32_t tx = 0; tx < w; tx += tw) {
-          const uint32_t tile = TIFFComputeTile(tif, tx, ty, 0, 0);
-          if (TIFFReadEncodedTile(tif, tile, tile_buf.data(), tmsize_t(tile_bytes)) < 0) {
-            return error(ErrorCode::kFormat, where(z) + ": tile at x " + std::to_string(tx) + ", y " +
-                                                 std::to_string(ty) + " cannot be decoded: " + msgs.text());
-          }
-          const uint64_t cols = std::min<uint64_t>(tw, w - tx), rows = std::min<uint64_t>(th, h - ty);
-          for (uint64_t r = 0; r < rows; ++r) {
-            std::memcpy(dst + ((ty + r) * w + tx) * es, tile_buf.data() + r * tw * es, size_t(cols * es));
-          }
+    uint32_t tw = 0, th = 0;
+    TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
+    TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
+    const uint64_t tile_bytes = uint64_t(tw) * th * es;
+    if (tw == 0 || th == 0 || TIFFTileSize64(tif) != tile_bytes) {
+      return error(ErrorCode::kFormat, where(z) + ": bad tile size " + std::to_string(tw) + "x" + std::to_string(th));
+    }
+    // Tiles are multiples of 16 and need not exceed the image by more than that: a larger one
+    // holds nothing but padding, and its buffer would be sized by the header alone.
+    auto padded = [](uint64_t n) { return std::max<uint64_t>(16, (n + 15) / 16 * 16); };
+    if (tw > padded(w) || th > padded(h)) {
+      return error(ErrorCode::kFormat, where(z) + ": tile size " + std::to_string(tw) + "x" + std::to_string(th) +
+                                           " is larger than the " + std::to_string(w) + "x" + std::to_string(h) +
+                                           " image it tiles");
+    }
+    std::vector<unsigned char> tile_buf(static_cast<size_t>(tile_bytes));  // per call: slices decode in parallel
+    for (uint64_t ty = y0 / th * th; ty < y0 + ny; ty += th) {
+      for (uint32_t tx = 0; tx < w; tx += tw) {
+        const uint32_t tile = TIFFComputeTile(tif, tx, uint32_t(ty), 0, 0);
+        if (TIFFReadEncodedTile(tif, tile, tile_buf.data(), tmsize_t(tile_bytes)) < 0) {
+          return error(ErrorCode::kFormat, where(z) + ": tile at x " + std::to_string(tx) + ", y " +
+                                               std::to_string(ty) + " cannot be decoded: " + msgs.text());
+        }
+        const uint64_t cols = std::min<uint64_t>(tw, w - tx);
+        const uint64_t r0 = std::max(ty, y0), r1 = std::min({ty + th, h, y0 + ny});
+        for (uint64_t r = r0; r < r1; ++r) {
+          std::memcpy(dst + ((r - y0) * w + tx) * es, tile_buf.data() + (r - ty) * tw * es, size_t(cols * es));
         }
       }
-    } else {
-      uint32_t rps = 0;
-      TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
-      if (rps == 0 || rps > h) rps = uint32_t(h);
-      if (TIFFScanlineSize64(tif) != w * es) {
+    }
+    return Status::ok();
+  }
+
+  Status read_strips(TIFF* tif, uint64_t z, const TiffMessages& msgs, unsigned char* dst, uint64_t y0, uint64_t ny) {
+    const size_t es = dtype_size(format_.dtype);
+    const uint64_t w = format_.width, h = format_.height;
+    uint32_t rps = 0;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
+    if (rps == 0 || rps > h) rps = uint32_t(h);
+    if (TIFFScanlineSize64(tif) != w * es) {
+      return error(ErrorCode::kFormat,
+                   where(z) + ": unexpected scanline size " + std::to_string(TIFFScanlineSize64(tif)));
+    }
+    uint16_t compression = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    const bool whole = y0 == 0 && ny == h;
+    if (!whole && compression == COMPRESSION_NONE) {  // random access by row: only the band is read
+      for (uint64_t r = y0; r < y0 + ny; ++r)
+        if (TIFFReadScanline(tif, dst + (r - y0) * w * es, uint32_t(r), 0) < 0) {
+          return error(ErrorCode::kFormat, where(z) + ": row " + std::to_string(r) + " cannot be read: " + msgs.text());
+        }
+      return Status::ok();
+    }
+    std::vector<unsigned char> strip_buf;  // a strip that holds rows outside the band
+    const uint32_t strips = TIFFNumberOfStrips(tif);
+    for (uint64_t row = y0 / rps * rps, s = y0 / rps; row < y0 + ny; row += rps, ++s) {
+      const uint64_t rows = std::min<uint64_t>(rps, h - row), bytes = rows * w * es;
+      const bool inside = row >= y0 && row + rows <= y0 + ny;
+      if (!inside) strip_buf.resize(size_t(bytes));
+      unsigned char* into = inside ? dst + (row - y0) * w * es : strip_buf.data();
+      if (s >= strips || TIFFReadEncodedStrip(tif, uint32_t(s), into, tmsize_t(bytes)) != tmsize_t(bytes)) {
         return error(ErrorCode::kFormat,
-                     where(z) + ": unexpected scanline size " + std::to_string(TIFFScanlineSize64(tif)));
+                     where(z) + ": strip " + std::to_string(s) + " (rows from " + std::to_string(row) +
+                         ") cannot be decoded: " + (s >= strips ? "the file has too few strips" : msgs.text()));
       }
-      const uint32_t strips = TIFFNumberOfStrips(tif);
-      for (uint64_t row = 0, s = 0; row < h; row += rps, ++s) {
-        const uint64_t bytes = std::min<uint64_t>(rps, h - row) * w * es;
-        if (s >= strips ||
-            TIFFReadEncodedStrip(tif, uint32_t(s), dst + row * w * es, tmsize_t(bytes)) != tmsize_t(bytes)) {
-          return error(ErrorCode::kFormat,
-                       where(z) + ": strip " + std::to_string(s) + " (rows from " + std::to_string(row) +
-                           ") cannot be decoded: " + (s >= strips ? "the file has too few strips" : msgs.text()));
-        }
-      }
+      if (inside) continue;
+      const uint64_t r0 = std::max(row, y0), r1 = std::min(row + rows, y0 + ny);
+      std::memcpy(dst + (r0 - y0) * w * es, strip_buf.data() + (r0 - row) * w * es, size_t((r1 - r0) * w * es));
     }
     return Status::ok();
   }

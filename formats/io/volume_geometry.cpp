@@ -118,8 +118,13 @@ class GeometryOverrideReader final : public VolumeReader {
   const char* format_name() const override { return inner_->format_name(); }
   uint64_t preferred_slab_depth() const override { return inner_->preferred_slab_depth(); }
   void set_slab_depth(uint64_t depth) override { inner_->set_slab_depth(depth); }
+  void set_band_rows(uint64_t rows) override { inner_->set_band_rows(rows); }
   Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
     return inner_->read_slab(t, z0, nz, dst);
+  }
+  bool reads_bands() const override { return inner_->reads_bands(); }
+  Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
+    return inner_->read_band(t, z0, nz, y0, ny, dst);
   }
   uint64_t bytes_read() const override { return inner_->bytes_read(); }
 

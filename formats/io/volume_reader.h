@@ -76,6 +76,16 @@ class VolumeReader {
   // Reads z-slices [z0, z0 + nz) of time step t into dst, laid out x fastest, then y, then z, in
   // info().dtype and host byte order. dst holds dims[0] * dims[1] * nz elements.
   virtual Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) = 0;
+  // Band reads, for slices too large to hold whole (tools/volume_tiles.cpp): true when read_band
+  // works. read_band reads rows [y0, y0 + ny) of z-slices [z0, z0 + nz) of time step t into dst,
+  // laid out like read_slab's output for a volume ny rows high (dims[0] * ny * nz elements).
+  virtual bool reads_bands() const { return false; }
+  // Tells the reader the band height (rows) the caller will read in, after set_slab_depth.
+  virtual void set_band_rows(uint64_t /*rows*/) {}
+  virtual Status read_band(uint32_t /*t*/, uint64_t /*z0*/, uint64_t /*nz*/, uint64_t /*y0*/, uint64_t /*ny*/,
+                           void* /*dst*/) {
+    return error(ErrorCode::kUnsupported, std::string(format_name()) + " input cannot be read in bands of rows");
+  }
   // Input bytes read so far (for throughput figures and read-once checks).
   virtual uint64_t bytes_read() const { return 0; }
 };

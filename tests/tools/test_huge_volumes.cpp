@@ -68,7 +68,21 @@ class ProceduralReader : public VolumeReader {
     slabs_.push_back({z0, nz});
     return Status::ok();
   }
+  bool reads_bands() const override { return true; }
+  Status read_band(uint32_t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
+    const uint64_t nx = info_.dims[0];
+    auto* out = static_cast<uint8_t*>(dst);
+    std::memset(out, 0, size_t(nx * ny * nz));
+    for (const Box& b : boxes_) {
+      for (uint64_t z = std::max(z0, b.lo[2]); z < std::min(z0 + nz, b.hi[2]); ++z)
+        for (uint64_t y = std::max(y0, b.lo[1]); y < std::min(y0 + ny, b.hi[1]); ++y)
+          for (uint64_t x = b.lo[0]; x < b.hi[0]; ++x) out[((z - z0) * ny + (y - y0)) * nx + x] = fn(x, y, z);
+    }
+    band_voxels_ += nx * ny * nz;
+    return Status::ok();
+  }
   std::vector<std::pair<uint64_t, uint64_t>> slabs_;
+  uint64_t band_voxels_ = 0;
 
  private:
   VolumeInfo info_;
@@ -159,6 +173,7 @@ void check_archive(const std::string& path, const std::array<uint64_t, 3>& dims,
     }
     // A brick touched by no box is empty and reads as zero.
     for (uint64_t idx : {uint64_t(0), L.brick_count / 2 + 1, L.brick_count - 1}) {
+      if (idx >= L.brick_count) continue;
       const uint64_t bx = idx % g[0], by = idx / g[0] % g[1], bz = idx / (g[0] * g[1]);
       if (touched.count({bx, by, bz})) continue;
       EXPECT_EQ(dir[idx].state, uint8_t(sok::BrickState::kEmpty)) << "level " << l << " brick " << idx;
@@ -187,8 +202,9 @@ void check_archive(const std::string& path, const std::array<uint64_t, 3>& dims,
   EXPECT_EQ(bad, 0u) << "level-1 voxels differing from the max of their children";
 }
 
-Result<VolumeConvertSummary> convert(ProceduralReader& r, const std::string& out) {
+Result<VolumeConvertSummary> convert(ProceduralReader& r, const std::string& out, uint64_t tile_rows = 0) {
   VolumeConvertOptions o;
+  o.tile_rows = tile_rows;
   o.empty = VolumeConvertOptions::Empty::kBelow;  // zero bricks are empty
   o.empty_hi = 0;
   o.lod_filter = sok::LodFilter::kMax;
@@ -227,10 +243,35 @@ TEST(Numerics, CoralSizedProceduralVolumeHasExactTablesAndValues) {
   EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
 }
 
-// 65536 x 65536 x 8 (2^35 voxels, one slice is exactly 2^32 voxels). The converter holds one
-// 32-slice layer of the full x-y extent (128 GiB here), so this shape cannot be converted on a
-// test machine; its tables are built by the engine (prepare + write_tables) with a few bricks
-// stored at the far ends of the directory, and read back through the archive reader and the CLI.
+// Slices 65536 voxels wide read in bands of two brick rows (the path that converts slices too
+// large to hold whole): tables and values exact against the function, as on whole slabs, with
+// boxes across band borders and at the far corner; every voxel read once, the buffers bounded by
+// bands (a whole-slab conversion would hold 4 GiB here).
+TEST(Numerics, WideSlicesConvertedInBandsHaveExactTablesAndValues) {
+  const std::array<uint64_t, 3> dims{65536, 1000, 77};
+  const std::vector<Box> boxes = {
+      {{0, 0, 0}, {70, 70, 40}},              // the origin, across the first band border
+      {{30000, 511, 31}, {30002, 514, 34}},   // on the corner of 8 bricks and two bands
+      {{65500, 950, 60}, {65536, 1000, 77}},  // the far corner: partial edge bricks
+  };
+  TempDir d;
+  ProceduralReader r(dims, boxes);
+  auto s = convert(r, d.file("wide.sok"), 2);
+  ASSERT_TRUE(s.is_ok()) << s.status().message();
+  EXPECT_EQ(s->tile_rows, 2u);
+  EXPECT_TRUE(r.slabs_.empty());
+  EXPECT_EQ(r.band_voxels_, dims[0] * dims[1] * dims[2]);
+  const uint64_t whole_slab = dims[0] * dims[1] * 32;
+  EXPECT_LT(s->peak_buffer_bytes, whole_slab / 2) << "bands should hold far less than one whole layer";
+  check_archive(d.file("wide.sok"), dims, boxes);
+  auto v = test::run_sokudo({"verify", d.file("wide.sok"), "-q"});
+  EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
+}
+
+// 65536 x 65536 x 8 (2^35 voxels, one slice is exactly 2^32 voxels). A whole-slab conversion
+// holds one 32-slice layer of the full x-y extent (128 GiB here); its tables are built by the engine (prepare +
+// write_tables) with a few bricks stored at the far ends of the directory, and read back through the archive reader and
+// the CLI.
 TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
   const std::array<uint64_t, 3> dims{65536, 65536, 8};
   const auto ref = reference_levels(dims);
@@ -335,17 +376,18 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
   EXPECT_EQ(vr.exit_code, 0) << vr.out << vr.err;
 }
 
-// The same shape through the CLI (a sparse 32 GiB raw file: no disk used): refused before any
-// buffer is allocated, with a message naming the file and the memory it would need, exit 2,
-// nothing published (it used to abort with an uncaught std::bad_alloc).
+// Rows of 2^32 voxels through the CLI (a sparse 2 TiB raw file: no disk used): even one band of
+// one brick row would need 384 GiB, so the conversion is refused before any buffer is allocated,
+// with a message naming the file and the memory it would need, exit 2, nothing published (it used
+// to abort with an uncaught std::bad_alloc).
 TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {
   TempDir d;
   const std::string raw = d.file("wide.raw");
-  ASSERT_EQ(test::run_command("truncate -s 34359738368 " + test::shell_quote(raw)).exit_code, 0);
+  ASSERT_EQ(test::run_command("truncate -s 2199023255552 " + test::shell_quote(raw)).exit_code, 0);
   // Native, and a quantized store with an automatic window (a histogram pre-pass reads first).
   for (const std::vector<std::string>& extra :
        {std::vector<std::string>{}, std::vector<std::string>{"--store", "u8"}}) {
-    std::vector<std::string> args = {"volume", raw,  "--dims", "65536,65536,8",   "--dtype",
+    std::vector<std::string> args = {"volume", raw,  "--dims", "4294967296,64,8", "--dtype",
                                      "u8",     "-q", "-o",     d.file("wide.sok")};
     args.insert(args.end(), extra.begin(), extra.end());
     auto r = test::run_sokudo(args);

@@ -174,6 +174,20 @@ TEST(MpiConvert, EveryInputByteIsReadOnce) {
   EXPECT_EQ(total, data.size()) << r.out;
 }
 
+// Bands of rows are serial only for now: asked for under mpirun, every rank refuses with one clear
+// message (exit 2) and nothing is published.
+TEST(MpiConvert, BandsOfRowsAreRefusedAndNothingPublished) {
+  SKIP_WITHOUT_MPI();
+  TempDir d;
+  const auto data = make_volume(DType::kU8, 100 * 60 * 200, 5, 100, 30);
+  test::write_file(d.file("in.raw"), data.data(), data.size());
+  auto r = run_mpi(2, {"volume", d.file("in.raw"), "--dims", "100,60,200", "--dtype", "u8", "--tile-rows", "1", "-o",
+                       d.file("a.sok"), "-q"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("not supported in a split (MPI) conversion yet"), std::string::npos) << r.err;
+  EXPECT_EQ(test::list_dir(d.path()), std::vector<std::string>{"in.raw"});
+}
+
 TEST(MpiConvert, AFailingRankFailsTheJobAndPublishesNothing) {
   SKIP_WITHOUT_MPI();
   TempDir d;
