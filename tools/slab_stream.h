@@ -33,10 +33,8 @@ class SlabStream {
         times_(times),
         inline_(tbb::this_task_arena::max_concurrency() <= 1) {
     const auto& info = r.info();
-    const size_t bytes = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
-    buf_[0].resize(bytes);
+    bytes_ = size_t(info.dims[0] * info.dims[1] * depth * dtype_size(info.dtype));
     if (!inline_) {
-      buf_[1].resize(bytes);  // the read-ahead buffer
       thread_ = std::thread([this] { run(); });
     }
   }
@@ -65,10 +63,11 @@ class SlabStream {
     const uint64_t i = consumed_++;
     z0 = z_begin_ + i * depth_;
     nz = std::min(depth_, z_end_ - z0);
-    data = buf_[i % 2].data();
+    data = mapped_[i % 2] ? mapped_[i % 2] : buf_[i % 2].data();
     return Status::ok();
   }
-  uint64_t bytes_held() const { return buf_[0].size() + buf_[1].size(); }
+  // Two slabs (one inline), in buffers or mapped: mapped pages are resident too.
+  uint64_t bytes_held() const { return (inline_ ? 1 : 2) * uint64_t(bytes_); }
 
  private:
   Status next_inline(uint64_t& z0, uint64_t& nz, const void*& data) {
@@ -80,9 +79,20 @@ class SlabStream {
     ++consumed_;
     nz = std::min(depth_, z_end_ - z0);
     StageClock clock(times_, Stage::kRead);
-    SOKUDO_TRY(r_.read_slab(t_, z0, nz, buf_[0].data()));
-    data = buf_[0].data();
+    SOKUDO_TRY(take(0, z0, nz));
+    data = mapped_[0] ? mapped_[0] : buf_[0].data();
     return Status::ok();
+  }
+
+  // Slab k of the two: where the reader has it mapped (releasing the range it held before), else
+  // read into buffer k, allocated on first use.
+  Status take(int k, uint64_t z0, uint64_t nz) {
+    if (mapped_[k]) r_.release_mapped(mapped_[k], mapped_nz_[k]);
+    mapped_[k] = r_.mapped_slab(t_, z0, nz);
+    mapped_nz_[k] = nz;
+    if (mapped_[k]) return Status::ok();
+    if (buf_[k].size() < bytes_) buf_[k].resize(bytes_);
+    return r_.read_slab(t_, z0, nz, buf_[k].data());
   }
 
   void run() {
@@ -92,11 +102,11 @@ class SlabStream {
         cv_.wait(l, [&] { return ready_ < 2 || stop_; });  // a buffer is free
         if (stop_) return;
       }
-      const uint64_t z0 = z_begin_ + i * depth_;
+      const uint64_t z0 = z_begin_ + i * depth_, nz = std::min(depth_, z_end_ - z0);
       Status s;
       {
         StageClock clock(times_, Stage::kRead);
-        s = r_.read_slab(t_, z0, std::min(depth_, z_end_ - z0), buf_[i % 2].data());
+        s = take(int(i % 2), z0, nz);
       }
       std::lock_guard<std::mutex> l(m_);
       if (!s.is_ok()) {
@@ -118,7 +128,10 @@ class SlabStream {
   uint64_t depth_, z_begin_, z_end_;
   StageTimes& times_;
   const bool inline_;
+  size_t bytes_ = 0;  // one slab
   PageBuffer buf_[2];
+  const void* mapped_[2] = {nullptr, nullptr};  // the slab where the reader has it mapped
+  uint64_t mapped_nz_[2] = {0, 0};
   std::thread thread_;
   std::mutex m_;
   std::condition_variable cv_;

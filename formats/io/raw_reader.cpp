@@ -1,5 +1,6 @@
 // Raw voxel files: dims, dtype, byte order and a header offset given on the command line.
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -16,6 +17,7 @@ namespace {
 class RawReader final : public VolumeReader {
  public:
   ~RawReader() override {
+    if (map_ != MAP_FAILED) ::munmap(map_, map_bytes_);
     if (fd_ >= 0) ::close(fd_);
   }
   const VolumeInfo& info() const override { return info_; }
@@ -34,6 +36,25 @@ class RawReader final : public VolumeReader {
     return Status::ok();
   }
 
+  // Host byte order: slabs are the file's bytes, used where they are mapped, page tables filled
+  // by the caller's read-ahead thread (MADV_POPULATE_READ); no copy.
+  const void* mapped_slab(uint32_t t, uint64_t z0, uint64_t nz) override {
+    if (map_ == MAP_FAILED) return nullptr;
+    const uint64_t slice = info_.dims[0] * info_.dims[1] * elem_;
+    const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
+    auto* p = static_cast<const unsigned char*>(map_) + pos;
+    populate(p, nz * slice, MADV_POPULATE_READ);
+    bytes_read_ += nz * slice;
+    return p;
+  }
+  void release_mapped(const void* data, uint64_t nz) override {
+    populate(data, nz * info_.dims[0] * info_.dims[1] * elem_, MADV_DONTNEED);
+  }
+  static void populate(const void* p, uint64_t n, int advice) {
+    const uintptr_t page = uintptr_t(sysconf(_SC_PAGESIZE)), a = uintptr_t(p) & ~(page - 1);
+    ::madvise(reinterpret_cast<void*>(a), size_t(uintptr_t(p) + n - a), advice);
+  }
+
   bool reads_bands() const override { return true; }
   // One read per slice: the band's rows of a slice are contiguous in the file.
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
@@ -50,6 +71,8 @@ class RawReader final : public VolumeReader {
 
   std::string path_;
   int fd_ = -1;
+  void* map_ = MAP_FAILED;
+  size_t map_bytes_ = 0;
   VolumeInfo info_;
   uint64_t offset_ = 0;
   size_t elem_ = 1;
@@ -102,6 +125,12 @@ Result<std::unique_ptr<VolumeReader>> open_raw_volume(const PathList& paths, con
   if (uint64_t(st.st_size) < need) {
     return error(ErrorCode::kFormat, path + ": file has " + std::to_string(st.st_size) +
                                          " bytes but --dims, --dtype and --offset need " + std::to_string(need));
+  }
+  // Mapped where the bytes need no swap and every element lies aligned (the header offset a
+  // multiple of the element size); else read_slab copies. The file must not shrink meanwhile.
+  if ((!o.raw_big_endian || r->elem_ == 1) && o.raw_offset % r->elem_ == 0) {
+    r->map_bytes_ = size_t(need);
+    r->map_ = ::mmap(nullptr, r->map_bytes_, PROT_READ, MAP_SHARED, r->fd_, 0);
   }
   r->info_.description = "raw " + std::string(dtype_name(*o.raw_dtype)) +
                          (o.raw_big_endian ? " big-endian" : " little-endian") +

@@ -76,6 +76,11 @@ class VolumeReader {
   // Reads z-slices [z0, z0 + nz) of time step t into dst, laid out x fastest, then y, then z, in
   // info().dtype and host byte order. dst holds dims[0] * dims[1] * nz elements.
   virtual Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) = 0;
+  // Slices [z0, z0 + nz) of time step t where they already lie in memory laid out as read_slab
+  // delivers them (a mapped file in host byte order), or null: then read_slab. The caller releases
+  // a range it no longer needs with release_mapped (it leaves the process's resident set).
+  virtual const void* mapped_slab(uint32_t /*t*/, uint64_t /*z0*/, uint64_t /*nz*/) { return nullptr; }
+  virtual void release_mapped(const void* /*data*/, uint64_t /*nz*/) {}
   // Band reads, for slices too large to hold whole (tools/volume_tiles.cpp): true when read_band
   // works. read_band reads rows [y0, y0 + ny) of z-slices [z0, z0 + nz) of time step t into dst,
   // laid out like read_slab's output for a volume ny rows high (dims[0] * ny * nz elements).
