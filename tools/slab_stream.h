@@ -39,13 +39,16 @@ class SlabStream {
     }
   }
   ~SlabStream() {
-    if (inline_) return;
-    {
-      std::lock_guard<std::mutex> l(m_);
-      stop_ = true;
+    if (!inline_) {
+      {
+        std::lock_guard<std::mutex> l(m_);
+        stop_ = true;
+      }
+      cv_.notify_all();
+      thread_.join();
     }
-    cv_.notify_all();
-    thread_.join();
+    for (int k = 0; k < 2; ++k)  // the last mapped slabs leave the resident set too
+      if (mapped_[k]) r_.release_mapped(mapped_[k], mapped_nz_[k]);
   }
   // Next slab: (z0, nz, data) or nz = 0 at the end. The data stays valid until the next call.
   Status next(uint64_t& z0, uint64_t& nz, const void*& data) {

@@ -6,7 +6,9 @@
 // children are the tiles (k - 1, 2j + h, 2b + v), h, v in {0, 1}, that exist: the tiles of a time
 // step form a quadtree over (z, y) whose roots are the coarsest level's tiles. A tile is made by
 // making its children first, depth first, and reducing each into its quarter, so every level holds
-// one tile at a time: memory is bounded by two level-0 bands, whatever the slice size.
+// one tile at a time: memory is bounded by the input band, the level-0 tile and at most as much
+// again for the coarser levels' tiles (each level's is half the finer one's), whatever the slice
+// size.
 //
 // Every brick is the one the whole-slab path makes: the same voxels are cut, classified and
 // compressed, and the reduction is the same, since a 2x2x2 block never straddles two bands (their
@@ -25,8 +27,8 @@ namespace sokudo {
 
 namespace {
 
-// A level-0 band's buffers aim at this size: large reads, and room for many bands in flight
-// of the coarser levels (each at most half the finer one's).
+// A level-0 band's buffers (input, tile and the coarser levels' tiles) aim at this size: reads
+// large enough to run at the file's speed, far below the machine's memory.
 constexpr double kBandTargetBytes = 64.0 * 1048576;
 
 double physical_memory() {
@@ -48,7 +50,7 @@ Status VolumeEngine::choose_tiles(uint32_t parts, uint64_t depth) {
   const uint64_t grid_y = (dims0_[1] + sok::kBrickY - 1) / sok::kBrickY;
   if (o_.tile_rows)
     tile_rows_ = std::min(o_.tile_rows, grid_y);
-  else if (memory > 0 && whole > memory / 2 && r_.reads_bands())
+  else if (parts == 1 && memory > 0 && whole > memory / 2 && r_.reads_bands())  // a split keeps whole slabs
     tile_rows_ = std::clamp<uint64_t>(uint64_t(kBandTargetBytes / per_row), 1, grid_y);
   if (!tile_rows_) return Status::ok();
   char b[320];
@@ -66,9 +68,10 @@ Status VolumeEngine::choose_tiles(uint32_t parts, uint64_t depth) {
   if (memory > 0 && per_row * double(tile_rows_) > memory / 2) {
     std::snprintf(b, sizeof b,
                   ": rows of %llu voxels need %.1f GiB of conversion buffers even in bands of %llu brick rows, more "
-                  "than half this machine's %.1f GiB of memory",
+                  "than half this machine's %.1f GiB of memory%s",
                   (unsigned long long)dims0_[0], per_row * double(tile_rows_) / 1073741824.0,
-                  (unsigned long long)tile_rows_, memory / 1073741824.0);
+                  (unsigned long long)tile_rows_, memory / 1073741824.0,
+                  o_.tile_rows > 1 ? " (a smaller --tile-rows needs less)" : "");
     return error(ErrorCode::kUnsupported, info.description + b);
   }
   return Status::ok();

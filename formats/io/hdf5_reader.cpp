@@ -276,8 +276,9 @@ class Hdf5Reader final : public VolumeReader {
     // the slabs [i * depth, (i + 1) * depth) meets: depth / cz where chunks tile the slab, 1
     // where a slab lies inside one chunk layer, else at most ceil(depth / cz) + 1. A 4D chunk
     // may also span time steps, which makes it larger, not more numerous. A band of rows meets
-    // the chunk rows the same way in y; its bands are read so that the chunks of one band stay
-    // cached until every band inside them has been read (tools/volume_tiles.cpp).
+    // the chunk rows the same way in y, and the cache holds the chunks one band meets: chunks
+    // taller or deeper than a band are decoded again for each band (in the quadtree order of
+    // tools/volume_tiles.cpp) that meets them after they were evicted: slower, never wrong.
     const uint64_t cx = chunk_[rank_ - 1], cy = chunk_[rank_ - 2], cz = chunk_[rank_ - 3];
     const auto meets = [](uint64_t n, uint64_t c) { return n % c == 0 ? n / c : c % n == 0 ? 1 : n / c + 2; };
     const uint64_t nx = (info_.dims[0] + cx - 1) / cx, ny_all = (info_.dims[1] + cy - 1) / cy;
@@ -293,7 +294,7 @@ class Hdf5Reader final : public VolumeReader {
     // slab covers nz * 2^by * 2^bx consecutive hash values, all distinct modulo nslots when
     // nslots is at least that span. Past 2^24 slots (128 MiB of table) collisions are accepted.
     const uint64_t cap = 1ull << 24;
-    const uint64_t layer_span = (rows ? ny : power2_up(ny, cap)) * power2_up(nx, cap);  // <= 2^48
+    const uint64_t layer_span = power2_up(ny_all, cap) * power2_up(nx, cap);  // <= 2^48
     const uint64_t span = layer_span >= cap ? cap : std::min(cap, layer_span * std::min(nz, cap));
     const uint64_t slots = next_prime(std::min(cap, std::max<uint64_t>({span + 1, std::min(cap, chunks) * 10, 521})));
     H5Id dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);

@@ -1,6 +1,9 @@
 // Raw voxel files: dims, dtype, byte order and a header offset given on the command line.
 #include <fcntl.h>
 #include <sys/mman.h>
+#ifndef MADV_POPULATE_READ
+#define MADV_POPULATE_READ 22  // Linux 5.14 (older kernels refuse it: EINVAL, then pread)
+#endif
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -37,22 +40,25 @@ class RawReader final : public VolumeReader {
   }
 
   // Host byte order: slabs are the file's bytes, used where they are mapped, page tables filled
-  // by the caller's read-ahead thread (MADV_POPULATE_READ); no copy.
+  // by the caller's read-ahead thread (MADV_POPULATE_READ); no copy. Where the kernel cannot fill
+  // them (before Linux 5.14, or an I/O error: the file shrank, a bad sector) the slab is read with
+  // pread instead, which reports the error by name rather than a SIGBUS in a worker.
   const void* mapped_slab(uint32_t t, uint64_t z0, uint64_t nz) override {
     if (map_ == MAP_FAILED) return nullptr;
     const uint64_t slice = info_.dims[0] * info_.dims[1] * elem_;
     const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
     auto* p = static_cast<const unsigned char*>(map_) + pos;
-    populate(p, nz * slice, MADV_POPULATE_READ);
+    if (advise(p, nz * slice, MADV_POPULATE_READ) != 0) return nullptr;
     bytes_read_ += nz * slice;
     return p;
   }
   void release_mapped(const void* data, uint64_t nz) override {
-    populate(data, nz * info_.dims[0] * info_.dims[1] * elem_, MADV_DONTNEED);
+    advise(data, nz * info_.dims[0] * info_.dims[1] * elem_, MADV_DONTNEED);
   }
-  static void populate(const void* p, uint64_t n, int advice) {
+  // madvise over the pages holding [p, p + n), all inside the mapping.
+  static int advise(const void* p, uint64_t n, int advice) {
     const uintptr_t page = uintptr_t(sysconf(_SC_PAGESIZE)), a = uintptr_t(p) & ~(page - 1);
-    ::madvise(reinterpret_cast<void*>(a), size_t(uintptr_t(p) + n - a), advice);
+    return ::madvise(reinterpret_cast<void*>(a), size_t(uintptr_t(p) + n - a), advice);
   }
 
   bool reads_bands() const override { return true; }

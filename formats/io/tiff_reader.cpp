@@ -199,6 +199,9 @@ Result<std::vector<std::string>> expand_inputs(const PathList& paths) {
   return files;
 }
 
+// A compressed strip larger than this is not buffered whole for a band (read_strips).
+constexpr uint64_t kStripBufferBytes = 16u << 20;
+
 class TiffReader final : public VolumeReader {
  public:
   const VolumeInfo& info() const override { return info_; }
@@ -221,8 +224,9 @@ class TiffReader final : public VolumeReader {
     return Status::ok();
   }
 
-  // Bands: only the strips or tiles that hold the band's rows are decoded (an uncompressed strip
-  // is read row by row), so a band costs its own rows, not its slices.
+  // Bands: only the strips or tiles that meet the band's rows are decoded (rows of uncompressed
+  // strips and of huge compressed ones one at a time), so memory follows the band, not the slice.
+  // A compressed strip or tile taller than a band is decoded again for each band it meets.
   bool reads_bands() const override { return true; }
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     assert(t == 0 && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
@@ -321,12 +325,22 @@ class TiffReader final : public VolumeReader {
     }
     uint16_t compression = COMPRESSION_NONE;
     TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+    // A band of an uncompressed file is read row by row (random access: only the band). So is a
+    // band meeting compressed strips too large to buffer one per slice read in parallel: libtiff
+    // decodes each strip from its start up to the band's last row, with one row of memory.
     const bool whole = y0 == 0 && ny == h;
-    if (!whole && compression == COMPRESSION_NONE) {  // random access by row: only the band is read
-      for (uint64_t r = y0; r < y0 + ny; ++r)
-        if (TIFFReadScanline(tif, dst + (r - y0) * w * es, uint32_t(r), 0) < 0) {
+    const bool huge_strips = uint64_t(rps) * w * es > kStripBufferBytes;
+    if (!whole && (compression == COMPRESSION_NONE || huge_strips)) {
+      // Compressed rows decode in order from their strip's first row (reading an earlier row
+      // restarts the strip); the rows before the band go through one scanline of scratch.
+      std::vector<unsigned char> skip(compression == COMPRESSION_NONE ? 0 : size_t(w * es));
+      const uint64_t from = compression == COMPRESSION_NONE ? y0 : y0 / rps * rps;
+      for (uint64_t r = from; r < y0 + ny; ++r) {
+        unsigned char* into = r < y0 ? skip.data() : dst + (r - y0) * w * es;
+        if (TIFFReadScanline(tif, into, uint32_t(r), 0) < 0) {
           return error(ErrorCode::kFormat, where(z) + ": row " + std::to_string(r) + " cannot be read: " + msgs.text());
         }
+      }
       return Status::ok();
     }
     std::vector<unsigned char> strip_buf;  // a strip that holds rows outside the band

@@ -122,6 +122,8 @@ class GeometryOverrideReader final : public VolumeReader {
   Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
     return inner_->read_slab(t, z0, nz, dst);
   }
+  const void* mapped_slab(uint32_t t, uint64_t z0, uint64_t nz) override { return inner_->mapped_slab(t, z0, nz); }
+  void release_mapped(const void* data, uint64_t nz) override { inner_->release_mapped(data, nz); }
   bool reads_bands() const override { return inner_->reads_bands(); }
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     return inner_->read_band(t, z0, nz, y0, ny, dst);

@@ -2,11 +2,13 @@
 """Writes TIFF slices with Pillow (PIL, backed by libtiff) and, with --ref, the voxels as raw
 bytes in host byte order, x fastest, z slowest: the reference sokudo's extracted output must
 equal. With --tile-with-imagemagick, ImageMagick's `convert` rewrites every slice as 16x16
-tiles (Pillow writes strips only).
+tiles (Pillow writes strips only); with --one-strip-with-imagemagick it rewrites every slice as one
+deflate strip.
 
   write_tiff_stack.py OUT --shape Z,Y,X --dtype u1|u2|>u2|i4|f4
       [--mode dir|multipage] [--names slice_{}.tif] [--compression raw|tiff_deflate|tiff_lzw|packbits]
       [--ref REF.raw] [--seed N] [--odd-slice Z:W,H] [--rgb] [--print-strip K]
+      [--tile-with-imagemagick | --one-strip-with-imagemagick]
 --print-strip K prints "offset size" of the first strip of page K of a multipage file (tifffile).
 mode dir writes OUT/<name> per slice (names unpadded: slice_2 sorts before slice_10 only in
 natural order); multipage writes one file OUT with a page per slice.
@@ -38,6 +40,7 @@ def main():
     p.add_argument("--odd-slice", default="")
     p.add_argument("--rgb", action="store_true")
     p.add_argument("--tile-with-imagemagick", action="store_true")
+    p.add_argument("--one-strip-with-imagemagick", action="store_true")
     p.add_argument("--print-strip", type=int)
     a = p.parse_args()
     z, y, x = (int(s) for s in a.shape.split(","))
@@ -65,6 +68,9 @@ def main():
             im.save(path, **kw)
             if a.tile_with_imagemagick:
                 subprocess.run(["convert", path, "-define", "tiff:tile-geometry=16x16", path], check=True)
+            if a.one_strip_with_imagemagick:
+                subprocess.run(["convert", path, "-define", f"tiff:rows-per-strip={y}", "-compress", "Zip", path],
+                               check=True)
     if a.ref:
         vol.astype(dt.newbyteorder("=")).tofile(a.ref)
     if a.print_strip is not None:

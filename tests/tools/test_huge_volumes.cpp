@@ -377,7 +377,7 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
 }
 
 // Rows of 2^32 voxels through the CLI (a sparse 2 TiB raw file: no disk used): even one band of
-// one brick row would need 384 GiB, so the conversion is refused before any buffer is allocated,
+// one brick row would need about 20 TiB, so the conversion is refused before any buffer is allocated,
 // with a message naming the file and the memory it would need, exit 2, nothing published (it used
 // to abort with an uncaught std::bad_alloc).
 TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {

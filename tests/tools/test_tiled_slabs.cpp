@@ -103,6 +103,25 @@ void write_raw(const std::string& path, const Case& c) {
   test::write_file(path, v.data(), v.size() * sizeof(T));
 }
 
+// `in` converted with whole slabs, then with each band height of `rows`: the same bricks, and
+// every archive's extract equal to `ref` (the voxels the input was written from).
+void expect_bands_match(const TempDir& d, const std::string& in, std::initializer_list<const char*> rows,
+                        const std::string& ref) {
+  for (const char* n : rows) {
+    SCOPED_TRACE(std::string("--tile-rows ") + n);
+    const bool whole = std::string(n) == "0";
+    const std::string out = d.file(whole ? "whole.sok" : "tiled.sok");
+    std::vector<std::string> cmd = {"volume", in, "-q", "-o", out};
+    if (!whole) cmd.insert(cmd.end(), {"--tile-rows", n});
+    auto r = test::run_sokudo(cmd);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    if (!whole) expect_same_bricks(d.file("whole.sok"), out);
+    auto x = test::run_sokudo({"extract", out, "-o", d.file("out.raw")});
+    ASSERT_EQ(x.exit_code, 0) << x.err;
+    EXPECT_EQ(test::read_file(d.file("out.raw")), test::read_file(ref));
+  }
+}
+
 }  // namespace
 
 TEST(TiledSlabs, SameBricksAsWholeSlabsForEveryBandHeight) {
@@ -178,17 +197,8 @@ TEST(TiledSlabs, Hdf5BandsMatchWholeSlabsAndTheFile) {
     std::vector<std::string> args = {"--shape", "70,200,150", "--dtype", "u2", "--ref", d.file("ref.raw")};
     args.insert(args.end(), layout.begin(), layout.end());
     ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
-    for (const char* rows : {"0", "1", "3"}) {
-      SCOPED_TRACE(std::string("--tile-rows ") + rows + (layout.empty() ? ", contiguous" : ", chunked"));
-      std::vector<std::string> cmd = {"volume", d.file("in.h5"), "-q", "-o", d.file(std::string(rows) + ".sok")};
-      if (std::string(rows) != "0") cmd.insert(cmd.end(), {"--tile-rows", rows});
-      auto r = test::run_sokudo(cmd);
-      ASSERT_EQ(r.exit_code, 0) << r.err;
-      if (std::string(rows) != "0") expect_same_bricks(d.file("0.sok"), d.file(std::string(rows) + ".sok"));
-      auto x = test::run_sokudo({"extract", d.file(std::string(rows) + ".sok"), "-o", d.file("out.raw")});
-      ASSERT_EQ(x.exit_code, 0) << x.err;
-      EXPECT_EQ(test::read_file(d.file("out.raw")), test::read_file(d.file("ref.raw")));
-    }
+    SCOPED_TRACE(layout.empty() ? "contiguous" : "chunked");
+    expect_bands_match(d, d.file("in.h5"), {"0", "1", "3"}, d.file("ref.raw"));
   }
 }
 
@@ -205,22 +215,23 @@ TEST(TiffBands, StripsTilesAndPagesMatchWholeSlabsAndTheFiles) {
   };
   int n = 0;
   for (const auto& layout : layouts) {
-    const std::string in = d.file("stack" + std::to_string(n++) + (layout[1] == "multipage" ? ".tif" : ""));
+    const bool multipage = layout.size() > 1 && layout[1] == "multipage";
+    const std::string in = d.file("stack" + std::to_string(n++) + (multipage ? ".tif" : ""));
     std::vector<std::string> args = {in, "--shape", "40,150,130", "--dtype", "u2", "--ref", d.file("ref.raw")};
     args.insert(args.end(), layout.begin(), layout.end());
     auto w = test::run_python("write_tiff_stack.py", args);
     ASSERT_EQ(w.exit_code, 0) << w.err;
-    for (const char* rows : {"0", "1", "3"}) {
-      SCOPED_TRACE(std::string("--tile-rows ") + rows + ", " + layout.back());
-      const std::string out = d.file(std::string(rows) + ".sok");
-      std::vector<std::string> cmd = {"volume", in, "-q", "-o", out};
-      if (std::string(rows) != "0") cmd.insert(cmd.end(), {"--tile-rows", rows});
-      auto r = test::run_sokudo(cmd);
-      ASSERT_EQ(r.exit_code, 0) << r.err;
-      if (std::string(rows) != "0") expect_same_bricks(d.file("0.sok"), out);
-      auto x = test::run_sokudo({"extract", out, "-o", d.file("out.raw")});
-      ASSERT_EQ(x.exit_code, 0) << x.err;
-      EXPECT_EQ(test::read_file(d.file("out.raw")), test::read_file(d.file("ref.raw")));
-    }
+    SCOPED_TRACE(layout.back());
+    expect_bands_match(d, in, {"0", "1", "3"}, d.file("ref.raw"));
   }
+}
+
+// Compressed strips too large to buffer one per slice (3000-row single-strip deflate slices, 18 MB
+// decoded): a band is decoded row by row from the strip's start, the same voxels as whole slabs.
+TEST(TiffBands, HugeCompressedStripsAreReadRowByRow) {
+  TempDir d;
+  auto w = test::run_python("write_tiff_stack.py", {d.file("stack"), "--shape", "2,3000,3000", "--dtype", "u2",
+                                                    "--one-strip-with-imagemagick", "--ref", d.file("ref.raw")});
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  expect_bands_match(d, d.file("stack"), {"0", "30"}, d.file("ref.raw"));
 }
