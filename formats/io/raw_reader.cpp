@@ -9,6 +9,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <vector>
 
 #include "formats/archive/file_io.h"
 #include "formats/io/volume_readers_builtin.h"
@@ -20,7 +21,7 @@ namespace {
 class RawReader final : public VolumeReader {
  public:
   ~RawReader() override {
-    if (map_ != MAP_FAILED) ::munmap(map_, map_bytes_);
+    for (const Mapping& m : mappings_) ::munmap(m.base, m.len);
     if (fd_ >= 0) ::close(fd_);
   }
   const VolumeInfo& info() const override { return info_; }
@@ -39,28 +40,35 @@ class RawReader final : public VolumeReader {
     return Status::ok();
   }
 
-  // Host byte order: slabs are the file's bytes, used where they are mapped, page tables filled
-  // by the caller's read-ahead thread (MADV_POPULATE_READ); no copy. Where the kernel cannot fill
-  // them (before Linux 5.14, or an I/O error: the file shrank, a bad sector) the slab is read with
-  // pread instead, which reports the error by name rather than a SIGBUS in a worker.
+  // Host byte order: a slab is the file's bytes where they are mapped (one mapping per slab,
+  // unmapped on release), page tables filled on the caller's read-ahead thread
+  // (MADV_POPULATE_READ); no copy. Where the kernel cannot fill them (before Linux 5.14, or an
+  // I/O error: the file shrank, a bad sector) the slab is read with pread instead, which reports
+  // the error by name rather than a SIGBUS in a worker.
   const void* mapped_slab(uint32_t t, uint64_t z0, uint64_t nz) override {
-    if (map_ == MAP_FAILED) return nullptr;
+    if (!map_slabs_) return nullptr;
     const uint64_t slice = info_.dims[0] * info_.dims[1] * elem_;
-    const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice;
-    auto* p = static_cast<const unsigned char*>(map_) + pos;
-    if (advise(p, nz * slice, MADV_POPULATE_READ) != 0) return nullptr;
+    const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0) * slice, at = pos / page_ * page_;
+    const size_t len = size_t(pos + nz * slice - at);
+    void* base = ::mmap(nullptr, len, PROT_READ, MAP_SHARED, fd_, off_t(at));
+    if (base == MAP_FAILED) return nullptr;
+    if (::madvise(base, len, MADV_POPULATE_READ) != 0) {
+      ::munmap(base, len);
+      return nullptr;
+    }
     bytes_read_ += nz * slice;
+    const void* p = static_cast<const unsigned char*>(base) + (pos - at);
+    mappings_.push_back({p, base, len});
     return p;
   }
-  void release_mapped(const void* data, uint64_t nz) override {
-    advise(data, nz * info_.dims[0] * info_.dims[1] * elem_, MADV_DONTNEED);
+  void release_mapped(const void* data, uint64_t /*nz*/) override {
+    for (size_t i = 0; i < mappings_.size(); ++i)
+      if (mappings_[i].data == data) {
+        ::munmap(mappings_[i].base, mappings_[i].len);
+        mappings_.erase(mappings_.begin() + long(i));
+        return;
+      }
   }
-  // madvise over the pages holding [p, p + n), all inside the mapping.
-  static int advise(const void* p, uint64_t n, int advice) {
-    const uintptr_t page = uintptr_t(sysconf(_SC_PAGESIZE)), a = uintptr_t(p) & ~(page - 1);
-    return ::madvise(reinterpret_cast<void*>(a), size_t(uintptr_t(p) + n - a), advice);
-  }
-
   bool reads_bands() const override { return true; }
   // One read per slice: the band's rows of a slice are contiguous in the file.
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
@@ -77,8 +85,14 @@ class RawReader final : public VolumeReader {
 
   std::string path_;
   int fd_ = -1;
-  void* map_ = MAP_FAILED;
-  size_t map_bytes_ = 0;
+  struct Mapping {
+    const void* data;  // the slab's first byte
+    void* base;        // the page it lies on
+    size_t len;
+  };
+  bool map_slabs_ = false;
+  uint64_t page_ = 4096;
+  std::vector<Mapping> mappings_;  // the slabs mapped and not yet released (at most two)
   VolumeInfo info_;
   uint64_t offset_ = 0;
   size_t elem_ = 1;
@@ -135,8 +149,8 @@ Result<std::unique_ptr<VolumeReader>> open_raw_volume(const PathList& paths, con
   // Mapped where the bytes need no swap and every element lies aligned (the header offset a
   // multiple of the element size); else read_slab copies. The file must not shrink meanwhile.
   if ((!o.raw_big_endian || r->elem_ == 1) && o.raw_offset % r->elem_ == 0) {
-    r->map_bytes_ = size_t(need);
-    r->map_ = ::mmap(nullptr, r->map_bytes_, PROT_READ, MAP_SHARED, r->fd_, 0);
+    r->map_slabs_ = true;
+    r->page_ = uint64_t(sysconf(_SC_PAGESIZE));
   }
   r->info_.description = "raw " + std::string(dtype_name(*o.raw_dtype)) +
                          (o.raw_big_endian ? " big-endian" : " little-endian") +
