@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstring>
 #include <mutex>
+#include <vector>
 
 #include "formats/archive/dtype.h"
 #include "formats/io/hdf5_filters.h"
@@ -143,18 +144,19 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
 }
 
 void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz,
-                             unsigned char* dst) const {
+                             uint64_t y0, uint64_t ny, unsigned char* dst) const {
   const int a = L_.rank - 3;
   const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
   const hsize_t dy = L_.dims[a + 1], dx = L_.dims[a + 2];
   const hsize_t tt = a ? t - c.offset[0] : 0;
   const hsize_t zb = std::max<hsize_t>(z0, c.offset[a]), ze = std::min<hsize_t>(z0 + nz, c.offset[a] + cz);
-  const hsize_t y0 = c.offset[a + 1], ye = std::min(dy, y0 + cy), x0 = c.offset[a + 2];
+  const hsize_t cy0 = c.offset[a + 1], yb = std::max<hsize_t>(y0, cy0);
+  const hsize_t ye = std::min<hsize_t>({dy, cy0 + cy, y0 + ny}), x0 = c.offset[a + 2];
   const size_t es = L_.elem_size, row = size_t(std::min(dx, x0 + cx) - x0) * es;
   for (hsize_t z = zb; z < ze; ++z)
-    for (hsize_t y = y0; y < ye; ++y) {
-      const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - y0)) * cx) * es;
-      const size_t to = size_t(((z - z0) * dy + y) * dx + x0) * es;
+    for (hsize_t y = yb; y < ye; ++y) {
+      const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - cy0)) * cx) * es;
+      const size_t to = size_t(((z - z0) * ny + (y - y0)) * dx + x0) * es;
       if (data)
         std::memcpy(dst + to, data + from, row);
       else
@@ -162,47 +164,99 @@ void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, uint32_t
     }
 }
 
-Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst,
-                                   const std::string& where) {
+// The first element of each chunk that slices [z0, z0 + nz) and rows [y0, y0 + ny) meet, z-major.
+std::vector<hsize_t> Hdf5DirectChunks::chunks_meeting(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0,
+                                                      uint64_t ny) const {
   const int a = L_.rank - 3;
   const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
-  const hsize_t ny = (L_.dims[a + 1] + cy - 1) / cy, nx = (L_.dims[a + 2] + cx - 1) / cx;
-  std::vector<hsize_t> firsts;  // first element of each chunk the slab touches, z-major
+  const hsize_t nx = (L_.dims[a + 2] + cx - 1) / cx;
+  std::vector<hsize_t> firsts;
   for (hsize_t z = z0 / cz * cz; z < z0 + nz; z += cz)
-    for (hsize_t y = 0; y < ny; ++y)
+    for (hsize_t y = y0 / cy * cy; y < y0 + ny; y += cy)
       for (hsize_t x = 0; x < nx; ++x)
-        firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y * cy, x * cx});
+        firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y, x * cx});
+  return firsts;
+}
+
+Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst,
+                                   const std::string& where) {
+  return read_box(dset, t, z0, nz, 0, L_.dims[L_.rank - 2], dst, where);
+}
+
+Status Hdf5DirectChunks::read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst,
+                                  const std::string& where) {
+  const int a = L_.rank - 3;
+  const std::vector<hsize_t> firsts = chunks_meeting(t, z0, nz, y0, ny);
   const size_t count = firsts.size() / 4;
   auto* out = static_cast<unsigned char*>(dst);
   for (size_t first = 0; first < count; first += kBatchChunks) {
     const size_t n = std::min(kBatchChunks, count - first);
     batch_.resize(std::max(batch_.size(), n));
+    std::vector<const std::vector<unsigned char>*> cached(n, nullptr);
     for (size_t i = 0; i < n; ++i) {
       const hsize_t* f = &firsts[(first + i) * 4];
-      const hsize_t off[4] = {f[0], f[1], f[2], f[3]};
-      const hsize_t* o = a ? off : off + 1;  // 3D: (z, y, x)
+      const ChunkKey key{f[0], f[1], f[2], f[3]};
+      const hsize_t* o = a ? f : f + 1;  // 3D: (z, y, x)
+      if (auto it = cache_.find(key); it != cache_.end()) {
+        cached[i] = &it->second;
+        std::copy(o, o + L_.rank, batch_[i].offset);  // where place() puts it
+        continue;
+      }
       SOKUDO_TRY(fetch(dset, o, batch_[i], where));
     }
-    std::mutex m;
-    Status failed;
-    tbb::parallel_for(size_t(0), n, [&](size_t i) {
-      thread_local std::vector<unsigned char> decoded, tmp;
-      Chunk& c = batch_[i];
-      if (!c.allocated) return place(c, nullptr, t, z0, nz, out);
-      const Status s = decode(c, decoded, tmp, where);
-      if (!s.is_ok()) {
-        std::lock_guard<std::mutex> l(m);
-        if (failed.is_ok()) failed = s;
-        return;
-      }
-      place(c, decoded.data(), t, z0, nz, out);
-    });
-    SOKUDO_TRY(failed);
+    SOKUDO_TRY(decode_and_place(t, z0, nz, y0, ny, n, cached, out, where));
   }
-  if (L_.big_endian && L_.elem_size > 1) {
-    byteswap_inplace(dst, size_t(nz * L_.dims[a + 1] * L_.dims[a + 2]), L_.elem_size);
+  if (L_.big_endian && L_.elem_size > 1) byteswap_inplace(dst, size_t(nz * ny * L_.dims[a + 2]), L_.elem_size);
+  return Status::ok();
+}
+
+// Decodes the batch's fetched chunks on the pool and places every chunk of the batch (cached ones
+// from the cache); with a cache, the decoded chunks are kept, the oldest dropped first.
+Status Hdf5DirectChunks::decode_and_place(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, size_t n,
+                                          const std::vector<const std::vector<unsigned char>*>& cached,
+                                          unsigned char* out, const std::string& where) {
+  const bool keep = cache_limit_ > 0;
+  if (keep) decoded_.resize(std::max(decoded_.size(), n));
+  std::mutex m;
+  Status failed;
+  tbb::parallel_for(size_t(0), n, [&](size_t i) {
+    if (cached[i]) return place(batch_[i], cached[i]->empty() ? nullptr : cached[i]->data(), t, z0, nz, y0, ny, out);
+    thread_local std::vector<unsigned char> own, tmp;
+    std::vector<unsigned char>& decoded = keep ? decoded_[i] : own;
+    Chunk& c = batch_[i];
+    if (!c.allocated) {
+      decoded.clear();
+      return place(c, nullptr, t, z0, nz, y0, ny, out);
+    }
+    const Status s = decode(c, decoded, tmp, where);
+    if (!s.is_ok()) {
+      std::lock_guard<std::mutex> l(m);
+      if (failed.is_ok()) failed = s;
+      return;
+    }
+    place(c, decoded.data(), t, z0, nz, y0, ny, out);
+  });
+  SOKUDO_TRY(failed);
+  if (!keep) return Status::ok();
+  for (size_t i = 0; i < n; ++i) {
+    if (cached[i]) continue;
+    const Chunk& c = batch_[i];
+    const ChunkKey key{L_.rank == 4 ? c.offset[0] : 0, c.offset[L_.rank - 3], c.offset[L_.rank - 2],
+                       c.offset[L_.rank - 1]};
+    cache_[key] = std::move(decoded_[i]);
+    order_.push_back(key);
+    while (order_.size() > cache_limit_) {
+      cache_.erase(order_.front());
+      order_.pop_front();
+    }
   }
   return Status::ok();
+}
+
+void Hdf5DirectChunks::set_cache_chunks(size_t n) {
+  cache_limit_ = n;
+  cache_.clear();
+  order_.clear();
 }
 
 }  // namespace sokudo

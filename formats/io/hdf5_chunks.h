@@ -12,7 +12,10 @@
 
 #include <hdf5.h>
 
+#include <array>
 #include <cstdint>
+#include <deque>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,6 +44,13 @@ class Hdf5DirectChunks {
   // Slices [z0, z0 + nz) of time step t into dst (x fastest), as H5Dread would deliver them.
   // `where` names the file and dataset in errors.
   Status read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where);
+  // Rows [y0, y0 + ny) of those slices (a band: ny rows per slice in dst).
+  Status read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst,
+                  const std::string& where);
+  // Keeps up to n decoded chunks between reads (0: none), the oldest dropped first, so the bands
+  // that meet one chunk decode it once (tools/volume_tiles.cpp reads the bands inside a chunk
+  // row one after another).
+  void set_cache_chunks(size_t n);
 
  private:
   struct Chunk;
@@ -48,13 +58,23 @@ class Hdf5DirectChunks {
   Status fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const;
   Status decode(Chunk& c, std::vector<unsigned char>& out, std::vector<unsigned char>& tmp,
                 const std::string& where) const;
-  void place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz, unsigned char* dst) const;
+  void place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny,
+             unsigned char* dst) const;
+  std::vector<hsize_t> chunks_meeting(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny) const;
+  Status decode_and_place(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, size_t n,
+                          const std::vector<const std::vector<unsigned char>*>& cached, unsigned char* out,
+                          const std::string& where);
 
   Hdf5ChunkLayout L_;
   std::vector<Hdf5Filter> filters_;  // pipeline order (as written); decoding runs it backwards
   size_t chunk_bytes_ = 0;
   std::vector<unsigned char> fill_;  // one element, native order
   std::vector<Chunk> batch_;
+  using ChunkKey = std::array<hsize_t, 4>;                // first element (t, z, y, x)
+  std::vector<std::vector<unsigned char>> decoded_;       // per batch slot, when chunks are kept
+  std::map<ChunkKey, std::vector<unsigned char>> cache_;  // decoded chunks; empty: unallocated (fill)
+  std::deque<ChunkKey> order_;                            // cache_ keys, oldest first
+  size_t cache_limit_ = 0;
 };
 
 }  // namespace sokudo

@@ -276,15 +276,18 @@ class Hdf5Reader final : public VolumeReader {
     // the slabs [i * depth, (i + 1) * depth) meets: depth / cz where chunks tile the slab, 1
     // where a slab lies inside one chunk layer, else at most ceil(depth / cz) + 1. A 4D chunk
     // may also span time steps, which makes it larger, not more numerous. A band of rows meets
-    // the chunk rows the same way in y, and the cache holds the chunks one band meets: chunks
-    // taller or deeper than a band are decoded again for each band (in the quadtree order of
-    // tools/volume_tiles.cpp) that meets them after they were evicted: slower, never wrong.
+    // the chunk rows the same way in y. Chunks larger than that footprint are decoded again for
+    // each later band (in the quadtree order of tools/volume_tiles.cpp) that meets them after
+    // they were evicted: slower, never wrong.
     const uint64_t cx = chunk_[rank_ - 1], cy = chunk_[rank_ - 2], cz = chunk_[rank_ - 3];
     const auto meets = [](uint64_t n, uint64_t c) { return n % c == 0 ? n / c : c % n == 0 ? 1 : n / c + 2; };
     const uint64_t nx = (info_.dims[0] + cx - 1) / cx, ny_all = (info_.dims[1] + cy - 1) / cy;
-    const uint64_t ny = rows ? std::min(ny_all, meets(rows, cy)) : ny_all;
+    // Bands: the chunks that the four bands of one level-1 tile meet (two bands of rows, two
+    // layers), which the quadtree reads one after another.
+    const uint64_t ny = rows ? std::min(ny_all, meets(2 * rows, cy)) : ny_all;
     const uint64_t layers = (info_.dims[2] + cz - 1) / cz;
-    const uint64_t nz = std::min(layers, meets(depth, cz));
+    const uint64_t nz = std::min(layers, meets(rows ? 2 * depth : depth, cz));
+    if (direct_) direct_->set_cache_chunks(rows ? size_t(nx * ny * nz) : 0);
     // No overflow: nx * ny * nz <= x * y * z elements, which checked_volume_bytes bounded.
     const uint64_t chunks = nx * ny * nz;
     uint64_t chunk_bytes = elem_size_;  // HDF5 keeps a chunk under 4 GiB: no overflow either
@@ -327,12 +330,18 @@ class Hdf5Reader final : public VolumeReader {
     return read_box(t, z0, nz, 0, info_.dims[1], dst);
   }
 
-  // Bands through H5Dread (its own filters, one thread), the chunk cache sized to a band.
+  // Bands through the direct chunk path where it applies (decoded chunks kept for the next bands
+  // that meet them), else H5Dread with the chunk cache sized to a band.
   bool reads_bands() const override { return true; }
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     assert(t < info_.timesteps && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
     silence_hdf5();
     if (nz == 0 || ny == 0) return Status::ok();
+    if (direct_) {
+      SOKUDO_TRY(direct_->read_box(dset_.get(), t, z0, nz, y0, ny, dst, path_ + ": dataset " + dataset_));
+      bytes_read_ += nz * ny * info_.dims[0] * elem_size_;
+      return Status::ok();
+    }
     return read_box(t, z0, nz, y0, ny, dst);
   }
 

@@ -39,8 +39,9 @@ std::vector<T> field(uint64_t nx, uint64_t ny, uint64_t nz, uint32_t nt) {
 }
 
 // Everything but where payloads lie: params, level records (their directory section aside),
-// entries (their offset aside), payload bytes, and which entries share their predecessor's payload.
-void expect_same_bricks(const std::string& whole_path, const std::string& tiled_path) {
+// entries (their offset aside), payload bytes, and which entries share their predecessor's payload
+// (their number in shared_out).
+void expect_same_bricks(const std::string& whole_path, const std::string& tiled_path, uint64_t& shared_out) {
   auto wa = Archive::open(whole_path), ta = Archive::open(tiled_path);
   ASSERT_TRUE(wa.is_ok() && ta.is_ok());
   auto w = VolumeView::open(**wa, 0), b = VolumeView::open(**ta, 0);
@@ -73,9 +74,7 @@ void expect_same_bricks(const std::string& whole_path, const std::string& tiled_
     }
   EXPECT_GT(compared, 0u);
   EXPECT_GT(stored, 0u);
-  if (w->timesteps() > 1) {
-    EXPECT_GT(shared, 0u) << "the series should share payloads";
-  }
+  shared_out = shared;
 }
 
 struct Case {
@@ -115,7 +114,8 @@ void expect_bands_match(const TempDir& d, const std::string& in, std::initialize
     if (!whole) cmd.insert(cmd.end(), {"--tile-rows", n});
     auto r = test::run_sokudo(cmd);
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    if (!whole) expect_same_bricks(d.file("whole.sok"), out);
+    uint64_t shared = 0;
+    if (!whole) expect_same_bricks(d.file("whole.sok"), out, shared);
     auto x = test::run_sokudo({"extract", out, "-o", d.file("out.raw")});
     ASSERT_EQ(x.exit_code, 0) << x.err;
     EXPECT_EQ(test::read_file(d.file("out.raw")), test::read_file(ref));
@@ -151,7 +151,11 @@ TEST(TiledSlabs, SameBricksAsWholeSlabsForEveryBandHeight) {
     for (const char* rows : {"1", "3", "4", "1000"}) {
       SCOPED_TRACE(std::string("--tile-rows ") + rows);
       convert(raw, c, {"--tile-rows", rows}, d.file("tiled.sok"));
-      expect_same_bricks(d.file("whole.sok"), d.file("tiled.sok"));
+      uint64_t shared = 0;
+      expect_same_bricks(d.file("whole.sok"), d.file("tiled.sok"), shared);
+      if (c.dims[3] > 1) {
+        EXPECT_GT(shared, 0u) << "the series should share payloads";
+      }
       auto v = test::run_sokudo({"verify", d.file("tiled.sok"), "-q"});
       EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
     }
@@ -188,16 +192,24 @@ TEST(TiledSlabs, SummaryReportsBandsAndReadersWithoutBandsAreRefused) {
   EXPECT_FALSE(test::file_exists(d.file("n.sok")));
 }
 
-// HDF5 (gzip, 64^3 chunks through H5Dread in bands, and unchunked): the same bricks as its whole
-// slabs (the direct-chunk path), and extracts equal to what h5py wrote.
+// HDF5 in bands: gzip + shuffle in 64^3 chunks and in chunks that bands cut unevenly, and a
+// big-endian 4D series (the direct chunk path, decoded chunks kept between bands); szip chunks
+// (H5Dread: the direct path leaves szip to libhdf5) and contiguous: the same bricks as whole
+// slabs, extracts equal to what h5py wrote.
 TEST(TiledSlabs, Hdf5BandsMatchWholeSlabsAndTheFile) {
   TempDir d;
-  for (const std::vector<std::string>& layout :
-       {std::vector<std::string>{"--chunks", "64,64,64", "--gzip", "1", "--shuffle"}, std::vector<std::string>{}}) {
-    std::vector<std::string> args = {"--shape", "70,200,150", "--dtype", "u2", "--ref", d.file("ref.raw")};
+  const std::vector<std::vector<std::string>> layouts = {
+      {"--shape", "70,200,150", "--dtype", "u2", "--chunks", "64,64,64", "--gzip", "1", "--shuffle"},
+      {"--shape", "70,200,150", "--dtype", "u2", "--chunks", "16,48,40", "--gzip", "1"},
+      {"--shape", "2,40,100,90", "--dtype", ">i2", "--chunks", "1,16,32,32", "--gzip", "1", "--shuffle"},
+      {"--shape", "40,100,90", "--dtype", "u2", "--chunks", "16,32,32", "--szip"},
+      {"--shape", "70,200,150", "--dtype", "u2"},
+  };
+  for (const auto& layout : layouts) {
+    std::vector<std::string> args = {"--ref", d.file("ref.raw")};
     args.insert(args.end(), layout.begin(), layout.end());
     ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
-    SCOPED_TRACE(layout.empty() ? "contiguous" : "chunked");
+    SCOPED_TRACE(layout.size() > 4 ? layout[4] + " " + layout[5] : "contiguous");
     expect_bands_match(d, d.file("in.h5"), {"0", "1", "3"}, d.file("ref.raw"));
   }
 }
