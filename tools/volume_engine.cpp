@@ -189,6 +189,21 @@ Status VolumeEngine::finish_take() {
   return take_status_;
 }
 
+// Maps `rows` rows of level-0 voxels (file dtype) into dst (stored dtype), in parallel over rows;
+// the mapper's statistics merge order-independently into time step t's.
+void VolumeEngine::map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows) {
+  const size_t file_es = dtype_size(r_.info().dtype), stored_es = dtype_size(map_.stored_dtype);
+  const uint64_t nx = dims0_[0];
+  const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
+  tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
+    const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
+    if (r0 >= r1) return;
+    StageClock clock(times_, Stage::kMap);
+    mapper_->map(src + r0 * nx * file_es, dst + r0 * nx * stored_es, size_t((r1 - r0) * nx));
+  });
+  stats_[t].merge(mapper_->take());
+}
+
 Status VolumeEngine::complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink,
                               HalfExchange* exchange) {
   SOKUDO_TRY(encode_layer(t, id, data, sink));
@@ -249,6 +264,11 @@ PageBuffer VolumeEngine::take_spare(uint32_t level, size_t bytes) {
   return b;
 }
 
+uint64_t VolumeEngine::physical_memory() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
+}
+
 // The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
 // before allocating, a volume whose slices make those larger than the machine's memory
 // (65536 x 65536 u8 needs 384 GiB), instead of dying of bad_alloc or the OOM killer.
@@ -256,15 +276,15 @@ Status VolumeEngine::buffers_fit(uint64_t depth, size_t stored_es) const {
   const VolumeInfo& info = r_.info();
   const unsigned __int128 need =
       (unsigned __int128)dims0_[0] * dims0_[1] * (2 * depth * dtype_size(info.dtype) + sok::kBrickZ * stored_es);
-  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  if (pages > 0 && page > 0 && need > (unsigned __int128)pages * (unsigned __int128)page) {
+  const uint64_t memory = physical_memory();
+  if (memory > 0 && need > memory) {
     char b[256];
     std::snprintf(
         b, sizeof b,
         ": slices of %llu x %llu voxels need %.1f GiB of conversion buffers (two %llu-slice input slabs and one "
         "32-slice layer), more than this machine's %.1f GiB of memory",
         (unsigned long long)dims0_[0], (unsigned long long)dims0_[1], double(need) / 1073741824.0,
-        (unsigned long long)depth, double(pages) * double(page) / 1073741824.0);
+        (unsigned long long)depth, double(memory) / 1073741824.0);
     return error(ErrorCode::kUnsupported, info.description + b);
   }
   return Status::ok();
@@ -296,17 +316,7 @@ Status VolumeEngine::run_layers(uint32_t t, uint32_t part, LayerSink& sink, Half
       for (uint64_t lz = 0; lz < nz; lz += sok::kBrickZ) {
         const uint32_t d = uint32_t(std::min<uint64_t>(sok::kBrickZ, nz - lz));
         const auto* src = static_cast<const unsigned char*>(slab) + lz * slice * file_es;
-        // Map values in parallel over rows; the mapper's statistics merge order-independently.
-        const uint64_t rows = uint64_t(d) * dims0_[1];
-        const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
-        tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
-          const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
-          if (r0 >= r1) return;
-          StageClock clock(times_, Stage::kMap);
-          mapper_->map(src + r0 * dims0_[0] * file_es, layer.data() + r0 * dims0_[0] * stored_es,
-                       size_t((r1 - r0) * dims0_[0]));
-        });
-        stats_[t].merge(mapper_->take());
+        map_rows(t, src, layer.data(), uint64_t(d) * dims0_[1]);
         SOKUDO_TRY(complete(t, {0, (z0 + lz) / sok::kBrickZ}, layer.data(), part, sink, exchange));
         done_voxels_ += uint64_t(d) * slice;
         if (o_.progress) o_.progress(done_voxels_, part_voxels);

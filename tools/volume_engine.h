@@ -90,6 +90,7 @@ class VolumeEngine {
   };
   // An error when two input slabs of `depth` slices and one stored layer exceed physical memory.
   Status buffers_fit(uint64_t depth, size_t stored_es) const;
+  static uint64_t physical_memory();  // bytes, 0 when the system does not say
   Status run_layers(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   // Bands of brick rows (tools/volume_tiles.cpp).
   Status choose_tiles(uint32_t parts, uint64_t depth);
@@ -98,6 +99,7 @@ class VolumeEngine {
   uint64_t band_count(uint32_t level) const;
   uint64_t band_rows(uint32_t level, uint64_t band) const;
   void note_peak();
+  void map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows);
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
   Status encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row, LayerSink& sink);
   // The sink takes a batch of bricks (slots_[base, base + n)) on the pool while the next batch is

@@ -15,9 +15,6 @@
 // heights are even) and the clipping at the level's edge is the whole layer's. Only the order in
 // which payloads reach the sink differs (the quadtree's post-order, roots in (layer, band) order);
 // it depends on R alone, never on the thread count.
-#include <tbb/parallel_for.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdio>
 
@@ -31,11 +28,6 @@ namespace {
 // large enough to run at the file's speed, far below the machine's memory.
 constexpr double kBandTargetBytes = 64.0 * 1048576;
 
-double physical_memory() {
-  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  return pages > 0 && page > 0 ? double(pages) * double(page) : 0;
-}
-
 }  // namespace
 
 // Whole slabs unless --tile-rows asks for bands, or two slabs and a stored layer would take more
@@ -44,7 +36,7 @@ double physical_memory() {
 Status VolumeEngine::choose_tiles(uint32_t parts, uint64_t depth) {
   const VolumeInfo& info = r_.info();
   const size_t fes = dtype_size(info.dtype), ses = std::max<size_t>(fes, 2);
-  const double memory = physical_memory();
+  const double memory = double(physical_memory());
   const double whole = double(dims0_[0]) * double(dims0_[1]) * double(2 * depth * fes + sok::kBrickZ * ses);
   const double per_row = double(dims0_[0]) * sok::kBrickY * sok::kBrickZ * double(fes + 2 * ses);
   const uint64_t grid_y = (dims0_[1] + sok::kBrickY - 1) / sok::kBrickY;
@@ -108,21 +100,13 @@ Status VolumeEngine::make_tile(uint32_t t, uint32_t level, uint64_t layer, uint6
   const uint32_t depth = S.layer_depth(level, layer);
   const size_t es = dtype_size(map_.stored_dtype), slice = size_t(nx * ny) * es;
   if (level == 0) {
-    const size_t file_es = dtype_size(r_.info().dtype);
     {
       StageClock clock(times_, Stage::kRead);
       SOKUDO_TRY(
           r_.read_band(t, layer * sok::kBrickZ, depth, band * tile_rows_ * sok::kBrickY, ny, tile_input_.data()));
     }
     const uint64_t rows = uint64_t(depth) * ny;
-    const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
-    tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
-      const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
-      if (r0 >= r1) return;
-      StageClock clock(times_, Stage::kMap);
-      mapper_->map(tile_input_.data() + r0 * nx * file_es, tiles_[0].data() + r0 * nx * es, size_t((r1 - r0) * nx));
-    });
-    stats_[t].merge(mapper_->take());
+    map_rows(t, tile_input_.data(), tiles_[0].data(), rows);
     done_voxels_ += rows * nx;
     if (o_.progress) o_.progress(done_voxels_, dims0_[0] * dims0_[1] * dims0_[2] * r_.info().timesteps);
   } else {

@@ -86,7 +86,7 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
     why_not = "its fill value cannot be read";
     return nullptr;
   }
-  // read_slab swaps whole slabs of a big-endian dataset at the end: keep the fill in stored order.
+  // read_box swaps whole boxes of a big-endian dataset at the end: keep the fill in stored order.
   if (layout.big_endian) byteswap_inplace(d->fill_.data(), 1, layout.elem_size);
   return d;
 }
@@ -176,11 +176,6 @@ std::vector<hsize_t> Hdf5DirectChunks::chunks_meeting(uint32_t t, uint64_t z0, u
       for (hsize_t x = 0; x < nx; ++x)
         firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y, x * cx});
   return firsts;
-}
-
-Status Hdf5DirectChunks::read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst,
-                                   const std::string& where) {
-  return read_box(dset, t, z0, nz, 0, L_.dims[L_.rank - 2], dst, where);
 }
 
 Status Hdf5DirectChunks::read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst,

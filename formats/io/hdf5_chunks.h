@@ -1,5 +1,5 @@
 // Hdf5DirectChunks: reads slabs of a chunked HDF5 dataset by fetching each chunk's stored bytes
-// (H5Dread_chunk, no libhdf5 filter pipeline, no chunk cache) and undoing its filters on the TBB
+// (H5Dread_chunk, not libhdf5's filter pipeline or chunk cache) and undoing its filters on the TBB
 // worker pool (formats/io/hdf5_filters.h: deflate with libdeflate, shuffle, fletcher32, and the
 // lz4, bitshuffle and zstd plugins' formats, which libhdf5 can read only with a plugin installed).
 // libhdf5 runs its filters on the calling thread one chunk at a time; this runs them on every
@@ -7,7 +7,7 @@
 //
 // Only datasets whose every filter is one of those, of integer or float elements, take this
 // path: make() says why not otherwise and the reader keeps H5Dread. Unallocated chunks read as the
-// dataset's fill value, as with H5Dread. libhdf5 is only called from the thread calling read_slab.
+// dataset's fill value, as with H5Dread. libhdf5 is only called from the thread calling read_box.
 #pragma once
 
 #include <hdf5.h>
@@ -41,10 +41,8 @@ class Hdf5DirectChunks {
                                                 std::string& why_not);
   ~Hdf5DirectChunks();
 
-  // Slices [z0, z0 + nz) of time step t into dst (x fastest), as H5Dread would deliver them.
-  // `where` names the file and dataset in errors.
-  Status read_slab(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, void* dst, const std::string& where);
-  // Rows [y0, y0 + ny) of those slices (a band: ny rows per slice in dst).
+  // Slices [z0, z0 + nz), rows [y0, y0 + ny) of time step t into dst (x fastest, ny rows per
+  // slice), as H5Dread would deliver them. `where` names the file and dataset in errors.
   Status read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst,
                   const std::string& where);
   // Keeps up to n decoded chunks between reads (0: none), the oldest dropped first, so the bands

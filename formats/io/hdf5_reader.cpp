@@ -318,20 +318,13 @@ class Hdf5Reader final : public VolumeReader {
     cache_bytes_ = bytes;
   }
 
+  // A slab is the band of every row.
   Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
-    assert(t < info_.timesteps && z0 + nz <= info_.dims[2]);
-    silence_hdf5();
-    if (nz == 0) return Status::ok();
-    if (direct_) {
-      SOKUDO_TRY(direct_->read_slab(dset_.get(), t, z0, nz, dst, path_ + ": dataset " + dataset_));
-      bytes_read_ += nz * info_.dims[1] * info_.dims[0] * elem_size_;
-      return Status::ok();
-    }
-    return read_box(t, z0, nz, 0, info_.dims[1], dst);
+    return read_band(t, z0, nz, 0, info_.dims[1], dst);
   }
 
-  // Bands through the direct chunk path where it applies (decoded chunks kept for the next bands
-  // that meet them), else H5Dread with the chunk cache sized to a band.
+  // Through the direct chunk path where it applies (for bands, decoded chunks kept for the next
+  // bands that meet them), else H5Dread with the chunk cache sized to the slab or band.
   bool reads_bands() const override { return true; }
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     assert(t < info_.timesteps && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);

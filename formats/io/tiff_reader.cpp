@@ -209,19 +209,7 @@ class TiffReader final : public VolumeReader {
   uint64_t bytes_read() const override { return bytes_read_; }
 
   Status read_slab(uint32_t t, uint64_t z0, uint64_t nz, void* dst) override {
-    assert(t == 0 && z0 + nz <= info_.dims[2]);
-    (void)t;
-    const uint64_t slice = info_.dims[0] * info_.dims[1] * dtype_size(info_.dtype);
-    auto* out = static_cast<unsigned char*>(dst);
-    // Slices are decoded in parallel, each with its own libtiff handle: a stack's slice is its own
-    // file; a multi-page file is open once per thread, each handle seeking to its page. The error
-    // reported is the first slice's that failed, whatever the thread count.
-    std::vector<Status> status(static_cast<size_t>(nz));
-    tbb::parallel_for(uint64_t(0), nz,
-                      [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * slice, 0, info_.dims[1]); });
-    for (const Status& s : status) SOKUDO_TRY(s);
-    bytes_read_ += nz * slice;
-    return Status::ok();
+    return read_band(t, z0, nz, 0, info_.dims[1], dst);
   }
 
   // Bands: only the strips or tiles that meet the band's rows are decoded (rows of uncompressed
@@ -233,6 +221,9 @@ class TiffReader final : public VolumeReader {
     (void)t;
     const uint64_t band = info_.dims[0] * ny * dtype_size(info_.dtype);
     auto* out = static_cast<unsigned char*>(dst);
+    // Slices are decoded in parallel, each with its own libtiff handle: a stack's slice is its own
+    // file; a multi-page file is open once per thread, each handle seeking to its page. The error
+    // reported is the first slice's that failed, whatever the thread count.
     std::vector<Status> status(static_cast<size_t>(nz));
     tbb::parallel_for(uint64_t(0), nz,
                       [&](uint64_t i) { status[size_t(i)] = read_slice(z0 + i, out + i * band, y0, ny); });
