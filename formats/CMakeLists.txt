@@ -22,6 +22,8 @@ add_library(sokudo_archive STATIC
   archive/archive_copy.cpp
   archive/mesh_format.cpp
   archive/volume_view.cpp
+  archive/brick_directory.cpp
+  archive/directory_builder.cpp
   archive/mesh_view.cpp
 )
 add_dependencies(sokudo_archive sokudo_layering)  # a wrong include stops the build first

@@ -23,7 +23,7 @@ set(SOKUDO_SANITIZER_ENV
   "UBSAN_OPTIONS=exitcode=86:halt_on_error=1:print_stacktrace=1")
 
 
-add_library(sokudo_test_support STATIC support/test_support.cpp)
+add_library(sokudo_test_support STATIC support/test_support.cpp support/archive_compare.cpp)
 target_include_directories(sokudo_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sokudo_test_support PUBLIC sokudo_io GTest::gtest PRIVATE sokudo_warnings)
 # The same paths as defaults, so a test binary also runs on its own outside ctest.
@@ -48,6 +48,7 @@ sokudo_add_test(test_formats_file_name SOURCES formats/test_file_name.cpp)
 sokudo_add_test(test_formats_hdf5_reader SOURCES formats/test_hdf5_reader.cpp)
 sokudo_add_test(test_formats_hdf5_chunks SOURCES formats/test_hdf5_chunks.cpp)
 sokudo_add_test(test_formats_tiff_reader SOURCES formats/test_tiff_reader.cpp)
+sokudo_add_test(test_formats_raw_holes SOURCES formats/test_raw_holes.cpp)
 sokudo_add_test(test_formats_geometry SOURCES formats/test_geometry.cpp LIBS nlohmann_json::nlohmann_json)
 sokudo_add_test(test_tools_volume SOURCES tools/test_volume_convert.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_value_mapper SOURCES tools/test_value_mapper.cpp LIBS sokudo_tools)
@@ -58,6 +59,7 @@ sokudo_add_test(test_tools_volume_publish SOURCES tools/test_volume_publish.cpp 
 sokudo_add_test(test_tools_volume_numerics SOURCES tools/test_volume_numerics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_huge_volumes SOURCES tools/test_huge_volumes.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_tiled_slabs SOURCES tools/test_tiled_slabs.cpp)
+sokudo_add_test(test_tools_paged_directory SOURCES tools/test_paged_directory.cpp support/archive_surgery.cpp)
 sokudo_add_test(test_tools_mesh_numerics SOURCES tools/test_mesh_numerics.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_lod_schedule SOURCES tools/test_lod_schedule.cpp LIBS sokudo_tools)
 sokudo_add_test(test_tools_batch SOURCES tools/test_batch_convert.cpp LIBS sokudo_tools)

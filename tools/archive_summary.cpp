@@ -47,7 +47,7 @@ Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object)
   }
   o["nonfinite"] = p.nonfinite_count;
   o["clamped"] = p.clamped_count;
-  uint64_t total = 0, empty = 0, constant = 0, stored = 0, bytes = 0;
+  uint64_t total = 0, empty = 0, constant = 0, stored = 0, bytes = 0, dir_bytes = 0, paged_levels = 0;
   nlohmann::ordered_json levels = nlohmann::ordered_json::array();
   for (uint32_t l = 0; l < p.levels; ++l) {
     uint64_t lt = 0, le = 0, lc = 0, ls = 0, lb = 0;
@@ -67,12 +67,28 @@ Result<nlohmann::ordered_json> summarize_volume(const Archive& a, size_t object)
     }
     bytes += lb;
     const auto& L0 = v->level(0, l);
-    levels.push_back({{"level", l},
-                      {"dims", {L0.dims[0], L0.dims[1], L0.dims[2]}},
-                      {"grid", {L0.grid[0], L0.grid[1], L0.grid[2]}},
-                      {"bricks", {{"total", lt}, {"empty", le}, {"constant", lc}, {"stored", ls}}},
-                      {"bytes_stored", lb}});
+    uint64_t pages = 0, stored_pages = 0, paged = 0;
+    for (uint32_t t = 0; t < p.timesteps; ++t) {
+      const auto& L = v->level(t, l);
+      const BrickDirectory d = v->bricks(t, l);
+      paged += d.is_paged();
+      pages += d.page_table().size();
+      stored_pages += d.stored_pages();
+      dir_bytes +=
+          a.sections()[L.directory_section].size + (d.is_paged() ? a.sections()[L.directory_section + 1].size : 0);
+    }
+    paged_levels += paged;
+    levels.push_back(
+        {{"level", l},
+         {"dims", {L0.dims[0], L0.dims[1], L0.dims[2]}},
+         {"grid", {L0.grid[0], L0.grid[1], L0.grid[2]}},
+         {"bricks", {{"total", lt}, {"empty", le}, {"constant", lc}, {"stored", ls}}},
+         {"bytes_stored", lb},
+         {"directory",
+          paged ? nlohmann::ordered_json{{"layout", "paged"}, {"pages", pages}, {"pages_stored", stored_pages}}
+                : nlohmann::ordered_json{{"layout", "dense"}}}});
   }
+  o["directory"] = {{"paged_levels", paged_levels}, {"bytes", dir_bytes}};
   o["bricks"] = {{"total", total}, {"empty", empty}, {"constant", constant}, {"stored", stored}};
   o["bytes_stored"] = bytes;
   if (p.timesteps > 1) {

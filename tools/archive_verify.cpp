@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <mutex>
 #include <span>
 
 namespace sokudo {
@@ -18,33 +17,34 @@ void verify_volume(const Archive& a, size_t object, VerifyReport& rep, std::vect
     rep.problems.push_back(v.status().message());
     return;
   }
-  std::mutex m;
   for (uint32_t t = 0; t < v->timesteps(); ++t)
     for (uint32_t l = 0; l < v->levels(); ++l) {
       const auto entries = v->bricks(t, l);
-      std::vector<std::string> bad(entries.size());
-      tbb::parallel_for(size_t(0), entries.size(), [&](size_t i) {
-        // Empty and constant bricks have no payload and always decode: only stored ones can be
-        // damaged (decoding the others cost minutes on sparse archives of millions of bricks).
-        const uint8_t state = entries[i].state;
-        if (state == uint8_t(sok::BrickState::kEmpty) || state == uint8_t(sok::BrickState::kConstant)) return;
+      // Empty and constant bricks have no payload and always decode: only stored ones can be
+      // damaged (decoding the others cost minutes on sparse archives of millions of bricks), and
+      // stored bricks are always listed (a paged directory's absent pages hold none).
+      std::vector<std::pair<uint64_t, sok::BrickEntry>> stored;
+      entries.for_each_listed([&](uint64_t i, const sok::BrickEntry& e) {
+        if (e.state == uint8_t(sok::BrickState::kStored)) stored.emplace_back(i, e);
+      });
+      std::vector<std::string> bad(stored.size());
+      tbb::parallel_for(size_t(0), stored.size(), [&](size_t k) {
         thread_local std::vector<unsigned char> buf;
         buf.resize(v->brick_bytes());
-        Status s = v->decode_brick(t, l, i, buf.data(), true);
-        if (!s.is_ok()) bad[i] = s.message();
+        Status s = v->decode_brick(t, l, stored[k].first, buf.data(), true);
+        if (!s.is_ok()) bad[k] = s.message();
       });
-      std::span<const sok::BrickEntry> before;
-      if (t > 0) before = v->bricks(t - 1, l);
-      for (size_t i = 0; i < entries.size(); ++i) {
-        if (!bad[i].empty()) rep.problems.push_back(bad[i]);
-        const auto& e = entries[i];
-        if (e.state != uint8_t(sok::BrickState::kStored)) continue;
+      const BrickDirectory before = t > 0 ? v->bricks(t - 1, l) : BrickDirectory();
+      for (size_t k = 0; k < stored.size(); ++k) {
+        if (!bad[k].empty()) rep.problems.push_back(bad[k]);
+        const auto& [i, e] = stored[k];
         const std::string what = "volume '" + a.object_name(object) + "' time " + std::to_string(t) + " level " +
                                  std::to_string(l) + " brick " + std::to_string(i);
         // A payload shared with the same brick of the previous time step (tools/payload_sharing.h)
         // is that brick's range again, and must describe the same bytes the same way.
-        if (i < before.size() && before[i].state == e.state && before[i].offset == e.offset) {
-          if (!sok::same_payload_description(before[i], e)) {
+        const sok::BrickEntry prev = i < before.size() ? before[i] : sok::BrickEntry{};
+        if (i < before.size() && prev.state == e.state && prev.offset == e.offset) {
+          if (!sok::same_payload_description(prev, e)) {
             rep.problems.push_back(a.where(what + " shares the payload of time " + std::to_string(t - 1) +
                                            " but records another size, codec or checksum"));
           }

@@ -45,7 +45,7 @@ std::array<uint64_t, 4> parse_dims(const std::string& s) {
 
 // The strings of `volume` flags that need parsing after the command line is read.
 struct VolumeFlags {
-  std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd", spacing, origin, units;
+  std::string dims, dtype, endian = "little", lod = "mean", codec = "zstd", directory = "auto", spacing, origin, units;
 };
 
 CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& f) {
@@ -91,6 +91,15 @@ CLI::App* add_volume_subcommand(CLI::App& app, VolumeCommand& vol, VolumeFlags& 
                 "Read each 32-slice slab in bands of N brick rows (32 N voxel rows), so memory is bounded by a "
                 "band, not by the slice size (default: only when whole slabs would not fit in half the memory)")
       ->check(CLI::PositiveNumber);
+  v->add_option("--tile-columns", vol.convert.tile_columns,
+                "Read bands in tiles of N brick columns (64 N voxels), so memory is bounded by a tile, not by the "
+                "row length (default: only when one brick row of the full width exceeds the band size)")
+      ->check(CLI::PositiveNumber);
+  v->add_option("--directory", f.directory,
+                "Brick directories: dense (one entry per brick), paged (only the 16x16x16-brick pages that hold "
+                "more than the background), or auto: whichever is smaller per level")
+      ->check(CLI::IsMember({"auto", "dense", "paged"}))
+      ->capture_default_str();
   v->add_option("--threads", vol.threads,
                 "Worker threads (default: all cores; 1: one core, the input read inline, "
                 "else a reader thread beside them); output is identical for any value");
@@ -122,6 +131,9 @@ void finish_volume_flags(VolumeCommand& vol, const VolumeFlags& f) {
   vol.reader.raw_big_endian = f.endian == "big";
   vol.convert.lod_filter = f.lod == "max" ? sok::LodFilter::kMax : sok::LodFilter::kMean;
   vol.convert.codec = f.codec == "none" ? sok::Codec::kNone : sok::Codec::kZstd;
+  vol.convert.directory = f.directory == "dense"   ? DirectoryLayout::kDense
+                          : f.directory == "paged" ? DirectoryLayout::kPaged
+                                                   : DirectoryLayout::kAuto;
 }
 
 }  // namespace

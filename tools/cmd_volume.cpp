@@ -74,10 +74,21 @@ void print_summary(const VolumeConvertSummary& s, const std::string& input) {
                 human_bytes(double(L.stored_bytes)).c_str());
   }
   if (s.tile_rows) {
-    std::printf("  bands       slabs read in bands of %llu brick rows (%llu voxel rows); buffers peak %s\n",
-                (unsigned long long)s.tile_rows, (unsigned long long)(s.tile_rows * sok::kBrickY),
-                human_bytes(double(s.peak_buffer_bytes)).c_str());
+    std::printf("  bands       slabs read in bands of %llu brick rows (%llu voxel rows)",
+                (unsigned long long)s.tile_rows, (unsigned long long)(s.tile_rows * sok::kBrickY));
+    if (s.tile_columns * sok::kBrickX < s.dims[0]) {
+      std::printf(", tiles of %llu brick columns (%llu voxels)", (unsigned long long)s.tile_columns,
+                  (unsigned long long)(s.tile_columns * sok::kBrickX));
+    }
+    std::printf("; buffers peak %s\n", human_bytes(double(s.peak_buffer_bytes)).c_str());
   }
+  std::printf("  directory   %s in %llu of %llu levels x steps paged", human_bytes(double(s.directory_bytes)).c_str(),
+              (unsigned long long)s.paged_directories, (unsigned long long)(s.per_level.size() * s.timesteps));
+  if (s.zero_tiles) {
+    std::printf("; %llu tiles (%.3g voxels) known zero, not read", (unsigned long long)s.zero_tiles,
+                double(s.zero_voxels));
+  }
+  std::printf("\n");
   if (s.timesteps > 1) {
     std::printf("  time steps  %llu stored bricks repeat the previous step's payload: written once, %s saved\n",
                 (unsigned long long)s.shared_bricks, human_bytes(double(s.shared_bytes)).c_str());
@@ -122,6 +133,11 @@ nlohmann::ordered_json summary_json(const VolumeConvertSummary& s) {
   j["shared_bytes"] = s.shared_bytes;
   j["buffer_bytes_peak"] = s.peak_buffer_bytes;
   j["tile_rows"] = s.tile_rows;
+  j["tile_columns"] = s.tile_columns;
+  j["directory_bytes"] = s.directory_bytes;
+  j["paged_directories"] = s.paged_directories;
+  j["zero_tiles"] = s.zero_tiles;
+  j["zero_voxels"] = s.zero_voxels;
   j["bytes_read_per_process"] = s.bytes_read_per_process;
   j["seconds"] = s.seconds;
   j["map_kernel"] = s.map_kernel;

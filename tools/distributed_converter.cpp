@@ -289,7 +289,7 @@ Gathered gather_tables(ProcessGroup& group, SpoolSink& sink, const std::vector<u
 // (each layer from the process that owns it), and sums the fills of empty level-0 bricks in that
 // order, so the floating-point sum is the serial one.
 Status merge_directories(const LodSchedule& S, uint64_t layers_total, int size, const Gathered& got,
-                         std::vector<std::vector<sok::BrickEntry>>& dirs, double& fill_sum, uint64_t& fill_count) {
+                         std::vector<DirectoryBuilder>& dirs, double& fill_sum, uint64_t& fill_count) {
   std::vector<size_t> entry_pos(size_t(size), 0), fill_pos(size_t(size), 0);
   for (uint64_t g = 0; g < layers_total; ++g) {
     const uint32_t t = uint32_t(g / S.order().size());
@@ -301,12 +301,18 @@ Status merge_directories(const LodSchedule& S, uint64_t layers_total, int size, 
       return error(ErrorCode::kInternal, "process " + std::to_string(p) + " sent too few directory entries");
     }
     auto& dir = dirs[size_t(t) * S.levels() + id.level];
-    std::memcpy(&dir[size_t(id.layer * n)], src.data() + entry_pos[p] * sizeof(sok::BrickEntry),
-                size_t(n) * sizeof(sok::BrickEntry));
+    const unsigned char* at = src.data() + entry_pos[p] * sizeof(sok::BrickEntry);
+    std::vector<uint8_t> states(static_cast<size_t>(n));
+    for (uint64_t b = 0; b < n; ++b) {
+      sok::BrickEntry e;
+      std::memcpy(&e, at + b * sizeof e, sizeof e);
+      states[size_t(b)] = e.state;
+      dir.set(id.layer * n + b, e);
+    }
     entry_pos[p] += size_t(n);
     if (id.level != 0) continue;
     for (uint64_t b = 0; b < n; ++b) {
-      if (dir[size_t(id.layer * n + b)].state != uint8_t(sok::BrickState::kEmpty)) continue;
+      if (states[size_t(b)] != uint8_t(sok::BrickState::kEmpty)) continue;
       FillRecord f;
       std::memcpy(&f, got.fills[p].data() + fill_pos[p]++ * sizeof(FillRecord), sizeof f);
       fill_sum += f.sum;

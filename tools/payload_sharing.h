@@ -8,7 +8,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
-#include <span>
 #include <vector>
 
 #include "formats/archive/archive_format.h"
@@ -28,8 +27,25 @@ struct SharedPayloads {
   uint64_t bricks = 0, bytes = 0;
 };
 // The stored bricks of time steps t > 0 whose entry points at the payload of the same brick in
-// step t - 1, and the payload bytes that saved; `directory(t, level)` gives each brick directory.
-using DirectoryOf = std::function<std::span<const sok::BrickEntry>(uint32_t t, uint32_t level)>;
-SharedPayloads count_shared(uint32_t timesteps, uint32_t levels, const DirectoryOf& directory);
+// step t - 1, and the payload bytes that saved; `directory(t, level)` gives each brick directory
+// (a BrickDirectory or a DirectoryBuilder: stored bricks are always listed).
+template <typename DirectoryOf>
+SharedPayloads count_shared(uint32_t timesteps, uint32_t levels, const DirectoryOf& directory) {
+  SharedPayloads s;
+  for (uint32_t t = 1; t < timesteps; ++t)
+    for (uint32_t l = 0; l < levels; ++l) {
+      const auto& now = directory(t, l);
+      const auto& before = directory(t - 1, l);
+      now.for_each_listed([&](uint64_t i, const sok::BrickEntry& e) {
+        if (e.state != uint8_t(sok::BrickState::kStored) || i >= before.size()) return;
+        const sok::BrickEntry b = before[i];
+        if (b.state == uint8_t(sok::BrickState::kStored) && b.offset == e.offset) {
+          ++s.bricks;
+          s.bytes += e.stored_size;
+        }
+      });
+    }
+  return s;
+}
 
 }  // namespace sokudo

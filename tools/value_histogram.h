@@ -37,8 +37,14 @@ struct HistogramSplit {
   std::function<bool(bool ok, std::vector<uint64_t>& bins, uint64_t& total)> merge_bins;
 };
 
-// band_rows > 0: reads bands of that many rows (VolumeReader::read_band) instead of whole slabs.
+// What the pre-pass reads at a time: whole slabs (rows 0), bands of `rows` rows
+// (VolumeReader::read_band), or, with columns > 0 as well, boxes of that many columns of a band
+// (VolumeReader::read_box), as the conversion's tiles (tools/volume_tiles.cpp).
+struct HistogramTiles {
+  uint64_t rows = 0, columns = 0;
+};
+
 Result<ValueHistogram> scan_histogram(VolumeReader& reader, const ValueMapping& mapping, uint64_t slab_depth,
-                                      const HistogramSplit* split = nullptr, uint64_t band_rows = 0);
+                                      const HistogramSplit* split = nullptr, const HistogramTiles& tiles = {});
 
 }  // namespace sokudo

@@ -19,6 +19,7 @@
 
 #include "formats/archive/archive_format.h"
 #include "formats/archive/archive_writer.h"
+#include "formats/archive/directory_builder.h"
 #include "formats/io/volume_reader.h"
 #include "tools/brick_classifier.h"
 #include "tools/stage_times.h"
@@ -39,6 +40,11 @@ struct VolumeConvertOptions {
   // Brick rows per band of a slab (tools/volume_tiles.cpp); 0: whole slabs, unless two of them
   // would take more than half the machine's memory, then bands sized by the converter.
   uint64_t tile_rows = 0;
+  // Brick columns per tile of a band (0: whole rows, unless one brick row of the full width is
+  // too large, then columns sized by the converter where the reader reads boxes).
+  uint64_t tile_columns = 0;
+  // Brick directories dense or paged (formats/archive/directory_builder.h); auto: the smaller.
+  DirectoryLayout directory = DirectoryLayout::kAuto;
   // Progress: voxels of level 0 done, voxels in all.
   std::function<void(uint64_t done, uint64_t total)> progress;
   // Notes for the user (automatic choices), one line each.
@@ -68,6 +74,11 @@ struct VolumeConvertSummary {
   uint64_t shared_bricks = 0, shared_bytes = 0;
   uint64_t peak_buffer_bytes = 0;  // bytes held by the converter's own buffers
   uint64_t tile_rows = 0;          // brick rows per band, 0: whole slabs
+  uint64_t tile_columns = 0;       // brick columns per tile, 0: whole slabs
+  // Directories written paged, of levels x time steps; tiles never read because the reader knew
+  // them to be all zero (VolumeReader::box_is_zero), and the level-0 voxels they held.
+  uint64_t paged_directories = 0, zero_tiles = 0, zero_voxels = 0;
+  uint64_t directory_bytes = 0;  // the directories' sections as written
   // Input bytes each process read (VolumeReader::bytes_read), one entry per process.
   std::vector<uint64_t> bytes_read_per_process;
   double seconds = 0;

@@ -53,8 +53,8 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   std::optional<ValueHistogram> hist;
   if ((quantized && !o_.window) || o_.empty == VolumeConvertOptions::Empty::kAuto) {
     if (!tile_rows_) SOKUDO_TRY(buffers_fit(depth, 0));  // the pre-pass reads slabs too
-    auto h =
-        histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth, nullptr, tile_rows_ * sok::kBrickY);
+    const HistogramTiles tiles{tile_rows_ * sok::kBrickY, tile_cols_ * sok::kBrickX};
+    auto h = histogram ? histogram(r_, probe, depth) : scan_histogram(r_, probe, depth, nullptr, tiles);
     if (!h) return h.status();
     hist = std::move(*h);
   }
@@ -99,6 +99,7 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
       break;
     }
   }
+  choose_absent_entry();
   slots_.resize(2 * kBatchBricks);
   pending_.assign(levels_, {});
   spare_.assign(levels_, {});
@@ -106,12 +107,48 @@ Status VolumeEngine::prepare(uint32_t parts, const HistogramScan& histogram) {
   return Status::ok();
 }
 
-std::vector<std::vector<sok::BrickEntry>> VolumeEngine::empty_directories() const {
-  std::vector<std::vector<sok::BrickEntry>> dirs(size_t(r_.info().timesteps) * levels_);
+std::vector<DirectoryBuilder> VolumeEngine::empty_directories() const {
+  std::vector<DirectoryBuilder> dirs;
+  dirs.reserve(size_t(r_.info().timesteps) * levels_);
   for (uint32_t t = 0; t < r_.info().timesteps; ++t)
-    for (uint32_t l = 0; l < levels_; ++l)
-      dirs[size_t(t) * levels_ + l].resize(size_t(schedule_->bricks_per_layer(l) * schedule_->layers(l)));
+    for (uint32_t l = 0; l < levels_; ++l) dirs.emplace_back(schedule_->level_dims(l), absent_);
   return dirs;
+}
+
+// The entry of a brick of zero input voxels, classified as encode_bricks would. Bands of zeros
+// may skip their bricks only when that entry is the same for every extent and every level: an
+// integer store (its statistics are exact), or a float store whose zero is +0 stored and physical.
+void VolumeEngine::choose_absent_entry() {
+  const size_t ses = dtype_size(map_.stored_dtype);
+  const std::vector<unsigned char> zero(dtype_size(r_.info().dtype), 0);
+  zero_stored_.assign(ses, 0);
+  mapper_->map(zero.data(), zero_stored_.data(), 1);
+  zero_stats_ = mapper_->take();
+  std::vector<unsigned char> brick(sok::kBrickVoxels * ses);
+  for (size_t i = 0; i < sok::kBrickVoxels; ++i) std::memcpy(brick.data() + i * ses, zero_stored_.data(), ses);
+  const uint16_t full[3] = {sok::kBrickX, sok::kBrickY, sok::kBrickZ};
+  const BrickStats st = classify_brick(brick.data(), map_.stored_dtype, full, map_.scale, map_.offset, band_);
+  absent_ = {};
+  if (st.state == sok::BrickState::kStored) {  // never matches a real entry: every page is stored
+    absent_.state = uint8_t(sok::BrickState::kEmpty);
+    absent_.min = absent_.max = absent_.mean = NAN;
+    skip_zero_ = false;
+    return;
+  }
+  absent_.state = uint8_t(st.state);
+  absent_.min = st.min;
+  absent_.max = st.max;
+  absent_.mean = st.mean;
+  absent_.constant_bits = st.constant_bits;
+  absent_.occupied = st.occupied ? sok::kOccupiedAll : 0;
+  const bool zero_bits = std::all_of(zero_stored_.begin(), zero_stored_.end(), [](unsigned char c) { return c == 0; });
+  const double phys = map_.physical_from_stored(load_as_double(map_.stored_dtype, zero_stored_.data(), 0));
+  skip_zero_ = !dtype_is_float(map_.stored_dtype) || (zero_bits && phys == 0 && !std::signbit(phys));
+}
+
+double VolumeEngine::zero_fill_sum(uint64_t voxels) const {
+  if (absent_.state != uint8_t(sok::BrickState::kEmpty)) return 0;
+  return absent_.mean * double(voxels);
 }
 
 Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink) {
@@ -120,12 +157,14 @@ Status VolumeEngine::encode_layer(uint32_t t, LayerId id, const void* data, Laye
                        0, sink);
 }
 
-// The bricks of `layer` (a whole layer of level id.level, or a band of its brick rows starting at
-// brick row `first_row`), in batches of kBatchBricks handed to the sink in directory order.
-Status VolumeEngine::encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row,
-                                   LayerSink& sink) {
+// The bricks of `layer` (a whole layer of level id.level, or a tile of it: brick rows from
+// `first_row`, brick columns from `first_column`), in batches of kBatchBricks handed to the sink
+// in directory order.
+Status VolumeEngine::encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row, LayerSink& sink,
+                                   uint64_t first_column) {
   const uint64_t gx = (layer.dims_x + sok::kBrickX - 1) / sok::kBrickX;
-  const uint64_t count = gx * ((layer.dims_y + sok::kBrickY - 1) / sok::kBrickY), index0 = first_row * gx;
+  const uint64_t level_gx = (schedule_->level_dims(id.level)[0] + sok::kBrickX - 1) / sok::kBrickX;
+  const uint64_t count = gx * ((layer.dims_y + sok::kBrickY - 1) / sok::kBrickY);
   const size_t es = dtype_size(map_.stored_dtype);
   const bool level0 = id.level == 0;
   for (uint64_t first = 0; first < count; first += kBatchBricks) {
@@ -141,6 +180,7 @@ Status VolumeEngine::encode_bricks(uint32_t t, LayerId id, const LayerView& laye
       BrickSlot& s = slots_[base + i];
       s.raw.resize(sok::kBrickVoxels * es);
       const uint64_t b = first + i;
+      s.brick = (first_row + b / gx) * level_gx + first_column + b % gx;
       sok::BrickEntry e{};
       {
         StageClock clock(times_, Stage::kCut);
@@ -171,16 +211,17 @@ Status VolumeEngine::encode_bricks(uint32_t t, LayerId id, const LayerView& laye
       s.entry = e;
     });
     SOKUDO_TRY(finish_take());
-    start_take(t, id, index0 + first, n, base, sink);
+    start_take(t, id, n, base, sink);
     batch_half_ ^= 1;
   }
   return Status::ok();
 }
 
-void VolumeEngine::start_take(uint32_t t, LayerId id, uint64_t first, size_t n, size_t base, LayerSink& sink) {
-  takes_.run([this, t, id, first, n, base, &sink] {
+void VolumeEngine::start_take(uint32_t t, LayerId id, size_t n, size_t base, LayerSink& sink) {
+  takes_.run([this, t, id, n, base, &sink] {
     StageClock clock(times_, Stage::kWrite);
-    for (size_t i = 0; i < n && take_status_.is_ok(); ++i) take_status_ = sink.take(t, id, first + i, slots_[base + i]);
+    for (size_t i = 0; i < n && take_status_.is_ok(); ++i)
+      take_status_ = sink.take(t, id, slots_[base + i].brick, slots_[base + i]);
   });
 }
 
@@ -191,9 +232,10 @@ Status VolumeEngine::finish_take() {
 
 // Maps `rows` rows of level-0 voxels (file dtype) into dst (stored dtype), in parallel over rows;
 // the mapper's statistics merge order-independently into time step t's.
-void VolumeEngine::map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows) {
+void VolumeEngine::map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows,
+                            uint64_t row_voxels) {
   const size_t file_es = dtype_size(r_.info().dtype), stored_es = dtype_size(map_.stored_dtype);
-  const uint64_t nx = dims0_[0];
+  const uint64_t nx = row_voxels;
   const uint64_t chunks = std::min<uint64_t>(rows, 1024), per = (rows + chunks - 1) / chunks;
   tbb::parallel_for(uint64_t(0), chunks, [&](uint64_t c) {
     const uint64_t r0 = c * per, r1 = std::min(rows, r0 + per);
@@ -316,7 +358,7 @@ Status VolumeEngine::run_layers(uint32_t t, uint32_t part, LayerSink& sink, Half
       for (uint64_t lz = 0; lz < nz; lz += sok::kBrickZ) {
         const uint32_t d = uint32_t(std::min<uint64_t>(sok::kBrickZ, nz - lz));
         const auto* src = static_cast<const unsigned char*>(slab) + lz * slice * file_es;
-        map_rows(t, src, layer.data(), uint64_t(d) * dims0_[1]);
+        map_rows(t, src, layer.data(), uint64_t(d) * dims0_[1], dims0_[0]);
         SOKUDO_TRY(complete(t, {0, (z0 + lz) / sok::kBrickZ}, layer.data(), part, sink, exchange));
         done_voxels_ += uint64_t(d) * slice;
         if (o_.progress) o_.progress(done_voxels_, part_voxels);
@@ -358,7 +400,7 @@ Status VolumeEngine::run_layers(uint32_t t, uint32_t part, LayerSink& sink, Half
   return Status::ok();
 }
 
-Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vector<sok::BrickEntry>>& dirs,
+Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<DirectoryBuilder>& dirs,
                                   const MappingStats& mstats, double fill_sum, uint64_t fill_count) {
   const VolumeInfo& info = r_.info();
   const bool quantized = o_.store == StoreMode::kU8 || o_.store == StoreMode::kU16;
@@ -406,10 +448,12 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   // Directory sections follow the object; the level table is the last section.
   for (uint32_t t = 0; t < info.timesteps; ++t)
     for (uint32_t l = 0; l < levels_; ++l) {
-      auto& dir = dirs[size_t(t) * levels_ + l];
-      auto sec =
-          w.add_section(uint32_t(sok::SectionType::kBrickDirectory), dir.data(), dir.size(), sizeof(sok::BrickEntry));
+      const DirectoryBuilder& dir = dirs[size_t(t) * levels_ + l];
+      const uint64_t before = w.bytes_written();
+      sum_.paged_directories += dir.writes_paged(o_.directory);
+      auto sec = dir.write(w, o_.directory);
       if (!sec) return sec.status();
+      sum_.directory_bytes += w.bytes_written() - before;
       sok::LevelRecord& L = table[size_t(t) * levels_ + l];
       L.time = t;
       L.level = l;
@@ -419,16 +463,7 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
       L.grid[2] = uint32_t((L.dims[2] + 31) / 32);
       L.directory_section = *sec;
       L.brick_count = dir.size();
-      for (const auto& e : dir) {
-        if (e.state == uint8_t(sok::BrickState::kEmpty))
-          ++L.empty_count;
-        else if (e.state == uint8_t(sok::BrickState::kConstant))
-          ++L.constant_count;
-        else {
-          ++L.stored_count;
-          L.stored_bytes += e.stored_size;
-        }
-      }
+      count_states(dir, L);
       LevelSummary& ls = sum_.per_level[l];
       ls.total += L.brick_count;
       ls.empty += L.empty_count;
@@ -461,9 +496,9 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   sum_.nonfinite = mstats.nonfinite;
   sum_.clamped = mstats.clamped;
   sum_.input_bytes = dims0_[0] * dims0_[1] * dims0_[2] * info.timesteps * dtype_size(info.dtype);
-  const SharedPayloads shared = count_shared(info.timesteps, levels_, [&](uint32_t t, uint32_t l) {
-    return std::span<const sok::BrickEntry>(dirs[size_t(t) * levels_ + l]);
-  });
+  const SharedPayloads shared =
+      count_shared(info.timesteps, levels_,
+                   [&](uint32_t t, uint32_t l) -> const DirectoryBuilder& { return dirs[size_t(t) * levels_ + l]; });
   sum_.shared_bricks = shared.bricks;
   sum_.shared_bytes = shared.bytes;
   sum_.payload_bytes = 0;
@@ -471,6 +506,7 @@ Status VolumeEngine::write_tables(ArchiveWriter& w, const std::vector<std::vecto
   sum_.payload_bytes -= shared.bytes;
   sum_.peak_buffer_bytes = std::max(sum_.peak_buffer_bytes, peak_);
   sum_.tile_rows = tile_rows_;
+  sum_.tile_columns = tile_rows_ ? tile_cols_ : 0;
   sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   sum_.stage_seconds = times_.seconds();
   sum_.map_kernel = ValueMapper::kernel_name(mapper_->kernel());

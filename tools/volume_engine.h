@@ -32,6 +32,7 @@ namespace sokudo {
 struct BrickSlot {
   std::vector<unsigned char> raw, payload;
   sok::BrickEntry entry{};
+  uint64_t brick = 0;  // index within its layer
   double fill_sum = 0;
   uint64_t fill_count = 0;
 };
@@ -68,8 +69,8 @@ class VolumeEngine {
 
   // Appends the object, its directories and level table to `writer`, and completes the summary.
   // dirs: [t * levels + level], complete. fill: the sums of empty level-0 bricks, in serial order.
-  Status write_tables(ArchiveWriter& writer, const std::vector<std::vector<sok::BrickEntry>>& dirs,
-                      const MappingStats& stats, double fill_sum, uint64_t fill_count);
+  Status write_tables(ArchiveWriter& writer, const std::vector<DirectoryBuilder>& dirs, const MappingStats& stats,
+                      double fill_sum, uint64_t fill_count);
 
   const LodSchedule& schedule() const { return *schedule_; }
   uint32_t levels() const { return levels_; }
@@ -78,10 +79,19 @@ class VolumeEngine {
   const std::vector<MappingStats>& stats_per_timestep() const { return stats_; }
   VolumeConvertSummary& summary() { return sum_; }
   uint64_t peak_buffer_bytes() const { return peak_; }
-  // Brick rows per band when the slabs are cut into bands, 0 for whole slabs.
+  // Brick rows per band when the slabs are cut into bands, 0 for whole slabs; brick columns per
+  // tile of a band (the level-0 grid's width: whole rows).
   uint64_t tile_rows() const { return tile_rows_; }
-  // Empty directories, one per (t, level).
-  std::vector<std::vector<sok::BrickEntry>> empty_directories() const;
+  uint64_t tile_columns() const { return tile_cols_; }
+  // Empty directories, one per (t, level), whose absent entry is absent_entry().
+  std::vector<DirectoryBuilder> empty_directories() const;
+  // The entry of a brick whose input voxels are all zero bytes (the background of a sparse file):
+  // the same at every level and for every extent when zero_tiles_skip() (bands the reader knows to
+  // be zero are then never read, and their bricks never set).
+  const sok::BrickEntry& absent_entry() const { return absent_; }
+  bool zero_tiles_skip() const { return skip_zero_; }
+  // The fill sum and count one level-0 brick of `voxels` zero input voxels adds when empty.
+  double zero_fill_sum(uint64_t voxels) const;
 
  private:
   struct Pending {
@@ -94,17 +104,31 @@ class VolumeEngine {
   Status run_layers(uint32_t t, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   // Bands of brick rows (tools/volume_tiles.cpp).
   Status choose_tiles(uint32_t parts, uint64_t depth);
+  Status check_tiles(uint32_t parts, double per_brick, double memory) const;
   Status run_tiles(uint32_t t, LayerSink& sink);
-  Status make_tile(uint32_t t, uint32_t level, uint64_t layer, uint64_t band, LayerSink& sink);
+  struct Tile {
+    uint32_t level;
+    uint64_t layer, band, column;
+  };
+  Status make_tile(uint32_t t, const Tile& tile, LayerSink& sink, bool& zero);
+  Status read_level0_tile(uint32_t t, const Tile& tile, bool& zero);
+  Status make_children(uint32_t t, const Tile& tile, LayerSink& sink, bool& zero);
+  void reduce_into(const void* child, uint64_t cx, uint64_t cy, uint32_t cd, unsigned char* part, size_t slice,
+                   size_t row);
+  void fill_zero_quarter(uint64_t nx, uint64_t ny, uint64_t slices, unsigned char* dst, size_t slice, size_t row);
   uint64_t band_count(uint32_t level) const;
   uint64_t band_rows(uint32_t level, uint64_t band) const;
+  uint64_t column_count(uint32_t level) const;
+  uint64_t column_width(uint32_t level, uint64_t column) const;
   void note_peak();
-  void map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows);
+  void choose_absent_entry();
+  void map_rows(uint32_t t, const unsigned char* src, unsigned char* dst, uint64_t rows, uint64_t row_voxels);
   Status encode_layer(uint32_t t, LayerId id, const void* data, LayerSink& sink);
-  Status encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row, LayerSink& sink);
+  Status encode_bricks(uint32_t t, LayerId id, const LayerView& layer, uint64_t first_row, LayerSink& sink,
+                       uint64_t first_column = 0);
   // The sink takes a batch of bricks (slots_[base, base + n)) on the pool while the next batch is
   // encoded into the other half of slots_; takes stay in order, one at a time.
-  void start_take(uint32_t t, LayerId id, uint64_t first, size_t n, size_t base, LayerSink& sink);
+  void start_take(uint32_t t, LayerId id, size_t n, size_t base, LayerSink& sink);
   Status finish_take();
   Status complete(uint32_t t, LayerId id, const void* data, uint32_t part, LayerSink& sink, HalfExchange* exchange);
   PageBuffer take_spare(uint32_t level, size_t bytes);
@@ -131,9 +155,15 @@ class VolumeEngine {
   std::vector<unsigned char> half_;                   // scratch for halves sent away
   std::vector<MappingStats> stats_;
   uint64_t done_voxels_ = 0, peak_ = 0;
-  uint64_t tile_rows_ = 0;         // brick rows per band, 0: whole slabs
+  uint64_t tile_rows_ = 0;  // brick rows per band, 0: whole slabs
+  uint64_t tile_cols_ = 0;  // brick columns per tile
+  std::vector<unsigned char> reduce_scratch_;
   std::vector<PageBuffer> tiles_;  // per level: the band being made
   PageBuffer tile_input_;          // a level-0 band as read, in the file's dtype
+  sok::BrickEntry absent_{};
+  bool skip_zero_ = false;
+  std::vector<unsigned char> zero_stored_;  // the stored value of a zero input voxel
+  MappingStats zero_stats_;                 // the mapping statistics of one zero input voxel
   StageTimes times_;
   std::chrono::steady_clock::time_point start_;
   VolumeConvertSummary sum_;

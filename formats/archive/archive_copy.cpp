@@ -17,7 +17,8 @@ Status copy_archive_objects(const Archive& from, ArchiveWriter& to) {
       const auto bytes = from.section_bytes(s);
       tables[i].assign(bytes.begin(), bytes.end());
       const auto& sec = from.sections()[s];
-      if (sec.type == uint32_t(sok::SectionType::kBrickDirectory)) {
+      if (sec.type == uint32_t(sok::SectionType::kBrickDirectory) ||
+          sec.type == uint32_t(sok::SectionType::kBrickPages)) {  // the absent entry is never stored
         auto* e = reinterpret_cast<sok::BrickEntry*>(tables[i].data());
         for (uint64_t k = 0; k < sec.count; ++k) {
           if (e[k].state != uint8_t(sok::BrickState::kStored)) continue;

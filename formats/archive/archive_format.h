@@ -10,14 +10,16 @@ namespace sokudo::sok {
 
 inline constexpr unsigned char kMagic[8] = {0x89, 'S', 'O', 'K', '\r', '\n', 0x1a, '\n'};
 inline constexpr uint16_t kVersionMajor = 1;
-inline constexpr uint16_t kVersionMinor = 2;  // 1.1: VolumeParams::axes, MeshParams::crease_angle; 1.2: shared payloads
+// 1.1: VolumeParams::axes, MeshParams::crease_angle; 1.2: shared payloads; 1.3: paged brick directories
+inline constexpr uint16_t kVersionMinor = 3;
 inline constexpr uint64_t kPayloadAlignment = 4096;  // every brick / page payload starts here
 inline constexpr uint64_t kTableAlignment = 64;      // every section starts on this boundary
 inline constexpr uint32_t kBrickX = 64, kBrickY = 32, kBrickZ = 32;
 inline constexpr uint64_t kBrickVoxels = uint64_t(kBrickX) * kBrickY * kBrickZ;  // 65536
 
 // Incompatible features: a reader refuses a file with a bit it does not know.
-inline constexpr uint64_t kIncompatKnown = 0;
+inline constexpr uint64_t kIncompatPagedDirectory = 1ull << 0;  // 1.3: a level's directory is paged
+inline constexpr uint64_t kIncompatKnown = kIncompatPagedDirectory;
 // Compatible features: informational, unknown bits are ignored.
 inline constexpr uint64_t kCompatMpiWritten = 1ull << 0;  // written by the MPI path (same bytes)
 
@@ -95,6 +97,8 @@ static_assert(sizeof(ObjectRecord) == 512);
 enum class SectionType : uint32_t {
   kLevelTable = 1,      // LevelRecord[timesteps * levels], index t * levels + level
   kBrickDirectory = 2,  // BrickEntry[brick count of one (t, level)]
+  kBrickPageTable = 3,  // 1.3: uint32_t[pages of one (t, level)], then its kBrickPages section
+  kBrickPages = 4,      // 1.3: the absent entry, then BrickEntry[kPageEntries] per stored page
   // 16.. : mesh sections, see formats/archive/mesh_format.h
 };
 
@@ -139,6 +143,17 @@ struct BrickEntry {
   double mean;             // physical mean over the true extent
 };
 static_assert(sizeof(BrickEntry) == 64);
+
+// Paged directories (1.3): bricks in pages of kPageBricks^3, page (px, py, pz) of a level is table
+// entry px + pages[0] * (py + pages[1] * pz), pages[a] = ceil(grid[a] / kPageBricks); brick
+// (bx, by, bz) is slot (bx % 16) + 16 * ((by % 16) + 16 * (bz % 16)) of its page. A table entry is
+// the page's index among the stored pages, or kAbsentPage: every brick of an absent page has the
+// level's absent entry (pages entry 0) with its own true extent, and `occupied` 0, or the extent's
+// voxel count when the absent entry says kOccupiedAll. Slots outside the grid are all zero.
+inline constexpr uint64_t kPageBricks = 16;
+inline constexpr uint64_t kPageEntries = kPageBricks * kPageBricks * kPageBricks;  // 4096
+inline constexpr uint32_t kAbsentPage = 0xffffffffu;
+inline constexpr uint32_t kOccupiedAll = 0xffffffffu;
 
 // Two stored bricks whose entries describe their payloads alike (size, codec, checksum), wherever
 // each lies: the condition for sharing one payload (archive_format.md "Shared payloads").

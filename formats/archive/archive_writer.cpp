@@ -158,6 +158,12 @@ Result<uint32_t> ArchiveWriter::add_object(const std::string& name, sok::ObjectK
 }
 
 Result<uint32_t> ArchiveWriter::add_section(uint32_t type, const void* data, uint64_t count, uint32_t stride) {
+  const std::span<const unsigned char> part(static_cast<const unsigned char*>(data), size_t(count * stride));
+  return add_section_parts(type, {&part, 1}, count, stride);
+}
+
+Result<uint32_t> ArchiveWriter::add_section_parts(uint32_t type, std::span<const std::span<const unsigned char>> parts,
+                                                  uint64_t count, uint32_t stride) {
   assert(!objects_.empty());
   auto& obj = objects_.back();
   assert(obj.first_section + obj.section_count == sections_.size());
@@ -169,11 +175,26 @@ Result<uint32_t> ArchiveWriter::add_section(uint32_t type, const void* data, uin
   s.size = count * stride;
   s.count = count;
   s.stride = stride;
-  s.checksum = checksum64(data, size_t(s.size));
-  SOKUDO_TRY(append(data, size_t(s.size)));
+  Checksum64Stream sum;
+  uint64_t bytes = 0;
+  for (const auto& p : parts) {
+    sum.add(p.data(), p.size());
+    SOKUDO_TRY(append(p.data(), p.size()));
+    bytes += p.size();
+  }
+  assert(bytes == s.size);
+  (void)bytes;
+  s.checksum = sum.value();
   sections_.push_back(s);
   ++obj.section_count;
   return uint32_t(sections_.size() - 1);
+}
+
+// The features a reader must understand to read what was added: paged brick directories.
+uint64_t ArchiveWriter::incompat_flags() const {
+  for (const auto& s : sections_)
+    if (s.type == uint32_t(sok::SectionType::kBrickPageTable)) return sok::kIncompatPagedDirectory;
+  return 0;
 }
 
 Status ArchiveWriter::publish() {
@@ -191,7 +212,7 @@ Status ArchiveWriter::publish() {
   h.version_major = sok::kVersionMajor;
   h.version_minor = sok::kVersionMinor;
   h.header_size = sizeof(sok::FileHeader);
-  h.incompat_flags = 0;
+  h.incompat_flags = incompat_flags();
   h.compat_flags = compat_flags_;
   h.toc_offset = end_;
   h.toc_size = toc.size();

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,9 @@ class ArchiveWriter {
   Result<uint32_t> add_object(const std::string& name, sok::ObjectKind kind, const void* params, size_t params_size);
   // Adds a table section for the latest object; returns the section index.
   Result<uint32_t> add_section(uint32_t type, const void* data, uint64_t count, uint32_t stride);
+  // The same for a section whose bytes are the concatenation of `parts` (count * stride in all).
+  Result<uint32_t> add_section_parts(uint32_t type, std::span<const std::span<const unsigned char>> parts,
+                                     uint64_t count, uint32_t stride);
   uint32_t section_count() const { return uint32_t(sections_.size()); }
   void set_compat_flags(uint64_t flags) { compat_flags_ |= flags; }
 
@@ -61,6 +65,7 @@ class ArchiveWriter {
   Status append(const void* data, size_t size);  // buffered, at end_
   Status flush();                                // writes the buffered tail
   Status pad_to(uint64_t alignment);
+  uint64_t incompat_flags() const;
 
   std::string destination_, temp_path_;
   int fd_ = -1;

@@ -8,6 +8,110 @@
 
 namespace sokudo {
 
+namespace {
+
+// Why one listed entry is invalid ("" when it is not).
+std::string check_entry(const Archive& archive, const sok::BrickEntry& e, size_t esize) {
+  if (e.state > 2 || e.codec > 1) return "unknown state or codec";
+  if (e.extent[0] == 0 || e.extent[0] > sok::kBrickX || e.extent[1] == 0 || e.extent[1] > sok::kBrickY ||
+      e.extent[2] == 0 || e.extent[2] > sok::kBrickZ) {
+    return "extent out of range";
+  }
+  if (e.state == uint8_t(sok::BrickState::kStored)) {
+    if (e.offset % sok::kPayloadAlignment != 0 || e.offset < sok::kPayloadAlignment ||
+        !range_ok(e.offset, e.stored_size, archive.header().toc_offset)) {
+      return "payload at offset " + std::to_string(e.offset) + " size " + std::to_string(e.stored_size) +
+             " lies outside the payload area";
+    }
+    if (e.codec == uint8_t(sok::Codec::kNone) && e.stored_size != sok::kBrickVoxels * esize) {
+      return "raw payload has the wrong size";
+    }
+  }
+  return {};
+}
+
+bool all_zero(const sok::BrickEntry& e) {
+  const auto* b = reinterpret_cast<const unsigned char*>(&e);
+  return std::all_of(b, b + sizeof e, [](unsigned char c) { return c == 0; });
+}
+
+std::string check_absent_entry(const sok::BrickEntry& a) {
+  if (a.state != uint8_t(sok::BrickState::kEmpty) && a.state != uint8_t(sok::BrickState::kConstant))
+    return "the absent entry is neither empty nor constant";
+  if (a.offset || a.checksum || a.stored_size || a.codec || a.extent[0] || a.extent[1] || a.extent[2])
+    return "the absent entry has a payload or an extent";
+  if (a.occupied != 0 && a.occupied != sok::kOccupiedAll) return "the absent entry's occupied count is not 0 or all";
+  return {};
+}
+
+// A paged directory: the table's size, every page referenced once, the absent entry, every listed
+// entry, and the slots outside the grid zero.
+std::string check_pages(const Archive& archive, const sok::LevelRecord& L, const PageGrid& g, size_t esize) {
+  const auto& ts = archive.sections()[L.directory_section];
+  if (!(archive.header().incompat_flags & sok::kIncompatPagedDirectory))
+    return "paged brick directory in a file that does not declare the feature";
+  if (ts.stride != sizeof(uint32_t) || ts.count != g.page_count()) return "page table has the wrong size";
+  if (L.directory_section + 1 >= archive.sections().size()) return "page table without pages";
+  const auto& ps = archive.sections()[L.directory_section + 1];
+  if (ps.object != ts.object || ps.type != uint32_t(sok::SectionType::kBrickPages) ||
+      ps.stride != sizeof(sok::BrickEntry) || ps.count < 1 || (ps.count - 1) % sok::kPageEntries != 0) {
+    return "brick pages have the wrong type or size";
+  }
+  const auto table = archive.section_as<uint32_t>(L.directory_section);
+  const auto pages = archive.section_as<sok::BrickEntry>(L.directory_section + 1);
+  const uint64_t stored = (ps.count - 1) / sok::kPageEntries;
+  std::vector<bool> seen(size_t(stored), false);
+  for (uint64_t p = 0; p < table.size(); ++p) {
+    if (table[p] == sok::kAbsentPage) continue;
+    if (table[p] >= stored || seen[table[p]])
+      return "page table entry " + std::to_string(p) + " is out of range or repeated";
+    seen[table[p]] = true;
+  }
+  if (std::count(seen.begin(), seen.end(), false)) return "a stored page is not in the page table";
+  if (auto why = check_absent_entry(pages[0]); !why.empty()) return why;
+  const BrickDirectory d = BrickDirectory::paged(table, pages, g);
+  std::string why;
+  d.for_each_listed([&](uint64_t i, const sok::BrickEntry& e) {
+    if (why.empty()) {
+      why = check_entry(archive, e, esize);
+      if (!why.empty()) why = "brick " + std::to_string(i) + ": " + why;
+    }
+  });
+  if (!why.empty()) return why;
+  for (uint64_t p = 0; p < table.size(); ++p) {
+    if (table[p] == sok::kAbsentPage) continue;
+    const uint64_t px = p % g.pages[0], py = p / g.pages[0] % g.pages[1], pz = p / (g.pages[0] * g.pages[1]);
+    const sok::BrickEntry* page = pages.data() + 1 + uint64_t(table[p]) * sok::kPageEntries;
+    for (uint64_t s = 0; s < sok::kPageEntries; ++s) {
+      const uint64_t x = px * 16 + s % 16, y = py * 16 + s / 16 % 16, z = pz * 16 + s / 256;
+      if ((x >= g.grid[0] || y >= g.grid[1] || z >= g.grid[2]) && !all_zero(page[s]))
+        return "page " + std::to_string(p) + ": a slot outside the brick grid is not zero";
+    }
+  }
+  return {};
+}
+
+// Why the directory of level record L is invalid ("" when it is not).
+std::string check_directory(const Archive& archive, size_t object, const sok::LevelRecord& L) {
+  const auto& p = *reinterpret_cast<const sok::VolumeParams*>(archive.object(object).params);
+  const size_t esize = dtype_size(DType(p.stored_dtype));
+  const PageGrid g = PageGrid::of(L.dims);
+  const auto& ds = archive.sections()[L.directory_section];
+  if (ds.object != object) return "brick directory has the wrong type or size";
+  if (ds.type == uint32_t(sok::SectionType::kBrickPageTable)) return check_pages(archive, L, g, esize);
+  if (ds.type != uint32_t(sok::SectionType::kBrickDirectory) || ds.stride != sizeof(sok::BrickEntry) ||
+      ds.count != g.bricks()) {
+    return "brick directory has the wrong type or size";
+  }
+  auto entries = archive.section_as<sok::BrickEntry>(L.directory_section);
+  for (uint64_t i = 0; i < entries.size(); ++i)
+    if (auto why = check_entry(archive, entries[i], esize); !why.empty())
+      return "brick " + std::to_string(i) + ": " + why;
+  return {};
+}
+
+}  // namespace
+
 Result<VolumeView> VolumeView::open(const Archive& archive, size_t object) {
   VolumeView v;
   v.archive_ = &archive;
@@ -52,39 +156,19 @@ Result<VolumeView> VolumeView::open(const Archive& archive, size_t object) {
       }
       if (L.brick_count != count) return fail(at + ": brick count does not match the grid");
       if (L.directory_section >= archive.sections().size()) return fail(at + ": directory section out of range");
-      const auto& ds = archive.sections()[L.directory_section];
-      if (ds.object != object || ds.type != uint32_t(sok::SectionType::kBrickDirectory) ||
-          ds.stride != sizeof(sok::BrickEntry) || ds.count != count) {
-        return fail(at + ": brick directory has the wrong type or size");
-      }
-      const size_t esize = dtype_size(DType(p.stored_dtype));
-      auto entries = archive.section_as<sok::BrickEntry>(L.directory_section);
-      for (uint64_t i = 0; i < count; ++i) {
-        const auto& e = entries[i];
-        const std::string bw = at + " brick " + std::to_string(i);
-        if (e.state > 2 || e.codec > 1) return fail(bw + ": unknown state or codec");
-        if (e.extent[0] == 0 || e.extent[0] > sok::kBrickX || e.extent[1] == 0 || e.extent[1] > sok::kBrickY ||
-            e.extent[2] == 0 || e.extent[2] > sok::kBrickZ) {
-          return fail(bw + ": extent out of range");
-        }
-        if (e.state == uint8_t(sok::BrickState::kStored)) {
-          if (e.offset % sok::kPayloadAlignment != 0 || e.offset < sok::kPayloadAlignment ||
-              !range_ok(e.offset, e.stored_size, archive.header().toc_offset)) {
-            return fail(bw + ": payload at offset " + std::to_string(e.offset) + " size " +
-                        std::to_string(e.stored_size) + " lies outside the payload area");
-          }
-          if (e.codec == uint8_t(sok::Codec::kNone) && e.stored_size != sok::kBrickVoxels * esize) {
-            return fail(bw + ": raw payload has the wrong size");
-          }
-        }
-      }
+      if (auto why = check_directory(archive, object, L); !why.empty()) return fail(at + ": " + why);
     }
   }
   return v;
 }
 
-std::span<const sok::BrickEntry> VolumeView::bricks(uint32_t t, uint32_t l) const {
-  return archive_->section_as<sok::BrickEntry>(level(t, l).directory_section);
+BrickDirectory VolumeView::bricks(uint32_t t, uint32_t l) const {
+  const auto& L = level(t, l);
+  const PageGrid g = PageGrid::of(L.dims);
+  if (archive_->sections()[L.directory_section].type == uint32_t(sok::SectionType::kBrickDirectory))
+    return BrickDirectory::dense(archive_->section_as<sok::BrickEntry>(L.directory_section), g);
+  return BrickDirectory::paged(archive_->section_as<uint32_t>(L.directory_section),
+                               archive_->section_as<sok::BrickEntry>(L.directory_section + 1), g);
 }
 
 void fill_stored(DType stored, double scale, double offset, double physical, void* dst, size_t n) {
@@ -99,7 +183,7 @@ Status VolumeView::decode_brick(uint32_t t, uint32_t l, uint64_t index, void* ds
   assert(t < params_.timesteps && l < params_.levels);
   const auto entries = bricks(t, l);
   assert(index < entries.size());
-  const auto& e = entries[index];
+  const sok::BrickEntry e = entries[index];
   const size_t es = dtype_size(stored_dtype());
   switch (sok::BrickState(e.state)) {
     case sok::BrickState::kEmpty:

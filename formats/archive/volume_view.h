@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/archive/archive_reader.h"
+#include "formats/archive/brick_directory.h"
 
 namespace sokudo {
 
@@ -24,7 +25,8 @@ class VolumeView {
   uint32_t timesteps() const { return params_.timesteps; }
   uint32_t levels() const { return params_.levels; }
   const sok::LevelRecord& level(uint32_t t, uint32_t l) const { return levels_[size_t(t) * params_.levels + l]; }
-  std::span<const sok::BrickEntry> bricks(uint32_t t, uint32_t l) const;
+  // The brick directory of (t, l), dense or paged; a view into the mapped archive.
+  BrickDirectory bricks(uint32_t t, uint32_t l) const;
   size_t brick_bytes() const { return sok::kBrickVoxels * dtype_size(stored_dtype()); }
   double to_physical(double stored) const { return stored * params_.scale + params_.offset; }
 

@@ -91,6 +91,56 @@ std::unique_ptr<Hdf5DirectChunks> Hdf5DirectChunks::make(hid_t dset, hid_t dcpl,
   return d;
 }
 
+void Hdf5DirectChunks::list_allocated(hid_t dset) {
+  const int r = L_.rank;
+  hsize_t n = 0;
+  const hid_t space = H5Dget_space(dset);  // HDF5 1.10 refuses H5S_ALL here
+  listed_ = space >= 0 && H5Dget_num_chunks(dset, space, &n) >= 0 && n <= kMaxListedChunks ? 1 : -1;
+  for (hsize_t i = 0; i < n && listed_ == 1; ++i) {
+    hsize_t off[4] = {};
+    unsigned mask = 0;
+    haddr_t addr = HADDR_UNDEF;
+    hsize_t size = 0;
+    if (H5Dget_chunk_info(dset, space, i, off, &mask, &addr, &size) < 0) {
+      listed_ = -1;
+      break;
+    }
+    if (addr == HADDR_UNDEF || size == 0) continue;
+    ++allocated_;
+    allocated_chunks_.insert({r == 4 ? off[0] : 0, off[r - 3] / L_.chunk[r - 3], off[r - 2] / L_.chunk[r - 2],
+                              off[r - 1] / L_.chunk[r - 1]});
+  }
+  if (space >= 0) H5Sclose(space);
+  H5Eclear2(H5E_DEFAULT);
+}
+
+bool Hdf5DirectChunks::mostly_unallocated(hid_t dset) {
+  if (std::any_of(fill_.begin(), fill_.end(), [](unsigned char c) { return c != 0; })) return false;
+  if (listed_ == 0) list_allocated(dset);
+  if (listed_ != 1) return false;
+  double chunks = 1;
+  for (int a = 0; a < L_.rank; ++a) chunks *= double((L_.dims[a] + L_.chunk[a] - 1) / L_.chunk[a]);
+  return double(allocated_) < chunks / 2;
+}
+
+bool Hdf5DirectChunks::box_is_zero(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny,
+                                   uint64_t x0, uint64_t nx) {
+  if (std::any_of(fill_.begin(), fill_.end(), [](unsigned char c) { return c != 0; })) return false;
+  if (listed_ == 0) list_allocated(dset);
+  if (listed_ != 1) return false;
+  const int r = L_.rank;
+  const hsize_t cz = L_.chunk[r - 3], cy = L_.chunk[r - 2], cx = L_.chunk[r - 1];
+  for (uint64_t z = z0 / cz; z <= (z0 + nz - 1) / cz; ++z)
+    for (uint64_t y = y0 / cy; y <= (y0 + ny - 1) / cy; ++y) {
+      // The first allocated chunk of this chunk row at or after the box's first column.
+      auto it = allocated_chunks_.lower_bound({hsize_t(t), z, y, x0 / cx});
+      if (it != allocated_chunks_.end() && (*it)[0] == t && (*it)[1] == z && (*it)[2] == y &&
+          (*it)[3] <= (x0 + nx - 1) / cx)
+        return false;
+    }
+  return true;
+}
+
 Status Hdf5DirectChunks::fetch(hid_t dset, const hsize_t offset[4], Chunk& c, const std::string& where) const {
   std::copy(offset, offset + L_.rank, c.offset);
   unsigned mask = 0;
@@ -143,45 +193,47 @@ Status Hdf5DirectChunks::decode(Chunk& c, std::vector<unsigned char>& out, std::
   return Status::ok();
 }
 
-void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, uint32_t t, uint64_t z0, uint64_t nz,
-                             uint64_t y0, uint64_t ny, unsigned char* dst) const {
+void Hdf5DirectChunks::place(const Chunk& c, const unsigned char* data, const Box& b, unsigned char* dst) const {
   const int a = L_.rank - 3;
   const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
-  const hsize_t dy = L_.dims[a + 1], dx = L_.dims[a + 2];
-  const hsize_t tt = a ? t - c.offset[0] : 0;
-  const hsize_t zb = std::max<hsize_t>(z0, c.offset[a]), ze = std::min<hsize_t>(z0 + nz, c.offset[a] + cz);
-  const hsize_t cy0 = c.offset[a + 1], yb = std::max<hsize_t>(y0, cy0);
-  const hsize_t ye = std::min<hsize_t>({dy, cy0 + cy, y0 + ny}), x0 = c.offset[a + 2];
-  const size_t es = L_.elem_size, row = size_t(std::min(dx, x0 + cx) - x0) * es;
+  const hsize_t tt = a ? b.t - c.offset[0] : 0;
+  const hsize_t zb = std::max<hsize_t>(b.z0, c.offset[a]), ze = std::min<hsize_t>(b.z0 + b.nz, c.offset[a] + cz);
+  const hsize_t cy0 = c.offset[a + 1], yb = std::max<hsize_t>(b.y0, cy0);
+  const hsize_t ye = std::min<hsize_t>({L_.dims[a + 1], cy0 + cy, b.y0 + b.ny});
+  const hsize_t cx0 = c.offset[a + 2], xb = std::max<hsize_t>(b.x0, cx0);
+  const hsize_t xe = std::min<hsize_t>({L_.dims[a + 2], cx0 + cx, b.x0 + b.nx});
+  const size_t es = L_.elem_size, row = size_t(xe - xb) * es;
+  const bool zero_fill = std::all_of(fill_.begin(), fill_.end(), [](unsigned char v) { return v == 0; });
   for (hsize_t z = zb; z < ze; ++z)
     for (hsize_t y = yb; y < ye; ++y) {
-      const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - cy0)) * cx) * es;
-      const size_t to = size_t(((z - z0) * ny + (y - y0)) * dx + x0) * es;
+      const size_t from = size_t(((tt * cz + (z - c.offset[a])) * cy + (y - cy0)) * cx + (xb - cx0)) * es;
+      const size_t to = size_t(((z - b.z0) * b.ny + (y - b.y0)) * b.nx + (xb - b.x0)) * es;
       if (data)
         std::memcpy(dst + to, data + from, row);
+      else if (zero_fill)
+        std::memset(dst + to, 0, row);
       else
         for (size_t k = 0; k < row; k += es) std::memcpy(dst + to + k, fill_.data(), es);
     }
 }
 
-// The first element of each chunk that slices [z0, z0 + nz) and rows [y0, y0 + ny) meet, z-major.
-std::vector<hsize_t> Hdf5DirectChunks::chunks_meeting(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0,
-                                                      uint64_t ny) const {
+// The first element of each chunk that box b meets, z-major.
+std::vector<hsize_t> Hdf5DirectChunks::chunks_meeting(const Box& b) const {
   const int a = L_.rank - 3;
   const hsize_t cz = L_.chunk[a], cy = L_.chunk[a + 1], cx = L_.chunk[a + 2];
-  const hsize_t nx = (L_.dims[a + 2] + cx - 1) / cx;
   std::vector<hsize_t> firsts;
-  for (hsize_t z = z0 / cz * cz; z < z0 + nz; z += cz)
-    for (hsize_t y = y0 / cy * cy; y < y0 + ny; y += cy)
-      for (hsize_t x = 0; x < nx; ++x)
-        firsts.insert(firsts.end(), {a ? t / L_.chunk[0] * L_.chunk[0] : 0, z, y, x * cx});
+  for (hsize_t z = b.z0 / cz * cz; z < b.z0 + b.nz; z += cz)
+    for (hsize_t y = b.y0 / cy * cy; y < b.y0 + b.ny; y += cy)
+      for (hsize_t x = b.x0 / cx * cx; x < b.x0 + b.nx; x += cx)
+        firsts.insert(firsts.end(), {a ? b.t / L_.chunk[0] * L_.chunk[0] : 0, z, y, x});
   return firsts;
 }
 
 Status Hdf5DirectChunks::read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst,
-                                  const std::string& where) {
+                                  const std::string& where, uint64_t x0, uint64_t nx) {
   const int a = L_.rank - 3;
-  const std::vector<hsize_t> firsts = chunks_meeting(t, z0, nz, y0, ny);
+  const Box b{t, z0, nz, y0, ny, x0, nx ? nx : L_.dims[a + 2] - x0};
+  const std::vector<hsize_t> firsts = chunks_meeting(b);
   const size_t count = firsts.size() / 4;
   auto* out = static_cast<unsigned char*>(dst);
   for (size_t first = 0; first < count; first += kBatchChunks) {
@@ -199,15 +251,15 @@ Status Hdf5DirectChunks::read_box(hid_t dset, uint32_t t, uint64_t z0, uint64_t 
       }
       SOKUDO_TRY(fetch(dset, o, batch_[i], where));
     }
-    SOKUDO_TRY(decode_and_place(t, z0, nz, y0, ny, n, cached, out, where));
+    SOKUDO_TRY(decode_and_place(b, n, cached, out, where));
   }
-  if (L_.big_endian && L_.elem_size > 1) byteswap_inplace(dst, size_t(nz * ny * L_.dims[a + 2]), L_.elem_size);
+  if (L_.big_endian && L_.elem_size > 1) byteswap_inplace(dst, size_t(nz * ny * b.nx), L_.elem_size);
   return Status::ok();
 }
 
 // Decodes the batch's fetched chunks on the pool and places every chunk of the batch (cached ones
 // from the cache); with a cache, the decoded chunks are kept, the oldest dropped first.
-Status Hdf5DirectChunks::decode_and_place(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, size_t n,
+Status Hdf5DirectChunks::decode_and_place(const Box& b, size_t n,
                                           const std::vector<const std::vector<unsigned char>*>& cached,
                                           unsigned char* out, const std::string& where) {
   const bool keep = cache_limit_ > 0;
@@ -215,13 +267,13 @@ Status Hdf5DirectChunks::decode_and_place(uint32_t t, uint64_t z0, uint64_t nz, 
   std::mutex m;
   Status failed;
   tbb::parallel_for(size_t(0), n, [&](size_t i) {
-    if (cached[i]) return place(batch_[i], cached[i]->empty() ? nullptr : cached[i]->data(), t, z0, nz, y0, ny, out);
+    if (cached[i]) return place(batch_[i], cached[i]->empty() ? nullptr : cached[i]->data(), b, out);
     thread_local std::vector<unsigned char> own, tmp;
     std::vector<unsigned char>& decoded = keep ? decoded_[i] : own;
     Chunk& c = batch_[i];
     if (!c.allocated) {
       decoded.clear();
-      return place(c, nullptr, t, z0, nz, y0, ny, out);
+      return place(c, nullptr, b, out);
     }
     const Status s = decode(c, decoded, tmp, where);
     if (!s.is_ok()) {
@@ -229,7 +281,7 @@ Status Hdf5DirectChunks::decode_and_place(uint32_t t, uint64_t z0, uint64_t nz, 
       if (failed.is_ok()) failed = s;
       return;
     }
-    place(c, decoded.data(), t, z0, nz, y0, ny, out);
+    place(c, decoded.data(), b, out);
   });
   SOKUDO_TRY(failed);
   if (!keep) return Status::ok();

@@ -326,6 +326,20 @@ class Hdf5Reader final : public VolumeReader {
   // Through the direct chunk path where it applies (for bands, decoded chunks kept for the next
   // bands that meet them), else H5Dread with the chunk cache sized to the slab or band.
   bool reads_bands() const override { return true; }
+  bool sparse_input() override { return direct_ && direct_->mostly_unallocated(dset_.get()); }
+  bool box_is_zero(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx) override {
+    return direct_ && direct_->box_is_zero(dset_.get(), t, z0, nz, y0, ny, x0, nx);
+  }
+  // Columns through the direct chunk path only (H5Dread keeps full-width bands).
+  bool reads_boxes() const override { return direct_ != nullptr; }
+  Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx,
+                  void* dst) override {
+    if (!direct_ || (x0 == 0 && nx == info_.dims[0])) return VolumeReader::read_box(t, z0, nz, y0, ny, x0, nx, dst);
+    silence_hdf5();
+    SOKUDO_TRY(direct_->read_box(dset_.get(), t, z0, nz, y0, ny, dst, path_ + ": dataset " + dataset_, x0, nx));
+    bytes_read_ += nz * ny * nx * elem_size_;
+    return Status::ok();
+  }
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     assert(t < info_.timesteps && z0 + nz <= info_.dims[2] && y0 + ny <= info_.dims[1]);
     silence_hdf5();
@@ -335,10 +349,10 @@ class Hdf5Reader final : public VolumeReader {
       bytes_read_ += nz * ny * info_.dims[0] * elem_size_;
       return Status::ok();
     }
-    return read_box(t, z0, nz, y0, ny, dst);
+    return read_hyperslab(t, z0, nz, y0, ny, dst);
   }
 
-  Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) {
+  Status read_hyperslab(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) {
     H5Id fspace(H5Dget_space(dset_.get()), H5Sclose);
     hsize_t start[4] = {}, count[4] = {};
     int a = 0;

@@ -83,6 +83,54 @@ class RawReader final : public VolumeReader {
     return Status::ok();
   }
 
+  // Sparse: under half of the voxels' bytes have blocks on disk.
+  bool sparse_input() override {
+    struct stat st {};
+    return ::fstat(fd_, &st) == 0 && uint64_t(st.st_blocks) * 512 < (uint64_t(st.st_size) - offset_) / 2;
+  }
+  // One read per row of the box (the box's rows are contiguous in the file, its slices are not).
+  bool reads_boxes() const override { return true; }
+  Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx,
+                  void* dst) override {
+    assert(x0 + nx <= info_.dims[0]);
+    if (x0 == 0 && nx == info_.dims[0]) return read_band(t, z0, nz, y0, ny, dst);
+    const uint64_t row = info_.dims[0] * elem_, slice = row * info_.dims[1], n = nx * elem_;
+    auto* out = static_cast<unsigned char*>(dst);
+    for (uint64_t z = 0; z < nz; ++z)
+      for (uint64_t y = 0; y < ny; ++y) {
+        const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0 + z) * slice + (y0 + y) * row + x0 * elem_;
+        if (auto s = pread_all(fd_, out + (z * ny + y) * n, size_t(n), pos, path_); !s) return s;
+      }
+    bytes_read_ += nz * ny * n;
+    if (big_endian_) byteswap_inplace(dst, size_t(nz * ny * nx), elem_);
+    return Status::ok();
+  }
+  // A hole of a sparse file reads as zeros: a box whose bytes lie in holes (no data before the end
+  // of each of its byte ranges: a slice's rows for a full-width box, else each row) is zero
+  // without being read.
+  bool box_is_zero(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx) override {
+    const uint64_t row = info_.dims[0] * elem_, slice = row * info_.dims[1];
+    const bool full = x0 == 0 && nx == info_.dims[0];
+    const uint64_t ranges = full ? 1 : ny, n = full ? row * ny : nx * elem_;
+    for (uint64_t z = 0; z < nz; ++z)
+      for (uint64_t r = 0; r < ranges; ++r) {
+        const uint64_t pos = offset_ + (uint64_t(t) * info_.dims[2] + z0 + z) * slice + (y0 + r) * row + x0 * elem_;
+        if (!in_hole(pos, n)) return false;
+      }
+    return true;
+  }
+  // True when bytes [pos, pos + n) lie in one hole. SEEK_DATA from pos names where the hole that
+  // holds pos ends; that hole is remembered, so boxes walked in file order cost one lseek per hole
+  // rather than one per row (a 2 TiB file of holes: one call, not 10^8).
+  bool in_hole(uint64_t pos, uint64_t n) {
+    if (pos >= hole_begin_ && pos + n <= hole_end_) return true;
+    const off_t data = ::lseek(fd_, off_t(pos), SEEK_DATA);
+    if (data < 0 && errno != ENXIO) return false;
+    hole_begin_ = pos;
+    hole_end_ = data < 0 ? UINT64_MAX : uint64_t(data);  // ENXIO: no data from pos to the end
+    return pos + n <= hole_end_;
+  }
+
   std::string path_;
   int fd_ = -1;
   struct Mapping {
@@ -98,6 +146,7 @@ class RawReader final : public VolumeReader {
   size_t elem_ = 1;
   bool big_endian_ = false;
   uint64_t bytes_read_ = 0;
+  uint64_t hole_begin_ = 0, hole_end_ = 0;  // a hole found by in_hole (empty at first)
 };
 
 }  // namespace

@@ -128,6 +128,15 @@ class GeometryOverrideReader final : public VolumeReader {
   Status read_band(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, void* dst) override {
     return inner_->read_band(t, z0, nz, y0, ny, dst);
   }
+  bool sparse_input() override { return inner_->sparse_input(); }
+  bool reads_boxes() const override { return inner_->reads_boxes(); }
+  Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx,
+                  void* dst) override {
+    return inner_->read_box(t, z0, nz, y0, ny, x0, nx, dst);
+  }
+  bool box_is_zero(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx) override {
+    return inner_->box_is_zero(t, z0, nz, y0, ny, x0, nx);
+  }
   uint64_t bytes_read() const override { return inner_->bytes_read(); }
 
  private:

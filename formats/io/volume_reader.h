@@ -91,6 +91,24 @@ class VolumeReader {
                            void* /*dst*/) {
     return error(ErrorCode::kUnsupported, std::string(format_name()) + " input cannot be read in bands of rows");
   }
+  // Box reads, for rows too long to hold a band of (tools/volume_tiles.cpp): true when read_box
+  // works for any column range. read_box reads columns [x0, x0 + nx) of a band into dst (nx * ny
+  // * nz elements, x fastest); the default serves the full width only, through read_band.
+  virtual bool reads_boxes() const { return false; }
+  virtual Status read_box(uint32_t t, uint64_t z0, uint64_t nz, uint64_t y0, uint64_t ny, uint64_t x0, uint64_t nx,
+                          void* dst) {
+    if (x0 == 0 && nx == info().dims[0]) return read_band(t, z0, nz, y0, ny, dst);
+    return error(ErrorCode::kUnsupported, std::string(format_name()) + " input cannot be read in columns");
+  }
+  // True when the input is known to hold large regions of zeros that box_is_zero can name (a
+  // sparse file's holes, chunks never written): the converter then reads bands, skipping them.
+  virtual bool sparse_input() { return false; }
+  // True when every voxel of that box (as read_box) is known, without reading it, to be zero
+  // bytes: a hole of a sparse file, chunks never written. False says nothing (read it).
+  virtual bool box_is_zero(uint32_t /*t*/, uint64_t /*z0*/, uint64_t /*nz*/, uint64_t /*y0*/, uint64_t /*ny*/,
+                           uint64_t /*x0*/, uint64_t /*nx*/) {
+    return false;
+  }
   // Input bytes read so far (for throughput figures and read-once checks).
   virtual uint64_t bytes_read() const { return 0; }
 };

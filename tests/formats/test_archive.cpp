@@ -54,7 +54,7 @@ TEST(Archive, RoundTripsObjectsAndSections) {
   const std::string path = write_small_archive(d);
   auto a = Archive::open(path);
   ASSERT_TRUE(a.is_ok()) << a.status().to_string();
-  EXPECT_EQ((*a)->format_version(), "1.2");
+  EXPECT_EQ((*a)->format_version(), "1.3");
   ASSERT_EQ((*a)->object_count(), 1u);
   EXPECT_EQ((*a)->object_name(0), "thing");
   EXPECT_EQ((*a)->object(0).params[7], 8);

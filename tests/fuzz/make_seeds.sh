@@ -32,7 +32,8 @@ PY
 "$sokudo" volume "$tmp/grad.raw" --dims 16,17,20 --dtype u8 --codec none -q -o "$tmp/grad_raw.sok"
 "$sokudo" volume "$tmp/blocks.raw" --dims 65,33,33 --dtype u16 -q -o "$tmp/blocks.sok"
 "$sokudo" volume "$tmp/f32x2.raw" --dims 8,8,8,2 --dtype f32 -q -o "$tmp/f32x2.sok"
-for a in grad grad_raw blocks f32x2; do
+"$sokudo" volume "$tmp/blocks.raw" --dims 65,33,33 --dtype u16 --empty-below 0 --directory paged -q -o "$tmp/paged.sok"
+for a in grad grad_raw blocks f32x2 paged; do
   prefix 01 "$tmp/$a.sok" | seed archive "$a-repair.bin"
 done
 prefix 00 "$tmp/grad.sok" | seed archive grad-asis.bin

@@ -135,14 +135,15 @@ void write_sparse_archive(const std::string& path, const std::array<uint64_t, 3>
   for (uint32_t l = 0; l < e.levels(); ++l) {
     const uint64_t* ld = e.schedule().level_dims(l);
     const uint64_t g[3] = {(ld[0] + 63) / 64, (ld[1] + 31) / 32, (ld[2] + 31) / 32};
-    for (auto& be : dirs[l]) be.state = uint8_t(sok::BrickState::kEmpty), be.min = be.max = be.mean = 0;
+    ASSERT_EQ(dirs[l].absent().state, uint8_t(sok::BrickState::kEmpty));  // zero lies in the band
     for (const Box& b : boxes) {
       const uint64_t blo[3] = {(b.lo[0] >> l) / 64, (b.lo[1] >> l) / 32, (b.lo[2] >> l) / 32};
       const uint64_t bhi[3] = {((b.hi[0] - 1) >> l) / 64, ((b.hi[1] - 1) >> l) / 32, ((b.hi[2] - 1) >> l) / 32};
       for (uint64_t bz = blo[2]; bz <= bhi[2]; ++bz)
         for (uint64_t by = blo[1]; by <= bhi[1]; ++by)
           for (uint64_t bx = blo[0]; bx <= bhi[0]; ++bx) {
-            sok::BrickEntry& be = dirs[l][bx + g[0] * (by + g[1] * bz)];
+            const uint64_t index = bx + g[0] * (by + g[1] * bz);
+            sok::BrickEntry be = dirs[l][index];
             if (be.state == uint8_t(sok::BrickState::kStored)) continue;
             const uint64_t ext[3] = {std::min<uint64_t>(64, ld[0] - bx * 64), std::min<uint64_t>(32, ld[1] - by * 32),
                                      std::min<uint64_t>(32, ld[2] - bz * 32)};
@@ -180,15 +181,8 @@ void write_sparse_archive(const std::string& path, const std::array<uint64_t, 3>
             be.state = uint8_t(sok::BrickState::kStored);
             for (int i = 0; i < 3; ++i) be.extent[i] = uint16_t(ext[i]);
             be.min = mn, be.max = mx, be.mean = sum / double(ext[0] * ext[1] * ext[2]), be.occupied = occupied;
+            dirs[l].set(index, be);
           }
-    }
-    for (uint64_t i = 0; i < dirs[l].size(); ++i) {
-      sok::BrickEntry& be = dirs[l][i];
-      if (be.state != uint8_t(sok::BrickState::kEmpty)) continue;
-      const uint64_t bx = i % g[0], by = i / g[0] % g[1], bz = i / (g[0] * g[1]);
-      be.extent[0] = uint16_t(std::min<uint64_t>(64, ld[0] - bx * 64));
-      be.extent[1] = uint16_t(std::min<uint64_t>(32, ld[1] - by * 32));
-      be.extent[2] = uint16_t(std::min<uint64_t>(32, ld[2] - bz * 32));
     }
   }
   MappingStats m;

@@ -301,7 +301,7 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
         for (uint64_t x = 0; x < 64; ++x)
           brick[(z * 32 + y) * 64 + x] = z < 8 ? fn(bx * 64 + x, by * 32 + y, z) : fn(bx * 64 + x, by * 32 + y, 7);
     std::vector<unsigned char> payload;
-    sok::BrickEntry& be = dirs[0][idx];
+    sok::BrickEntry be = dirs[0][idx];
     be.codec = uint8_t(enc.encode(brick.data(), brick.size(), payload));
     auto off = (*w)->append_payload(payload.data(), payload.size());
     ASSERT_TRUE(off.is_ok());
@@ -311,20 +311,10 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
     be.state = uint8_t(sok::BrickState::kStored);
     be.extent[0] = 64, be.extent[1] = 32, be.extent[2] = 8;
     be.min = 100, be.max = 250, be.mean = 175, be.occupied = 64 * 32 * 8;
+    dirs[0].set(idx, be);
   }
-  for (uint32_t l = 0; l < e.levels(); ++l) {
-    const uint64_t* ld = e.schedule().level_dims(l);
-    const uint64_t g[2] = {(ld[0] + 63) / 64, (ld[1] + 31) / 32};
-    for (uint64_t i = 0; i < dirs[l].size(); ++i) {
-      sok::BrickEntry& be = dirs[l][i];
-      if (be.state == uint8_t(sok::BrickState::kStored)) continue;
-      be.state = uint8_t(sok::BrickState::kEmpty);
-      const uint64_t bx = i % g[0], by = i / g[0] % g[1], bz = i / (g[0] * g[1]);
-      be.extent[0] = uint16_t(std::min<uint64_t>(64, ld[0] - bx * 64));
-      be.extent[1] = uint16_t(std::min<uint64_t>(32, ld[1] - by * 32));
-      be.extent[2] = uint16_t(std::min<uint64_t>(32, ld[2] - bz * 32));
-    }
-  }
+  // Every other brick keeps the absent entry: empty (zero lies in the band), extent its own.
+  for (const auto& dir : dirs) ASSERT_EQ(dir.absent().state, uint8_t(sok::BrickState::kEmpty));
   MappingStats m;
   m.any_finite = true, m.value_min = 0, m.value_max = 250;
   ASSERT_TRUE(e.write_tables(**w, dirs, m, 0, 0).is_ok());
@@ -376,24 +366,43 @@ TEST(Numerics, TwoToTheThirtyFiveVoxelTablesAreExactAndReadable) {
   EXPECT_EQ(vr.exit_code, 0) << vr.out << vr.err;
 }
 
-// Rows of 2^32 voxels through the CLI (a sparse 2 TiB raw file: no disk used): even one band of
-// one brick row would need about 20 TiB, so the conversion is refused before any buffer is allocated,
-// with a message naming the file and the memory it would need, exit 2, nothing published (it used
-// to abort with an uncaught std::bad_alloc).
-TEST(Numerics, VolumeTooWideForMemoryIsRefusedBeforeAllocating) {
+// Rows of 2^32 voxels through the CLI (a sparse 2 TiB raw file: no disk used). Even one band of
+// one brick row would need about 20 TiB of buffers; the automatic tiles cut the rows into columns
+// instead, and the reader's holes are skipped unread: the archive is all absent bricks, verifies,
+// and reads back zero (native, and a quantized store whose pre-pass reads the same tiles). Asked
+// for whole-width bands, the conversion is refused before any buffer is allocated, with a message
+// naming the file and the memory it would need, exit 2, nothing published (it used to abort with
+// an uncaught std::bad_alloc).
+TEST(Numerics, VolumeTooWideForMemoryIsTiledOrRefusedBeforeAllocating) {
   TempDir d;
   const std::string raw = d.file("wide.raw");
   ASSERT_EQ(test::run_command("truncate -s 2199023255552 " + test::shell_quote(raw)).exit_code, 0);
-  // Native, and a quantized store with an automatic window (a histogram pre-pass reads first).
   for (const std::vector<std::string>& extra :
        {std::vector<std::string>{}, std::vector<std::string>{"--store", "u8"}}) {
     std::vector<std::string> args = {"volume", raw,  "--dims", "4294967296,64,8", "--dtype",
                                      "u8",     "-q", "-o",     d.file("wide.sok")};
     args.insert(args.end(), extra.begin(), extra.end());
-    auto r = test::run_sokudo(args);
+    auto whole = args;
+    whole.insert(whole.end(), {"--tile-rows", "1", "--tile-columns", "67108864"});
+    auto r = test::run_sokudo(whole);
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(raw), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("GiB of conversion buffers"), std::string::npos) << r.err;
     EXPECT_FALSE(test::file_exists(d.file("wide.sok")));
+
+    r = test::run_sokudo(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto a = Archive::open(d.file("wide.sok"));
+    ASSERT_TRUE(a.is_ok()) << a.status().message();
+    auto v = VolumeView::open(**a, 0);
+    ASSERT_TRUE(v.is_ok()) << v.status().message();
+    EXPECT_EQ(v->bricks(0, 0).absent_bricks(), uint64_t(67108864) * 2) << "every brick absent";
+    const uint64_t lo[3] = {4294967296 - 100, 30, 3}, hi[3] = {4294967296, 34, 5};
+    std::vector<uint8_t> got(100 * 4 * 2, 0xff);
+    ASSERT_TRUE(v->read_region(0, 0, lo, hi, got.data()).is_ok());
+    EXPECT_EQ(std::count(got.begin(), got.end(), 0), ptrdiff_t(got.size()));
+    auto vr = test::run_sokudo({"verify", d.file("wide.sok"), "-q"});
+    EXPECT_EQ(vr.exit_code, 0) << vr.out << vr.err;
+    std::remove(d.file("wide.sok").c_str());
   }
 }

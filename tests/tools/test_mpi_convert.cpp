@@ -117,6 +117,13 @@ TEST(MpiConvert, FourDFloatWithAutomaticWindowAndEmptyIsIdenticalForOneTwoThreeR
       {"f32 4D", DType::kF32, {77, 45, 70, 3}, {"--store", "u8", "--window", "auto", "--empty", "auto"}});
 }
 
+TEST(MpiConvert, PagedDirectoriesAreIdenticalForOneTwoThreeRanks) {
+  SKIP_WITHOUT_MPI();
+  // 18 bricks across x: two pages per level-0 layer row; every level paged, as asked.
+  expect_identical_for_any_rank_count(
+      {"u16 paged", DType::kU16, {1100, 40, 300, 1}, {"--directory", "paged", "--empty-below", "1400"}});
+}
+
 TEST(MpiConvert, TimeStepsThatRepeatShareTheSamePayloadsForOneTwoThreeRanks) {
   SKIP_WITHOUT_MPI();
   // Step 1 repeats the upper half of step 0 and step 2 repeats step 1: each rank shares the

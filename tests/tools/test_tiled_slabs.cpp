@@ -11,9 +11,11 @@
 
 #include "formats/archive/archive_reader.h"
 #include "formats/archive/volume_view.h"
+#include "tests/support/archive_compare.h"
 #include "tests/support/test_support.h"
 
 using namespace sokudo;
+using sokudo::test::expect_same_bricks;
 using sokudo::test::TempDir;
 
 namespace {
@@ -36,45 +38,6 @@ std::vector<T> field(uint64_t nx, uint64_t ny, uint64_t nz, uint32_t nt) {
           v[i] = T(dx * dx + dy * dy > 0.16 * double(nx * nx) ? background : f);
         }
   return v;
-}
-
-// Everything but where payloads lie: params, level records (their directory section aside),
-// entries (their offset aside), payload bytes, and which entries share their predecessor's payload
-// (their number in shared_out).
-void expect_same_bricks(const std::string& whole_path, const std::string& tiled_path, uint64_t& shared_out) {
-  auto wa = Archive::open(whole_path), ta = Archive::open(tiled_path);
-  ASSERT_TRUE(wa.is_ok() && ta.is_ok());
-  auto w = VolumeView::open(**wa, 0), b = VolumeView::open(**ta, 0);
-  ASSERT_TRUE(w.is_ok() && b.is_ok());
-  EXPECT_EQ(std::memcmp(&w->params(), &b->params(), sizeof(sok::VolumeParams)), 0) << "volume parameters differ";
-  ASSERT_EQ(w->levels(), b->levels());
-  ASSERT_EQ(w->timesteps(), b->timesteps());
-  uint64_t compared = 0, stored = 0, shared = 0;
-  for (uint32_t t = 0; t < w->timesteps(); ++t)
-    for (uint32_t l = 0; l < w->levels(); ++l) {
-      sok::LevelRecord lw = w->level(t, l), lb = b->level(t, l);
-      lw.directory_section = lb.directory_section = 0;
-      EXPECT_EQ(std::memcmp(&lw, &lb, sizeof lw), 0) << "level record t " << t << " level " << l;
-      const auto dw = w->bricks(t, l), db = b->bricks(t, l);
-      ASSERT_EQ(dw.size(), db.size());
-      for (size_t i = 0; i < dw.size(); ++i, ++compared) {
-        sok::BrickEntry ew = dw[i], eb = db[i];
-        ew.offset = eb.offset = 0;
-        ASSERT_EQ(std::memcmp(&ew, &eb, sizeof ew), 0) << "t " << t << " level " << l << " brick " << i;
-        if (dw[i].state != uint8_t(sok::BrickState::kStored)) continue;
-        ++stored;
-        ASSERT_EQ(std::memcmp((*wa)->data() + dw[i].offset, (*ta)->data() + db[i].offset, dw[i].stored_size), 0)
-            << "payload of t " << t << " level " << l << " brick " << i;
-        if (t == 0) continue;
-        const bool sw = w->bricks(t - 1, l)[i].offset == dw[i].offset,
-                   sb = b->bricks(t - 1, l)[i].offset == db[i].offset;
-        EXPECT_EQ(sw, sb) << "sharing of t " << t << " level " << l << " brick " << i;
-        shared += sw;
-      }
-    }
-  EXPECT_GT(compared, 0u);
-  EXPECT_GT(stored, 0u);
-  shared_out = shared;
 }
 
 struct Case {
@@ -102,16 +65,19 @@ void write_raw(const std::string& path, const Case& c) {
   test::write_file(path, v.data(), v.size() * sizeof(T));
 }
 
-// `in` converted with whole slabs, then with each band height of `rows`: the same bricks, and
-// every archive's extract equal to `ref` (the voxels the input was written from).
-void expect_bands_match(const TempDir& d, const std::string& in, std::initializer_list<const char*> rows,
+// `in` converted with whole slabs, then with each tiling of `tilings` ("R": bands of R brick rows,
+// "R:C": and tiles of C brick columns): the same bricks, and every archive's extract equal to `ref`
+// (the voxels the input was written from).
+void expect_bands_match(const TempDir& d, const std::string& in, const std::vector<std::string>& tilings,
                         const std::string& ref) {
-  for (const char* n : rows) {
-    SCOPED_TRACE(std::string("--tile-rows ") + n);
-    const bool whole = std::string(n) == "0";
+  for (const std::string& n : tilings) {
+    SCOPED_TRACE("tiling " + n);
+    const bool whole = n == "0";
     const std::string out = d.file(whole ? "whole.sok" : "tiled.sok");
     std::vector<std::string> cmd = {"volume", in, "-q", "-o", out};
-    if (!whole) cmd.insert(cmd.end(), {"--tile-rows", n});
+    const size_t colon = n.find(':');
+    if (!whole) cmd.insert(cmd.end(), {"--tile-rows", n.substr(0, colon)});
+    if (colon != std::string::npos) cmd.insert(cmd.end(), {"--tile-columns", n.substr(colon + 1)});
     auto r = test::run_sokudo(cmd);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     uint64_t shared = 0;
@@ -148,9 +114,19 @@ TEST(TiledSlabs, SameBricksAsWholeSlabsForEveryBandHeight) {
     else
       write_raw<uint16_t>(raw, c);
     convert(raw, c, {}, d.file("whole.sok"));
-    for (const char* rows : {"1", "3", "4", "1000"}) {
-      SCOPED_TRACE(std::string("--tile-rows ") + rows);
-      convert(raw, c, {"--tile-rows", rows}, d.file("tiled.sok"));
+    // Bands of several heights, and tiles of brick columns (which divide the width or not).
+    const std::vector<std::vector<std::string>> tilings = {{"--tile-rows", "1"},
+                                                           {"--tile-rows", "3"},
+                                                           {"--tile-rows", "4"},
+                                                           {"--tile-rows", "1000"},
+                                                           {"--tile-rows", "1", "--tile-columns", "1"},
+                                                           {"--tile-rows", "3", "--tile-columns", "2"},
+                                                           {"--tile-columns", "3"}};
+    for (const auto& tiling : tilings) {
+      std::string label;
+      for (const auto& a : tiling) label += a + " ";
+      SCOPED_TRACE(label);
+      convert(raw, c, tiling, d.file("tiled.sok"));
       uint64_t shared = 0;
       expect_same_bricks(d.file("whole.sok"), d.file("tiled.sok"), shared);
       if (c.dims[3] > 1) {
@@ -193,7 +169,8 @@ TEST(TiledSlabs, SummaryReportsBandsAndReadersWithoutBandsAreRefused) {
 }
 
 // HDF5 in bands: gzip + shuffle in 64^3 chunks and in chunks that bands cut unevenly, and a
-// big-endian 4D series (the direct chunk path, decoded chunks kept between bands); szip chunks
+// big-endian 4D series (the direct chunk path, decoded chunks kept between bands; also in tiles of
+// brick columns); szip chunks
 // (H5Dread: the direct path leaves szip to libhdf5) and contiguous: the same bricks as whole
 // slabs, extracts equal to what h5py wrote.
 TEST(TiledSlabs, Hdf5BandsMatchWholeSlabsAndTheFile) {
@@ -210,7 +187,11 @@ TEST(TiledSlabs, Hdf5BandsMatchWholeSlabsAndTheFile) {
     args.insert(args.end(), layout.begin(), layout.end());
     ASSERT_TRUE(test::write_hdf5(d.file("in.h5"), args));
     SCOPED_TRACE(layout.size() > 4 ? layout[4] + " " + layout[5] : "contiguous");
-    expect_bands_match(d, d.file("in.h5"), {"0", "1", "3"}, d.file("ref.raw"));
+    const bool direct = layout.size() > 6 && layout[6] == "--gzip";  // columns: the direct chunk path only
+    expect_bands_match(
+        d, d.file("in.h5"),
+        direct ? std::vector<std::string>{"0", "1", "3", "1:1", "3:2"} : std::vector<std::string>{"0", "1", "3"},
+        d.file("ref.raw"));
   }
 }
 

@@ -109,7 +109,7 @@ TEST(VolumeConvert, InfoJsonHasTheDocumentedFields) {
   auto r = test::run_sokudo({"info", d.file("a.sok"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["format_version"], "1.2");
+  EXPECT_EQ(j["format_version"], "1.3");
   const auto& o = j["objects"][0];
   EXPECT_EQ(o["kind"], "volume");
   EXPECT_EQ(o["dims"], nlohmann::json::array({100, 50, 40}));
