@@ -8,6 +8,7 @@ target_link_libraries(bench_h5dread PRIVATE hdf5::hdf5)
 
 add_executable(bench_vdb_dense bench_vdb_dense.cpp)
 target_link_libraries(bench_vdb_dense PRIVATE OpenVDB::openvdb)
+target_include_directories(bench_vdb_dense PRIVATE ${PROJECT_SOURCE_DIR})
 
 # sokudo's meshlet builder against meshopt_buildMeshlets (scripts/bench-meshlets).
 add_executable(bench_meshlets bench_meshlets.cpp)

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "formats/io/volume_reader.h"
+#include "tests/bench/peak_rss.h"
 
 using namespace sokudo;
 
@@ -55,9 +56,7 @@ int main(int argc, char** argv) {
       bytes += nz * info.dims[0] * info.dims[1] * dtype_size(info.dtype);
     }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
   std::printf("{\"seconds\": %.4f, \"bytes\": %llu, \"slab_depth\": %llu, \"peak_rss_bytes\": %llu}\n", secs,
-              (unsigned long long)bytes, (unsigned long long)depth, (unsigned long long)u.ru_maxrss * 1024);
+              (unsigned long long)bytes, (unsigned long long)depth, (unsigned long long)bench_peak_rss_bytes());
   return 0;
 }

@@ -1,0 +1,23 @@
+// The high-water mark of this process's own memory (VmHWM from /proc/self/status), for the
+// benchmark programs' JSON. Not getrusage's ru_maxrss: Linux carries that across execve, so a
+// program started by a large parent (the Python benchmark scripts) would report the parent's size.
+#pragma once
+
+#include <sys/resource.h>
+
+#include <cstdint>
+#include <cstdio>
+
+inline uint64_t bench_peak_rss_bytes() {
+  if (std::FILE* f = std::fopen("/proc/self/status", "r")) {
+    char line[256];
+    unsigned long long kib = 0;
+    bool found = false;
+    while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "VmHWM: %llu kB", &kib) == 1;
+    std::fclose(f);
+    if (found) return uint64_t(kib) * 1024;
+  }
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return uint64_t(u.ru_maxrss) * 1024;
+}
