@@ -37,7 +37,7 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
           double mn, mx;
           bool constant;
           own(i, mn, mx, constant);
-          const double value = mn;
+          const double value = mn, omin = mn, omax = mx;
           bool uniform = constant;
           for (int64_t dz = -1; dz <= 1; ++dz)
             for (int64_t dy = -1; dy <= 1; ++dy)
@@ -50,7 +50,8 @@ BrickTable::BrickTable(const VolumeView& v, uint32_t t) : t_(t) {
                 mn = std::min(mn, a), mx = std::max(mx, b);
                 if (!c || a != value) uniform = false;
               }
-          info_[L.first + uint32_t(i)] = BrickInfo{float(mn), float(mx), float(value), uniform, uniform};
+          info_[L.first + uint32_t(i)] =
+              BrickInfo{float(mn), float(mx), float(omin), float(omax), float(value), uniform, uniform};
         }
   }
   std::vector<uint32_t> nb;
@@ -109,21 +110,17 @@ void BrickTable::brick_coords(uint32_t entry, uint32_t out[3]) const {
   out[2] = uint32_t(k.index / (uint64_t(L.grid[0]) * L.grid[1]));
 }
 
+bool range_clear(const SkipRule& r, double lo, double hi) {
+  if (!r.enabled) return false;
+  if (r.mode == SOKUDO_MODE_MIP) return hi <= r.lo;
+  if (r.mode == SOKUDO_MODE_ISO) return hi < r.iso || lo > r.iso;
+  const double span = r.hi > r.lo ? r.hi - r.lo : 1;
+  return r.tf->max_alpha((lo - r.lo) / span, (hi - r.lo) / span) <= 0.0f;
+}
+
 std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& r) {
   std::vector<uint8_t> out(table.entries(), 0);
-  if (!r.enabled) return out;
-  const double span = r.hi > r.lo ? r.hi - r.lo : 1;
-  for (uint32_t e = 0; e < table.entries(); ++e) {
-    const auto& b = table.info(e);
-    bool skip = false;
-    if (r.mode == SOKUDO_MODE_MIP)
-      skip = b.dmax <= r.lo;
-    else if (r.mode == SOKUDO_MODE_ISO)
-      skip = b.dmax < r.iso || b.dmin > r.iso;
-    else
-      skip = r.tf->max_alpha((b.dmin - r.lo) / span, (b.dmax - r.lo) / span) <= 0.0f;
-    out[e] = skip;
-  }
+  for (uint32_t e = 0; e < table.entries(); ++e) out[e] = range_clear(r, table.info(e).dmin, table.info(e).dmax);
   return out;
 }
 
@@ -230,17 +227,35 @@ std::vector<uint8_t> skip_reach(const BrickTable& t, const std::vector<uint8_t>&
   return reach;
 }
 
-std::vector<Box> content_boxes(const BrickTable& t, const std::vector<uint8_t>& skip) {
+std::vector<Box> content_boxes(const BrickTable& t, const std::vector<uint8_t>& skip, const SkipRule& rule) {
   std::vector<Box> out(t.levels().size());
   const glm::dvec3 brick(SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z);
+  auto add = [&](uint32_t l, const glm::dvec3& lo, const glm::dvec3& hi) {
+    out[l].lo = glm::min(out[l].lo, lo), out[l].hi = glm::max(out[l].hi, hi);
+  };
+  std::vector<uint32_t> nb;
   for (uint32_t e = 0; e < t.entries(); ++e) {
-    if (skip[e]) continue;
+    if (skip[e]) continue;  // clear over its dilated range: no sample in it contributes
     uint32_t b[3];
     t.brick_coords(e, b);
     const uint32_t l = t.key(e).level;
     const double scale = std::ldexp(1.0, int(l));
-    const glm::dvec3 blo = glm::dvec3(b[0], b[1], b[2]) * brick * scale;
-    out[l].lo = glm::min(out[l].lo, blo), out[l].hi = glm::max(out[l].hi, blo + brick * scale);
+    const glm::dvec3 blo = glm::dvec3(b[0], b[1], b[2]) * brick * scale, bhi = blo + brick * scale;
+    const BrickInfo& own = t.info(e);
+    if (!range_clear(rule, own.omin, own.omax)) {
+      add(l, blo, bhi);
+      continue;
+    }
+    t.neighbours(e, nb);
+    for (uint32_t n : nb) {
+      const BrickInfo& o = t.info(n);
+      if (range_clear(rule, std::min(own.omin, o.omin), std::max(own.omax, o.omax))) continue;
+      uint32_t c[3];
+      t.brick_coords(n, c);
+      const glm::dvec3 nlo = glm::dvec3(c[0], c[1], c[2]) * brick * scale - scale,
+                       nhi = nlo + brick * scale + 2 * scale;
+      add(l, glm::max(blo, nlo), glm::min(bhi, nhi));  // the band of e within a voxel of n
+    }
   }
   return out;
 }

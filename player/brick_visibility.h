@@ -28,6 +28,7 @@ struct LevelLayout {
 
 struct BrickInfo {
   float dmin, dmax;  // physical, dilated by the neighbours
+  float omin, omax;  // physical, the brick's own voxels
   float value;       // physical, constant bricks
   bool uniform;      // constant with equal neighbours: no slot needed (atlas)
   bool uniform2;     // uniform, and so are all neighbours: no pages needed (sparse)
@@ -67,6 +68,8 @@ struct SkipRule {
   const TransferFunction* tf = nullptr;
   bool enabled = true;
 };
+// Whether no value in [lo, hi] (physical) can change a ray under the rule (false when disabled).
+bool range_clear(const SkipRule& rule, double lo, double hi);
 // One flag per entry: 1 when no sample inside the brick can contribute.
 std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& rule);
 
@@ -75,12 +78,17 @@ std::vector<uint8_t> skip_flags(const BrickTable& table, const SkipRule& rule);
 // skipped, so a ray may leap over that ancestor's whole box. 0 where the flag is not set.
 std::vector<uint8_t> skip_reach(const BrickTable& table, const std::vector<uint8_t>& skip);
 
-// Per level, the box (level-0 voxels) around its bricks that are not skipped; empty (lo > hi)
-// where all are. A ray sampling levels 0..L meets nothing outside the union of the first L + 1.
+// Per level, the box (level-0 voxels) outside which no sample of that level can contribute; empty
+// (lo > hi) where none can. It holds every brick whose own range is not clear, and of the other
+// bricks not skipped the one-voxel band along each neighbour whose range joined with the brick's
+// is not clear: a trilinear sample reads one voxel of its brick and others within one voxel, so
+// a sample farther than that from every such neighbour only mixes values whose hull is clear. So
+// the box does not grow by a whole (coarse) brick around the content, as the skip flags' dilated
+// ranges do. A ray sampling levels 0..L meets nothing outside the union of the first L + 1.
 struct Box {
   glm::dvec3 lo{1e30}, hi{-1e30};
 };
-std::vector<Box> content_boxes(const BrickTable& table, const std::vector<uint8_t>& skip);
+std::vector<Box> content_boxes(const BrickTable& table, const std::vector<uint8_t>& skip, const SkipRule& rule);
 
 struct ViewQuery {
   RaySetup rays;

@@ -161,7 +161,7 @@ void VolumeLayer::refresh_skip() {
   r.enabled = skip_enabled_;
   skip_ = skip_flags(table(time_), r);
   reach_ = skip_reach(table(time_), skip_);
-  content_ = content_boxes(table(time_), skip_);
+  content_ = content_boxes(table(time_), skip_, r);
   const CellClearRule rule = cell_rule();
   for (uint32_t slot = 0; slot < renderer_impl_->cell_slots(); ++slot)
     cell_runs(renderer_impl_->cell_record(slot), rule);
@@ -458,6 +458,7 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   for (int l = 0; l <= lmax && l < int(content_.size()); ++l)
     box.lo = glm::min(box.lo, content_[size_t(l)].lo), box.hi = glm::max(box.hi, content_[size_t(l)].hi);
   u.content_lo = box.lo, u.content_hi = box.hi;
+  for (const Box& b : content_) u.level_content_lo.push_back(b.lo), u.level_content_hi.push_back(b.hi);
   u.frame = uint32_t(f.frame);
   for (int l = 0; l < nl; ++l) {
     const auto& L = tab.levels()[size_t(l)];

@@ -24,6 +24,7 @@ struct alignas(16) FrameParamsStd140 {
   float world[4], light[4];
   uint32_t level_grid[SOKUDO_MAX_LEVELS][4];
   float level_scale[SOKUDO_MAX_LEVELS][4];
+  float level_content_lo[SOKUDO_MAX_LEVELS][4], level_content_hi[SOKUDO_MAX_LEVELS][4];
 };
 
 void put(float* d, const glm::dvec3& v, double w) {
@@ -249,6 +250,11 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
   p.value_map[3] = float(mesh_layer < 0 ? 0 : mesh_layer);
   p.cells[0] = float(u.clear_below), p.cells[1] = float(u.clear_above), p.cells[2] = u.cells ? 1.0f : 0.0f;
+  for (size_t l = 0; l < SOKUDO_MAX_LEVELS; ++l) {  // unbounded where not given
+    const bool given = l < u.level_content_lo.size();
+    put(p.level_content_lo[l], given ? glm::max(u.level_content_lo[l], glm::dvec3(-1e30)) : glm::dvec3(-1e30), 0);
+    put(p.level_content_hi[l], given ? glm::min(u.level_content_hi[l], glm::dvec3(1e30)) : glm::dvec3(1e30), 0);
+  }
   for (size_t l = 0; l < u.level_grid.size() && l < SOKUDO_MAX_LEVELS; ++l) {
     std::memcpy(p.level_grid[l], u.level_grid[l].data(), 16);
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);

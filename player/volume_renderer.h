@@ -28,6 +28,9 @@ struct FrameUniforms {
   double clear_below = -1e30, clear_above = 1e30;  // dvr: transparent at or below / above (window units)
   // The box (level-0 voxels) of every brick not skipped: a ray outside it meets nothing.
   glm::dvec3 content_lo{-1e30}, content_hi{1e30};
+  // The same per level (rays sampling level L meet nothing outside its box); a level not given is
+  // unbounded (the box above still holds).
+  std::vector<glm::dvec3> level_content_lo, level_content_hi;
   double lod_bias = 0;
   // World geometry: spacing / smallest spacing per axis (anisotropic when not all 1); the unit
   // direction towards the key light in world space; shade: light dvr samples (iso is always lit

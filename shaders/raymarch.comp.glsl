@@ -46,6 +46,10 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 light;         // xyz: unit direction towards the key light (world)
   uvec4 level_grid[SOKUDO_MAX_LEVELS];  // bricks along x, y, z; w = first page entry
   vec4 level_scale[SOKUDO_MAX_LEVELS];  // xyz level dims; w = 2^-L
+  // Per level, the box (level-0 voxels) of its bricks not skipped: a sample at that level outside
+  // it meets nothing (empty: lo > hi).
+  vec4 level_content_lo[SOKUDO_MAX_LEVELS];
+  vec4 level_content_hi[SOKUDO_MAX_LEVELS];
 } F;
 
 // The same buffer as a storage buffer, read once per ray for the camera's vectors: lavapipe inlines
@@ -273,6 +277,32 @@ bool slab(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
   return t1 > t0;
 }
 
+// The part [a, b] of the ray's [t0, t1] where it can meet content: along the ray each level L is
+// sampled over its own distance range (lod_at grows with distance in perspective; one level in
+// ortho), and there only inside that level's content box. A ray that misses them all is done
+// before its loop; one that passes far from the content at the fine levels and behind it at the
+// coarse ones starts where it first can meet something. Margins a hundredth of a voxel and a
+// 10^-4 of the level distances wide keep every sample that lies in a box.
+bool content_span(vec3 o, vec3 dd, vec3 lo, vec3 hi, float t0, float t1, out float a, out float b) {
+  a = 1e30;
+  b = -1e30;
+  int L0 = lod_at(t0), L1 = lod_at(t1);
+  for (int L = L0; L <= L1; ++L) {
+    float u0 = L == L0 ? t0 : max(t0, exp2(float(L) - F.dv.w) / F.du.w * 0.9999);
+    float u1 = L == L1 ? t1 : min(t1, exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 1.0001);
+    float c0, c1;
+    if (slab(o, dd, max(lo, F.level_content_lo[L].xyz), min(hi, F.level_content_hi[L].xyz), c0, c1)) {
+      c0 = max(c0 - 0.01, u0);
+      c1 = min(c1 + 0.01, u1);
+      if (c1 > c0) {
+        a = min(a, c0);
+        b = max(b, c1);
+      }
+    }
+  }
+  return b > a;
+}
+
 void main() {
   uvec2 size = uvec2(imageSize(out_image));
   // The dispatch covers the pixels whose rays can meet the content box, from this origin.
@@ -314,10 +344,11 @@ void main() {
   int hit_L = -1;
   bool hit_volume = slab(o, dd, lo, hi, tn, tf_);
   tf_ = min(tf_, t_surface);
-  // The content box: samples before it are leapt over like a skipped brick (the lattice stays that
-  // of the whole box, so the samples taken are those of an unskipped ray) and the ray ends after it.
+  // The content: samples before it are leapt over like a skipped brick (the lattice stays that of
+  // the whole box, so the samples taken are those of an unskipped ray) and the ray ends after it.
   float c_in, c_out;
   hit_volume = hit_volume && slab(o, dd, max(lo, F.content_lo.xyz), min(hi, F.content_hi.xyz), c_in, c_out);
+  hit_volume = hit_volume && content_span(o, dd, lo, hi, max(tn, c_in), min(tf_, c_out), c_in, c_out);
   tf_ = min(tf_, c_out);
   if (hit_volume && tf_ > tn) {
     // dvr: --step is in units of the smallest spacing. Along this ray one voxel-space unit spans
@@ -354,6 +385,18 @@ void main() {
     // The ray's octant (cell_runs): fwd = 1 along the axes it moves up.
     vec3 fwd = vec3(greaterThanEqual(dd, vec3(0)));
     uint oct3 = ((dd.x < 0.0 ? 1u : 0u) | (dd.y < 0.0 ? 2u : 0u) | (dd.z < 0.0 ? 4u : 0u)) * 3u;
+    // Up to the content: the main loop's leaps over samples before s_in (a skipped region), level
+    // changes included, without its page-table reads, so the lattice is the same.
+    for (int k = 0; k < int(SOKUDO_MAX_LEVELS) * 2 + 2; ++k) {
+      float s = seg + j * dts;
+      if (s >= s_in || s >= span) break;
+      int Ls = lod_at(tn + s);
+      if (Ls != L) {
+        seg = s, j = 0.0, L = Ls, dts = dt * exp2(float(L));
+        continue;
+      }
+      j += max(1.0, floor((min(min(s_in, span), level_change_s(L, tn)) - s) / dts));
+    }
     for (int k = 0; k < max_steps; ++k) {
       float s = seg + j * dts;
       if (s >= span) break;

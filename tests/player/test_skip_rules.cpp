@@ -31,11 +31,16 @@ struct Volume {
   std::string sok;
 };
 
-Volume make(const TempDir& d) {
+// Random classes, or with `one_high` only brick (1, 1, 1) high.
+Volume make(const TempDir& d, bool one_high = false) {
   Volume v;
   std::mt19937 rng(11);
   v.high.resize(GX * GY * GZ);
   for (auto& h : v.high) h = rng() % 3 == 0;
+  if (one_high) {
+    std::fill(v.high.begin(), v.high.end(), 0);
+    v.high[1 + GX * (1 + GY * 1)] = 1;
+  }
   std::vector<uint16_t> vox(X * Y * Z);
   for (uint64_t z = 0; z < Z; ++z)
     for (uint64_t y = 0; y < Y; ++y)
@@ -140,6 +145,45 @@ TEST_F(SkipRules, DvrSkipsExactlyTheBricksTheTransferFunctionMakesTransparent) {
   off.enabled = false;
   for (auto& e : tf.rgba) e[3] = 0;
   for (uint8_t f : skip_flags(*table_, off)) EXPECT_EQ(f, 0);
+}
+
+// content_boxes: with one high brick among low ones, the level-0 box a ray must march is that
+// brick and the one-voxel band around it where filtering mixes its values with the low ones, not
+// the 3x3x3 bricks the dilated skip flags keep (which would make a padded volume march its empty
+// surroundings); under iso 550 the high brick's own range is clear too and only the bands
+// across the surface count. Disabled skipping bounds nothing.
+TEST(ContentBoxes, HoldTheContributingBricksAndTheirOneVoxelBandOnly) {
+  TempDir d;
+  const Volume v = make(d, true);
+  auto a = Archive::open(v.sok);
+  ASSERT_TRUE(a) << a.status().to_string();
+  auto view = VolumeView::open(**a, 0);
+  ASSERT_TRUE(view) << view.status().to_string();
+  const BrickTable table(*view, 0);
+  SkipRule mip;
+  mip.mode = SOKUDO_MODE_MIP, mip.lo = 500, mip.hi = 1000;
+  SkipRule iso;
+  iso.mode = SOKUDO_MODE_ISO, iso.lo = 0, iso.hi = 1000, iso.iso = 550;
+  for (const SkipRule& r : {mip, iso}) {
+    SCOPED_TRACE(r.mode == SOKUDO_MODE_MIP ? "mip 500:1000" : "iso 550");
+    const auto boxes = content_boxes(table, skip_flags(table, r), r);
+    ASSERT_EQ(boxes.size(), table.levels().size());
+    const glm::dvec3 lo(63, 31, 31), hi(129, 65, 65);  // brick (1,1,1) = [64,128) x [32,64) x [32,64), one voxel more
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(boxes[0].lo[k], lo[k]) << "axis " << k;
+      EXPECT_EQ(boxes[0].hi[k], hi[k]) << "axis " << k;
+    }
+    // Level 1's brick (0,0,0) (level-0 [0,128) x [0,64) x [0,64)) holds the high brick: that
+    // brick, and the band of one level-1 voxel (two level-0 ones) of its low neighbours.
+    ASSERT_GT(boxes.size(), 1u);
+    EXPECT_EQ(boxes[1].lo, glm::dvec3(0));
+    EXPECT_EQ(boxes[1].hi, glm::dvec3(130, 66, 66));
+  }
+  SkipRule off = mip;
+  off.enabled = false;
+  const auto all = content_boxes(table, skip_flags(table, off), off);
+  EXPECT_EQ(all[0].lo, glm::dvec3(0));
+  EXPECT_EQ(all[0].hi, glm::dvec3(X, Y, Z));
 }
 
 }  // namespace
