@@ -19,9 +19,18 @@ Status copy_archive_objects(const Archive& from, ArchiveWriter& to) {
       const auto& sec = from.sections()[s];
       if (sec.type == uint32_t(sok::SectionType::kBrickDirectory) ||
           sec.type == uint32_t(sok::SectionType::kBrickPages)) {  // the absent entry is never stored
+        // Checked here too: the source was opened as an archive, not validated as a volume.
+        if (sec.stride != sizeof(sok::BrickEntry) || tables[i].size() / sizeof(sok::BrickEntry) < sec.count) {
+          return error(ErrorCode::kFormat, from.where("brick directory section " + std::to_string(s) + " has stride " +
+                                                      std::to_string(sec.stride)));
+        }
         auto* e = reinterpret_cast<sok::BrickEntry*>(tables[i].data());
         for (uint64_t k = 0; k < sec.count; ++k) {
           if (e[k].state != uint8_t(sok::BrickState::kStored)) continue;
+          if (!range_ok(e[k].offset, e[k].stored_size, from.file_size())) {
+            return error(ErrorCode::kFormat, from.where("brick " + std::to_string(k) + " of section " +
+                                                        std::to_string(s) + ": payload outside the file"));
+          }
           auto off = to.append_payload(from.data() + e[k].offset, e[k].stored_size);
           if (!off) return off.status();
           e[k].offset = *off;

@@ -1,5 +1,7 @@
 #include "formats/archive/brick_directory.h"
 
+#include <cassert>
+
 namespace sokudo {
 
 PageGrid PageGrid::of(const uint64_t level_dims[3]) {
@@ -43,6 +45,7 @@ BrickDirectory BrickDirectory::paged(std::span<const uint32_t> table, std::span<
 }
 
 sok::BrickEntry BrickDirectory::operator[](uint64_t index) const {
+  assert(index < size());
   if (!paged_) return dense_[index];
   uint64_t bx, by, bz;
   g_.coords(index, bx, by, bz);

@@ -128,7 +128,12 @@ Result<VolumeView> VolumeView::open(const Archive& archive, size_t object) {
   if (p.brick[0] != sok::kBrickX || p.brick[1] != sok::kBrickY || p.brick[2] != sok::kBrickZ) {
     return fail("brick size is not 64x32x32");
   }
-  if (p.dims[0] == 0 || p.dims[1] == 0 || p.dims[2] == 0 || p.timesteps == 0 || p.levels == 0 || p.levels > 64) {
+  // 2^48 voxels per axis at most, so the brick grid's extents cannot wrap (the product is checked
+  // below): a crafted grid whose brick count wraps to a small number would pass the directory's
+  // size checks and be read past its end.
+  constexpr uint64_t kMaxDim = uint64_t(1) << 48;
+  if (p.dims[0] == 0 || p.dims[1] == 0 || p.dims[2] == 0 || p.dims[0] > kMaxDim || p.dims[1] > kMaxDim ||
+      p.dims[2] > kMaxDim || p.timesteps == 0 || p.levels == 0 || p.levels > 64) {
     return fail("dims, time steps or levels are zero or absurd");
   }
   if (p.lod_filter > 1 || p.empty_rule > 1) return fail("unknown LOD filter or empty rule");
@@ -151,7 +156,7 @@ Result<VolumeView> VolumeView::open(const Archive& archive, size_t object) {
       for (int a = 0; a < 3; ++a) {
         if (L.dims[a] != dims[a]) return fail(at + ": dims do not halve from the previous level");
         if (L.grid[a] != (dims[a] + bdim[a] - 1) / bdim[a]) return fail(at + ": brick grid does not match dims");
-        count *= L.grid[a];
+        if (__builtin_mul_overflow(count, L.grid[a], &count)) return fail(at + ": brick count overflows 64 bits");
         dims[a] = (dims[a] + 1) / 2;
       }
       if (L.brick_count != count) return fail(at + ": brick count does not match the grid");

@@ -107,8 +107,9 @@ void Hdf5DirectChunks::list_allocated(hid_t dset) {
     }
     if (addr == HADDR_UNDEF || size == 0) continue;
     ++allocated_;
-    allocated_chunks_.insert({r == 4 ? off[0] : 0, off[r - 3] / L_.chunk[r - 3], off[r - 2] / L_.chunk[r - 2],
-                              off[r - 1] / L_.chunk[r - 1]});
+    // Chunk indices on every axis (a 4D dataset's chunks may hold several time steps).
+    allocated_chunks_.insert({r == 4 ? off[0] / L_.chunk[0] : 0, off[r - 3] / L_.chunk[r - 3],
+                              off[r - 2] / L_.chunk[r - 2], off[r - 1] / L_.chunk[r - 1]});
   }
   if (space >= 0) H5Sclose(space);
   H5Eclear2(H5E_DEFAULT);
@@ -130,11 +131,12 @@ bool Hdf5DirectChunks::box_is_zero(hid_t dset, uint32_t t, uint64_t z0, uint64_t
   if (listed_ != 1) return false;
   const int r = L_.rank;
   const hsize_t cz = L_.chunk[r - 3], cy = L_.chunk[r - 2], cx = L_.chunk[r - 1];
+  const hsize_t ct = r == 4 ? hsize_t(t) / L_.chunk[0] : 0;  // the time chunk holding step t
   for (uint64_t z = z0 / cz; z <= (z0 + nz - 1) / cz; ++z)
     for (uint64_t y = y0 / cy; y <= (y0 + ny - 1) / cy; ++y) {
       // The first allocated chunk of this chunk row at or after the box's first column.
-      auto it = allocated_chunks_.lower_bound({hsize_t(t), z, y, x0 / cx});
-      if (it != allocated_chunks_.end() && (*it)[0] == t && (*it)[1] == z && (*it)[2] == y &&
+      auto it = allocated_chunks_.lower_bound({ct, z, y, x0 / cx});
+      if (it != allocated_chunks_.end() && (*it)[0] == ct && (*it)[1] == z && (*it)[2] == y &&
           (*it)[3] <= (x0 + nx - 1) / cx)
         return false;
     }

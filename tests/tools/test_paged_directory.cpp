@@ -222,6 +222,24 @@ TEST(PagedDirectory, DamagedPageTablesAreRefusedWithTheCause) {
          a.set_record(pages, 1 + 15 * 16 * 16 + 0, e);       // (0, 0, 15): z beyond 3 bricks
        },
        "outside the brick grid"},
+      {"a brick grid whose count wraps 64 bits (2^26 x 2^26 x (2^26 - 1) bricks)",
+       [&](test::ArchiveBytes& a) {
+         const uint64_t big[3] = {uint64_t(1) << 32, uint64_t(1) << 31, (uint64_t(1) << 31) - 32};
+         sok::ObjectRecord o;
+         const uint64_t at = a.header().toc_offset;
+         std::memcpy(&o, a.bytes.data() + at, sizeof o);
+         sok::VolumeParams vp;
+         std::memcpy(&vp, o.params, sizeof vp);
+         std::memcpy(vp.dims, big, sizeof big);
+         std::memcpy(o.params, &vp, sizeof vp);
+         std::memcpy(a.bytes.data() + at, &o, sizeof o);
+         const uint32_t lt = a.sections_of_type(uint32_t(sok::SectionType::kLevelTable))[0];
+         auto L = a.record<sok::LevelRecord>(lt, 0);
+         for (int k = 0; k < 3; ++k) L.dims[k] = big[k], L.grid[k] = uint32_t((big[k] + (k ? 31 : 63)) / (k ? 32 : 64));
+         L.brick_count = uint64_t(L.grid[0]) * L.grid[1] * L.grid[2];  // wrapped, as a crafted file would
+         a.set_record(lt, 0, L);
+       },
+       "overflows 64 bits"},
       {"the feature flag cleared",
        [&](test::ArchiveBytes& a) {
          sok::FileHeader h = a.header();
@@ -251,36 +269,43 @@ TEST(PagedDirectory, DamagedPageTablesAreRefusedWithTheCause) {
 // HDF5 with most chunks never written (h5py, every third chunk stored): with a zero fill value the
 // input is sparse, read in tiles, and the tiles in unallocated chunks are skipped; with another fill
 // value nothing is skipped. Either way the bricks are those of the same voxels as a dense raw file.
+// Also 4D with two time steps per chunk, so a step that is not the first of its chunk is looked up
+// by its chunk (it used to be by the step, which named odd steps all zero).
 TEST(PagedDirectory, UnallocatedHdf5ChunksAreSkippedAndGiveTheDenseFilesBricks) {
-  for (const char* fill : {"0", "7"}) {
-    SCOPED_TRACE(std::string("fill ") + fill);
-    TempDir d;
-    ASSERT_TRUE(
-        test::write_hdf5(d.file("in.h5"), {"--shape", "96,200,330", "--dtype", "u2", "--chunks", "32,32,64", "--gzip",
-                                           "1", "--fill", fill, "--sparse", "--ref", d.file("ref.raw")}));
-    const std::vector<std::string> opts = {"--empty-below", "0", "--directory", "paged"};
-    convert(d.file("ref.raw"), "330,200,96", "u16", opts, d.file("ref.sok"));
-    for (const std::vector<std::string>& tiling :
-         std::vector<std::vector<std::string>>{{}, {"--tile-rows", "1", "--tile-columns", "1"}}) {
-      SCOPED_TRACE(tiling.empty() ? "default" : "tiles of one brick");
-      std::vector<std::string> args = {"volume",         d.file("in.h5"), "-q", "-o", d.file("h.sok"),
-                                       "--summary-json", d.file("h.json")};
-      args.insert(args.end(), opts.begin(), opts.end());
-      args.insert(args.end(), tiling.begin(), tiling.end());
-      auto r = test::run_sokudo(args);
-      ASSERT_EQ(r.exit_code, 0) << r.err;
-      std::ifstream f(d.file("h.json"));
-      const auto j = nlohmann::json::parse(f, nullptr, false)["objects"][0];
-      if (std::string(fill) == "0") {
-        EXPECT_GT(j["tile_rows"], 0) << "two thirds of the chunks unallocated: sparse";
-        if (!tiling.empty()) {
-          EXPECT_GT(j["zero_tiles"], 0);
+  struct Shape {
+    const char *shape, *chunks, *dims;
+  };
+  for (const Shape& sh :
+       {Shape{"96,200,330", "32,32,64", "330,200,96"}, Shape{"5,40,100,150", "2,32,32,64", "150,100,40,5"}})
+    for (const char* fill : {"0", "7"}) {
+      SCOPED_TRACE(std::string(sh.shape) + " fill " + fill);
+      TempDir d;
+      ASSERT_TRUE(
+          test::write_hdf5(d.file("in.h5"), {"--shape", sh.shape, "--dtype", "u2", "--chunks", sh.chunks, "--gzip", "1",
+                                             "--fill", fill, "--sparse", "--ref", d.file("ref.raw")}));
+      const std::vector<std::string> opts = {"--empty-below", "0", "--directory", "paged"};
+      convert(d.file("ref.raw"), sh.dims, "u16", opts, d.file("ref.sok"));
+      for (const std::vector<std::string>& tiling :
+           std::vector<std::vector<std::string>>{{}, {"--tile-rows", "1", "--tile-columns", "1"}}) {
+        SCOPED_TRACE(tiling.empty() ? "default" : "tiles of one brick");
+        std::vector<std::string> args = {"volume",         d.file("in.h5"), "-q", "-o", d.file("h.sok"),
+                                         "--summary-json", d.file("h.json")};
+        args.insert(args.end(), opts.begin(), opts.end());
+        args.insert(args.end(), tiling.begin(), tiling.end());
+        auto r = test::run_sokudo(args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        std::ifstream f(d.file("h.json"));
+        const auto j = nlohmann::json::parse(f, nullptr, false)["objects"][0];
+        if (std::string(fill) == "0") {
+          EXPECT_GT(j["tile_rows"], 0) << "two thirds of the chunks unallocated: sparse";
+          if (!tiling.empty()) {
+            EXPECT_GT(j["zero_tiles"], 0);
+          }
+        } else {
+          EXPECT_EQ(j["zero_tiles"], 0) << "a non-zero fill is read";
         }
-      } else {
-        EXPECT_EQ(j["zero_tiles"], 0) << "a non-zero fill is read";
+        uint64_t shared = 0;
+        test::expect_same_bricks(d.file("ref.sok"), d.file("h.sok"), shared);
       }
-      uint64_t shared = 0;
-      test::expect_same_bricks(d.file("ref.sok"), d.file("h.sok"), shared);
     }
-  }
 }
