@@ -1,11 +1,11 @@
 #include "tools/progress.h"
 
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
 
 #include "tools/commands.h"
+#include "tools/peak_memory.h"
 
 namespace sokudo {
 
@@ -40,22 +40,7 @@ void ProgressBar::finish() {
   drawn_ = false;
 }
 
-// The high-water mark of this process's own memory (VmHWM). getrusage's ru_maxrss is not: Linux
-// carries it across execve, so a process started by a large parent (a Python benchmark that forks
-// it) would report the parent's size. getrusage only where /proc is missing.
-uint64_t peak_rss_bytes() {
-  if (std::FILE* f = std::fopen("/proc/self/status", "r")) {
-    char line[256];
-    unsigned long long kib = 0;
-    bool found = false;
-    while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "VmHWM: %llu kB", &kib) == 1;
-    std::fclose(f);
-    if (found) return uint64_t(kib) * 1024;
-  }
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return uint64_t(u.ru_maxrss) * 1024;
-}
+uint64_t peak_rss_bytes() { return process_peak_rss_bytes(); }
 
 std::string human_bytes(double b) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};

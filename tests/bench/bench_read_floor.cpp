@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "formats/io/volume_reader.h"
-#include "tests/bench/peak_rss.h"
+#include "tools/peak_memory.h"
 
 using namespace sokudo;
 
@@ -57,6 +57,6 @@ int main(int argc, char** argv) {
     }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("{\"seconds\": %.4f, \"bytes\": %llu, \"slab_depth\": %llu, \"peak_rss_bytes\": %llu}\n", secs,
-              (unsigned long long)bytes, (unsigned long long)depth, (unsigned long long)bench_peak_rss_bytes());
+              (unsigned long long)bytes, (unsigned long long)depth, (unsigned long long)process_peak_rss_bytes());
   return 0;
 }

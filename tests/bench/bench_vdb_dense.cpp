@@ -14,7 +14,7 @@
 #include <chrono>
 #include <cstdio>
 #include <vector>
-#include "tests/bench/peak_rss.h"
+#include "tools/peak_memory.h"
 
 int main(int argc, char** argv) {
   if (argc != 6 && argc != 7) {
@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
       "{\"seconds\": %.4f, \"load_seconds\": %.4f, \"convert_write_seconds\": %.4f, \"peak_rss_bytes\": %llu, "
       "\"active_voxels\": %llu, \"compression\": \"%s\"}\n",
       std::chrono::duration<double>(t2 - t0).count(), std::chrono::duration<double>(t1 - t0).count(),
-      std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)bench_peak_rss_bytes(),
+      std::chrono::duration<double>(t2 - t1).count(), (unsigned long long)process_peak_rss_bytes(),
       (unsigned long long)grid->activeVoxelCount(), openvdb::io::compressionToString(out.compression()).c_str());
   return 0;
 }

@@ -1,6 +1,7 @@
-// The high-water mark of this process's own memory (VmHWM from /proc/self/status), for the
-// benchmark programs' JSON. Not getrusage's ru_maxrss: Linux carries that across execve, so a
-// program started by a large parent (the Python benchmark scripts) would report the parent's size.
+// The high-water mark of this process's own memory (VmHWM from /proc/self/status): the CLI's
+// summaries and the benchmark programs' JSON (tests/bench, header only: the peers link no sokudo
+// code). Not getrusage's ru_maxrss: Linux carries that across execve, so a process started by a
+// large parent (a Python benchmark script) would report the parent's size.
 #pragma once
 
 #include <sys/resource.h>
@@ -8,7 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 
-inline uint64_t bench_peak_rss_bytes() {
+inline uint64_t process_peak_rss_bytes() {
   if (std::FILE* f = std::fopen("/proc/self/status", "r")) {
     char line[256];
     unsigned long long kib = 0;
