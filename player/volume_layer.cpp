@@ -16,10 +16,19 @@ namespace sokudo {
 
 namespace {
 // Page-table entries of a time step: every brick of every level the shader can address.
-uint32_t page_entries(const VolumeView& v, uint32_t t) {
+uint64_t page_entries(const VolumeView& v, uint32_t t) {
   uint64_t n = 0;
   for (uint32_t l = 0; l < std::min<uint32_t>(v.levels(), SOKUDO_MAX_LEVELS); ++l) n += v.level(t, l).brick_count;
-  return uint32_t(n);
+  return n;
+}
+// The page table and the brick table are dense per brick with 32-bit entry numbers: a volume with
+// more bricks over its levels (a paged archive of 65536^3 voxels) is refused, not wrapped.
+Status check_addressable(const VolumeView& v, uint32_t t) {
+  const uint64_t n = page_entries(v, t);
+  if (n < UINT32_MAX) return Status::ok();
+  return error(ErrorCode::kUnsupported, "the volume has " + std::to_string(n) +
+                                            " bricks over its levels; the player's page table holds at most " +
+                                            std::to_string(UINT32_MAX - 1));
 }
 // The store less what the resident bricks' cell ranges take (VolumeRenderer::cell_bytes): a brick
 // holds at least its own voxels (16-bit) in either residency.
@@ -36,6 +45,7 @@ LayerDemand volume_layer_demand(const LayerSource& src, const PlayerSettings& s)
 }
 
 Result<std::unique_ptr<Layer>> make_sparse_volume_layer(const LayerSetup& su, std::string* cannot_hold) {
+  SOKUDO_TRY(check_addressable(*su.source->volume, su.settings->time));
   auto tab = std::make_unique<BrickTable>(*su.source->volume, su.settings->time);
   std::vector<std::array<uint32_t, 3>> grids;
   for (const auto& L : tab->levels()) grids.push_back({L.grid[0], L.grid[1], L.grid[2]});
@@ -47,6 +57,7 @@ Result<std::unique_ptr<Layer>> make_sparse_volume_layer(const LayerSetup& su, st
 
 Result<std::unique_ptr<Layer>> make_atlas_volume_layer(const LayerSetup& su, std::string*) {
   const VolumeView& v = *su.source->volume;
+  SOKUDO_TRY(check_addressable(v, su.settings->time));
   auto tab = std::make_unique<BrickTable>(v, su.settings->time);
   uint64_t max_bricks = 0;
   for (uint32_t e = 0; e < tab->entries(); ++e) max_bricks += !tab->info(e).uniform;

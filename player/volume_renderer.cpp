@@ -33,11 +33,10 @@ void put(float* d, const glm::dvec3& v, double w) {
 
 }  // namespace
 
-uint64_t VolumeRenderer::fixed_bytes(uint32_t entries, uint32_t w, uint32_t h) {
+uint64_t VolumeRenderer::fixed_bytes(uint64_t entries, uint32_t w, uint32_t h) {
   // Output image + page table + feedback + uniforms + LUT and its staging + the 1x1 mesh
   // placeholders, with allowance for alignment.
-  return uint64_t(w) * h * 4 + 2 * 65536 + uint64_t(entries) * 4 * 3 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 +
-         6 * 65536;
+  return uint64_t(w) * h * 4 + 2 * 65536 + entries * 4 * 3 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 + 6 * 65536;
 }
 
 VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,

@@ -53,7 +53,7 @@ class VolumeRenderer {
                  VkImageView mesh_pos = VK_NULL_HANDLE);
   ~VolumeRenderer();
 
-  static uint64_t fixed_bytes(uint32_t page_entries, uint32_t width, uint32_t height);
+  static uint64_t fixed_bytes(uint64_t page_entries, uint32_t width, uint32_t height);
   // Device memory of the cell ranges of `slots` resident bricks (brick_cells.h).
   static uint64_t cell_bytes(uint32_t slots);
 
