@@ -76,6 +76,7 @@ sokudo_add_test(test_formats_nifti_io SOURCES formats/test_nifti_io.cpp LIBS nlo
 sokudo_add_test(test_formats_vdb_io SOURCES formats/test_vdb_io.cpp LIBS OpenVDB::openvdb)
 sokudo_add_test(test_formats_mesh_readers SOURCES formats/test_mesh_readers.cpp LIBS sokudo_tools ZLIB::ZLIB)
 sokudo_add_test(test_tools_mesh SOURCES tools/test_mesh_convert.cpp LIBS sokudo_tools)
+sokudo_add_test(test_tools_mesh_out_of_core SOURCES tools/test_mesh_out_of_core.cpp LIBS sokudo_tools)
 
 # Hardening: bad inputs, damaged archives, write faults (see tests/README.md for the table).
 add_library(sokudo_fault_inject SHARED support/fault_inject.c)

@@ -23,6 +23,8 @@ add_library(sokudo_tools STATIC
   crease_normals.cpp
   vertex_welder.cpp
   mesh_converter.cpp
+  cell_spill.cpp
+  mesh_out_of_core.cpp
   progress.cpp
   zarr_export_plan.cpp
   zarr_brick_chunks.cpp

@@ -15,6 +15,7 @@
 #include "tools/commands.h"
 #include "tools/mesh_command.h"
 #include "tools/mesh_converter.h"
+#include "tools/mesh_out_of_core.h"
 #include "tools/progress.h"
 
 namespace sokudo {
@@ -55,6 +56,13 @@ void add_mesh_subcommand(CLI::App& app, MeshCommand& cmd) {
                 "Clusterizer trade-off between meshlet size and normal-cone spread (0..1)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  m->add_option("--memory", cmd.memory_mib,
+                "Convert out of core within about this many MiB (STL, PLY): spatial cells through a scratch "
+                "file beside the output, for meshes larger than memory")
+      ->check(CLI::Range(64u, 1u << 30));
+  m->add_option("--cell-triangles", cmd.cell_triangles,
+                "Out of core: the most triangles a cell should hold (default: what --memory allows); for tuning")
+      ->check(CLI::PositiveNumber);
   m->add_option("--threads", cmd.threads, "Worker threads (default: all cores)");
   m->add_flag("-q,--quiet", cmd.quiet, "No progress bar and no summary");
 }
@@ -98,6 +106,13 @@ void print_summary(const MeshConvertSummary& s, const MeshCommand& c, const std:
   std::printf("  positions   %s, max position error %.6g model units%s; normals %s, %s%s\n", c.positions.c_str(),
               s.position_error, s.position_error == 0 ? " (exact)" : "", c.normals.c_str(),
               normal_source_name(s.normal_source), crease.c_str());
+  if (s.cells > 0)
+    std::printf(
+        "  out of core %llu cells (largest %llu triangles), %llu copies of triangles across cell borders, spill %s in "
+        "%llu "
+        "runs, partition %.2f s\n",
+        (unsigned long long)s.cells, (unsigned long long)s.largest_cell, (unsigned long long)s.cut_triangles,
+        human_bytes(double(s.spill_bytes)).c_str(), (unsigned long long)s.spill_runs, s.partition_seconds);
   std::printf("  payload     %s in pages (%s), read %.2f s, meshlets %.2f s, pages %.2f s\n",
               human_bytes(double(s.payload_bytes)).c_str(), c.codec.c_str(), s.read_seconds, s.build_seconds,
               s.write_seconds);
@@ -165,7 +180,15 @@ int run_mesh(MeshCommand& cmd) {
     std::unique_lock<std::mutex> lock(bar_mutex, std::try_to_lock);
     if (lock.owns_lock()) bar.update(d, t);
   };
-  auto sum = convert_mesh(cmd.inputs, o, writer);
+  Result<MeshConvertSummary> sum = MeshConvertSummary{};
+  if (cmd.memory_mib || cmd.cell_triangles) {
+    OutOfCoreOptions ooc;
+    if (cmd.memory_mib) ooc.memory_bytes = uint64_t(cmd.memory_mib) << 20;
+    ooc.cell_triangles = cmd.cell_triangles;
+    sum = convert_mesh_out_of_core(cmd.inputs, o, ooc, cmd.output, writer);
+  } else {
+    sum = convert_mesh(cmd.inputs, o, writer);
+  }
   bar.finish();
   if (!sum) {
     print_error(sum.status());

@@ -28,19 +28,6 @@ Status io_error(const std::string& what, const std::string& path) {
   return error(ErrorCode::kIo, path + ": " + what + ": " + std::strerror(errno));
 }
 
-// Unlinked file beside the output holding this process's payloads until their offsets are known:
-// it vanishes with the process whatever happens.
-Result<int> open_spool(const std::string& destination) {
-  const std::string dir = directory_of(destination);
-  int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-  if (fd >= 0) return fd;
-  std::string name = temporary_name_for(destination, ".spool");
-  fd = ::open(name.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) return io_error("cannot create the payload spool", name);
-  ::unlink(name.c_str());
-  return fd;
-}
-
 struct FillRecord {
   double sum;
   uint64_t count;
@@ -381,7 +368,7 @@ Result<VolumeConvertSummary> convert_volume_split(VolumeReader& reader, const Vo
 
   // 2. This process's layers, payloads into the spool.
   int spool = -1;
-  if (auto fd = open_spool(temp_path))
+  if (auto fd = open_scratch_file(temp_path, "the payload spool"))
     spool = *fd;
   else
     st = fd.status();

@@ -24,6 +24,8 @@ struct MeshCommand {
   bool recompute_normals = false;
   float cone_weight = 0.25f;
   int threads = 0;
+  unsigned memory_mib = 0;      // 0: the mesh is held whole; else out of core within about this
+  uint64_t cell_triangles = 0;  // out of core: the most triangles per cell (0: from memory_mib)
 };
 
 // Adds "mesh" to the app (called from cli_main.cpp; CLI11 for this subcommand lives in cmd_mesh.cpp).

@@ -22,6 +22,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+}  // namespace
+
 bool zero_area(const float* a, const float* b, const float* c) {
   const double e1[3] = {double(b[0]) - a[0], double(b[1]) - a[1], double(b[2]) - a[2]};
   const double e2[3] = {double(c[0]) - a[0], double(c[1]) - a[1], double(c[2]) - a[2]};
@@ -29,6 +31,8 @@ bool zero_area(const float* a, const float* b, const float* c) {
                n2 = e1[0] * e2[1] - e1[1] * e2[0];
   return n0 == 0 && n1 == 0 && n2 == 0;
 }
+
+namespace {
 
 // One planned page: a run of meshlets of one part.
 struct PagePlan {
@@ -54,6 +58,33 @@ struct PageWorker {
   std::vector<float> decoded, local;
   PageWorker(sok::Codec c, int level) : encoder(c, level) {}
 };
+
+}  // namespace
+
+// What a MeshObjectWriter carries from part to part: the per-thread page workers, the tables in
+// archive order, the part being written and the totals the summary derives from them.
+struct MeshRun {
+  MeshRun(const MeshConvertOptions& opt, uint64_t units_before, uint64_t units)
+      : o(opt),
+        total_units(units),
+        units_done(units_before),
+        workers([&opt] { return PageWorker(opt.codec, opt.zstd_level); }) {}
+  const MeshConvertOptions& o;
+  const uint64_t total_units;  // progress: triangles clustered + triangles written
+  std::atomic<uint64_t> units_done;
+  tbb::enumerable_thread_specific<PageWorker> workers;
+  std::vector<uint32_t> part_mark;  // per vertex: the mark of the last call that counted it
+  uint32_t mark = 0;
+  std::vector<sok::MeshPartRecord> parts;
+  std::vector<sok::MeshPageRecord> pages;
+  std::vector<sok::MeshletRecord> meshlets;
+  sok::MeshPartRecord part{};  // the part being written
+  double part_lo[3], part_hi[3];
+  double radius_sum = 0, max_error = 0;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+};
+
+namespace {
 
 // Copies the source positions of the page's V vertices into w.local, in page order, widening
 // lo/hi to their box (the Q16 grid spans it).
@@ -404,26 +435,6 @@ Status prepare_mesh(MeshInput& mesh, double weld_tolerance, const NormalOptions&
 
 namespace {
 
-// What convert_mesh carries from part to part: the per-thread page workers, the tables in archive
-// order and the totals the summary derives from them.
-struct MeshRun {
-  MeshRun(const MeshConvertOptions& opt, size_t vertices, uint64_t units)
-      : o(opt),
-        total_units(units),
-        workers([&opt] { return PageWorker(opt.codec, opt.zstd_level); }),
-        part_mark(vertices, 0) {}
-  const MeshConvertOptions& o;
-  const uint64_t total_units;  // progress: triangles clustered + triangles written
-  std::atomic<uint64_t> units_done{0};
-  tbb::enumerable_thread_specific<PageWorker> workers;
-  std::vector<uint32_t> part_mark;  // per vertex: 1 + the last part that counted it
-  std::vector<sok::MeshPartRecord> parts;
-  std::vector<sok::MeshPageRecord> pages;
-  std::vector<sok::MeshletRecord> meshlets;
-  double radius_sum = 0, max_error = 0;
-  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-};
-
 // Reads every input into one mesh (a part per file / group / solid, names cut to fit the part
 // record) and prepares it. An input without faces, or no triangle left, is an error.
 Status read_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o, MeshInput& mesh,
@@ -471,10 +482,11 @@ std::vector<PagePlan> plan_pages(const std::vector<MeshletChunk>& chunks, const 
   return plan;
 }
 
-// Distinct vertices of a part: one pass marking them with `mark` (1 + the part's number), so the
-// marks left by earlier parts need no clearing.
+// Distinct vertices of a part: one pass marking them with `mark` (new for every call), so the
+// marks left by earlier calls need no clearing.
 uint64_t part_vertex_count(const MeshInput& mesh, const MeshInput::Part& part, uint32_t mark,
                            std::vector<uint32_t>& part_mark) {
+  if (part_mark.size() < mesh.positions.size() / 3) part_mark.resize(mesh.positions.size() / 3, 0);
   uint64_t count = 0;
   for (uint64_t i = part.first_triangle * 3; i < (part.first_triangle + part.triangle_count) * 3; ++i) {
     const uint32_t v = mesh.triangles[i];
@@ -515,9 +527,10 @@ Status append_pages(std::vector<AssembledPage>& batch, size_t bn, MeshRun& run, 
   return Status::ok();
 }
 
-// Converts part pi: builds its meshlets, plans its pages, then assembles them on the pool
-// kPageBatch at a time (so only a batch of pages is held in memory) and appends them in order.
-Status convert_part(const MeshInput& mesh, uint32_t pi, MeshRun& run, ArchiveWriter& writer, MeshConvertSummary& s) {
+// Clusters part pi of `mesh` into meshlets, plans their pages, then assembles them on the pool
+// kPageBatch at a time (so only a batch of pages is held in memory) and appends them, in order,
+// to the part being written.
+Status add_part_pages(const MeshInput& mesh, uint32_t pi, MeshRun& run, ArchiveWriter& writer, MeshConvertSummary& s) {
   const MeshConvertOptions& o = run.o;
   const auto& part = mesh.parts[pi];
   const size_t nv = mesh.positions.size() / 3;
@@ -534,16 +547,12 @@ Status convert_part(const MeshInput& mesh, uint32_t pi, MeshRun& run, ArchiveWri
   std::vector<MeshletRef> refs;
   for (uint32_t c = 0; c < chunks.size(); ++c)
     for (uint32_t m = 0; m < chunks[c].meshlets.size(); ++m) refs.push_back({c, m});
-  const std::vector<PagePlan> plan = plan_pages(chunks, refs, o, pi);
-  sok::MeshPartRecord pr{};
-  std::strncpy(pr.name, part.name.c_str(), sizeof pr.name - 1);
-  pr.first_page = uint32_t(run.pages.size());
-  pr.page_count = uint32_t(plan.size());
-  pr.first_meshlet = uint32_t(run.meshlets.size());
-  pr.meshlet_count = uint32_t(refs.size());
-  pr.triangle_count = part.triangle_count;
-  pr.vertex_count = part_vertex_count(mesh, part, pi + 1, run.part_mark);
-  double plo[3] = {INFINITY, INFINITY, INFINITY}, phi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  const std::vector<PagePlan> plan = plan_pages(chunks, refs, o, uint32_t(run.parts.size()));
+  sok::MeshPartRecord& pr = run.part;
+  pr.page_count += uint32_t(plan.size());
+  pr.meshlet_count += uint32_t(refs.size());
+  pr.triangle_count += part.triangle_count;
+  pr.vertex_count += part_vertex_count(mesh, part, ++run.mark, run.part_mark);
   std::vector<AssembledPage> batch;
   for (size_t b0 = 0; b0 < plan.size(); b0 += kPageBatch) {
     const size_t bn = std::min(kPageBatch, plan.size() - b0);
@@ -552,16 +561,9 @@ Status convert_part(const MeshInput& mesh, uint32_t pi, MeshRun& run, ArchiveWri
       PageWorker& w = run.workers.local();
       for (size_t i = r.begin(); i < r.end(); ++i) assemble_page(mesh, chunks, refs, plan[b0 + i], o, w, batch[i]);
     });
-    SOKUDO_TRY(append_pages(batch, bn, run, writer, s, plo, phi));
+    SOKUDO_TRY(append_pages(batch, bn, run, writer, s, run.part_lo, run.part_hi));
     if (o.progress) o.progress(run.units_done.load(), run.total_units);
   }
-  for (int a = 0; a < 3; ++a) {
-    pr.bounds_min[a] = float(plo[a]);
-    pr.bounds_max[a] = float(phi[a]);
-    run.lo[a] = std::min(run.lo[a], plo[a]);
-    run.hi[a] = std::max(run.hi[a], phi[a]);
-  }
-  run.parts.push_back(pr);
   s.write_seconds += since(tw);
   return Status::ok();
 }
@@ -623,6 +625,42 @@ Status write_mesh_object(const MeshRun& run, MeshConvertSummary& s, ArchiveWrite
 
 }  // namespace
 
+MeshObjectWriter::MeshObjectWriter(const MeshConvertOptions& o, uint64_t triangles, uint64_t units_before)
+    : run_(std::make_unique<MeshRun>(o, units_before, units_before + triangles * 2)) {}
+MeshObjectWriter::~MeshObjectWriter() = default;
+
+void MeshObjectWriter::begin_part(const std::string& name) {
+  MeshRun& run = *run_;
+  run.part = {};
+  std::strncpy(run.part.name, name.c_str(), sizeof run.part.name - 1);
+  run.part.first_page = uint32_t(run.pages.size());
+  run.part.first_meshlet = uint32_t(run.meshlets.size());
+  for (int a = 0; a < 3; ++a) {
+    run.part_lo[a] = INFINITY;
+    run.part_hi[a] = -INFINITY;
+  }
+}
+
+Status MeshObjectWriter::add(const MeshInput& mesh, uint32_t pi, ArchiveWriter& writer, MeshConvertSummary& s) {
+  return add_part_pages(mesh, pi, *run_, writer, s);
+}
+
+void MeshObjectWriter::end_part() {
+  MeshRun& run = *run_;
+  if (run.part.meshlet_count == 0) return;
+  for (int a = 0; a < 3; ++a) {
+    run.part.bounds_min[a] = float(run.part_lo[a]);
+    run.part.bounds_max[a] = float(run.part_hi[a]);
+    run.lo[a] = std::min(run.lo[a], run.part_lo[a]);
+    run.hi[a] = std::max(run.hi[a], run.part_hi[a]);
+  }
+  run.parts.push_back(run.part);
+}
+
+Status MeshObjectWriter::finish(MeshConvertSummary& s, ArchiveWriter& writer) {
+  return write_mesh_object(*run_, s, writer);
+}
+
 Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
                                         ArchiveWriter& writer) {
   MeshConvertSummary s;
@@ -632,9 +670,13 @@ Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, 
   SOKUDO_TRY(read_mesh(inputs, o, mesh, s));
   s.read_seconds = since(t0);
 
-  MeshRun run(o, mesh.positions.size() / 3, s.triangles * 2);
-  for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) SOKUDO_TRY(convert_part(mesh, pi, run, writer, s));
-  SOKUDO_TRY(write_mesh_object(run, s, writer));
+  MeshObjectWriter object(o, s.triangles);
+  for (uint32_t pi = 0; pi < mesh.parts.size(); ++pi) {
+    object.begin_part(mesh.parts[pi].name);
+    SOKUDO_TRY(object.add(mesh, pi, writer, s));
+    object.end_part();
+  }
+  SOKUDO_TRY(object.finish(s, writer));
   return s;
 }
 

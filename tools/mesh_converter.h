@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,11 @@ struct MeshConvertSummary {
   double bounds_min[3] = {0, 0, 0}, bounds_max[3] = {0, 0, 0};
   uint64_t input_bytes = 0, payload_bytes = 0;
   double read_seconds = 0, build_seconds = 0, write_seconds = 0;
+  // Out-of-core conversion (tools/mesh_out_of_core.h); cells == 0 when the mesh was held whole.
+  uint64_t cells = 0, largest_cell = 0;  // spatial cells converted; triangles of the largest
+  uint64_t spill_bytes = 0, spill_runs = 0;
+  uint64_t cut_triangles = 0;  // copies filed beyond the first: triangles across cell borders
+  double partition_seconds = 0;
 };
 
 inline constexpr size_t kPageBatch = 256;
@@ -59,6 +65,32 @@ inline constexpr size_t kPageBatch = 256;
 // Reads every input (one mesh object, a part per input file / group / solid) and writes it.
 Result<MeshConvertSummary> convert_mesh(const std::vector<std::string>& inputs, const MeshConvertOptions& options,
                                         ArchiveWriter& writer);
+
+struct MeshRun;
+
+// Writes one mesh object part by part: convert_mesh adds each part's triangles at once, the
+// out-of-core path (tools/mesh_out_of_core.h) a part's spatial cells one after another. The
+// part, page and meshlet tables stay in memory (~64 bytes per meshlet) until finish().
+class MeshObjectWriter {
+ public:
+  // Progress runs from units_before to units_before + 2 x triangles (clustered, then written).
+  MeshObjectWriter(const MeshConvertOptions& o, uint64_t triangles, uint64_t units_before = 0);
+  ~MeshObjectWriter();
+  // Starts a part (name cut to the record's 63 bytes): pages added until end_part() belong to it.
+  void begin_part(const std::string& name);
+  // Clusters part pi of a prepared mesh (welded, degenerate triangles dropped, normals filled)
+  // and appends its pages to the current part.
+  Status add(const MeshInput& mesh, uint32_t pi, ArchiveWriter& writer, MeshConvertSummary& s);
+  void end_part();  // a part that received no triangle is left out
+  // Completes the summary's totals and appends the object with its tables.
+  Status finish(MeshConvertSummary& s, ArchiveWriter& writer);
+
+ private:
+  std::unique_ptr<MeshRun> run_;
+};
+
+// True when the triangle has zero area in double precision (the degenerate-triangle rule).
+bool zero_area(const float* a, const float* b, const float* c);
 
 // The steps after reading, for tests and benchmarks: welds the STL ranges, drops degenerate
 // triangles (repeated vertex or zero area in double precision), drops the vertices no triangle

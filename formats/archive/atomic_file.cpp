@@ -19,6 +19,16 @@ std::string directory_of(const std::string& path) {
   return path.substr(0, slash);
 }
 
+Result<int> open_scratch_file(const std::string& destination, const std::string& what) {
+  int fd = ::open(directory_of(destination).c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd >= 0) return fd;
+  std::string name = temporary_name_for(destination, ".scratch");
+  fd = ::open(name.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return error(ErrorCode::kIo, name + ": cannot create " + what + ": " + std::strerror(errno));
+  ::unlink(name.c_str());
+  return fd;
+}
+
 std::string temporary_prefix_for(const std::string& destination) {
   const auto slash = destination.find_last_of('/');
   const std::string base = slash == std::string::npos ? destination : destination.substr(slash + 1);

@@ -20,6 +20,11 @@ std::string directory_of(const std::string& path);
 // writer's leftovers), for the next writer to remove or recover.
 std::vector<std::string> stale_temporaries(const std::string& destination);
 
+// An unlinked read-write file beside `destination` (O_TMPFILE, or created and unlinked at once)
+// for data a writer needs until it publishes: it vanishes with the process whatever happens.
+// `what` names it in the error ("the payload spool").
+Result<int> open_scratch_file(const std::string& destination, const std::string& what);
+
 // fsync(temp), rename(temp, destination), fsync(directory). On failure the temporary is removed.
 Status publish_file(const std::string& temp, const std::string& destination);
 

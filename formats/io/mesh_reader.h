@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +17,15 @@
 #include "formats/archive/status.h"
 
 namespace sokudo {
+
+// A facet handed to MeshInput::facet_sink: nine coordinates (checked finite); for an indexed
+// file also its three vertex numbers (in the file) and, where the file has them, the vertices'
+// normals (NaN where missing). STL gives neither.
+struct FacetCorners {
+  const float* positions;
+  const uint32_t* vertices = nullptr;
+  const float* normals = nullptr;
+};
 
 struct MeshInput {
   std::vector<float> positions;     // x, y, z per vertex
@@ -32,6 +42,14 @@ struct MeshInput {
   uint64_t bytes_read = 0;  // file bytes (compressed size for .gz)
   std::string format;       // "obj", "ply", "stl"
   std::string description;  // one line for the summary
+  // Streaming (tools/mesh_out_of_core.h): when set, the STL and PLY readers hand each facet to
+  // the sink instead of appending it, so memory does not grow with the faces (a PLY file's
+  // vertex element is still held: faces index it); parts are still recorded. A sink's error
+  // stops the read. The OBJ reader does not stream (read_mesh_file refuses it).
+  std::function<Status(const FacetCorners& facet, size_t part)> facet_sink;
+  // Streaming an indexed file (PLY): called where its faces begin, its vertices read (in
+  // positions / normals), with the face count its header declares. An error stops the read.
+  std::function<Status(uint64_t faces_declared)> faces_begin;
 };
 
 struct MeshReaderEntry {

@@ -137,6 +137,7 @@ struct PlyReader {
   uint64_t faces_here = 0;
   std::vector<double> vals;    // the current item's scalar properties, by property index
   std::vector<uint32_t> poly;  // the current face's corners, as mesh vertex indices
+  std::vector<uint32_t> tris;  // streaming: the current face's triangles
 
   Status fail(const std::string& why) const { return error(ErrorCode::kFormat, path + ": " + why); }
   Status fail_line(const std::string& why) const { return fail("line " + std::to_string(line_no) + ": " + why); }
@@ -265,7 +266,8 @@ Status begin_faces(PlyReader& r, const Element& e, const Layout& l, const std::s
   const uint64_t by_file = stat(r.path.c_str(), &fs) == 0 ? uint64_t(fs.st_size) / 4 : 0;
   const uint64_t guess =
       std::min<uint64_t>({e.count, uint64_t(1) << 28, std::max<uint64_t>(by_file, uint64_t(1) << 20)});
-  mesh.triangles.reserve(mesh.triangles.size() + size_t(guess) * 3);
+  if (!mesh.facet_sink) mesh.triangles.reserve(mesh.triangles.size() + size_t(guess) * 3);
+  if (mesh.facet_sink && mesh.faces_begin) return mesh.faces_begin(e.count);
   return Status::ok();
 }
 
@@ -375,6 +377,25 @@ Status add_vertex(PlyReader& r, const Layout& l, uint64_t i) {
   return Status::ok();
 }
 
+// Triangulates the face in r.poly and hands each triangle to the mesh's facet sink.
+Status stream_face(PlyReader& r) {
+  MeshInput& mesh = r.mesh;
+  r.tris.clear();
+  triangulate_polygon(r.poly, mesh.positions.data(), r.tris);
+  mesh.parts.back().triangle_count += r.tris.size() / 3;
+  for (size_t t = 0; t < r.tris.size(); t += 3) {
+    float p[9], n[9];
+    uint32_t v[3];
+    for (int k = 0; k < 3; ++k) {
+      v[k] = r.tris[t + k] - r.base;
+      std::memcpy(p + k * 3, &mesh.positions[size_t(r.tris[t + k]) * 3], 12);
+      if (r.file_normals) std::memcpy(n + k * 3, &mesh.normals[size_t(r.tris[t + k]) * 3], 12);
+    }
+    SOKUDO_TRY(mesh.facet_sink({p, v, r.file_normals ? n : nullptr}, mesh.parts.size() - 1));
+  }
+  return Status::ok();
+}
+
 // Triangulates face i (its corners in r.poly) into the file's part.
 Status add_face(PlyReader& r, uint64_t i) {
   if (r.poly.size() < 3) {
@@ -383,6 +404,7 @@ Status add_face(PlyReader& r, uint64_t i) {
   }
   ++r.faces_here;
   MeshInput& mesh = r.mesh;
+  if (mesh.facet_sink) return stream_face(r);
   const size_t before = mesh.triangles.size();
   triangulate_polygon(r.poly, mesh.positions.data(), mesh.triangles);
   mesh.parts.back().triangle_count += (mesh.triangles.size() - before) / 3;

@@ -56,6 +56,15 @@ struct StlReader {
   Status fail_line(const std::string& why) const { return fail("line " + std::to_string(line_no) + ": " + why); }
 };
 
+// Appends a facet's three corners as new vertices, or hands them to the mesh's facet sink.
+Status add_facet(MeshInput& mesh, const float* v) {
+  if (mesh.facet_sink) return mesh.facet_sink({v}, mesh.parts.size() - 1);
+  const uint32_t b = uint32_t(mesh.positions.size() / 3);
+  mesh.positions.insert(mesh.positions.end(), v, v + 9);
+  mesh.triangles.insert(mesh.triangles.end(), {b, b + 1, b + 2});
+  return Status::ok();
+}
+
 // Reads a binary STL (the size rule matched, so head holds the 84-byte header): one part, three
 // new vertices per facet. Coordinates must be finite; the attribute bytes are ignored.
 Status read_binary(StlReader& r, const unsigned char* head) {
@@ -63,12 +72,14 @@ Status read_binary(StlReader& r, const unsigned char* head) {
   MeshInput& mesh = r.mesh;
   const uint32_t count = header_count(head);
   in.advance(84);
-  if (mesh.positions.size() / 3 + uint64_t(count) * 3 > 0xffffffffull) {
+  if (!mesh.facet_sink && mesh.positions.size() / 3 + uint64_t(count) * 3 > 0xffffffffull) {
     return r.fail("too many facets for 32-bit indices");
   }
   mesh.parts.push_back({r.stem, mesh.triangles.size() / 3, count});
-  mesh.positions.reserve(mesh.positions.size() + size_t(count) * 9);
-  mesh.triangles.reserve(mesh.triangles.size() + size_t(count) * 3);
+  if (!mesh.facet_sink) {
+    mesh.positions.reserve(mesh.positions.size() + size_t(count) * 9);
+    mesh.triangles.reserve(mesh.triangles.size() + size_t(count) * 3);
+  }
   for (uint64_t i = 0; i < count; ++i) {
     const unsigned char* f = in.peek(50);
     if (!f) {
@@ -83,10 +94,8 @@ Status read_binary(StlReader& r, const unsigned char* head) {
                       std::to_string(k / 3) + " has a non-finite coordinate");
       }
     }
-    const uint32_t b = uint32_t(mesh.positions.size() / 3);
-    mesh.positions.insert(mesh.positions.end(), v, v + 9);
-    mesh.triangles.insert(mesh.triangles.end(), {b, b + 1, b + 2});
     in.advance(50);
+    SOKUDO_TRY(add_facet(mesh, v));
   }
   r.facets = count;
   mesh.description = "STL binary, " + std::to_string(count) + " facets";
@@ -132,11 +141,10 @@ Status end_loop(StlReader& r) {
   }
   r.in_loop = false;
   MeshInput& mesh = r.mesh;
-  if (mesh.positions.size() / 3 + 3 > 0xffffffffull) return r.fail("too many facets for 32-bit indices");
-  const uint32_t b = uint32_t(mesh.positions.size() / 3);
-  mesh.positions.insert(mesh.positions.end(), r.loop, r.loop + 9);
-  mesh.triangles.insert(mesh.triangles.end(), {b, b + 1, b + 2});
-  mesh.parts.back().triangle_count++;
+  if (!mesh.facet_sink && mesh.positions.size() / 3 + 3 > 0xffffffffull)
+    return r.fail("too many facets for 32-bit indices");
+  SOKUDO_TRY(add_facet(r.mesh, r.loop));
+  r.mesh.parts.back().triangle_count++;
   ++r.facets;
   return Status::ok();
 }

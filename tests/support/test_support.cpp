@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -75,6 +76,12 @@ RunResult run_python(const std::string& script, const std::vector<std::string>& 
                     shell_quote(env_or("SOKUDO_TEST_SCRIPTS", SOKUDO_DEFAULT_TEST_SCRIPTS) + "/" + script);
   for (const auto& a : args) cmd += " " + shell_quote(a);
   return run_command(cmd);
+}
+
+std::string param_name(std::string text) {
+  for (auto& c : text)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return text;
 }
 
 void report_figure(const std::string& text) {

@@ -36,6 +36,8 @@ RunResult run_python(const std::string& script, const std::vector<std::string>& 
 // Prints "[figure] Suite.Test: TEXT" (first line) on stdout: the figure a reference check measured,
 // which scripts/bench collects from `ctest -V` into docs/targets.md ("Geometry and shading").
 void report_figure(const std::string& text);
+// A gtest parameter name from any text: every character but letters and digits becomes '_'.
+std::string param_name(std::string text);
 // Writes an HDF5 file with h5py (tests/scripts/write_hdf5_volume.py OUT ARGS...).
 ::testing::AssertionResult write_hdf5(const std::string& out, std::vector<std::string> args);
 std::string shell_quote(const std::string& s);

@@ -188,12 +188,8 @@ TEST_P(RealMesh, RoundTripsExactlyAndBoundsHold) {
   EXPECT_EQ(j["position_error_bound"].get<double>(), 0.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(TestData, RealMesh, ::testing::ValuesIn(kReal), [](const auto& p) {
-  std::string n = p.param;
-  for (auto& c : n)
-    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-  return n;
-});
+INSTANTIATE_TEST_SUITE_P(TestData, RealMesh, ::testing::ValuesIn(kReal),
+                         [](const auto& p) { return test::param_name(p.param); });
 
 namespace {
 

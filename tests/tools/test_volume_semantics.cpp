@@ -166,10 +166,7 @@ TEST_P(Quantization, MeasuredErrorIsWithinTheRecordedBound) {
 INSTANTIATE_TEST_SUITE_P(U8AndU16, Quantization,
                          ::testing::Combine(::testing::Values("u8", "u16"), ::testing::Values("-3:3", "-6:6", "auto")),
                          [](const auto& i) {
-                           std::string w = std::get<1>(i.param);
-                           for (auto& c : w)
-                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-                           return std::get<0>(i.param) + "_" + w;
+                           return std::get<0>(i.param) + "_" + test::param_name(std::get<1>(i.param));
                          });
 
 TEST(Quantization, InsideTheWindowErrorIsAtMostHalfAStep) {

@@ -1,0 +1,45 @@
+// Out-of-core mesh conversion (`sokudo mesh --memory MiB`): memory bounded by a spatial cell,
+// not by the mesh.
+//
+//  1. Survey: every input is streamed once (MeshInput::facet_sink; STL and PLY, binary or ASCII,
+//     .gz too), checking it, taking each part's bounds and a fixed-size sample of facet centroids.
+//  2. Cells: per part, a grid of cubes, halved until no cell holds more than the memory allows
+//     by the sample's estimate (at most 1024 per axis).
+//  3. Partition: the inputs are streamed again and each facet is filed (tools/cell_spill.h)
+//     under every cell holding one of its corners; it is owned by the highest of those cells.
+//  4. Per cell, in order: its facets are welded (STL: bitwise; PLY: by file vertex), degenerate
+//     ones dropped and normals computed as the in-memory path does (tools/mesh_converter.h). A corner's normal is right
+//     in the corner's own cell, which holds every facet around it; the normals of the corners
+//     of facets owned by a later cell are passed on to that cell, which takes them for its
+//     corners outside itself. The owned facets, welded by position and normal, are clustered
+//     into meshlets and paged like a part of the in-memory path (MeshObjectWriter).
+//
+// The result holds the same triangles with the same normals as the in-memory conversion (each
+// corner's normal sums the same faces in the same order); meshlets do not cross cell borders,
+// and vertices on a border are stored once per cell. Memory: the larger of a cell (about
+// kCellBytesPerTriangle per triangle it holds) and the spill batch (a quarter of the cap), plus
+// the normals passed on across cell borders (24 bytes per cut corner), the archive's tables and,
+// while a PLY file is read, its vertex element (12 bytes per vertex, 24 with normals: faces index
+// it). Welding is bitwise only (a tolerance needs the whole mesh); OBJ does not stream.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "tools/mesh_converter.h"
+
+namespace sokudo {
+
+inline constexpr uint64_t kCellBytesPerTriangle = 320;
+
+struct OutOfCoreOptions {
+  uint64_t memory_bytes = uint64_t(1) << 30;
+  uint64_t cell_triangles = 0;  // the most triangles a cell should hold; 0: from memory_bytes
+};
+
+// Converts `inputs` within about ooc.memory_bytes; the cell spill goes beside `destination`.
+Result<MeshConvertSummary> convert_mesh_out_of_core(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
+                                                    const OutOfCoreOptions& ooc, const std::string& destination,
+                                                    ArchiveWriter& writer);
+
+}  // namespace sokudo
