@@ -17,6 +17,7 @@ namespace sokudo {
 // with, the most it can use (UINT64_MAX: all it is given).
 struct LayerDemand {
   uint64_t fixed = 0, min_store = 0, max_store = UINT64_MAX;
+  std::string refused;  // non-empty: the layer cannot draw this object at any budget (says why)
 };
 
 struct BudgetSplit {

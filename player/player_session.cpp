@@ -178,7 +178,10 @@ Status PlayerSession::build_layers(int threads) {
   // The budget split (player/budget_plan.h): a layer is covered when another is drawn over it.
   const uint64_t readback_bytes = uint64_t(s.width) * scene_.views * s.height * 4;
   std::vector<LayerDemand> demands;
-  for (size_t i = 0; i < n; ++i) demands.push_back(chosen[i]->demand(*sources_[i], s, scene_.views, i + 1 < n));
+  for (size_t i = 0; i < n; ++i) {
+    demands.push_back(chosen[i]->demand(*sources_[i], s, scene_.views, i + 1 < n));
+    if (!demands.back().refused.empty()) return error(ErrorCode::kUnsupported, demands.back().refused);
+  }
   const BudgetSplit split = split_budget(s.budget, readback_bytes + 65536, demands);
   if (!split.error.empty()) return error(ErrorCode::kInvalidArgument, split.error);
   readback_ = vk::create_host_buffer(device_, tracker_, readback_bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);

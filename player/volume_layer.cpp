@@ -41,7 +41,9 @@ uint64_t store_for_bricks(uint64_t store) {
 
 LayerDemand volume_layer_demand(const LayerSource& src, const PlayerSettings& s) {
   const uint64_t fixed = VolumeRenderer::fixed_bytes(page_entries(*src.volume, s.time), s.width, s.height);
-  return volume_demand(s.budget, AtlasResidency::slot_bytes(), fixed, nullptr);
+  LayerDemand d = volume_demand(s.budget, AtlasResidency::slot_bytes(), fixed, nullptr);
+  if (Status st = check_addressable(*src.volume, s.time); !st.is_ok()) d.refused = st.message();
+  return d;
 }
 
 Result<std::unique_ptr<Layer>> make_sparse_volume_layer(const LayerSetup& su, std::string* cannot_hold) {

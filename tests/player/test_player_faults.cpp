@@ -2,7 +2,8 @@
 // logged once, and rendering goes on; the archive replaced on disk while the player has it
 // open keeps rendering from the old mapping; an out-of-memory allocation or a lost device
 // (injected through SOKUDO_PLAY_FAULT, player/vk_resources.cpp) ends the run with exit code 5,
-// the failing call and a plain explanation, and no image. Budgets smaller than the data:
+// the failing call and a plain explanation, and no image; a volume with more bricks than the
+// page table addresses is refused (exit 3). Budgets smaller than the data:
 // test_player_render.cpp (PlayerBudget.*).
 #include <gtest/gtest.h>
 
@@ -105,4 +106,21 @@ TEST(PlayerFaults, DeviceLostIsReportedClearlyAndExitsFive) {
     EXPECT_NE(r.err.find("device was lost"), std::string::npos) << r.err;
     EXPECT_FALSE(test::file_exists(d.file("m.png")));
   }
+}
+
+// A paged archive of 65536^3 voxels (an unallocated HDF5 dataset: 4.9e9 bricks over its levels,
+// nearly all absent) is more than the player's 32-bit page table addresses: refused with the
+// count and exit 3, not wrapped into a wrong table.
+TEST(PlayerFaults, AVolumeBeyondThePageTableIsRefusedWithItsBrickCount) {
+  TempDir d;
+  auto r = test::run_python("write_hdf5_volume.py", {d.file("huge.h5"), "--shape", "65536,65536,65536", "--dtype", "u1",
+                                                     "--chunks", "64,64,64", "--unwritten"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = test::run_sokudo({"volume", d.file("huge.h5"), "-o", d.file("huge.sok"), "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = play({"--headless", d.file("huge.sok"), "--size", "32x32", "--out", d.file("m.png")});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("bricks over its levels"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("at most 4294967294"), std::string::npos) << r.err;
+  EXPECT_FALSE(test::file_exists(d.file("m.png")));
 }
