@@ -16,11 +16,13 @@
 //
 // The result holds the same triangles with the same normals as the in-memory conversion (each
 // corner's normal sums the same faces in the same order); meshlets do not cross cell borders,
-// and vertices on a border are stored once per cell. Memory: the larger of a cell (about
-// kCellBytesPerTriangle per triangle it holds) and the spill batch (a quarter of the cap), plus
-// the normals passed on across cell borders (24 bytes per cut corner), the archive's tables and,
-// while a PLY file is read, its vertex element (12 bytes per vertex, 24 with normals: faces index
-// it). Welding is bitwise only (a tolerance needs the whole mesh); OBJ does not stream.
+// and vertices on a border are stored once per cell. Memory: two cells at a time (the one being
+// clustered and the next being prepared; a cell is sized to take at most half the cap at about
+// kCellBytesPerTriangle per triangle), or during the partition the spill batch (a quarter of the
+// cap), plus the normals passed on across cell borders (24 bytes per cut corner), the archive's
+// tables and, while a PLY file is read, its vertex element (12 bytes per vertex, 24 with
+// normals: faces index it). Welding is bitwise only (a tolerance needs the whole mesh); OBJ is
+// refused (its groups are parts that share vertices; cells are per part).
 #pragma once
 
 #include <string>

@@ -45,7 +45,8 @@ struct MeshInput {
   // Streaming (tools/mesh_out_of_core.h): when set, the STL and PLY readers hand each facet to
   // the sink instead of appending it, so memory does not grow with the faces (a PLY file's
   // vertex element is still held: faces index it); parts are still recorded. A sink's error
-  // stops the read. The OBJ reader does not stream (read_mesh_file refuses it).
+  // stops the read. OBJ is not streamed (read_mesh_file refuses it): its groups are parts that
+  // share vertices, and the out-of-core path converts a part's cells on their own.
   std::function<Status(const FacetCorners& facet, size_t part)> facet_sink;
   // Streaming an indexed file (PLY): called where its faces begin, its vertices read (in
   // positions / normals), with the face count its header declares. An error stops the read.

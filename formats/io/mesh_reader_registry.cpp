@@ -26,9 +26,9 @@ namespace {
 Status read_with(const MeshReaderEntry& e, const std::string& path, const std::string& stem, MeshInput& mesh) {
   if (mesh.facet_sink && std::strcmp(e.name, "obj") == 0) {
     return error(ErrorCode::kUnsupported, path +
-                                              ": is OBJ, which does not stream (its faces may use vertices "
-                                              "defined anywhere before them): only STL and PLY convert out of "
-                                              "core (--memory); convert an OBJ without --memory");
+                                              ": is OBJ, which does not convert out of core yet (its groups are "
+                                              "parts that share vertices, whose normals need every part): only "
+                                              "STL and PLY do (--memory); convert an OBJ without --memory");
   }
   return e.read(path, stem, mesh);
 }

@@ -286,7 +286,7 @@ TEST(OutOfCoreMesh, RefusesWhatItCannotStreamWithAClearMessage) {
   if (obj.empty()) FAIL() << "tests/data/meshes missing";
   auto r = test::run_sokudo({"mesh", obj, "-o", d.file("a.sok"), "--memory", "256"});
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("is OBJ, which does not stream"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("is OBJ, which does not convert out of core yet"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(obj), std::string::npos) << r.err;
   write_stl(d.file("t.stl"), twisted_torus(8, 2));
   r = test::run_sokudo({"mesh", d.file("t.stl"), "-o", d.file("a.sok"), "--memory", "256", "--weld-tolerance", "0.1"});
