@@ -16,6 +16,7 @@
 #include "tools/mesh_command.h"
 #include "tools/mesh_converter.h"
 #include "tools/mesh_out_of_core.h"
+#include "tools/peak_memory.h"
 #include "tools/progress.h"
 
 namespace sokudo {
@@ -181,9 +182,20 @@ int run_mesh(MeshCommand& cmd) {
     if (lock.owns_lock()) bar.update(d, t);
   };
   Result<MeshConvertSummary> sum = MeshConvertSummary{};
-  if (cmd.memory_mib || cmd.cell_triangles) {
+  uint64_t memory = uint64_t(cmd.memory_mib) << 20;
+  if (!memory && !cmd.cell_triangles) {
+    const WholeMeshEstimate e = estimate_whole_mesh(cmd.inputs);
+    memory = automatic_mesh_memory(e, physical_memory_bytes());
+    if (memory && !cmd.quiet)
+      std::printf(
+          "held whole, this mesh would take about %s of this machine's %s: converting out of core within %s "
+          "(--memory sets it)\n",
+          human_bytes(double(e.bytes)).c_str(), human_bytes(double(physical_memory_bytes())).c_str(),
+          human_bytes(double(memory)).c_str());
+  }
+  if (memory || cmd.cell_triangles) {
     OutOfCoreOptions ooc;
-    if (cmd.memory_mib) ooc.memory_bytes = uint64_t(cmd.memory_mib) << 20;
+    if (memory) ooc.memory_bytes = memory;
     ooc.cell_triangles = cmd.cell_triangles;
     sum = convert_mesh_out_of_core(cmd.inputs, o, ooc, cmd.output, writer);
   } else {

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cctype>
 #include <cstring>
+#include <filesystem>
 #include <type_traits>
 #include <unordered_map>
 #include <utility>
@@ -478,6 +480,32 @@ Status convert_cells(CellRun& run, const std::vector<PartGrid>& parts, const std
 }
 
 }  // namespace
+
+WholeMeshEstimate estimate_whole_mesh(const std::vector<std::string>& inputs) {
+  WholeMeshEstimate e;
+  for (const auto& path : inputs) {
+    std::string lower = path;
+    for (auto& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const bool gz = lower.size() > 3 && lower.compare(lower.size() - 3, 3, ".gz") == 0;
+    if (gz) lower.resize(lower.size() - 3);
+    auto ends = [&](const char* x) {
+      const size_t n = std::strlen(x);
+      return lower.size() >= n && lower.compare(lower.size() - n, n, x) == 0;
+    };
+    std::error_code ec;
+    const double size = double(std::filesystem::file_size(path, ec)) * (gz ? 4 : 1);
+    if (ec) continue;  // the conversion names the missing file
+    const double per_byte = ends(".stl") ? 64.0 / 50 : ends(".ply") ? 64.0 / 19 : 64.0 / 30;
+    e.streams = e.streams && (ends(".stl") || ends(".ply"));
+    e.bytes += uint64_t(size * per_byte);
+  }
+  return e;
+}
+
+uint64_t automatic_mesh_memory(const WholeMeshEstimate& e, uint64_t physical_bytes) {
+  if (!e.streams || physical_bytes == 0 || e.bytes <= physical_bytes / 2) return 0;
+  return std::max<uint64_t>(physical_bytes / 4, uint64_t(64) << 20);
+}
 
 Result<MeshConvertSummary> convert_mesh_out_of_core(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
                                                     const OutOfCoreOptions& ooc, const std::string& destination,

@@ -39,6 +39,21 @@ struct OutOfCoreOptions {
   uint64_t cell_triangles = 0;  // the most triangles a cell should hold; 0: from memory_bytes
 };
 
+// What converting `inputs` held whole would take, from their file sizes and formats (binary
+// STL: 50 bytes a facet, ~64 MB per million triangles held; binary PLY ~19 bytes a triangle; a
+// .gz counted as 4x its size; ASCII larger per triangle, so smaller here), and whether every
+// input can stream (STL, PLY).
+struct WholeMeshEstimate {
+  uint64_t bytes = 0;
+  bool streams = true;
+};
+WholeMeshEstimate estimate_whole_mesh(const std::vector<std::string>& inputs);
+
+// The cap `sokudo mesh` converts out of core within when no --memory is given: a quarter of the
+// machine's memory when the mesh held whole would need more than half of it and it streams;
+// else 0 (held whole).
+uint64_t automatic_mesh_memory(const WholeMeshEstimate& e, uint64_t physical_bytes);
+
 // Converts `inputs` within about ooc.memory_bytes; the cell spill goes beside `destination`.
 Result<MeshConvertSummary> convert_mesh_out_of_core(const std::vector<std::string>& inputs, const MeshConvertOptions& o,
                                                     const OutOfCoreOptions& ooc, const std::string& destination,

@@ -15,6 +15,7 @@
 #include "formats/archive/volume_view.h"
 #include "tools/lod_pyramid.h"
 #include "tools/payload_sharing.h"
+#include "tools/peak_memory.h"
 #include "tools/slab_stream.h"
 #include "tools/value_histogram.h"
 
@@ -306,10 +307,7 @@ PageBuffer VolumeEngine::take_spare(uint32_t level, size_t bytes) {
   return b;
 }
 
-uint64_t VolumeEngine::physical_memory() {
-  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
-}
+uint64_t VolumeEngine::physical_memory() { return physical_memory_bytes(); }
 
 // The converter holds two input slabs and one stored layer of the full x-y extent: refuse,
 // before allocating, a volume whose slices make those larger than the machine's memory

@@ -20,6 +20,7 @@
 #include "formats/archive/mesh_format.h"
 #include "formats/archive/mesh_view.h"
 #include "tests/support/test_support.h"
+#include "tools/mesh_out_of_core.h"
 
 using namespace sokudo;
 using sokudo::test::TempDir;
@@ -293,4 +294,19 @@ TEST(OutOfCoreMesh, RefusesWhatItCannotStreamWithAClearMessage) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("welds bitwise only"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(d.file("a.sok")));
+}
+
+TEST(OutOfCoreMesh, GoesOutOfCoreOnItsOwnOnlyWhenTheWholeMeshWouldNotFit) {
+  TempDir d;
+  write_stl(d.file("t.stl"), twisted_torus(40, 4));  // 1280 facets, 64,084 bytes
+  const WholeMeshEstimate e = estimate_whole_mesh({d.file("t.stl")});
+  EXPECT_TRUE(e.streams);
+  EXPECT_EQ(e.bytes, uint64_t(64084 * 64.0 / 50));
+  EXPECT_EQ(automatic_mesh_memory(e, 4 * e.bytes), 0u) << "fits in half the memory: held whole";
+  const uint64_t small = 1ull << 30;  // a machine where it would take more than half
+  EXPECT_EQ(automatic_mesh_memory({small, true}, small), small / 4);
+  EXPECT_EQ(automatic_mesh_memory({small, false}, small), 0u) << "an OBJ among the inputs cannot stream";
+  const std::string obj = test::test_data("meshes/glmark2_bunny.obj");
+  if (obj.empty()) FAIL() << "tests/data/meshes missing";
+  EXPECT_FALSE(estimate_whole_mesh({d.file("t.stl"), obj}).streams);
 }
