@@ -109,9 +109,8 @@ void print_summary(const MeshConvertSummary& s, const MeshCommand& c, const std:
               normal_source_name(s.normal_source), crease.c_str());
   if (s.cells > 0)
     std::printf(
-        "  out of core %llu cells (largest %llu triangles), %llu copies of triangles across cell borders, spill %s in "
-        "%llu "
-        "runs, partition %.2f s\n",
+        "  out of core %llu cells (largest %llu triangles), %llu copies of triangles across cell borders, "
+        "spill %s in %llu runs, partition %.2f s\n",
         (unsigned long long)s.cells, (unsigned long long)s.largest_cell, (unsigned long long)s.cut_triangles,
         human_bytes(double(s.spill_bytes)).c_str(), (unsigned long long)s.spill_runs, s.partition_seconds);
   std::printf("  payload     %s in pages (%s), read %.2f s, meshlets %.2f s, pages %.2f s\n",
