@@ -12,24 +12,11 @@
 #include "formats/archive/atomic_file.h"
 #include "formats/archive/mesh_format.h"
 #include "formats/archive/mesh_view.h"
+#include "tools/vertex_key.h"
 
 namespace sokudo {
 
 namespace {
-
-struct VertexKey {
-  float v[6];
-  bool operator==(const VertexKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
-};
-struct VertexKeyHash {
-  size_t operator()(const VertexKey& k) const {
-    uint64_t h = 1469598103934665603ull;
-    uint32_t w[6];
-    std::memcpy(w, k.v, sizeof w);
-    for (uint32_t x : w) h = (h ^ x) * 1099511628211ull;
-    return size_t(h ^ (h >> 29));
-  }
-};
 
 struct Extracted {
   std::vector<float> vertices;  // x y z nx ny nz

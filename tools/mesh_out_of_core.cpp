@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <type_traits>
@@ -14,6 +14,7 @@
 
 #include "formats/archive/file_name.h"
 #include "tools/cell_spill.h"
+#include "tools/vertex_key.h"
 #include "tools/vertex_welder.h"
 
 namespace sokudo {
@@ -27,7 +28,9 @@ double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 // numbers (UINT32_MAX for STL facets) and, when an input has normals, nine normal components.
 struct RecordLayout {
   bool vertices = false, normals = false;
-  size_t bytes() const { return 8 + 36 + (vertices ? 12 : 0) + (normals ? 36 : 0); }
+  static constexpr size_t kVerticesAt = 8 + 36;
+  size_t normals_at() const { return kVerticesAt + (vertices ? 12 : 0); }
+  size_t bytes() const { return normals_at() + (normals ? 36 : 0); }
 };
 constexpr size_t kSamples = size_t(1) << 20;
 constexpr uint32_t kMaxCellsPerAxis = 1024;
@@ -71,8 +74,6 @@ uint64_t mix(uint64_t x) {  // splitmix64
   return x ^ (x >> 31);
 }
 
-// Streams every input through `sink(corners, global part)`, registering the parts as they
-// appear; fills the summary's input fields when `s` is given.
 // Registers the parts of `mesh` (read from inputs after parts[first - 1]) up to `local`.
 void register_parts(const MeshInput& mesh, size_t first, size_t local, std::vector<PartGrid>& parts) {
   while (parts.size() <= first + local) parts.push_back({mesh.parts[parts.size() - first].name.substr(0, 63)});
@@ -216,16 +217,14 @@ Status partition(const std::vector<std::string>& inputs, Survey& sv, CellSpill& 
         unsigned char rec[8 + 36 + 12 + 36];
         std::memcpy(rec, &seq, 8);
         std::memcpy(rec + 8, v, 36);
-        size_t at = 44;
         if (lay.vertices) {
           const uint32_t none[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX};
-          std::memcpy(rec + at, facet.vertices ? facet.vertices : none, 12);
-          at += 12;
+          std::memcpy(rec + RecordLayout::kVerticesAt, facet.vertices ? facet.vertices : none, 12);
         }
         if (lay.normals) {
           float nan9[9];
           std::fill(nan9, nan9 + 9, std::nanf(""));
-          std::memcpy(rec + at, facet.normals ? facet.normals : nan9, 36);
+          std::memcpy(rec + lay.normals_at(), facet.normals ? facet.normals : nan9, 36);
         }
         if ((++seq & 0xfffff) == 0 && o.progress) o.progress(seq, expected * 3);
         const uint32_t c0 = g.cell(v), c1 = g.cell(v + 3), c2 = g.cell(v + 6);
@@ -256,6 +255,8 @@ struct CellFacets {
   std::vector<float> normals;    // per corner, when the layout has them
   std::vector<uint32_t> cell;
   uint32_t owner(size_t i) const { return std::max({cell[i * 3], cell[i * 3 + 1], cell[i * 3 + 2]}); }
+  // STL facets (no file vertex numbers) weld by coordinates; a cell holds one part, one file.
+  bool welds_by_position() const { return vertex.empty() || vertex[0] == UINT32_MAX; }
 };
 
 Status load_cell(const CellSpill& spill, uint32_t bucket, const PartGrid& g, RecordLayout lay, CellFacets& f) {
@@ -271,8 +272,8 @@ Status load_cell(const CellSpill& spill, uint32_t bucket, const PartGrid& g, Rec
     const unsigned char* r = &raw[i * rb];
     std::memcpy(&f.facet[i], r, 8);
     std::memcpy(&f.corners[i * 9], r + 8, 36);
-    if (lay.vertices) std::memcpy(&f.vertex[i * 3], r + 44, 12);
-    if (lay.normals) std::memcpy(&f.normals[i * 9], r + 44 + (lay.vertices ? 12 : 0), 36);
+    if (lay.vertices) std::memcpy(&f.vertex[i * 3], r + RecordLayout::kVerticesAt, 12);
+    if (lay.normals) std::memcpy(&f.normals[i * 9], r + lay.normals_at(), 36);
     for (int k = 0; k < 3; ++k) f.cell[i * 3 + k] = g.cell(&f.corners[i * 9 + k * 3]);
   }
   return Status::ok();
@@ -283,7 +284,7 @@ Status load_cell(const CellSpill& spill, uint32_t bucket, const PartGrid& g, Rec
 void weld_corners(const CellFacets& f, const std::vector<float>& positions, std::vector<uint32_t>& remap) {
   const size_t corners = f.facet.size() * 3;
   remap.resize(corners);
-  if (f.vertex.empty() || f.vertex[0] == UINT32_MAX) {
+  if (f.welds_by_position()) {
     weld_vertices(positions, 0, corners, 0, remap.data());
     return;
   }
@@ -292,8 +293,8 @@ void weld_corners(const CellFacets& f, const std::vector<float>& positions, std:
   for (size_t c = 0; c < corners; ++c) remap[c] = first.try_emplace(f.vertex[c], uint32_t(c)).first->second;
 }
 
-// Welds the cell's corners (bitwise), drops degenerate facets (counted where owned) and computes
-// normals as the in-memory path does. kept[j]: the facet of cm's triangle j.
+// Welds the cell's corners (weld_corners), drops degenerate facets (counted where owned) and
+// computes normals as the in-memory path does. kept[j]: the facet of cm's triangle j.
 Status weld_cell(CellFacets& f, uint32_t bucket, const MeshConvertOptions& o, MeshInput& cm,
                  std::vector<uint32_t>& kept, MeshConvertSummary& s, MeshConvertSummary& cell_summary) {
   const size_t n = f.facet.size();
@@ -308,36 +309,22 @@ Status weld_cell(CellFacets& f, uint32_t bucket, const MeshConvertOptions& o, Me
     const float* p = &cm.positions[0];
     const bool degenerate = t[0] == t[1] || t[1] == t[2] || t[0] == t[2] ||
                             zero_area(p + size_t(t[0]) * 3, p + size_t(t[1]) * 3, p + size_t(t[2]) * 3);
-    if (f.owner(i) == bucket) {
+    const bool owned = f.owner(i) == bucket;
+    if (owned) {
       owned_corners += 3;
       for (int k = 0; k < 3; ++k) distinct += !std::exchange(seen[t[k]], 1);
     }
     if (degenerate) {
-      if (f.owner(i) == bucket) ++s.degenerate;
+      s.degenerate += owned;
       continue;
     }
     cm.triangles.insert(cm.triangles.end(), t, t + 3);
     kept.push_back(uint32_t(i));
   }
-  const bool by_position = f.vertex.empty() || f.vertex[0] == UINT32_MAX;
-  if (by_position) s.welded += owned_corners - distinct;  // as the in-memory path counts, within the cell
+  if (f.welds_by_position()) s.welded += owned_corners - distinct;  // as the in-memory path counts, within the cell
   cm.parts.push_back({"cell", 0, kept.size()});
   return prepare_mesh(cm, 0, o.normal_options, cell_summary);
 }
-
-struct VertexKey {
-  float v[6];
-  bool operator==(const VertexKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
-};
-struct VertexKeyHash {
-  size_t operator()(const VertexKey& k) const {
-    uint32_t w[6];
-    std::memcpy(w, k.v, sizeof w);
-    uint64_t h = 0;
-    for (uint32_t x : w) h = mix(h ^ x);
-    return size_t(h);
-  }
-};
 
 // The cell's owned facets with their corners' normals (from cm where the corner lies in this
 // cell, from the mail otherwise), welded by position and normal into `out`; the normals of this

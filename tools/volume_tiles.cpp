@@ -26,6 +26,10 @@ namespace sokudo {
 
 namespace {
 
+// Pieces of `width` that cover `extent`, and the size of piece i (the last may be short).
+uint64_t piece_count(uint64_t extent, uint64_t width) { return (extent + width - 1) / width; }
+uint64_t piece_size(uint64_t extent, uint64_t width, uint64_t i) { return std::min(width, extent - i * width); }
+
 // A level-0 band's buffers (input, tile and the coarser levels' tiles) aim at this size: reads
 // large enough to run at the file's speed, far below the machine's memory.
 constexpr double kBandTargetBytes = 64.0 * 1048576;
@@ -93,23 +97,19 @@ Status VolumeEngine::check_tiles(uint32_t parts, double per_brick, double memory
 }
 
 uint64_t VolumeEngine::band_count(uint32_t level) const {
-  const uint64_t rows = tile_rows_ * sok::kBrickY;
-  return (schedule_->level_dims(level)[1] + rows - 1) / rows;
+  return piece_count(schedule_->level_dims(level)[1], tile_rows_ * sok::kBrickY);
 }
 
 uint64_t VolumeEngine::band_rows(uint32_t level, uint64_t band) const {
-  const uint64_t rows = tile_rows_ * sok::kBrickY;
-  return std::min(rows, schedule_->level_dims(level)[1] - band * rows);
+  return piece_size(schedule_->level_dims(level)[1], tile_rows_ * sok::kBrickY, band);
 }
 
 uint64_t VolumeEngine::column_count(uint32_t level) const {
-  const uint64_t w = tile_cols_ * sok::kBrickX;
-  return (schedule_->level_dims(level)[0] + w - 1) / w;
+  return piece_count(schedule_->level_dims(level)[0], tile_cols_ * sok::kBrickX);
 }
 
 uint64_t VolumeEngine::column_width(uint32_t level, uint64_t column) const {
-  const uint64_t w = tile_cols_ * sok::kBrickX;
-  return std::min(w, schedule_->level_dims(level)[0] - column * w);
+  return piece_size(schedule_->level_dims(level)[0], tile_cols_ * sok::kBrickX, column);
 }
 
 Status VolumeEngine::run_tiles(uint32_t t, LayerSink& sink) {
