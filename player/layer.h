@@ -100,7 +100,7 @@ class Layer {
   // Once, during the first prefetch: a minimal draw with the pipeline the first frame uses, so that
   // a driver that compiles on first use (lavapipe) does it while the workers stream.
   virtual void record_warm_up(VkCommandBuffer, const FrameView&) {}
-  // Items made resident so far (progress of a prefetch).
+  // Items made resident, or found not to be needed once read, so far (progress of a prefetch).
   virtual uint64_t uploaded() const = 0;
   // Whether the last stream() found items the view needs that are not resident yet (requests for
   // later time steps do not count).

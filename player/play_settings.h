@@ -54,5 +54,7 @@ inline bool shade_by_default(const PlayerSettings& s) {
   if (s.mode != SOKUDO_MODE_DVR || !s.lut_file.empty()) return false;
   return s.tf == "bone" || s.tf == "steps";
 }
+// Whether the rays are lit: --shade on, or auto and shade_by_default.
+inline bool shaded(const PlayerSettings& s) { return s.shade > 0 || (s.shade < 0 && shade_by_default(s)); }
 
 }  // namespace sokudo

@@ -105,6 +105,7 @@ VolumeLayer::VolumeLayer(const LayerSetup& su, std::unique_ptr<BrickTable> table
   streamer_ = std::make_unique<BrickStreamer>(view_, range_, su.threads);
   slot_of_.assign(entries, -1);
   failed_.assign(entries, 0);
+  by_voxels_.assign(entries, 0);
 }
 
 VolumeLayer::~VolumeLayer() {
@@ -166,15 +167,23 @@ void VolumeLayer::set_time(uint32_t t) {
 }
 
 void VolumeLayer::refresh_skip() {
-  SkipRule r;
+  SkipRule& r = rule_;
   r.mode = mode_;
   r.lo = lo_, r.hi = hi_;
   r.iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
   r.tf = &tf_;
   r.enabled = skip_enabled_;
-  skip_ = skip_flags(table(time_), r);
-  reach_ = skip_reach(table(time_), skip_);
-  content_ = content_boxes(table(time_), skip_, r);
+  const BrickTable& t = table(time_);
+  skip_ = skip_flags(t, r);
+  // Bricks kept only by their neighbours' ranges whose decoded voxels have shown them clear.
+  for (uint32_t e = 0; e < t.entries(); ++e) {
+    by_voxels_[e] = 0;
+    if (skip_[e] || !range_clear(r, t.info(e).omin, t.info(e).omax)) continue;
+    const auto it = voxel_range_.find(content_key(time_, e));
+    skip_[e] = by_voxels_[e] = it != voxel_range_.end() && voxels_clear(it->second);
+  }
+  reach_ = skip_reach(t, skip_);
+  content_ = content_boxes(t, skip_, r);
   const CellClearRule rule = cell_rule();
   for (uint32_t slot = 0; slot < renderer_impl_->cell_slots(); ++slot)
     cell_runs(renderer_impl_->cell_record(slot), rule);
@@ -183,6 +192,30 @@ void VolumeLayer::refresh_skip() {
   uint32_t* mx = renderer_impl_->brick_max();
   for (uint32_t e = 0; e < tab.entries(); ++e) mx[e] = skip_enabled_ ? range_.to_unorm(tab.info(e).dmax) : 0xffffu;
   skip_dirty_ = false;
+}
+
+bool VolumeLayer::off_march_reads() const {
+  return rule_.mode == SOKUDO_MODE_ISO || (rule_.mode == SOKUDO_MODE_DVR && shaded(settings_));
+}
+
+bool VolumeLayer::voxels_clear(const VoxelRange& v) const {
+  // Gradients read one voxel off a sample: with them, two voxels around the brick count.
+  const uint32_t range = off_march_reads() ? v.two : v.one;
+  const double span = range_.hi - range_.lo;
+  const double lo = range_.lo + double(range & 0xffffu) / 65535.0 * span;
+  const double hi = range_.lo + double(range >> 16) / 65535.0 * span;
+  // dvr also with the cells' margin for the shader's float mapping (player/brick_cells.h).
+  return range_clear(rule_, lo, hi) && (rule_.mode != SOKUDO_MODE_DVR || cell_range_clear(range, cell_rule()));
+}
+
+bool VolumeLayer::skip_by_voxels(const StreamedBrick& b, uint32_t e) {
+  const BrickInfo& own = table(b.key.t).info(e);
+  if (!range_clear(rule_, own.omin, own.omax)) return false;  // never clear by its voxels either
+  const VoxelRange v{b.cells[SOKUDO_CELLS_PER_BRICK], b.range2};
+  voxel_range_[b.key] = v;
+  if (!current(b.key) || !voxels_clear(v)) return false;
+  if (!skip_[e]) skip_[e] = 1, by_voxels_[e] = 1, skip_grew_ = true, ++bricks_clear_by_voxels_;
+  return true;
 }
 
 // The window mapping the rays use (unorm -> window units) and where the transfer function is
@@ -320,7 +353,10 @@ std::vector<BrickKey> VolumeLayer::wanted_bricks(const std::vector<uint32_t>& ne
   for (uint32_t e = tab.levels().back().first; e < tab.entries(); ++e)
     if (!skip_[e]) want(e);
   for (uint32_t e : needed) want(e);
-  for (uint32_t e : requested_) want(e);
+  // The rays' reports from before a brick was found clear by its voxels (or made from coarser
+  // data meanwhile) do not want it: no read of a complete frame reaches it.
+  for (uint32_t e : requested_)
+    if (contiguous || !by_voxels_[e]) want(e);
   return wanted;
 }
 
@@ -336,6 +372,9 @@ bool VolumeLayer::take_one(StreamedBrick& b, uint32_t staged, uint64_t frame) {
     return false;
   }
   if (cache_->find(b.key)) return false;
+  // Atlas: a brick clear by its voxels is never read. A contiguous residency keeps it for its
+  // neighbours' filtering (filter_support), but the rays leap it all the same.
+  if (skip_by_voxels(b, e) && !residency_->contiguous()) return false;
   const bool now = current(b.key);
   if (!now && (!residency_->multi_time() || cache_->resident() >= cache_->capacity())) return false;
   auto a = cache_->allocate(b.key, now ? frame : 0, frame);
@@ -379,6 +418,16 @@ void VolumeLayer::stream(const FrameView& f) {
   // Unseen bricks leave (LRU age), then the finished bricks come in.
   for (auto& [s, k] : cache_->evict_unseen(f.frame, settings_.evict_after)) evict(s, k);
   take_finished(f.frame);
+  if (skip_grew_) {  // bricks clear by their voxels joined the skipped set
+    reach_ = skip_reach(table(time_), skip_);
+    content_ = content_boxes(table(time_), skip_, rule_);
+    skip_grew_ = false;
+    // No longer wanted by the atlas (a contiguous residency still filters from them).
+    if (!residency_->contiguous())
+      wanted.erase(std::remove_if(wanted.begin(), wanted.end(),
+                                  [&](const BrickKey& k) { return current(k) && by_voxels_[entry_of(k)]; }),
+                   wanted.end());
+  }
   wants_ = !wanted.empty();
   // Prefetch the next time step's bricks for this view once the current one is satisfied.
   if (wanted.empty() && view_.timesteps() > 1 && residency_->multi_time()) {
@@ -425,7 +474,7 @@ void VolumeLayer::set_world_lighting(FrameUniforms& u, const FrameView& f) const
   const double smallest = std::min({sp.x, sp.y, sp.z});
   u.world_rel = sp / smallest;
   u.anisotropic = u.world_rel != glm::dvec3(1);
-  u.shade = settings_.shade > 0 || (settings_.shade < 0 && shade_by_default(settings_));
+  u.shade = shaded(settings_);
   if (f.rays.empty()) return;
   const RaySetup& r = f.rays[0];
   const glm::dvec3 fwd = glm::normalize(r.forward * sp), right = glm::normalize(r.du * sp);
@@ -504,8 +553,10 @@ LayerFrame VolumeLayer::finish(const FrameView&) {
   for (uint32_t e = 0; e < tab.entries(); ++e)
     if (fb[1 + e]) requested_.push_back(e);
   r.missing = uint32_t(requested_.size());
+  // A brick found clear by its voxels since needed_ was made is not needed by the atlas.
+  const bool contiguous = residency_->contiguous();
   for (uint32_t e : needed_)
-    if (slot_of_[e] < 0 && !failed_[e]) r.all_visible = false;
+    if (slot_of_[e] < 0 && !failed_[e] && (contiguous || !by_voxels_[e])) r.all_visible = false;
   r.budget_full = slots_exhausted_;
   return r;
 }
@@ -529,13 +580,15 @@ void VolumeLayer::stats(nlohmann::json& j) const {
   // Bricks (of every level) whose every sample is known not to contribute under the current mode
   // and transfer function: what empty-space skipping leaps over (0 with --no-skip).
   j["bricks_skippable"] = uint64_t(std::count(skip_.begin(), skip_.end(), uint8_t(1)));
+  // Bricks the ranges did not skip whose decoded voxels have shown them clear, so far.
+  j["bricks_clear_by_voxels"] = bricks_clear_by_voxels_;
   j["lod_bias"] = lod_bias_;
 }
 
 void volume_layer_stats_absent(nlohmann::json& j) {
   j["first_request_ms"] = -1.0;
-  for (const char* k :
-       {"bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bricks_skippable"})
+  for (const char* k : {"bricks_visible", "bricks_resident", "bricks_uploaded", "bricks_reuploaded", "bricks_skippable",
+                        "bricks_clear_by_voxels"})
     j[k] = uint64_t(0);
 }
 

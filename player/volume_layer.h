@@ -7,6 +7,7 @@
 
 #include <map>
 #include <memory>
+#include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
@@ -33,7 +34,7 @@ class VolumeLayer final : public Layer {
   void record(VkCommandBuffer cmd, const FrameView& f) override;
   void record_uploads(VkCommandBuffer cmd) override;
   void record_warm_up(VkCommandBuffer cmd, const FrameView& f) override;
-  uint64_t uploaded() const override { return bricks_uploaded_; }
+  uint64_t uploaded() const override { return bricks_uploaded_ + bricks_clear_by_voxels_; }
   bool wants() const override { return wants_; }
   void record_eye(VkCommandBuffer cmd, const FrameView& f, uint32_t eye) override;
   LayerFrame finish(const FrameView& f) override;
@@ -70,6 +71,16 @@ class VolumeLayer final : public Layer {
   bool current(const BrickKey& k);  // k is what the current step draws at its entry
   void evict(uint32_t slot, const BrickKey& k);
   void refresh_skip();
+  // A brick whose own range is clear is kept by the ranges when a neighbour's is not (its samples
+  // near a face read that neighbour's voxels). Its decoded block (its voxels and the one-voxel
+  // apron: every value its samples read) decides then: clear, it joins the skipped set (true).
+  bool skip_by_voxels(const StreamedBrick& b, uint32_t e);
+  // Packed unorm ranges (min | max << 16) of a decoded brick with one and with two voxels around.
+  struct VoxelRange {
+    uint32_t one, two;
+  };
+  bool voxels_clear(const VoxelRange& v) const;  // under rule_
+  bool off_march_reads() const;                  // rule_'s rays read off the march (gradients)
   CellClearRule cell_rule() const;
   void write_page_table();
   static uint32_t slot_code(uint32_t slot, const uint32_t grid[2]);  // a resident entry's slot bits (config.h)
@@ -103,7 +114,14 @@ class VolumeLayer final : public Layer {
   ValueRange range_;
   std::map<uint32_t, std::unique_ptr<BrickTable>> tables_;
   TimeSharing sharing_{view_};
+  SkipRule rule_;  // what skip_ was computed under
   std::vector<uint8_t> skip_;
+  // Content key -> its voxel ranges, for the bricks whose own range was clear when they were
+  // decoded: what skip_by_voxels saw, kept across rule changes.
+  std::unordered_map<BrickKey, VoxelRange, BrickKeyHash> voxel_range_;
+  std::vector<uint8_t> by_voxels_;  // current step: skipped because its voxels are clear
+  bool skip_grew_ = false;          // skip_by_voxels set flags since reach_ and content_ were made
+  uint64_t bricks_clear_by_voxels_ = 0;
   std::vector<uint8_t> reach_;    // skip_reach(skip_): levels up a skipped region reaches
   std::vector<Box> content_;      // content_boxes(skip_)
   std::vector<int32_t> slot_of_;  // current time step: entry -> slot, -1 when not resident

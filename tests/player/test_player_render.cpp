@@ -146,14 +146,9 @@ TEST(PlayerMip, PlaybackStreamsABrickRepeatedAcrossTimeStepsOnce) {
 
 class PlayerSkip : public ::testing::TestWithParam<std::vector<std::string>> {};
 
-TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
-  TempDir d;
-  // 6 x 6 x 6 bricks: the corners' bricks and all their neighbours are air, so there is
-  // something to skip (a brick's range is dilated by its neighbours'; at 3 x 3 x 3 bricks every
-  // brick touches the shell and nothing could be skipped).
-  const std::string sok = generated_archive(d, "sphere", 384, 192, 192, {"--empty-below", "0"});
-  std::vector<std::string> base = {"--headless", sok, "--size", "96x96"};
-  base.insert(base.end(), GetParam().begin(), GetParam().end());
+// base with skipping (skip.png, skip.json) and with --no-skip (noskip.*): both complete, images
+// equal within one grey level.
+void play_with_and_without_skipping(const TempDir& d, const std::vector<std::string>& base) {
   auto with = base, without = base;
   with.insert(with.end(), {"--out", d.file("skip.png"), "--stats", d.file("skip.json")});
   without.insert(without.end(), {"--no-skip", "--out", d.file("noskip.png"), "--stats", d.file("noskip.json")});
@@ -162,6 +157,17 @@ TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
   r = play(without);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_same(d.file("skip.png"), d.file("noskip.png"), 1);
+}
+
+TEST_P(PlayerSkip, ImagesWithAndWithoutSkippingAgree) {
+  TempDir d;
+  // 6 x 6 x 6 bricks: the corners' bricks and all their neighbours are air, so there is
+  // something to skip (a brick's range is dilated by its neighbours'; at 3 x 3 x 3 bricks every
+  // brick touches the shell and nothing could be skipped).
+  const std::string sok = generated_archive(d, "sphere", 384, 192, 192, {"--empty-below", "0"});
+  std::vector<std::string> base = {"--headless", sok, "--size", "96x96"};
+  base.insert(base.end(), GetParam().begin(), GetParam().end());
+  ASSERT_NO_FATAL_FAILURE(play_with_and_without_skipping(d, base));
   // The sphere's corners are air: skipping must have had bricks to leap over, and --no-skip none.
   EXPECT_GT(read_json(d.file("skip.json"))["bricks_skippable"].get<uint64_t>(), 0u);
   EXPECT_EQ(read_json(d.file("noskip.json"))["bricks_skippable"].get<uint64_t>(), 0u);
@@ -177,6 +183,39 @@ INSTANTIATE_TEST_SUITE_P(
                       std::vector<std::string>{"--mode", "iso", "--iso", "120", "--window", "0:255"},
                       std::vector<std::string>{"--mode", "dvr", "--tf", "hot", "--view", "+x", "--ortho", "--no-jitter",
                                                "--window", "0:255"}),
+    [](const auto& p) { return p.param[1] + std::to_string(p.index); });
+
+// Bricks whose own range is clear but whose neighbours' is not: kept by the ranges, then skipped
+// (and not uploaded) once their voxels with the one-voxel apron show them clear, or two voxels
+// around when gradients are taken (shading, iso). The "step" volume has content up to a brick
+// border in x (the next brick's apron holds content: it must stay), two voxels short of one in y
+// (the next brick goes in every mode) and one voxel short in z (the next brick goes unshaded, but
+// a gradient one voxel off a lit sample reads it: it must stay with shading). Skipping them must
+// change nothing, and every frame must complete.
+class PlayerSkipByVoxels : public ::testing::TestWithParam<std::vector<std::string>> {};
+
+TEST_P(PlayerSkipByVoxels, ImagesEqualTheUnskippedOnesWithFewerBricksUploaded) {
+  TempDir d;
+  const std::string sok = generated_archive(d, "step", 384, 192, 192);
+  std::vector<std::string> base = {"--headless", sok, "--size", "160x160", "--zoom", "3"};
+  base.insert(base.end(), GetParam().begin(), GetParam().end());
+  ASSERT_NO_FATAL_FAILURE(play_with_and_without_skipping(d, base));
+  const auto skip = read_json(d.file("skip.json")), noskip = read_json(d.file("noskip.json"));
+  EXPECT_GT(skip["bricks_clear_by_voxels"].get<uint64_t>(), 0u);
+  EXPECT_EQ(noskip["bricks_clear_by_voxels"].get<uint64_t>(), 0u);
+  const uint64_t up = skip["bricks_uploaded"].get<uint64_t>(), all = noskip["bricks_uploaded"].get<uint64_t>();
+  if (skip["residency"] == "atlas")
+    EXPECT_LT(up, all);
+  else  // a contiguous residency keeps them for its neighbours' filtering; the rays leap them
+    EXPECT_LE(up, all);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Modes, PlayerSkipByVoxels,
+    ::testing::Values(std::vector<std::string>{"--mode", "dvr", "--tf", "bone", "--shade", "on", "--window", "0:255"},
+                      std::vector<std::string>{"--mode", "iso", "--iso", "120", "--shade", "on", "--window", "0:255",
+                                               "--view", "+x"},
+                      std::vector<std::string>{"--mode", "mip", "--window", "60:255", "--view", "-y"}),
     [](const auto& p) { return p.param[1] + std::to_string(p.index); });
 
 TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {

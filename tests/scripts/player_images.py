@@ -81,6 +81,10 @@ def generate(kind, x, y, z):
         r = np.sqrt(((xx - x / 2) / (x / 2)) ** 2 + ((yy - y / 2) / (y / 2)) ** 2 + ((zz - z / 2) / (z / 2)) ** 2)
         v = np.where(r < 0.55, 80 + 150 * np.clip(1 - r / 0.55, 0, 1) + rng.normal(0, 10, (z, y, x)), 0)
         return np.clip(v, 0, 255).astype(np.uint8)
+    if kind == "step":  # noisy content at x < x/3, y < y/2 - 2, z < z/2 - 1: faces on, 2 and 1 voxels short of brick borders
+        inside = (xx < x // 3) & (yy < y // 2 - 2) & (zz < z // 2 - 1)
+        v = np.where(inside, 110 + 60 * np.sin(yy / 6.0) + rng.normal(0, 12, (z, y, x)), 0)
+        return np.clip(v, 0, 255).astype(np.uint8)
     raise SystemExit("unknown kind " + kind)
 
 
