@@ -46,34 +46,25 @@ std::shared_ptr<const std::vector<uint16_t>> BrickStreamer::decoded(const BrickK
     }
   }
   const auto& e = view_.bricks(key.t, key.level)[key.index];
-  auto out = std::make_shared<std::vector<uint16_t>>(sok::kBrickVoxels);
+  std::shared_ptr<std::vector<uint16_t>> out;
   if (e.state != uint8_t(sok::BrickState::kStored)) {
     const double v = e.state == uint8_t(sok::BrickState::kConstant) ? e.min : view_.params().empty_fill;
-    std::fill(out->begin(), out->end(), range_.to_unorm(v));
-  } else {
-    std::vector<unsigned char> raw(view_.brick_bytes());
-    Status s = view_.decode_brick(key.t, key.level, key.index, raw.data());
-    if (!s) {
-      *err = s.to_string();
-      return nullptr;
+    const uint16_t u = range_.to_unorm(v);
+    {
+      // A few values (the empty fill first) get one shared brick each, outside the LRU: the
+      // empty neighbours of content would otherwise push the stored bricks out of it.
+      std::lock_guard<std::mutex> l(cache_mu_);
+      auto it = constant_.find(u);
+      if (it != constant_.end()) return it->second;
+      if (constant_.size() < kSharedConstants)
+        return constant_[u] = std::make_shared<const std::vector<uint16_t>>(sok::kBrickVoxels, u);
     }
+    out = std::make_shared<std::vector<uint16_t>>(sok::kBrickVoxels, u);
+  } else {
+    out = unorm_of_stored(key, err);
+    if (!out) return nullptr;
     bytes_ += e.stored_size;
     ++decoded_;
-    const DType t = view_.stored_dtype();
-    const auto& p = view_.params();
-    if (t == DType::kU8 || t == DType::kU16) {
-      // Common lossless case: a lookup table of all stored values.
-      const size_t n = t == DType::kU8 ? 256 : 65536;
-      std::vector<uint16_t> lut(n);
-      for (size_t i = 0; i < n; ++i) lut[i] = range_.to_unorm(double(i) * p.scale + p.offset);
-      if (t == DType::kU8)
-        for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[raw[i]];
-      else
-        for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[reinterpret_cast<const uint16_t*>(raw.data())[i]];
-    } else {
-      for (size_t i = 0; i < out->size(); ++i)
-        (*out)[i] = range_.to_unorm(load_as_double(t, raw.data(), i) * p.scale + p.offset);
-    }
   }
   std::lock_guard<std::mutex> l(cache_mu_);
   if (!cache_.count(key)) {
@@ -83,6 +74,32 @@ std::shared_ptr<const std::vector<uint16_t>> BrickStreamer::decoded(const BrickK
       cache_.erase(lru_.back());
       lru_.pop_back();
     }
+  }
+  return out;
+}
+
+std::shared_ptr<std::vector<uint16_t>> BrickStreamer::unorm_of_stored(const BrickKey& key, std::string* err) const {
+  auto out = std::make_shared<std::vector<uint16_t>>(sok::kBrickVoxels);
+  std::vector<unsigned char> raw(view_.brick_bytes());
+  Status s = view_.decode_brick(key.t, key.level, key.index, raw.data());
+  if (!s) {
+    *err = s.to_string();
+    return nullptr;
+  }
+  const DType t = view_.stored_dtype();
+  const auto& p = view_.params();
+  if (t == DType::kU8 || t == DType::kU16) {
+    // Common lossless case: a lookup table of all stored values.
+    const size_t n = t == DType::kU8 ? 256 : 65536;
+    std::vector<uint16_t> lut(n);
+    for (size_t i = 0; i < n; ++i) lut[i] = range_.to_unorm(double(i) * p.scale + p.offset);
+    if (t == DType::kU8)
+      for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[raw[i]];
+    else
+      for (size_t i = 0; i < out->size(); ++i) (*out)[i] = lut[reinterpret_cast<const uint16_t*>(raw.data())[i]];
+  } else {
+    for (size_t i = 0; i < out->size(); ++i)
+      (*out)[i] = range_.to_unorm(load_as_double(t, raw.data(), i) * p.scale + p.offset);
   }
   return out;
 }

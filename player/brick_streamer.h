@@ -61,6 +61,7 @@ class BrickStreamer {
 
  private:
   std::shared_ptr<const std::vector<uint16_t>> decoded(const BrickKey& key, std::string* err);
+  std::shared_ptr<std::vector<uint16_t>> unorm_of_stored(const BrickKey& key, std::string* err) const;
 
   const VolumeView& view_;
   ValueRange range_;
@@ -72,7 +73,9 @@ class BrickStreamer {
   std::unordered_map<BrickKey, std::pair<std::shared_ptr<const std::vector<uint16_t>>, std::list<BrickKey>::iterator>,
                      BrickKeyHash>
       cache_;
-  WorkQueue<BrickKey, StreamedBrick, BrickKeyHash> queue_;  // last: its workers stop first
+  static constexpr size_t kSharedConstants = 16;
+  std::unordered_map<uint16_t, std::shared_ptr<const std::vector<uint16_t>>> constant_;  // by unorm value
+  WorkQueue<BrickKey, StreamedBrick, BrickKeyHash> queue_;                               // last: its workers stop first
 };
 
 }  // namespace sokudo
