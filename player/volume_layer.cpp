@@ -99,7 +99,7 @@ VolumeLayer::VolumeLayer(const LayerSetup& su, std::unique_ptr<BrickTable> table
   const VkImageView mpos = su.below ? su.below->position : VK_NULL_HANDLE;
   renderer_impl_ = std::make_unique<VolumeRenderer>(
       device_, tracker_, *residency_, std::strcmp(renderer, "sparse") == 0, entries, s.width, s.height, mc, mpos);
-  renderer_impl_->set_transfer_function(tf_);
+  renderer_impl_->set_transfer_function(tf_, settings_.step);
   staging_ = vk::create_host_buffer(device_, tracker_, staging_slots_ * AtlasResidency::slot_bytes(),
                                     VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
   streamer_ = std::make_unique<BrickStreamer>(view_, range_, su.threads);
@@ -148,7 +148,7 @@ void VolumeLayer::set_window(double lo, double hi) {
 void VolumeLayer::set_skip(bool on) { skip_enabled_ = on, skip_dirty_ = true; }
 void VolumeLayer::set_transfer(const TransferFunction& tf) {
   tf_ = tf;
-  renderer_impl_->set_transfer_function(tf_);
+  renderer_impl_->set_transfer_function(tf_, settings_.step);
   skip_dirty_ = true;
 }
 

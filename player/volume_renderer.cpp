@@ -1,7 +1,9 @@
 #include "player/volume_renderer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <tuple>
 #include <numeric>
 
 #include "player/vk_check.h"
@@ -27,6 +29,9 @@ struct alignas(16) FrameParamsStd140 {
   float level_content_lo[SOKUDO_MAX_LEVELS][4], level_content_hi[SOKUDO_MAX_LEVELS][4];
 };
 
+constexpr uint64_t kLutTexels = uint64_t(SOKUDO_LUT_SIZE) * SOKUDO_LUT_ROWS;
+constexpr uint64_t kLutBytes = kLutTexels * 16;
+
 void put(float* d, const glm::dvec3& v, double w) {
   d[0] = float(v.x), d[1] = float(v.y), d[2] = float(v.z), d[3] = float(w);
 }
@@ -36,7 +41,7 @@ void put(float* d, const glm::dvec3& v, double w) {
 uint64_t VolumeRenderer::fixed_bytes(uint64_t entries, uint32_t w, uint32_t h) {
   // Output image + page table + feedback + uniforms + LUT and its staging + the 1x1 mesh
   // placeholders, with allowance for alignment.
-  return uint64_t(w) * h * 4 + 2 * 65536 + entries * 4 * 3 + 4 + sizeof(FrameParamsStd140) + 256 * 16 * 2 + 6 * 65536;
+  return uint64_t(w) * h * 4 + 2 * 65536 + entries * 4 * 3 + 4 + sizeof(FrameParamsStd140) + kLutBytes * 2 + 6 * 65536;
 }
 
 VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Residency& residency, bool sparse_shader,
@@ -83,8 +88,8 @@ VolumeRenderer::VolumeRenderer(const vk::Device& d, vk::MemoryTracker& t, Reside
   feedback_ = vk::create_host_buffer(d, t, uint64_t(entries) * 4 + 4, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
   std::memset(pages_.mapped, 0, entries * 4ull);
   clear_feedback();
-  lut_staging_ = vk::create_host_buffer(d, t, 256 * 16, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-  lut_ = vk::create_image(d, t, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {256, 1, 1},
+  lut_staging_ = vk::create_host_buffer(d, t, kLutBytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+  lut_ = vk::create_image(d, t, VK_IMAGE_TYPE_1D, VK_FORMAT_R32G32B32A32_SFLOAT, {uint32_t(kLutTexels), 1, 1},
                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT);
   output_ =
       vk::create_image(d, t, VK_IMAGE_TYPE_2D, VK_FORMAT_R8G8B8A8_UNORM, {w, h, 1},
@@ -124,8 +129,9 @@ VolumeRenderer::~VolumeRenderer() {
   vkDeviceWaitIdle(dev);
   for (auto& pm : pipelines_)
     for (auto& ps : pm)
-      for (auto p : ps)
-        if (p) vkDestroyPipeline(dev, p, nullptr);
+      for (auto& pa : ps)
+        for (auto p : pa)
+          if (p) vkDestroyPipeline(dev, p, nullptr);
   vkDestroyShaderModule(dev, module_, nullptr);
   vk::destroy_descriptor_set(device_, desc_);
   vkDestroySampler(dev, volume_sampler_, nullptr);
@@ -138,14 +144,15 @@ VolumeRenderer::~VolumeRenderer() {
   vk::destroy_image(device_, tracker_, placeholder_pos_);
 }
 
-VkPipeline VolumeRenderer::pipeline(int mode, bool mesh, bool shade) {
+VkPipeline VolumeRenderer::pipeline(int mode, bool mesh, bool shade, bool anisotropic) {
   // Each mode (lit or not) is its own specialised pipeline, compiled when first drawn: a session
   // pays only for the ones it shows (a CPU device compiles each for about as long as it draws a frame).
   shade = shade && mode != SOKUDO_MODE_MIP;
-  VkPipeline& p = pipelines_[mode][mesh ? 1 : 0][shade ? 1 : 0];
+  anisotropic = anisotropic && mode == SOKUDO_MODE_DVR;  // only dvr's opacity depends on it
+  VkPipeline& p = pipelines_[mode][mesh ? 1 : 0][shade ? 1 : 0][anisotropic ? 1 : 0];
   if (!p) {
-    const int32_t spec[3] = {mode, mesh ? 1 : 0, shade ? 1 : 0};
-    p = vk::create_compute_pipeline(device_, desc_.layout, module_, spec, 3);
+    const int32_t spec[4] = {mode, mesh ? 1 : 0, shade ? 1 : 0, anisotropic ? 1 : 0};
+    p = vk::create_compute_pipeline(device_, desc_.layout, module_, spec, 4);
   }
   return p;
 }
@@ -164,8 +171,20 @@ void VolumeRenderer::set_cells(uint32_t slot, const std::vector<uint32_t>& range
 
 void VolumeRenderer::clear_feedback() { std::memset(feedback_.mapped, 0, entries_ * 4ull + 4); }
 
-void VolumeRenderer::set_transfer_function(const TransferFunction& tf) {
-  std::memcpy(lut_staging_.mapped, tf.rgba.data(), 256 * 16);
+void VolumeRenderer::set_transfer_function(const TransferFunction& tf, double step) {
+  // Row L: the colours, and the opacity of a sample standing for step * 2^L voxels (Engel et al.,
+  // opacity correction), with the loop's clamp of an entry's alpha below 1.
+  static_assert(SOKUDO_LUT_SIZE == std::tuple_size<decltype(tf.rgba)>::value, "one LUT entry per TF entry");
+  float* out = static_cast<float*>(lut_staging_.mapped);
+  for (int L = 0; L < SOKUDO_LUT_ROWS; ++L) {
+    const double exponent = step * std::ldexp(1.0, L);
+    for (const auto& e : tf.rgba) {
+      const double a = std::clamp(double(e[3]), 0.0, 0.9999);
+      out[0] = e[0], out[1] = e[1], out[2] = e[2];
+      out[3] = float(1.0 - std::pow(1.0 - a, exponent));
+      out += 4;
+    }
+  }
   lut_dirty_ = true;
 }
 
@@ -202,7 +221,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
                       VK_PIPELINE_STAGE_TRANSFER_BIT);
     VkBufferImageCopy c{};
     c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    c.imageExtent = {256, 1, 1};
+    c.imageExtent = {uint32_t(kLutTexels), 1, 1};
     vkCmdCopyBufferToImage(cmd, lut_staging_.buffer, lut_.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
     vk::image_barrier(cmd, lut_.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
                       VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
@@ -259,7 +278,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
   }
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_, u.shade));
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_, u.shade, u.anisotropic));
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   if (one_group)
     vkCmdDispatch(cmd, 1, 1, 1);

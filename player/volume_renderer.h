@@ -57,7 +57,8 @@ class VolumeRenderer {
   // Device memory of the cell ranges of `slots` resident bricks (brick_cells.h).
   static uint64_t cell_bytes(uint32_t slots);
 
-  void set_transfer_function(const TransferFunction& tf);
+  // step: --step, the voxels a level-0 sample stands for (the LUT rows' opacity correction).
+  void set_transfer_function(const TransferFunction& tf, double step);
   uint32_t* page_table() { return static_cast<uint32_t*>(pages_.mapped); }
   // Per page entry: the dilated max as 16-bit unorm of the value range (MIP skips bricks that
   // cannot raise a ray's maximum); 0xffff disables it.
@@ -91,8 +92,8 @@ class VolumeRenderer {
   uint32_t width_, height_, entries_;
   vk::DescriptorSet desc_;  // set layout, pipeline layout, pool and the one set
   VkShaderModule module_ = VK_NULL_HANDLE;
-  VkPipeline pipeline(int mode, bool mesh, bool shade);
-  VkPipeline pipelines_[3][2][2] = {};  // [mode][mesh][shade], created on first use
+  VkPipeline pipeline(int mode, bool mesh, bool shade, bool anisotropic);
+  VkPipeline pipelines_[3][2][2][2] = {};  // [mode][mesh][shade][anisotropic dvr], created on first use
   bool has_mesh_ = false;               // mixed scene: the MESH pipelines can be used
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
   vk::Buffer uniforms_, pages_, maxes_, cells_, feedback_, lut_staging_;

@@ -31,6 +31,9 @@
 #define SOKUDO_LOCAL_X 8
 #define SOKUDO_LOCAL_Y 8
 #define SOKUDO_LUT_SIZE 256
+// The transfer-function texture holds one row of SOKUDO_LUT_SIZE entries per level: row L's alpha
+// is already corrected for a sample standing for step * 2^L voxels (no pow in the ray's loop).
+#define SOKUDO_LUT_ROWS SOKUDO_MAX_LEVELS
 
 // Page table entry (one uint per brick of every level of the current time step):
 //   bits 0-1  state: missing (not resident: rays report it), resident (in a slot / bound pages),

@@ -26,6 +26,9 @@ layout(constant_id = 1) const int MESH = 0;
 // Lighting is its own pipeline: the gradient's six fetches inside the dvr loop cost lavapipe ~2.5x
 // per frame even where no sample takes the branch, so unlit pictures compile without it.
 layout(constant_id = 2) const int SHADE = 0;
+// dvr on anisotropic voxels: a sample's world length varies per ray, so its opacity correction is a
+// pow in the loop; otherwise the transfer function's row for the level has it (SOKUDO_LUT_ROWS).
+layout(constant_id = 3) const int STRETCH = 0;
 
 layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 eye;           // xyz perspective origin; w 1 = orthographic
@@ -155,10 +158,14 @@ int lod_at(float t) {
 
 float window_of(float unorm) { return unorm * F.value_map.x + F.value_map.y; }
 
-vec4 tf(float w) {
+// The transfer function at w for a level-L sample: its colour, and its opacity corrected for the
+// step * 2^L voxels it stands for (the row of level L; entries are filtered within a row only).
+vec4 tf_level(float w, int L) {
   float n = float(SOKUDO_LUT_SIZE);
-  return texture(lut, (clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / n);
+  return texture(lut, (float(L) * n + clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / (n * float(SOKUDO_LUT_ROWS)));
 }
+
+vec4 tf(float w) { return tf_level(w, 0); }
 
 // Ray parameter (relative to the entry) a hair before the footprint asks for level L + 1: the
 // level only grows along a ray (perspective footprint); orthographic views keep one level.
@@ -442,8 +449,10 @@ void main() {
       if (MODE == SOKUDO_MODE_MIP) {
         mx = max(mx, w);
       } else if (MODE == SOKUDO_MODE_DVR) {
-        vec4 cs = tf(w);
-        float a = 1.0 - pow(1.0 - clamp(cs.a, 0.0, 0.9999), opacity_exp * exp2(float(L)));
+        vec4 cs = tf_level(w, L);
+        // Anisotropic: the row has the correction for step * 2^L; this sample stands for
+        // opacity_exp * 2^L voxels of the smallest spacing.
+        float a = STRETCH != 0 ? 1.0 - pow(1.0 - cs.a, opacity_exp / F.value_map.z) : cs.a;
         // Lit only where the sample can change the pixel: transparent space costs no gradient.
         if (SHADE != 0 && a > 0.25 / 255.0) cs.rgb = lit(cs.rgb, p, L, d);
         acc += (1.0 - alpha) * a * cs.rgb;
