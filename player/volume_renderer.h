@@ -94,7 +94,7 @@ class VolumeRenderer {
   VkShaderModule module_ = VK_NULL_HANDLE;
   VkPipeline pipeline(int mode, bool mesh, bool shade, bool anisotropic);
   VkPipeline pipelines_[3][2][2][2] = {};  // [mode][mesh][shade][anisotropic dvr], created on first use
-  bool has_mesh_ = false;               // mixed scene: the MESH pipelines can be used
+  bool has_mesh_ = false;                  // mixed scene: the MESH pipelines can be used
   VkSampler volume_sampler_ = VK_NULL_HANDLE, lut_sampler_ = VK_NULL_HANDLE;
   vk::Buffer uniforms_, pages_, maxes_, cells_, feedback_, lut_staging_;
   vk::Image lut_, output_, placeholder_color_, placeholder_pos_;
