@@ -278,7 +278,8 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
     std::memcpy(p.level_scale[l], u.level_scale[l].data(), 16);
   }
   std::memcpy(uniforms_.mapped, &p, sizeof(p));
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(mode, mesh_layer >= 0 && has_mesh_, u.shade, u.anisotropic));
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE,
+                    pipeline(mode, mesh_layer >= 0 && has_mesh_, u.shade, u.anisotropic));
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, desc_.layout, 0, 1, &desc_.set, 0, nullptr);
   if (one_group)
     vkCmdDispatch(cmd, 1, 1, 1);
