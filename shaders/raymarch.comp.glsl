@@ -150,6 +150,9 @@ float sample_volume(vec3 p0, int L) {
 
 // floor(log2(max(footprint, 1)) + bias) as the exponent of max(footprint, 1) * 2^bias: the same
 // level with integer operations only (a log2 on every step cost ~4% of an MRI frame on lavapipe).
+// 2^k for an integer k in [-126, 127], from its bits (exact; no exp2 in the loop).
+float exp2i(int k) { return intBitsToFloat((k + 127) << 23); }
+
 int lod_at(float t) {
   float footprint = F.eye.w > 0.5 ? F.du.w : F.du.w * max(t, 1e-3);
   int lod = (floatBitsToInt(max(footprint, 1.0) * exp2(F.dv.w)) >> 23) - 127;
@@ -171,7 +174,7 @@ vec4 tf(float w) { return tf_level(w, 0); }
 // level only grows along a ray (perspective footprint); orthographic views keep one level.
 float level_change_s(int L, float tn) {
   if (F.eye.w > 0.5 || L >= int(F.dims.w) - 1) return 1e30;
-  return exp2(float(L) + 1.0 - F.dv.w) / F.du.w * 0.99999 - tn;
+  return exp2i(L + 1) * exp2(-F.dv.w) / F.du.w * 0.99999 - tn;
 }
 
 // Whether values in [lo, hi] (window units) cannot change the ray: dvr transparent, mip below the
@@ -388,7 +391,7 @@ void main() {
     int max_steps = int(span / dt) + 2;
     float seg = start, prev_s = start;
     int L = lod_at(tn + start);
-    float dts = dt * exp2(float(L));
+    float dts = dt * exp2i(L);
     float j = 0.0;
     float s_in = c_in - tn;  // where the content box begins
     // The ray's octant (cell_runs): fwd = 1 along the axes it moves up.
@@ -401,7 +404,7 @@ void main() {
       if (s >= s_in || s >= span) break;
       int Ls = lod_at(tn + s);
       if (Ls != L) {
-        seg = s, j = 0.0, L = Ls, dts = dt * exp2(float(L));
+        seg = s, j = 0.0, L = Ls, dts = dt * exp2i(L);
         continue;
       }
       j += max(1.0, floor((min(min(s_in, span), level_change_s(L, tn)) - s) / dts));
@@ -411,7 +414,7 @@ void main() {
       if (s >= span) break;
       int Ls = lod_at(tn + s);
       if (Ls != L) {  // a new segment from this sample on
-        seg = s, j = 0.0, L = Ls, dts = dt * exp2(float(L));
+        seg = s, j = 0.0, L = Ls, dts = dt * exp2i(L);
       }
       vec3 p = po + s * d;
       uvec3 b;
