@@ -11,6 +11,37 @@
 
 namespace sokudo {
 
+namespace {
+
+// Calls fn with each voxel of the brick at `base` (level voxels) and `apron` voxels around it, x
+// fastest, from its 3x3x3 decoded neighbourhood, coordinates clamped to the level's dims
+// (clamp-to-edge filtering).
+template <typename Fn>
+void for_each_around(const std::shared_ptr<const std::vector<uint16_t>> nb[27], const int64_t base[3],
+                     const int64_t dims[3], int apron, Fn&& fn) {
+  const int64_t B[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
+  int64_t n[3];
+  std::vector<int> which[3];
+  std::vector<int64_t> local[3];
+  for (int a = 0; a < 3; ++a) {
+    n[a] = B[a] + 2 * apron;
+    which[a].resize(size_t(n[a])), local[a].resize(size_t(n[a]));
+    for (int64_t i = 0; i < n[a]; ++i) {
+      const int64_t g = std::clamp<int64_t>(base[a] + i - apron, 0, dims[a] - 1), b = g / B[a];
+      which[a][size_t(i)] = int(b - base[a] / B[a]);  // -1, 0, 1
+      local[a][size_t(i)] = g - b * B[a];
+    }
+  }
+  for (size_t z = 0; z < size_t(n[2]); ++z)
+    for (size_t y = 0; y < size_t(n[1]); ++y)
+      for (size_t x = 0; x < size_t(n[0]); ++x) {
+        const auto& src = nb[(which[2][z] + 1) * 9 + (which[1][y] + 1) * 3 + (which[0][x] + 1)];
+        fn((*src)[size_t(local[0][x] + B[0] * (local[1][y] + B[1] * local[2][z]))]);
+      }
+}
+
+}  // namespace
+
 uint16_t ValueRange::to_unorm(double v) const {
   if (!(hi > lo)) return 0;
   double n = (v - lo) / (hi - lo);
@@ -132,40 +163,15 @@ StreamedBrick BrickStreamer::assemble(const BrickKey& key) {
         }
       }
   const int64_t base[3] = {bx * B[0], by * B[1], bz * B[2]};
-  sb.voxels = gather(nb, base, dims, SOKUDO_APRON);
+  sb.voxels.resize(size_t(SOKUDO_SLOT_X) * SOKUDO_SLOT_Y * SOKUDO_SLOT_Z);
+  uint16_t* o = sb.voxels.data();
+  for_each_around(nb, base, dims, SOKUDO_APRON, [&](uint16_t v) { *o++ = v; });
   sb.cells = brick_cell_ranges(sb.voxels.data());
   // Two voxels around: all a gradient one voxel off a sample near the brick can read.
-  const std::vector<uint16_t> wide = gather(nb, base, dims, 2);
-  const auto [mn, mx] = std::minmax_element(wide.begin(), wide.end());
-  sb.range2 = uint32_t(*mn) | uint32_t(*mx) << 16;
+  uint16_t mn = 0xffff, mx = 0;
+  for_each_around(nb, base, dims, 2, [&](uint16_t v) { mn = std::min(mn, v), mx = std::max(mx, v); });
+  sb.range2 = uint32_t(mn) | uint32_t(mx) << 16;
   return sb;
-}
-
-std::vector<uint16_t> BrickStreamer::gather(const std::shared_ptr<const std::vector<uint16_t>> nb[27],
-                                            const int64_t base[3], const int64_t dims[3], int apron) {
-  const int64_t B[3] = {SOKUDO_BRICK_X, SOKUDO_BRICK_Y, SOKUDO_BRICK_Z};
-  // Global coordinate -> (neighbour, local), clamped to the volume (clamp-to-edge filtering).
-  int64_t n[3];
-  std::vector<int> which[3];
-  std::vector<int64_t> local[3];
-  for (int a = 0; a < 3; ++a) {
-    n[a] = B[a] + 2 * apron;
-    which[a].resize(size_t(n[a])), local[a].resize(size_t(n[a]));
-    for (int64_t i = 0; i < n[a]; ++i) {
-      const int64_t g = std::clamp<int64_t>(base[a] + i - apron, 0, dims[a] - 1), b = g / B[a];
-      which[a][size_t(i)] = int(b - base[a] / B[a]);  // -1, 0, 1
-      local[a][size_t(i)] = g - b * B[a];
-    }
-  }
-  std::vector<uint16_t> out(size_t(n[0] * n[1] * n[2]));
-  uint16_t* o = out.data();
-  for (size_t z = 0; z < size_t(n[2]); ++z)
-    for (size_t y = 0; y < size_t(n[1]); ++y)
-      for (size_t x = 0; x < size_t(n[0]); ++x) {
-        const auto& src = nb[(which[2][z] + 1) * 9 + (which[1][y] + 1) * 3 + (which[0][x] + 1)];
-        *o++ = (*src)[size_t(local[0][x] + B[0] * (local[1][y] + B[1] * local[2][z]))];
-      }
-  return out;
 }
 
 }  // namespace sokudo

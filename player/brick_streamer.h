@@ -54,10 +54,6 @@ class BrickStreamer {
 
   // Assembles the slot block of one brick synchronously (used by the workers and by tests).
   StreamedBrick assemble(const BrickKey& key);
-  // The brick at `base` (level voxels) with `apron` voxels around, from its 3x3x3 decoded
-  // neighbourhood (x fastest), coordinates clamped to the level's dims.
-  static std::vector<uint16_t> gather(const std::shared_ptr<const std::vector<uint16_t>> nb[27], const int64_t base[3],
-                                      const int64_t dims[3], int apron);
 
  private:
   std::shared_ptr<const std::vector<uint16_t>> decoded(const BrickKey& key, std::string* err);
