@@ -172,7 +172,7 @@ void VolumeLayer::refresh_skip() {
   r.lo = lo_, r.hi = hi_;
   r.iso = settings_.iso ? *settings_.iso : 0.5 * (lo_ + hi_);
   r.tf = &tf_;
-  r.enabled = skip_enabled_;
+  r.enabled = leaps_on();
   const BrickTable& t = table(time_);
   skip_ = skip_flags(t, r);
   // Bricks kept only by their neighbours' ranges whose decoded voxels have shown them clear.
@@ -190,8 +190,14 @@ void VolumeLayer::refresh_skip() {
   // MIP's per-ray test: the largest value a sample inside the brick can take.
   const BrickTable& tab = table(time_);
   uint32_t* mx = renderer_impl_->brick_max();
-  for (uint32_t e = 0; e < tab.entries(); ++e) mx[e] = skip_enabled_ ? range_.to_unorm(tab.info(e).dmax) : 0xffffu;
+  for (uint32_t e = 0; e < tab.entries(); ++e) mx[e] = leaps_on() ? range_.to_unorm(tab.info(e).dmax) : 0xffffu;
   skip_dirty_ = false;
+}
+
+bool VolumeLayer::leaps_on() const {
+  // iso compares each sample with the one before, which a leap forgets; the leaps are built for
+  // steps of at most a voxel (with coarser ones, images with and without them were seen to differ).
+  return skip_enabled_ && !(mode_ == SOKUDO_MODE_ISO && settings_.step > 1);
 }
 
 bool VolumeLayer::off_march_reads() const {
@@ -502,7 +508,7 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   const CellClearRule rule = cell_rule();
   u.window_scale = rule.scale, u.window_offset = rule.offset;
   u.lod_bias = lod_bias_;
-  u.cells = skip_enabled_;
+  u.cells = leaps_on();
   u.clear_below = rule.below, u.clear_above = rule.above;
   // The content box of the levels this view's rays can sample (up to the level at the farthest
   // corner of the volume).

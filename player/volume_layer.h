@@ -81,6 +81,7 @@ class VolumeLayer final : public Layer {
   };
   bool voxels_clear(const VoxelRange& v) const;  // under rule_
   bool off_march_reads() const;                  // rule_'s rays read off the march (gradients)
+  bool leaps_on() const;                         // skipping asked for, and exact for the mode and step
   CellClearRule cell_rule() const;
   void write_page_table();
   static uint32_t slot_code(uint32_t slot, const uint32_t grid[2]);  // a resident entry's slot bits (config.h)

@@ -218,6 +218,19 @@ INSTANTIATE_TEST_SUITE_P(
                       std::vector<std::string>{"--mode", "mip", "--window", "60:255", "--view", "-y"}),
     [](const auto& p) { return p.param[1] + std::to_string(p.index); });
 
+// iso compares each sample with the one before, which a leap forgets: with steps longer than a
+// voxel the sample before a leap can lie beyond what the skip rules looked at (seen: up to 404
+// pixels of the step volume differed at --step 3 and 4). Such steps draw without leaps.
+TEST(PlayerSkip, IsoWithStepsLongerThanAVoxelLeapsNothing) {
+  TempDir d;
+  const std::string sok = generated_archive(d, "step", 384, 192, 192);
+  ASSERT_NO_FATAL_FAILURE(play_with_and_without_skipping(
+      d, {"--headless", sok, "--size", "160x160", "--zoom", "3", "--mode", "iso", "--iso", "120", "--step", "4",
+          "--shade", "off", "--window", "0:255", "--view", "-z"}));
+  EXPECT_EQ(read_json(d.file("skip.json"))["bricks_skippable"].get<uint64_t>(), 0u);
+  EXPECT_EQ(read_json(d.file("skip.json"))["bricks_clear_by_voxels"].get<uint64_t>(), 0u);
+}
+
 TEST(PlayerStreaming, EvictionAndRestreamingChangeNothing) {
   TempDir d;
   const std::string sok = generated_archive(d, "smooth", 256, 128, 128);
