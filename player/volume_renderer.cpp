@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <tuple>
 #include <numeric>
+#include <tuple>
 
 #include "player/vk_check.h"
 #include "player/vk_shaders.h"

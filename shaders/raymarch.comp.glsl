@@ -148,11 +148,11 @@ float sample_volume(vec3 p0, int L) {
   return fetch(p0, L, b, e);
 }
 
-// floor(log2(max(footprint, 1)) + bias) as the exponent of max(footprint, 1) * 2^bias: the same
-// level with integer operations only (a log2 on every step cost ~4% of an MRI frame on lavapipe).
 // 2^k for an integer k in [-126, 127], from its bits (exact; no exp2 in the loop).
 float exp2i(int k) { return intBitsToFloat((k + 127) << 23); }
 
+// floor(log2(max(footprint, 1)) + bias) as the exponent of max(footprint, 1) * 2^bias: the same
+// level with integer operations only (a log2 on every step cost ~4% of an MRI frame on lavapipe).
 int lod_at(float t) {
   float footprint = F.eye.w > 0.5 ? F.du.w : F.du.w * max(t, 1e-3);
   int lod = (floatBitsToInt(max(footprint, 1.0) * exp2(F.dv.w)) >> 23) - 127;
