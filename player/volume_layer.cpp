@@ -509,6 +509,7 @@ FrameUniforms VolumeLayer::uniforms(const FrameView& f) {
   u.window_scale = rule.scale, u.window_offset = rule.offset;
   u.lod_bias = lod_bias_;
   u.cells = leaps_on();
+  u.cell_cache = skip_enabled_;  // --no-skip: the plain marcher, every sample looked up
   u.clear_below = rule.below, u.clear_above = rule.above;
   // The content box of the levels this view's rays can sample (up to the level at the farthest
   // corner of the volume).

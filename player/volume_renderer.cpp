@@ -268,6 +268,7 @@ void VolumeRenderer::record(VkCommandBuffer cmd, int mode, const RaySetup& r, co
   p.value_map[0] = float(u.window_scale), p.value_map[1] = float(u.window_offset), p.value_map[2] = float(u.step);
   p.value_map[3] = float(mesh_layer < 0 ? 0 : mesh_layer);
   p.cells[0] = float(u.clear_below), p.cells[1] = float(u.clear_above), p.cells[2] = u.cells ? 1.0f : 0.0f;
+  p.cells[3] = u.cell_cache ? 1.0f : 0.0f;
   for (size_t l = 0; l < SOKUDO_MAX_LEVELS; ++l) {  // unbounded where not given
     const bool given = l < u.level_content_lo.size();
     put(p.level_content_lo[l], given ? glm::max(u.level_content_lo[l], glm::dvec3(-1e30)) : glm::dvec3(-1e30), 0);

@@ -25,6 +25,7 @@ struct FrameUniforms {
   double iso_window = 0.5;                         // iso value in window units
   double window_scale = 1, window_offset = 0;      // window units = unorm * scale + offset
   bool cells = true;                               // rays leap over cells that cannot contribute
+  bool cell_cache = true;                          // a ray looks up the page table once per cell
   double clear_below = -1e30, clear_above = 1e30;  // dvr: transparent at or below / above (window units)
   // The box (level-0 voxels) of every brick not skipped: a ray outside it meets nothing.
   glm::dvec3 content_lo{-1e30}, content_hi{1e30};

@@ -42,7 +42,8 @@ layout(std140, binding = SOKUDO_BIND_FRAME) uniform FrameParams {
   vec4 atlas_inv;     // 1 / atlas texels; w the dispatch's row stride (read through R)
   uvec4 atlas_slots;  // slots along x, y (z implied); z = frame; w = image width
   vec4 value_map;     // window units = unorm * x + y; z = step (opacity correction exponent); w = mesh layer (eye)
-  vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells
+  vec4 cells;         // dvr: transparent at or below x, at or above y (window units); z 1 = leap over cells;
+                      // w 1 = look up once per cell
   vec4 content_lo;    // the box of every brick not skipped (level-0 voxels): outside it a ray meets nothing
   vec4 content_hi;
   vec4 world;         // xyz: spacing / smallest spacing (a voxel's world extent, relative); w 1 = anisotropic
@@ -199,7 +200,7 @@ float box_exit(vec3 lo, vec3 size, vec3 po, vec3 inv_d) {
 // step past the brick or cell; iso to the last step inside it, which is then sampled, so the
 // crossing test after it sees the same sample as without leaping.
 float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end, vec3 po, vec3 inv_d, float mx,
-                float prev, bool have_prev, vec3 fwd, uint oct3) {
+                float prev, bool have_prev, vec3 fwd, uint oct3, out float cell_exit) {
   bool on = F.cells.z > 0.5 && (e & SOKUDO_PT_STATE_MASK) == SOKUDO_PT_RESIDENT;
   vec3 local = clamp(p0 * F.level_scale[L].w - vec3(b) * kBrick, vec3(0), kBrick);
   uvec3 c = min(uvec3(local) / uint(SOKUDO_CELL), uvec3(SOKUDO_CELLS_X - 1, SOKUDO_CELLS_Y - 1, SOKUDO_CELLS_Z - 1));
@@ -219,6 +220,7 @@ float cell_leap(vec3 p0, int L, uvec3 b, uint e, float s, float dts, float s_end
   vec3 box_lo = brick_clear ? blo : blo + clo * float(SOKUDO_CELL);
   vec3 box_size = brick_clear ? kBrick : vec3(float(SOKUDO_CELL) * (k_run + 1.0));
   float exit_s = box_exit(box_lo * inv, box_size * inv, po, inv_d);
+  cell_exit = box_exit((blo + vec3(c) * float(SOKUDO_CELL)) * inv, vec3(float(SOKUDO_CELL) * inv), po, inv_d);
   // Steps strictly inside (a hundredth of a step short of the exit, against rounding).
   float k = floor((min(exit_s, s_end) - s) / dts - 0.01) + (MODE == SOKUDO_MODE_ISO ? 0.0 : 1.0);
   return on && (brick_clear || cell_clear) && k >= 1.0 ? k : 0.0;
@@ -323,7 +325,12 @@ void main() {
   // thread a contiguous run of workgroups gives each rows from all over the picture.
   uint stride = floatBitsToUint(R.atlas_inv.w);
   uvec2 tile = uvec2(gl_WorkGroupID.x, (gl_WorkGroupID.y * stride) % gl_NumWorkGroups.y);
-  uvec2 px = tile * uvec2(gl_WorkGroupSize.xy) + gl_LocalInvocationID.xy + uvec2(origin & 0xffffu, origin >> 16);
+  // Invocations to pixels in 4x2 tiles (eight invocations in a row run as one SIMD group on a CPU
+  // device): a group's rays stay closer together than along one row of eight, so they agree more
+  // often on when to look up, leap or stop.
+  uint i = gl_LocalInvocationIndex;
+  uvec2 in_tile = uvec2(((i >> 3u) & 1u) * 4u + (i & 3u), (i >> 4u) * 2u + ((i >> 2u) & 1u));
+  uvec2 px = tile * uvec2(gl_WorkGroupSize.xy) + in_tile + uvec2(origin & 0xffffu, origin >> 16);
   if (px.x >= size.x || px.y >= size.y) return;
   vec2 c = vec2(px) + 0.5;
   vec3 o, d;
@@ -409,45 +416,54 @@ void main() {
       }
       j += max(1.0, floor((min(min(s_in, span), level_change_s(L, tn)) - s) / dts));
     }
+    // What the last lookup found holds until s_known: the same level, brick and cell, whose
+    // verdict (sample it) cannot change inside it, so the steps within a cell look nothing up.
+    float s_known = -1.0;
+    uvec3 b = uvec3(0);
+    uint e = 0u;
     for (int k = 0; k < max_steps; ++k) {
       float s = seg + j * dts;
       if (s >= span) break;
-      int Ls = lod_at(tn + s);
-      if (Ls != L) {  // a new segment from this sample on
-        seg = s, j = 0.0, L = Ls, dts = dt * exp2i(L);
-      }
       vec3 p = po + s * d;
-      uvec3 b;
-      uint idx = page_index(p, L, b);
-      uint e = pages[idx];
-      bool skip = (e & SOKUDO_PT_SKIP) != 0u || s < s_in;
-      // MIP: neither can a brick whose largest sample cannot beat the ray's maximum so far.
-      if (MODE == SOKUDO_MODE_MIP && !skip) skip = window_of(float(brick_max[idx]) / 65535.0) < mx;
-      if (skip) {
-        // Over the whole skipped region the entry names: its ancestor `reach` levels up.
-        uint st = e & SOKUDO_PT_STATE_MASK;
-        bool own = (e & SOKUDO_PT_SKIP) != 0u && (st == SOKUDO_PT_RESIDENT || st == SOKUDO_PT_CONSTANT);
-        uint reach = own ? (e >> SOKUDO_PT_UP_SHIFT) & SOKUDO_PT_UP_MASK : 0u;
-        float inv = 1.0 / F.level_scale[L].w;
-        vec3 blo = vec3((b >> reach) << reach) * kBrick * inv, bhi = blo + kBrick * float(1u << reach) * inv;
-        vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
-        float exit_s = s < s_in ? s_in : min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
-        // Stop where the level changes too: the coarser brick there may not be skippable. The
-        // level only grows along a ray (perspective footprint), so the jump stops a hair before
-        // the distance where it would change. Rounding down never passes the first lattice
-        // point beyond the exit; at least one step is taken (s lies in the skipped brick).
-        float s_end = min(min(exit_s, span), level_change_s(L, tn));
-        j += max(1.0, floor((s_end - s) / dts));
-        have_prev = false;
-        continue;
+      if (s >= s_known) {
+        int Ls = lod_at(tn + s);
+        if (Ls != L) {  // a new segment from this sample on
+          seg = s, j = 0.0, L = Ls, dts = dt * exp2i(L);
+        }
+        uint idx = page_index(p, L, b);
+        e = pages[idx];
+        bool skip = (e & SOKUDO_PT_SKIP) != 0u || s < s_in;
+        // MIP: neither can a brick whose largest sample cannot beat the ray's maximum so far.
+        if (MODE == SOKUDO_MODE_MIP && !skip) skip = window_of(float(brick_max[idx]) / 65535.0) < mx;
+        if (skip) {
+          // Over the whole skipped region the entry names: its ancestor `reach` levels up.
+          uint st = e & SOKUDO_PT_STATE_MASK;
+          bool own = (e & SOKUDO_PT_SKIP) != 0u && (st == SOKUDO_PT_RESIDENT || st == SOKUDO_PT_CONSTANT);
+          uint reach = own ? (e >> SOKUDO_PT_UP_SHIFT) & SOKUDO_PT_UP_MASK : 0u;
+          float inv = 1.0 / F.level_scale[L].w;
+          vec3 blo = vec3((b >> reach) << reach) * kBrick * inv, bhi = blo + kBrick * float(1u << reach) * inv;
+          vec3 ia = (blo - po) / dd, ib = (bhi - po) / dd;
+          float exit_s = s < s_in ? s_in : min(min(max(ia.x, ib.x), max(ia.y, ib.y)), max(ia.z, ib.z));
+          // Stop where the level changes too: the coarser brick there may not be skippable. The
+          // level only grows along a ray (perspective footprint), so the jump stops a hair before
+          // the distance where it would change. Rounding down never passes the first lattice
+          // point beyond the exit; at least one step is taken (s lies in the skipped brick).
+          float s_end = min(min(exit_s, span), level_change_s(L, tn));
+          j += max(1.0, floor((s_end - s) / dts));
+          have_prev = false;
+          continue;
+        }
+        float s_stop = min(span, level_change_s(L, tn));
+        float cell_exit;
+        float leap = cell_leap(p, L, b, e, s, dts, s_stop, po, inv_d, mx, prev, have_prev, fwd, oct3, cell_exit);
+        if (leap > 0.0) {
+          j += leap;
+          continue;
+        }
+        report(idx, e);
+        // A thousandth of a voxel short of the exit: a sample on the border looks it up again.
+        s_known = F.cells.w > 0.5 ? min(cell_exit - 1e-3, s_stop) : s;
       }
-      float s_stop = min(span, level_change_s(L, tn));
-      float leap = cell_leap(p, L, b, e, s, dts, s_stop, po, inv_d, mx, prev, have_prev, fwd, oct3);
-      if (leap > 0.0) {
-        j += leap;
-        continue;
-      }
-      report(idx, e);
       float w = window_of(fetch(p, L, b, e));
       if (MODE == SOKUDO_MODE_MIP) {
         mx = max(mx, w);
