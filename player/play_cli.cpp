@@ -77,7 +77,9 @@ int parse_play_options(int argc, char** argv, PlayOptions& o) {
   app.add_option("--budget", budget_mib, "GPU memory budget in MiB (never exceeded)")->capture_default_str();
   app.add_option("--threads", s.threads, "Streaming worker threads (default: all cores)");
   app.add_option("--evict-after", s.evict_after, "Evict bricks unseen for this many frames")->capture_default_str();
-  app.add_option("--renderer", s.renderer, "Force a renderer (see --list-renderers)");
+  app.add_option(
+      "--renderer", s.renderer,
+      "Force a renderer (see --list-renderers); a,b names one per kind (volumes, meshes); auto: the registry's choice");
   app.add_flag("--list-renderers", o.list_renderers, "List renderers with supported yes/no and why");
   app.add_option("--quit-after", s.quit_after, "window: quit after N frames (scripted runs)");
   app.add_option("--screenshot-cmd", s.screenshot_cmd, "window: shell command run once before the last frame");

@@ -1,6 +1,7 @@
 #include "player/renderer_registry.h"
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "formats/archive/mesh_view.h"
 #include "formats/archive/volume_view.h"
@@ -58,13 +59,13 @@ const std::vector<RendererEntry>& renderer_registry() {
     const RendererKind V = RendererKind::kVolume, M = RendererKind::kMesh;
     std::vector<RendererEntry> v = {
         {"sparse", "sparse", "hardware sparse residency: one sparse 3D image per level, batched page binds", 20,
-         sparse_unsupported, V, volume_entry_demand, make_sparse_volume_layer},
+         sparse_unsupported, V, volume_entry_demand, make_sparse_volume_layer, true},
         {"atlas", "atlas", "portable page table + 3D brick atlas with apron", 10,
          [](const vk::Device&, const SceneNeeds&) { return std::string(); }, V, volume_entry_demand,
          make_atlas_volume_layer},
         {"meshlet-mesh-shader", "page-pool",
          "hardware meshlets: the task shader culls (frustum + normal cone), the mesh shader emits", 20,
-         mesh_shader_unsupported, M, mesh_layer_demand, make_mesh_shader_layer},
+         mesh_shader_unsupported, M, mesh_layer_demand, make_mesh_shader_layer, true},
         {"meshlet-compute", "page-pool",
          "portable meshlets: compute frustum + normal-cone cull -> one instanced indirect draw -> vertex pulling", 10,
          stereo_unsupported, M, mesh_layer_demand, make_compute_mesh_layer},
@@ -85,30 +86,62 @@ const std::vector<LayerKind>& layer_kinds() {
   return k;
 }
 
-Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced_name, RendererKind kind,
-                                             const SceneNeeds& needs) {
-  std::string forced = forced_name;
-  if (!forced.empty()) {
+namespace {
+// Whether the hardware entries rank after the portable ones: on a CPU device, unless
+// SOKUDO_HARDWARE_FIRST=1 (the test suites' Mesa 25 copies set it to cover the hardware paths).
+bool portable_first(const vk::Device& d) {
+  const char* env = std::getenv("SOKUDO_HARDWARE_FIRST");
+  return d.props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU && !(env && std::string(env) == "1");
+}
+
+// The registry in this device's order: by priority, the hardware entries after the portable ones
+// where portable_first.
+std::vector<const RendererEntry*> ranked(const vk::Device& d) {
+  const bool cpu = portable_first(d);
+  std::vector<const RendererEntry*> r;
+  for (const auto& e : renderer_registry()) r.push_back(&e);
+  std::stable_sort(r.begin(), r.end(), [cpu](const RendererEntry* a, const RendererEntry* b) {
+    return (cpu && a->hardware) != (cpu && b->hardware) ? !(cpu && a->hardware) : a->priority > b->priority;
+  });
+  return r;
+}
+
+// The name in `forced` ("a" or "a,b") that names a renderer of `kind`, "" if none does; an unknown
+// name is returned as it is (choose_renderer reports it).
+std::string forced_for(const std::string& forced, RendererKind kind) {
+  for (size_t pos = 0; pos <= forced.size();) {
+    size_t end = forced.find(',', pos);
+    if (end == std::string::npos) end = forced.size();
+    const std::string name = forced.substr(pos, end - pos);
+    pos = end + 1;
+    if (name.empty() || name == "auto") continue;
     const RendererEntry* named = nullptr;
     for (const auto& e : renderer_registry())
-      if (e.name == forced) named = &e;
-    if (named && named->kind != kind) forced.clear();  // it picks the other kind's renderer
+      if (e.name == name) named = &e;
+    if (!named || named->kind == kind) return name;
   }
+  return "";
+}
+}  // namespace
+
+Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced_names, RendererKind kind,
+                                             const SceneNeeds& needs) {
+  const std::string forced = forced_for(forced_names, kind);
   std::string reasons;
-  for (const auto& e : renderer_registry()) {
-    if (e.kind != kind) continue;
-    if (!forced.empty() && e.name != forced) continue;
-    const std::string why = e.unsupported(d, needs);
-    if (why.empty()) return &e;
+  for (const RendererEntry* e : ranked(d)) {
+    if (e->kind != kind) continue;
+    if (!forced.empty() && e->name != forced) continue;
+    const std::string why = e->unsupported(d, needs);
+    if (why.empty()) return e;
     if (!forced.empty())
       return error(ErrorCode::kUnsupported,
                    "renderer '" + forced + "' not supported on " + d.props.deviceName + ": " + why);
-    reasons += (reasons.empty() ? "" : "; ") + e.name + ": " + why;
+    reasons += (reasons.empty() ? "" : "; ") + e->name + ": " + why;
   }
   if (!forced.empty()) {
     std::string names;
     for (const auto& e : renderer_registry()) names += (names.empty() ? "" : ", ") + e.name;
-    return error(ErrorCode::kInvalidArgument, "unknown renderer '" + forced + "' (have " + names + ")");
+    return error(ErrorCode::kInvalidArgument, "unknown renderer '" + forced + "' (have " + names + ", auto)");
   }
   return error(ErrorCode::kUnsupported,
                std::string("no renderer supported on ") + d.props.deviceName + " (" + reasons + ")");
@@ -124,9 +157,12 @@ const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& aft
 std::string describe_renderers(const vk::Device& d) {
   std::string out =
       std::string("device: ") + d.props.deviceName + (d.driver.empty() ? "" : ", driver " + d.driver) + "\n";
-  for (const auto& e : renderer_registry()) {
+  const bool cpu = portable_first(d);
+  for (const RendererEntry* p : ranked(d)) {
+    const RendererEntry& e = *p;
     const std::string why = e.unsupported(d, SceneNeeds{});
     out += e.name + "  priority " + std::to_string(e.priority) +
+           (cpu && e.hardware ? " (CPU device: after the portable ones)" : "") +
            "  supported: " + (why.empty() ? std::string("yes") : "no (" + why + ")") + "  - " +
            (e.kind == RendererKind::kMesh ? "meshes: " : "volumes: ") + e.description;
     const std::string stereo = e.unsupported(d, SceneNeeds{2});

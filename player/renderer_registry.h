@@ -1,10 +1,14 @@
 // The renderer registry: every way of drawing an archive object is an entry with its kind, its
 // hardware requirements, a priority, what it asks of the GPU budget and a factory that builds its
 // layer (player/layer.h). Per kind of object, the highest-priority supported entry wins unless
-// --renderer names one of that kind; an entry whose factory cannot hold the object (the sparse
-// address space) gives way to the next supported entry of its kind. The session builds whatever
-// the registry chooses: adding a renderer, a residency backend or a kind of layer is a change here
-// and in its own files, never in the frame loop.
+// --renderer names one of that kind (a comma-separated list names one per kind; "auto" none); an
+// entry whose factory cannot hold the object (the sparse address space) gives way to the next
+// supported entry of its kind. On a CPU device (lavapipe) the hardware entries rank below the
+// portable ones (SOKUDO_HARDWARE_FIRST=1 keeps them first): there they stream slower (sparse:
+// lavapipe copies into a sparse image texel by texel, ~2x the first frame of the MRI) and draw no
+// faster (docs/targets.md, hardware paths). The session builds
+// whatever the registry chooses: adding a renderer, a residency backend or a kind of layer is a change here and in its
+// own files, never in the frame loop.
 //   volumes:
 //   sparse               priority 20  sparse-resident 3D images (sparseBinding, sparseResidencyImage3D,
 //                                     R16 3D sparse images whose block divides the 64x32x32 brick)
@@ -46,6 +50,7 @@ struct RendererEntry {
   LayerDemand (*demand)(const LayerSource& src, const PlayerSettings& s, uint32_t views, bool covered);
   // Builds its layer; nullptr with *cannot_hold set when it cannot hold this object or budget.
   Result<std::unique_ptr<Layer>> (*create)(const LayerSetup& setup, std::string* cannot_hold);
+  bool hardware = false;  // sparse residency, mesh shaders: ranked below the portable entries on a CPU device
 };
 
 // The kinds of layer, in draw order (each draws over the one before): what archive objects they
@@ -64,13 +69,15 @@ struct LayerKind {
 
 const std::vector<RendererEntry>& renderer_registry();
 const std::vector<LayerKind>& layer_kinds();
-// The renderer for objects of `kind`: forced empty or naming a renderer of another kind: the best
-// supported; else that one (an error naming why when unsupported). An unknown name is an error.
+// The renderer for objects of `kind`: forced ("a" or "a,b", one name per kind) empty, "auto" or
+// naming no renderer of this kind: the best supported; else that one (an error naming why when
+// unsupported). An unknown name is an error.
 Result<const RendererEntry*> choose_renderer(const vk::Device& d, const std::string& forced, RendererKind kind,
                                              const SceneNeeds& needs = {});
-// The next supported entry of the same kind after `e` (in priority order), or nullptr.
+// The next supported entry of the same kind after `e` in priority order (a hardware entry's
+// fallback is the portable one on every device), or nullptr.
 const RendererEntry* next_renderer(const vk::Device& d, const RendererEntry& e, const SceneNeeds& needs);
-// One line per renderer: name, priority, supported yes/no and why.
+// One line per renderer, in this device's order: name, priority, supported yes/no and why.
 std::string describe_renderers(const vk::Device& d);
 
 }  // namespace sokudo

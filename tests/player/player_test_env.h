@@ -59,8 +59,10 @@ inline std::string driver_env(Driver d) {
     if (!file_exists(icd) || !file_exists(lib + "/libvulkan_lvp.so"))
       ADD_FAILURE() << "Mesa 25 lavapipe missing (" << icd << "): run scripts/setup";
     // VK_DRIVER_FILES too: newer loaders prefer it to VK_ICD_FILENAMES when both are set.
+    // SOKUDO_HARDWARE_FIRST: the registry's choice is then the hardware paths, which it would
+    // rank after the portable ones on this CPU device; these copies are there to cover them.
     env = "VK_ICD_FILENAMES=" + shell_quote(icd) + " VK_DRIVER_FILES=" + shell_quote(icd) +
-          " LD_LIBRARY_PATH=" + shell_quote(lib) + " ";
+          " LD_LIBRARY_PATH=" + shell_quote(lib) + " SOKUDO_HARDWARE_FIRST=1 ";
     if (!preload.empty()) preload = lib + "/libvulkan_lvp.so";
   }
   if (!preload.empty()) {

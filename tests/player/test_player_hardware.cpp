@@ -97,6 +97,39 @@ TEST(HardwareRegistry, Mesa25OffersBothHardwarePathsAndSaysWhyStereoMeshShadersD
   EXPECT_NE(r.out.find("--stereo: no multiviewMeshShader"), std::string::npos) << r.out;
 }
 
+// lavapipe is a CPU device: unless SOKUDO_HARDWARE_FIRST=1 (which these suites set), the registry
+// ranks the portable renderers first there and says so; `--renderer a,b` forces one per kind and
+// `auto` is the registry's choice.
+TEST(HardwareRegistry, ACpuDeviceRanksThePortablePathsFirstAndRendererNamesOnePerKind) {
+  TempDir d;
+  const std::string sok = real(d, "volume", "volumes/ch2better.nii.gz", "mri");
+  ASSERT_EQ(
+      test::run_sokudo({"mesh", test::test_data("meshes/glmark2_bunny.obj"), "-o", sok, "--append", "-q"}).exit_code,
+      0);
+  const std::string env = test::driver_env(Driver::kMesa25) + "SOKUDO_HARDWARE_FIRST=0 ";
+  const std::string play = env + test::shell_quote(test::env_or("SOKUDO_PLAY", "sokudo-play"));
+  auto r = test::run_command(play + " --list-renderers");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_LT(r.out.find("atlas  priority 10"), r.out.find("sparse  priority 20 (CPU device: after the portable ones)"))
+      << r.out;
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"", {"atlas", "meshlet-compute"}},
+      {" --renderer auto", {"atlas", "meshlet-compute"}},
+      {" --renderer sparse,meshlet-mesh-shader", {"sparse", "meshlet-mesh-shader"}},
+      {" --renderer meshlet-mesh-shader", {"atlas", "meshlet-mesh-shader"}}};
+  for (const auto& [flags, want] : cases) {
+    r = test::run_command(play + " " + test::shell_quote(sok) + " --headless --size 32x32 --stats " +
+                          test::shell_quote(d.file("s.json")) + flags);
+    ASSERT_EQ(r.exit_code, 0) << flags << ": " << r.err;
+    const auto j = read_json(d.file("s.json"));
+    EXPECT_EQ(j["renderer"], want[0]) << flags;
+    EXPECT_EQ(j["mesh_renderer"], want[1]) << flags;
+  }
+  r = test::run_command(play + " " + test::shell_quote(sok) + " --headless --size 32x32 --renderer atlas,bogus");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown renderer 'bogus'"), std::string::npos) << r.err;
+}
+
 // Generated volumes (brick-aligned and not, half empty) and a real MRI, in dvr, mip and iso.
 TEST(HardwareSparse, MatchesAtlasInEveryModeOnGeneratedAndRealVolumes) {
   TempDir d;
