@@ -95,23 +95,47 @@ uvec3 slot_of(uint e) {
   return (uvec3(e) >> uvec3(SOKUDO_PT_SLOT_SHIFT, SOKUDO_PT_SLOT_SHIFT + 8u, SOKUDO_PT_SLOT_SHIFT + 16u)) & 255u;
 }
 
-// The value (unorm of the archive's value range) at p0 wanted at level L, given its brick b and
-// page entry e at that level: the brick's own voxels, or the nearest coarser resident brick's the
-// entry names, or a constant. One texture access and no branch (on a CPU device every branch of
-// the loop body runs for every lane of a SIMD group, so the loop holds exactly one fetch).
-float fetch(vec3 p0, int L, uvec3 b, uint e) {
+// Where the values wanted at level L in its brick b (page entry e) come from: the brick's own
+// voxels, or the nearest coarser resident brick's the entry names, or a constant (>= 0). Found
+// once per brick visit; fetch_at then reads any point of the brick with one texture access and no
+// branch (on a CPU device every branch of the loop body runs for every lane of a SIMD group).
+struct Source {
+  int level;       // the level read (L, or the coarser one the entry names)
+  float scale;     // level-0 voxels to that level's
+  vec3 lo;         // atlas: the read brick's first voxel (that level's voxels); sparse: the image's size
+  vec3 origin;     // atlas: its first voxel's texel in the atlas
+  float constant;  // >= 0: the value everywhere
+};
+
+Source source_of(int L, uvec3 b, uint e) {
   uint state = e & SOKUDO_PT_STATE_MASK;
   bool own = state == SOKUDO_PT_RESIDENT || state == SOKUDO_PT_CONSTANT;
   uint up = own ? 0u : (e >> SOKUDO_PT_UP_SHIFT) & SOKUDO_PT_UP_MASK;
   bool constant = state == SOKUDO_PT_CONSTANT || (!own && (e & SOKUDO_PT_FALLBACK_CONSTANT) != 0u);
-  int Lf = L + int(up);
-  vec3 pl = p0 * F.level_scale[Lf].w;
+  Source src;
+  src.level = L + int(up);
+  src.scale = F.level_scale[src.level].w;
+  src.constant = constant ? float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0 : -1.0;
 #if SOKUDO_SPARSE
   // Level images are padded to whole bricks.
-  vec3 uv = pl / (vec3(F.level_grid[Lf].xyz) * kBrick);
+  src.lo = vec3(F.level_grid[src.level].xyz) * kBrick;
+  src.origin = vec3(0);
+#else
+  // Brick boundaries nest, so the level-Lf brick holding b is b >> up.
+  src.lo = vec3(b >> up) * kBrick;
+  src.origin = vec3(slot_of(e)) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON);
+#endif
+  return src;
+}
+
+// The value (unorm of the archive's value range) at p0 from `src`.
+float fetch_at(vec3 p0, Source src) {
+  vec3 pl = p0 * src.scale;
+#if SOKUDO_SPARSE
+  vec3 uv = pl / src.lo;
   float v;
   // No descriptor indexing on the portable baseline: constant indices only.
-  switch (Lf) {
+  switch (src.level) {
     case 0: v = texture(level_images[0], uv).r; break;
     case 1: v = texture(level_images[1], uv).r; break;
     case 2: v = texture(level_images[2], uv).r; break;
@@ -126,14 +150,14 @@ float fetch(vec3 p0, int L, uvec3 b, uint e) {
     default: v = texture(level_images[11], uv).r; break;
   }
 #else
-  // Brick boundaries nest, so the level-Lf brick holding b is b >> up.
-  uvec3 slot = slot_of(e);
-  vec3 local = clamp(pl - vec3(b >> up) * kBrick, vec3(0), kBrick);
-  vec3 texel = vec3(slot) * vec3(SOKUDO_SLOT_X, SOKUDO_SLOT_Y, SOKUDO_SLOT_Z) + float(SOKUDO_APRON) + local;
+  vec3 texel = src.origin + clamp(pl - src.lo, vec3(0), kBrick);
   float v = texture(atlas, texel * F.atlas_inv.xyz).r;
 #endif
-  return constant ? float(e >> SOKUDO_PT_VALUE_SHIFT) / 65535.0 : v;
+  return src.constant >= 0.0 ? src.constant : v;
 }
+
+// The value at p0 wanted at level L, given its brick b and page entry e at that level.
+float fetch(vec3 p0, int L, uvec3 b, uint e) { return fetch_at(p0, source_of(L, b, e)); }
 
 // Flags a wanted entry the ray found missing, for the streamer.
 void report(uint idx, uint e) {
@@ -421,6 +445,7 @@ void main() {
     float s_known = -1.0;
     uvec3 b = uvec3(0);
     uint e = 0u;
+    Source src;
     for (int k = 0; k < max_steps; ++k) {
       float s = seg + j * dts;
       if (s >= span) break;
@@ -461,10 +486,11 @@ void main() {
           continue;
         }
         report(idx, e);
+        src = source_of(L, b, e);
         // A thousandth of a voxel short of the exit: a sample on the border looks it up again.
         s_known = F.cells.w > 0.5 ? min(cell_exit - 1e-3, s_stop) : s;
       }
-      float w = window_of(fetch(p, L, b, e));
+      float w = window_of(fetch_at(p, src));
       if (MODE == SOKUDO_MODE_MIP) {
         mx = max(mx, w);
       } else if (MODE == SOKUDO_MODE_DVR) {
