@@ -151,7 +151,7 @@ float fetch_at(vec3 p0, Source src) {
   }
 #else
   vec3 texel = src.origin + clamp(pl - src.lo, vec3(0), kBrick);
-  float v = texture(atlas, texel * F.atlas_inv.xyz).r;
+  float v = textureLod(atlas, texel * F.atlas_inv.xyz, 0.0).r;
 #endif
   return src.constant >= 0.0 ? src.constant : v;
 }
@@ -190,7 +190,7 @@ float window_of(float unorm) { return unorm * F.value_map.x + F.value_map.y; }
 // step * 2^L voxels it stands for (the row of level L; entries are filtered within a row only).
 vec4 tf_level(float w, int L) {
   float n = float(SOKUDO_LUT_SIZE);
-  return texture(lut, (float(L) * n + clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / (n * float(SOKUDO_LUT_ROWS)));
+  return textureLod(lut, (float(L) * n + clamp(w, 0.0, 1.0) * (n - 1.0) + 0.5) / (n * float(SOKUDO_LUT_ROWS)), 0.0);
 }
 
 vec4 tf(float w) { return tf_level(w, 0); }
