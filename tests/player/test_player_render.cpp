@@ -317,6 +317,19 @@ TEST(PlayerFirstFrame, AViewNeedingManyBatchesIsCompleteAtItsFirstRender) {
 
 // Mesa 22.3's lavapipe has neither sparse binding nor mesh shaders, Mesa 25.0's has both: the
 // list says so, with the reason, for the driver the suite runs on.
+namespace {
+// The line of `out` that starts with `name` followed by two spaces ("" if none).
+std::string line_of(const std::string& out, const std::string& name) {
+  for (size_t at = 0; at < out.size();) {
+    size_t end = out.find('\n', at);
+    if (end == std::string::npos) end = out.size();
+    if (out.compare(at, name.size() + 2, name + "  ") == 0) return out.substr(at, end - at);
+    at = end + 1;
+  }
+  return "";
+}
+}  // namespace
+
 TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
   auto r = play({"--list-renderers"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -327,9 +340,12 @@ TEST(PlayerRenderers, ListSaysWhetherEachIsSupportedAndWhy) {
     EXPECT_NE(r.out.find("sparse  priority 20  supported: yes"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("meshlet-mesh-shader  priority 20  supported: yes"), std::string::npos) << r.out;
   } else {
-    EXPECT_NE(r.out.find("sparse  priority 20  supported: no (no sparseBinding)"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("meshlet-mesh-shader  priority 20  supported: no (no VK_EXT_mesh_shader"), std::string::npos)
-        << r.out;
+    // lavapipe is a CPU device: the hardware entries are listed after the portable ones, saying so.
+    const std::string sparse = line_of(r.out, "sparse"), mesh = line_of(r.out, "meshlet-mesh-shader");
+    EXPECT_NE(sparse.find("priority 20 (CPU device: after the portable ones)"), std::string::npos) << r.out;
+    EXPECT_NE(sparse.find("supported: no (no sparseBinding)"), std::string::npos) << r.out;
+    EXPECT_NE(mesh.find("supported: no (no VK_EXT_mesh_shader"), std::string::npos) << r.out;
+    EXPECT_LT(r.out.find("\natlas  "), r.out.find("\nsparse  ")) << r.out;
   }
 }
 
