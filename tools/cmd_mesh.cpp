@@ -58,7 +58,7 @@ void add_mesh_subcommand(CLI::App& app, MeshCommand& cmd) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   m->add_option("--memory", cmd.memory_mib,
-                "Convert out of core within about this many MiB (STL, PLY): spatial cells through a scratch "
+                "Convert out of core within about this many MiB (STL, PLY, OBJ): spatial cells through a scratch "
                 "file beside the output, for meshes larger than memory")
       ->check(CLI::Range(64u, 1u << 30));
   m->add_option("--cell-triangles", cmd.cell_triangles,

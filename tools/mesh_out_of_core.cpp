@@ -59,12 +59,24 @@ struct Sample {
   float p[3];
 };
 
+// The first input whose parts share vertices (OBJ groups), and whether a facet of it lacks a
+// normal on some corner (the converter computes those).
+struct SharedParts {
+  std::string path;
+  bool lacks_normals = false;
+};
+
+bool lacks_normal(const FacetCorners& f) {
+  return !f.normals || std::any_of(f.normals, f.normals + 9, [](float x) { return std::isnan(x); });
+}
+
 struct Survey {
   std::vector<PartGrid> parts;
   RecordLayout layout;
   std::vector<Sample> samples;  // a uniform sample (deterministic) of facet centroids / vertices
   uint64_t points = 0;          // offered to the sample
   uint64_t facets = 0;          // filed by the partition
+  SharedParts shared;
 };
 
 uint64_t mix(uint64_t x) {  // splitmix64
@@ -82,16 +94,17 @@ void register_parts(const MeshInput& mesh, size_t first, size_t local, std::vect
 // Streams every input through `sink(facet, global part)`, registering the parts as they appear;
 // fills the summary's input fields when `s` is given. `faces(mesh, part, declared)`, when given,
 // is called where an indexed file's faces begin (its vertices read); returning false stops
-// reading that file there.
+// reading that file there. `shared`, when given, is filled (SharedParts).
 template <class Sink, class Faces>
 Status stream_inputs(const std::vector<std::string>& inputs, std::vector<PartGrid>& parts, MeshConvertSummary* s,
-                     Sink&& sink, Faces&& faces) {
+                     Sink&& sink, Faces&& faces, SharedParts* shared = nullptr) {
   size_t first = 0;
   for (const auto& path : inputs) {
     MeshInput mesh;
-    bool stopped = false;
+    bool stopped = false, lacks = false;
     mesh.facet_sink = [&](const FacetCorners& facet, size_t local) -> Status {
       register_parts(mesh, first, local, parts);
+      if (shared) lacks |= lacks_normal(facet);
       return sink(facet, first + local);
     };
     if constexpr (!std::is_same_v<std::decay_t<Faces>, std::nullptr_t>) {
@@ -106,6 +119,7 @@ Status stream_inputs(const std::vector<std::string>& inputs, std::vector<PartGri
     if (!st.is_ok() && !(stopped && st.code() == ErrorCode::kAborted)) return st;
     if (mesh.parts.empty()) return error(ErrorCode::kFormat, path + ": holds no faces");
     if (!stopped) register_parts(mesh, first, mesh.parts.size() - 1, parts);
+    if (shared && shared->path.empty() && mesh.parts_share_vertices) *shared = {path, lacks};
     first = parts.size();
     if (s) {
       s->descriptions.push_back(mesh.description);
@@ -134,13 +148,15 @@ void offer(Survey& sv, size_t part, const float* p) {
   }
 }
 
-// Pass 1: bounds and facet counts per part and a sample of where the facets are: STL facets'
-// centroids; for an indexed file (PLY) its vertices, read up to its faces, which are not read
+// Pass 1: bounds and facet counts per part and a sample of where the facets are: STL and OBJ
+// facets' centroids; for a PLY file its vertices, read up to its faces, which are not read
 // (their number is the header's: exact for triangles, a floor for polygons).
 Status survey(const std::vector<std::string>& inputs, Survey& sv) {
   sv.samples.reserve(kSamples);
   auto facet = [&](const FacetCorners& f, size_t part) {
     const float* v = f.positions;
+    sv.layout.vertices |= f.vertices != nullptr;
+    sv.layout.normals |= f.normals != nullptr;
     float c[3];
     for (int a = 0; a < 3; ++a) c[a] = float((double(v[a]) + v[3 + a] + v[6 + a]) / 3);
     for (int k = 0; k < 3; ++k) widen(sv.parts[part], v + k * 3);
@@ -158,7 +174,7 @@ Status survey(const std::vector<std::string>& inputs, Survey& sv) {
     }
     return false;
   };
-  return stream_inputs(inputs, sv.parts, nullptr, facet, faces);
+  return stream_inputs(inputs, sv.parts, nullptr, facet, faces, &sv.shared);
 }
 
 // The largest cell's facets under grid g, estimated from the part's samples.
@@ -506,6 +522,12 @@ Result<MeshConvertSummary> convert_mesh_out_of_core(const std::vector<std::strin
   const auto t0 = Clock::now();
   Survey sv;
   SOKUDO_TRY(survey(inputs, sv));
+  if (!sv.shared.path.empty() && (sv.shared.lacks_normals || o.normal_options.recompute))
+    return error(ErrorCode::kUnsupported,
+                 sv.shared.path +
+                     ": groups that share vertices, with normals to compute: out of core a group's cells are "
+                     "converted on their own, the whole mesh averages a shared vertex's normal over every group; "
+                     "convert it without --memory, or with a normal (vn) on every corner");
   s.read_seconds = since(t0);
   const auto t1 = Clock::now();
   const uint64_t target = ooc.cell_triangles ? ooc.cell_triangles : memory_bytes / 2 / kCellBytesPerTriangle;

@@ -1,13 +1,13 @@
 // Out-of-core mesh conversion (`sokudo mesh --memory MiB`): memory bounded by a spatial cell,
 // not by the mesh.
 //
-//  1. Survey: every input is streamed once (MeshInput::facet_sink; STL and PLY, binary or ASCII,
+//  1. Survey: every input is streamed once (MeshInput::facet_sink; STL, PLY, OBJ, binary or ASCII,
 //     .gz too), checking it, taking each part's bounds and a fixed-size sample of facet centroids.
 //  2. Cells: per part, a grid of cubes, halved until no cell holds more than the memory allows
 //     by the sample's estimate (at most 1024 per axis).
 //  3. Partition: the inputs are streamed again and each facet is filed (tools/cell_spill.h)
 //     under every cell holding one of its corners; it is owned by the highest of those cells.
-//  4. Per cell, in order: its facets are welded (STL: bitwise; PLY: by file vertex), degenerate
+//  4. Per cell, in order: its facets are welded (STL: bitwise; PLY, OBJ: by file vertex), degenerate
 //     ones dropped and normals computed as the in-memory path does (tools/mesh_converter.h). A corner's normal is right
 //     in the corner's own cell, which holds every facet around it; the normals of the corners
 //     of facets owned by a later cell are passed on to that cell, which takes them for its
@@ -42,7 +42,8 @@ struct OutOfCoreOptions {
 // What converting `inputs` held whole would take, from their file sizes and formats (binary
 // STL: 50 bytes a facet, ~64 MB per million triangles held; binary PLY ~19 bytes a triangle; a
 // .gz counted as 4x its size; ASCII larger per triangle, so smaller here), and whether every
-// input can stream (STL, PLY).
+// input streams without a condition (STL, PLY; an OBJ goes out of core only with --memory: one
+// whose groups share vertices with normals to compute is refused there).
 struct WholeMeshEstimate {
   uint64_t bytes = 0;
   bool streams = true;

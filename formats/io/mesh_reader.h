@@ -42,12 +42,15 @@ struct MeshInput {
   uint64_t bytes_read = 0;  // file bytes (compressed size for .gz)
   std::string format;       // "obj", "ply", "stl"
   std::string description;  // one line for the summary
-  // Streaming (tools/mesh_out_of_core.h): when set, the STL and PLY readers hand each facet to
-  // the sink instead of appending it, so memory does not grow with the faces (a PLY file's
-  // vertex element is still held: faces index it); parts are still recorded. A sink's error
-  // stops the read. OBJ is not streamed (read_mesh_file refuses it): its groups are parts that
-  // share vertices, and the out-of-core path converts a part's cells on their own.
+  // Streaming (tools/mesh_out_of_core.h): when set, the readers hand each facet to the sink
+  // instead of appending it, so memory does not grow with the faces (a PLY file's vertex element
+  // and an OBJ file's v / vn arrays are still held: faces index them); parts are still recorded.
+  // A sink's error stops the read.
   std::function<Status(const FacetCorners& facet, size_t part)> facet_sink;
+  // Streaming an OBJ: whether two of its groups (parts) use one vertex. The out-of-core path
+  // converts a part's cells on their own, so normals computed there would differ from the whole
+  // mesh's, which a shared vertex averages over both parts.
+  bool parts_share_vertices = false;
   // Streaming an indexed file (PLY): called where its faces begin, its vertices read (in
   // positions / normals), with the face count its header declares. An error stops the read.
   std::function<Status(uint64_t faces_declared)> faces_begin;

@@ -20,21 +20,6 @@ const std::vector<MeshReaderEntry>& mesh_readers() {
   return table;
 }
 
-namespace {
-
-// Reads with entry e, unless the caller asked for streaming (a facet sink) and e cannot stream.
-Status read_with(const MeshReaderEntry& e, const std::string& path, const std::string& stem, MeshInput& mesh) {
-  if (mesh.facet_sink && std::strcmp(e.name, "obj") == 0) {
-    return error(ErrorCode::kUnsupported, path +
-                                              ": is OBJ, which does not convert out of core yet (its groups are "
-                                              "parts that share vertices, whose normals need every part): only "
-                                              "STL and PLY do (--memory); convert an OBJ without --memory");
-  }
-  return e.read(path, stem, mesh);
-}
-
-}  // namespace
-
 Status read_mesh_file(const std::string& path, const std::string& stem, MeshInput& mesh) {
   struct stat s {};
   if (stat(path.c_str(), &s) != 0) return error(ErrorCode::kNotFound, path + ": cannot open: " + std::strerror(errno));
@@ -48,14 +33,14 @@ Status read_mesh_file(const std::string& path, const std::string& stem, MeshInpu
   }
   if (n < 0) n = 0;
   for (const auto& e : mesh_readers()) {
-    if (e.probe && e.probe(head, size_t(n), uint64_t(s.st_size))) return read_with(e, path, stem, mesh);
+    if (e.probe && e.probe(head, size_t(n), uint64_t(s.st_size))) return e.read(path, stem, mesh);
   }
   std::string lower = path;
   std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   for (const auto& e : mesh_readers()) {
     for (const auto& ext : e.extensions) {
       if (lower.size() >= ext.size() && lower.compare(lower.size() - ext.size(), ext.size(), ext) == 0)
-        return read_with(e, path, stem, mesh);
+        return e.read(path, stem, mesh);
     }
   }
   return error(ErrorCode::kUnsupported,

@@ -2,6 +2,10 @@
 // negative indices count back from the latest vertex), o / g start parts. vt, l, p, usemtl,
 // mtllib, s and unknown statements are ignored. Faces of any size are triangulated by ear
 // clipping. An index of 0 or one beyond the vertices defined so far is an error naming the line.
+// Streaming (MeshInput::facet_sink): each triangle goes to the sink with its corners' output
+// vertex numbers (the same numbering as the whole read, per file) and normals; only the file's v
+// and vn arrays are held, and MeshInput::parts_share_vertices says whether two groups use one
+// vertex.
 #include <cmath>
 #include <memory>
 #include <unordered_map>
@@ -33,8 +37,16 @@ struct ObjReader {
   std::string group;
   std::vector<uint32_t> poly;
   std::vector<float> poly_pos;  // positions of the polygon's corners (for triangulation)
+  std::vector<float> corner_normals;
   std::vector<uint32_t> local, tri;
   uint64_t line_no = 0, faces = 0;  // faces of this file (mesh may hold earlier inputs' already)
+  // Streaming: the corners' file indices, the output vertices numbered so far, the triangles
+  // handed on, and per output vertex the part (1-based in this file) that used it first.
+  bool streaming = false;
+  std::vector<uint32_t> poly_v, poly_n;
+  uint32_t next_vertex = 0;
+  uint64_t streamed = 0;
+  std::vector<uint32_t> vertex_part;
 
   Status fail(const std::string& why) const {
     return error(ErrorCode::kFormat, path + ":" + std::to_string(line_no) + ": " + why);
@@ -86,6 +98,11 @@ uint32_t output_vertex(ObjReader& r, uint32_t vi, uint32_t ni) {
   if (!r.with_normals) return r.base_vertex + vi;
   MeshInput& mesh = r.mesh;
   const uint64_t key = (uint64_t(vi) << 32) | ni;
+  if (r.streaming) {
+    auto [it, inserted] = r.corner_vertex.try_emplace(key, r.next_vertex);
+    r.next_vertex += inserted;
+    return it->second;
+  }
   auto [it, inserted] = r.corner_vertex.try_emplace(key, uint32_t(mesh.positions.size() / 3));
   if (inserted) {
     mesh.positions.insert(mesh.positions.end(), &r.v[size_t(vi) * 3], &r.v[size_t(vi) * 3] + 3);
@@ -101,6 +118,8 @@ uint32_t output_vertex(ObjReader& r, uint32_t vi, uint32_t ni) {
 // texture indices ignored) into r.poly as output vertices.
 Status read_corners(ObjReader& r, std::string_view s) {
   r.poly.clear();
+  r.poly_v.clear();
+  r.poly_n.clear();
   const size_t nv = r.v.size() / 3, nn = r.vn.size() / 3;
   for (std::string_view t = text::token(s); !t.empty(); t = text::token(s)) {
     const size_t s1 = t.find('/');
@@ -114,21 +133,70 @@ Status read_corners(ObjReader& r, std::string_view s) {
       }
     }
     r.poly.push_back(output_vertex(r, vi, ni));
+    r.poly_v.push_back(vi);
+    r.poly_n.push_back(ni);
   }
   return Status::ok();
 }
 
-// Appends the triangles of the face in r.poly to the current group's part: a new part when the
-// group changed, unless this file's last part holds no triangles yet (then it takes the name).
-void add_polygon(ObjReader& r) {
+// Makes the current group's part the last one: a new part when the group changed, unless this
+// file's last part holds no triangles yet (then it takes the name).
+void open_part(ObjReader& r) {
   MeshInput& mesh = r.mesh;
-  const std::vector<uint32_t>& poly = r.poly;
   if (mesh.parts.size() == r.first_part || mesh.parts.back().name != r.group) {
     if (mesh.parts.size() > r.first_part && mesh.parts.back().triangle_count == 0)
       mesh.parts.back().name = r.group;
     else
-      mesh.parts.push_back({r.group, mesh.triangles.size() / 3, 0});
+      mesh.parts.push_back({r.group, r.streaming ? r.streamed : mesh.triangles.size() / 3, 0});
   }
+}
+
+// Streaming: hands the face in r.poly to the sink, triangle by triangle, noting the output
+// vertices that two parts use.
+Status stream_polygon(ObjReader& r) {
+  MeshInput& mesh = r.mesh;
+  const size_t n = r.poly.size();
+  r.poly_pos.resize(n * 3);
+  std::vector<float>& normals = r.corner_normals;
+  normals.assign(n * 3, std::nanf(""));
+  const uint32_t part = uint32_t(mesh.parts.size() - r.first_part);
+  for (size_t i = 0; i < n; ++i) {
+    std::copy(&r.v[size_t(r.poly_v[i]) * 3], &r.v[size_t(r.poly_v[i]) * 3] + 3, &r.poly_pos[i * 3]);
+    if (r.poly_n[i] != kNoNormal)
+      std::copy(&r.vn[size_t(r.poly_n[i]) * 3], &r.vn[size_t(r.poly_n[i]) * 3] + 3, &normals[i * 3]);
+    const uint32_t o = r.poly[i] - (r.with_normals ? 0 : r.base_vertex);
+    if (r.vertex_part.size() <= o) r.vertex_part.resize(size_t(o) + 1 + r.vertex_part.size() / 2, 0);
+    if (r.vertex_part[o] == 0) r.vertex_part[o] = part;
+    mesh.parts_share_vertices |= r.vertex_part[o] != part;
+  }
+  r.tri.clear();
+  if (n == 3) {
+    r.tri = {0, 1, 2};
+  } else {
+    r.local.resize(n);
+    for (size_t i = 0; i < n; ++i) r.local[i] = uint32_t(i);
+    triangulate_polygon(r.local, r.poly_pos.data(), r.tri);
+  }
+  for (size_t t = 0; t + 2 < r.tri.size(); t += 3) {
+    float p[9], nn[9];
+    uint32_t v[3];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t c = r.tri[t + size_t(k)];
+      std::copy(&r.poly_pos[c * 3], &r.poly_pos[c * 3] + 3, p + k * 3);
+      std::copy(&normals[c * 3], &normals[c * 3] + 3, nn + k * 3);
+      v[k] = r.poly[c] - (r.with_normals ? 0 : r.base_vertex);
+    }
+    SOKUDO_TRY(mesh.facet_sink({p, v, r.with_normals ? nn : nullptr}, mesh.parts.size() - 1));
+    ++mesh.parts.back().triangle_count;
+    ++r.streamed;
+  }
+  return Status::ok();
+}
+
+// Appends the triangles of the face in r.poly to the last part.
+void add_polygon(ObjReader& r) {
+  MeshInput& mesh = r.mesh;
+  const std::vector<uint32_t>& poly = r.poly;
   const size_t before = mesh.triangles.size();
   if (poly.size() == 3) {
     mesh.triangles.insert(mesh.triangles.end(), poly.begin(), poly.end());
@@ -161,6 +229,8 @@ Status read_face(ObjReader& r, std::string_view s) {
   SOKUDO_TRY(read_corners(r, s));
   if (r.poly.size() < 3) return r.fail("face with " + std::to_string(r.poly.size()) + " vertices (needs at least 3)");
   ++r.faces;
+  open_part(r);
+  if (r.streaming) return stream_polygon(r);
   add_polygon(r);
   return Status::ok();
 }
@@ -171,6 +241,7 @@ Status read_obj(const std::string& path, const std::string& stem, MeshInput& mes
   auto st = GzStream::open(path);
   if (!st) return st.status();
   ObjReader r{**st, path, stem, mesh};
+  r.streaming = bool(mesh.facet_sink);
   r.first_part = mesh.parts.size();
   r.base_vertex = uint32_t(mesh.positions.size() / 3);
   r.group = stem;
@@ -194,9 +265,9 @@ Status read_obj(const std::string& path, const std::string& stem, MeshInput& mes
     SOKUDO_TRY(read_face(r, s));
   }
   if (!r.in.status().is_ok()) return r.in.status();
-  if (!r.with_normals) mesh.positions.insert(mesh.positions.end(), r.v.begin(), r.v.end());
+  if (!r.with_normals && !r.streaming) mesh.positions.insert(mesh.positions.end(), r.v.begin(), r.v.end());
   // Files without normals next to files with them: NaN marks the ones the converter computes.
-  if (!mesh.normals.empty()) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
+  if (!mesh.normals.empty() && !r.streaming) mesh.normals.resize(mesh.positions.size(), std::nanf(""));
   if (mesh.parts.size() == r.first_part) mesh.parts.push_back({stem, mesh.triangles.size() / 3, 0});
   mesh.polygons += r.faces;
   mesh.bytes_read += r.in.position();

@@ -1,6 +1,6 @@
 // sokudo mesh --memory / --cell-triangles (tools/mesh_out_of_core.h) against the mesh held whole,
 // through the built binary: the same triangles with the same normals (a multiset of corner
-// positions and f32 normals, per part) on real STL and PLY files and on generated ones with
+// positions and f32 normals, per part) on real STL, PLY and OBJ files and on generated ones with
 // creases, degenerate facets, PLY vertices of equal position kept apart and PLY normals, cut into cells small enough
 // that many facets cross cell borders; the same degenerate count; meshlet spheres holding their vertices; meshlet
 // figures within 1% at a realistic cell size; the same bytes on one thread; nothing left beside the output; the
@@ -129,6 +129,38 @@ void write_torus_ply(const std::string& path, uint32_t nu, uint32_t nv, bool nor
   test::write_file(path, s.data(), s.size());
 }
 
+// A round torus as an OBJ of nu x nv quads on one grid of vertices, its first half of the ring in
+// group "a" and the rest in "b", so the two groups share the vertices of two rings; with a vn per
+// vertex (f v//vn) when asked.
+void write_torus_obj(const std::string& path, uint32_t nu, uint32_t nv, bool normals) {
+  std::string s = "# two groups sharing two rings of vertices\n";
+  const double R = 3, r = 1, pi = 3.14159265358979323846;
+  char line[160];
+  for (uint32_t i = 0; i < nu; ++i)
+    for (uint32_t j = 0; j < nv; ++j) {
+      const double u = 2 * pi * i / nu, v = 2 * pi * j / nv;
+      const double n[3] = {std::cos(v) * std::cos(u), std::cos(v) * std::sin(u), std::sin(v)};
+      std::snprintf(line, sizeof line, "v %.6f %.6f %.6f\n", R * std::cos(u) + r * n[0], R * std::sin(u) + r * n[1],
+                    r * n[2]);
+      s += line;
+      if (normals) {
+        std::snprintf(line, sizeof line, "vn %.6f %.6f %.6f\n", n[0], n[1], n[2]);
+        s += line;
+      }
+    }
+  for (uint32_t i = 0; i < nu; ++i) {
+    if (i == 0 || i == nu / 2) s += i == 0 ? "g a\n" : "g b\n";
+    for (uint32_t j = 0; j < nv; ++j) {
+      const uint32_t c[4] = {i * nv + j, ((i + 1) % nu) * nv + j, ((i + 1) % nu) * nv + (j + 1) % nv,
+                             i * nv + (j + 1) % nv};
+      s += "f";
+      for (uint32_t k : c) s += " " + std::to_string(k + 1) + (normals ? "//" + std::to_string(k + 1) : "");
+      s += "\n";
+    }
+  }
+  test::write_file(path, s.data(), s.size());
+}
+
 // Every triangle of the archive's mesh, sorted; also checks that each meshlet's sphere holds its
 // decoded vertices.
 void decode_triangles(const std::string& archive, std::vector<Triangle>& out) {
@@ -222,7 +254,7 @@ TEST_P(OutOfCoreRealMesh, HoldsTheSameTrianglesAndNormalsAsTheWholeMesh) {
 
 INSTANTIATE_TEST_SUITE_P(TestData, OutOfCoreRealMesh,
                          ::testing::Values("gearwheel.bin.stl", "prusa_M3x10_screw.stl", "dragon_vrip_res2.ply.gz",
-                                           "edgecases/assimp_PLY_cube_binary.ply",
+                                           "glmark2_bunny.obj", "edgecases/assimp_PLY_cube_binary.ply",
                                            "edgecases/assimp_STL_Spider_ascii.stl",
                                            "edgecases/assimp_STL_triangle_with_two_solids.stl"),
                          [](const auto& p) { return test::param_name(p.param); });
@@ -256,6 +288,18 @@ TEST(OutOfCoreMesh, IndexedPlyKeepsItsVerticesApartAndItsNormals) {
   EXPECT_EQ(mesh_info(e.file("cells.sok"))["normal_source"], "file");
 }
 
+// OBJ groups that share vertices convert out of core where the file gives every corner's normal
+// (nothing to average across groups); quads triangulated as in the whole read.
+TEST(OutOfCoreMesh, ObjGroupsSharingVerticesKeepTheFileNormals) {
+  TempDir d;
+  write_torus_obj(d.file("torus.obj"), 48, 16, true);
+  const std::string out = expect_same_triangles({d.file("torus.obj")}, "150", d);
+  EXPECT_GT(summary_number(out, "out of core "), 4u) << out;
+  EXPECT_EQ(mesh_info(d.file("cells.sok"))["parts"], 2);
+  EXPECT_EQ(mesh_info(d.file("cells.sok"))["normal_source"], "file");
+  EXPECT_EQ(mesh_info(d.file("whole.sok"))["triangles"], 48 * 16 * 2);
+}
+
 TEST(OutOfCoreMesh, MeshletsStayWithinOnePercentAtARealisticCellSize) {
   TempDir d;
   write_stl(d.file("torus.stl"), twisted_torus(900, 60));  // 432,000 facets
@@ -283,12 +327,23 @@ TEST(OutOfCoreMesh, MeshletsStayWithinOnePercentAtARealisticCellSize) {
 
 TEST(OutOfCoreMesh, RefusesWhatItCannotStreamWithAClearMessage) {
   TempDir d;
-  const std::string obj = test::test_data("meshes/glmark2_bunny.obj");
-  if (obj.empty()) FAIL() << "tests/data/meshes missing";
-  auto r = test::run_sokudo({"mesh", obj, "-o", d.file("a.sok"), "--memory", "256"});
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("is OBJ, which does not convert out of core yet"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find(obj), std::string::npos) << r.err;
+  // OBJ groups sharing vertices whose normals the converter computes (none in the file, or
+  // --recompute-normals): the whole mesh averages them over both groups, a group's cells cannot.
+  write_torus_obj(d.file("plain.obj"), 24, 8, false);
+  write_torus_obj(d.file("normals.obj"), 24, 8, true);
+  for (const auto& args :
+       std::vector<std::vector<std::string>>{{d.file("plain.obj")}, {d.file("normals.obj"), "--recompute-normals"}}) {
+    std::vector<std::string> cmd = {"mesh", args[0], "-o", d.file("a.sok"), "--memory", "256"};
+    cmd.insert(cmd.end(), args.begin() + 1, args.end());
+    auto r = test::run_sokudo(cmd);
+    EXPECT_EQ(r.exit_code, 2) << r.err;  // the input's
+    EXPECT_NE(r.err.find(args[0] + ": groups that share vertices, with normals to compute"), std::string::npos)
+        << r.err;
+    EXPECT_FALSE(std::filesystem::exists(d.file("a.sok")));
+  }
+  auto r = test::run_sokudo({"mesh", d.file("plain.obj"), "-o", d.file("a.sok")});
+  EXPECT_EQ(r.exit_code, 0) << "held whole, it converts: " << r.err;
+  std::filesystem::remove(d.file("a.sok"));
   write_stl(d.file("t.stl"), twisted_torus(8, 2));
   r = test::run_sokudo({"mesh", d.file("t.stl"), "-o", d.file("a.sok"), "--memory", "256", "--weld-tolerance", "0.1"});
   EXPECT_NE(r.exit_code, 0);
