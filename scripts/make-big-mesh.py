@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
 """Writes a large CAD-like test mesh for the mesh scale benchmark, a block of rows at a time.
 
-  make-big-mesh.py OUT.stl|OUT.ply TRIANGLES
+  make-big-mesh.py OUT.stl|OUT.ply|OUT.obj TRIANGLES
 
 The surface is a gear ring: a tube of rounded-square cross-section (a superellipse profile, like
 a filleted rectangular section) swept around the z axis, its outer face cut into 48 trapezoidal
 teeth with smoothed flanks. It is tessellated as a closed nu x nv grid (nu around the ring, nv
 around the profile, nu = 5 nv), 2 triangles per grid cell, written row after row as a CAD
 exporter writes its faces. Binary STL (.stl: 50 bytes per facet, corners repeated bitwise
-equal so that exact welding recovers the grid) or binary little-endian PLY (.ply: float x y z,
-uchar/int face lists). Memory stays at a few rows regardless of size.
+equal so that exact welding recovers the grid), binary little-endian PLY (.ply: float x y z,
+uchar/int face lists) or OBJ (.obj: v lines with 6 decimals, then f lines; one group).
+Memory stays at a few rows regardless of size.
 """
 import sys
 
@@ -58,11 +59,16 @@ def main():
     ntri = 2 * nu * nv
     py, pz = profile(nv)
     block = max(1, (1 << 21) // nv)  # rows per block (~4M triangles)
-    stl = out.endswith(".stl")
+    stl, obj = out.endswith(".stl"), out.endswith(".obj")
     j = np.arange(nv)
     jn = (j + 1) % nv
     with open(out, "wb") as f:
-        if stl:
+        if obj:
+            f.write(b"# sokudo make-big-mesh gear ring\n")
+            for i0 in range(0, nu, block):
+                v = rows(nu, nv, i0, min(nu, i0 + block), py, pz).reshape(-1, 3)
+                f.write("".join("v %.6f %.6f %.6f\n" % tuple(p) for p in v.tolist()).encode())
+        elif stl:
             f.write(b"sokudo make-big-mesh gear ring".ljust(80, b" "))
             f.write(np.uint32(ntri).tobytes())
             rec = np.dtype([("n", "<f4", 3), ("v", "<f4", 9), ("attr", "<u2")])
@@ -95,6 +101,9 @@ def main():
                 ia, ib = i * nv, ((i + 1) % nu) * nv
                 va, vb, vc, vd = ia + j, ib + j, ib + jn, ia + jn
                 idx = np.stack([np.stack([va, vb, vc], axis=-1), np.stack([va, vc, vd], axis=-1)], axis=2).reshape(-1, 3)
+                if obj:
+                    f.write("".join("f %d %d %d\n" % tuple(t) for t in (idx + 1).tolist()).encode())
+                    continue
                 r = np.zeros(len(idx), face)
                 r["n"] = 3
                 r["v"] = idx
