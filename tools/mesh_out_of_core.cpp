@@ -59,11 +59,10 @@ struct Sample {
   float p[3];
 };
 
-// The first input whose parts share vertices (OBJ groups), and whether a facet of it lacks a
-// normal on some corner (the converter computes those).
+// The first input whose parts share vertices (OBJ groups), and the first of those with a facet
+// lacking a normal on some corner (the converter computes those).
 struct SharedParts {
-  std::string path;
-  bool lacks_normals = false;
+  std::string any, lacking_normals;
 };
 
 bool lacks_normal(const FacetCorners& f) {
@@ -119,7 +118,10 @@ Status stream_inputs(const std::vector<std::string>& inputs, std::vector<PartGri
     if (!st.is_ok() && !(stopped && st.code() == ErrorCode::kAborted)) return st;
     if (mesh.parts.empty()) return error(ErrorCode::kFormat, path + ": holds no faces");
     if (!stopped) register_parts(mesh, first, mesh.parts.size() - 1, parts);
-    if (shared && shared->path.empty() && mesh.parts_share_vertices) *shared = {path, lacks};
+    if (shared && mesh.parts_share_vertices) {
+      if (shared->any.empty()) shared->any = path;
+      if (shared->lacking_normals.empty() && lacks) shared->lacking_normals = path;
+    }
     first = parts.size();
     if (s) {
       s->descriptions.push_back(mesh.description);
@@ -522,9 +524,10 @@ Result<MeshConvertSummary> convert_mesh_out_of_core(const std::vector<std::strin
   const auto t0 = Clock::now();
   Survey sv;
   SOKUDO_TRY(survey(inputs, sv));
-  if (!sv.shared.path.empty() && (sv.shared.lacks_normals || o.normal_options.recompute))
+  const std::string& computed = o.normal_options.recompute ? sv.shared.any : sv.shared.lacking_normals;
+  if (!computed.empty())
     return error(ErrorCode::kUnsupported,
-                 sv.shared.path +
+                 computed +
                      ": groups that share vertices, with normals to compute: out of core a group's cells are "
                      "converted on their own, the whole mesh averages a shared vertex's normal over every group; "
                      "convert it without --memory, or with a normal (vn) on every corner");

@@ -331,9 +331,11 @@ TEST(OutOfCoreMesh, RefusesWhatItCannotStreamWithAClearMessage) {
   // --recompute-normals): the whole mesh averages them over both groups, a group's cells cannot.
   write_torus_obj(d.file("plain.obj"), 24, 8, false);
   write_torus_obj(d.file("normals.obj"), 24, 8, true);
-  for (const auto& args :
-       std::vector<std::vector<std::string>>{{d.file("plain.obj")}, {d.file("normals.obj"), "--recompute-normals"}}) {
-    std::vector<std::string> cmd = {"mesh", args[0], "-o", d.file("a.sok"), "--memory", "256"};
+  // {the file named, then the command's inputs and flags}: the one refused may follow one that converts.
+  const std::string plain = d.file("plain.obj"), normals = d.file("normals.obj");
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {plain, plain}, {plain, normals, plain}, {normals, normals, "--recompute-normals"}}) {
+    std::vector<std::string> cmd = {"mesh", "-o", d.file("a.sok"), "--memory", "256"};
     cmd.insert(cmd.end(), args.begin() + 1, args.end());
     auto r = test::run_sokudo(cmd);
     EXPECT_EQ(r.exit_code, 2) << r.err;  // the input's
